@@ -1,0 +1,249 @@
+"""Symbolic rigid-body dynamics in CasADi SX: M(q) (eq. 21), g(q) (eq. 22), the Christoffel
+Coriolis matrix C(q, q̇) (eq. 23) and the inverse dynamics τ = M q̈ + C q̇ + g (eq. 20).
+
+All quantities are formed in world axes from the chain of :mod:`cobot_casadi.kinematics`; the
+formulations are rearrangements of the paper's sums chosen for few operations (each docstring
+says which), and the tests prove them equal to the literal forms.
+
+>>> from cobot_casadi.robot import load_robot, ROBOTS_DIR
+>>> robot = load_robot(ROBOTS_DIR / "cobot7.toml")
+>>> build_mass_matrix(robot).size_out(0)
+(7, 7)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .kinematics import Chain, _function, chain, point_jacobian
+from .robot import Robot
+
+
+@dataclass(frozen=True)
+class Links:
+    """Per-link world quantities: CoM c_i, rotation R_i, inertia R_i I_Ci R_iᵀ about the CoM."""
+
+    com: tuple
+    inertia_world: tuple
+    mass: tuple
+
+
+def _sym3(I: np.ndarray, R: ca.SX) -> ca.SX:
+    """R I Rᵀ as an SX matrix, symmetric by construction (upper triangle mirrored)."""
+    A = R @ ca.SX(I) @ R.T
+    out = ca.SX.zeros(3, 3)
+    for r in range(3):
+        for c in range(r, 3):
+            out[r, c] = A[r, c]
+            out[c, r] = A[r, c]
+    return out
+
+
+def links(robot: Robot, ch: Chain) -> Links:
+    coms, inertias = [], []
+    for i, joint in enumerate(robot.joints):
+        T = ch.frames[i + 1]
+        R, o = T[:3, :3], T[:3, 3]
+        coms.append(o + R @ ca.SX(list(joint.com)))
+        inertias.append(_sym3(joint.inertia_matrix, R))
+    return Links(com=tuple(coms), inertia_world=tuple(inertias), mass=tuple(j.mass for j in robot.joints))
+
+
+def _skew_outer(v: ca.SX) -> ca.SX:
+    """|v|² E − v vᵀ (the point-mass inertia of unit mass at v about the origin)."""
+    return ca.dot(v, v) * ca.SX.eye(3) - v @ v.T
+
+
+def mass_matrix(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
+    """M(q) of eq. (21), formed with composite bodies instead of the sum over links.
+
+    M_ij (i <= j) is the torque about axis i needed to give the subtree of links j..n a unit
+    angular acceleration about axis j: with that subtree's mass m̂_j, first moment ĥ_j = Σ m_k c_k
+    and inertia K̂_j about the world origin, M_ij = z_i · (I_pj z_j + (p_j − p_i) × (z_j × (ĥ_j − m̂_j p_j))),
+    where I_pj is K̂_j moved to the axis point p_j. Each term of eq. (21) is a term of this sum.
+    """
+    n = robot.n
+    m_hat = [0.0] * (n + 1)
+    h_hat = [ca.SX.zeros(3, 1)] * (n + 1)
+    K_hat = [ca.SX.zeros(3, 3)] * (n + 1)
+    for k in reversed(range(n)):
+        c, m = lk.com[k], lk.mass[k]
+        m_hat[k] = m_hat[k + 1] + m
+        h_hat[k] = h_hat[k + 1] + m * c
+        K_hat[k] = K_hat[k + 1] + lk.inertia_world[k] + m * _skew_outer(c)
+    M = ca.SX.zeros(n, n)
+    for j in range(n):
+        z, p = ch.axes[j], ch.axis_points[j]
+        h, m = h_hat[j], m_hat[j]
+        # inertia about p_j: K − (2(h·p)E − h pᵀ − p hᵀ) + m(|p|²E − p pᵀ)
+        I_p = K_hat[j] - (2 * ca.dot(h, p) * ca.SX.eye(3) - h @ p.T - p @ h.T) + m * _skew_outer(p)
+        force = ca.cross(z, h - m * p)  # linear momentum rate of the subtree
+        moment_p = I_p @ z  # moment about p_j
+        for i in range(j + 1):
+            zi, pi = ch.axes[i], ch.axis_points[i]
+            val = ca.dot(zi, moment_p + ca.cross(p - pi, force))
+            M[i, j] = val
+            M[j, i] = val
+    return M
+
+
+def mass_matrix_literal(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
+    """M(q) exactly as printed in eq. (21): Σ J_Tiᵀ m_i J_Ti + J_Riᵀ R_i I_Ci R_iᵀ J_Ri (reference)."""
+    M = ca.SX.zeros(robot.n, robot.n)
+    for i in range(robot.n):
+        JT, JR = point_jacobian(ch, lk.com[i], i + 1)
+        M += lk.mass[i] * JT.T @ JT + JR.T @ lk.inertia_world[i] @ JR
+    return M
+
+
+def gravity_vector(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
+    """g(q) of eq. (22), −Σ_i m_i J_Tiᵀ g⁽⁰⁾, regrouped per joint:
+    g_j = −z_j · ((ĥ_j − m̂_j p_j) × g⁽⁰⁾) with the subtree mass m̂_j and first moment ĥ_j."""
+    g0 = ca.SX(list(robot.gravity))
+    n = robot.n
+    out = []
+    m_hat, h_hat = 0.0, ca.SX.zeros(3, 1)
+    for j in reversed(range(n)):
+        m_hat += lk.mass[j]
+        h_hat = h_hat + lk.mass[j] * lk.com[j]
+        out.append(-ca.dot(ch.axes[j], ca.cross(h_hat - m_hat * ch.axis_points[j], g0)))
+    return ca.vertcat(*reversed(out))
+
+
+def _skew(v: ca.SX) -> ca.SX:
+    """[v]×, the cross-product matrix."""
+    return ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0))
+
+
+def coriolis_matrix(robot: Robot, ch: Chain, lk: Links, qd: ca.SX) -> ca.SX:
+    """C(q, q̇) of eq. (23) without forming the n³ Christoffel symbols.
+
+    The symbols c_ijk are linear in M, so C is the sum over links of the Christoffel matrix of
+    each link's term of eq. (21); for link k with CoM Jacobian J_vk, angular Jacobian J_ωk,
+    angular velocity ω_k and world inertia I_k about the CoM that matrix is, exactly,
+
+        C_k = m_k J_vkᵀ J̇_vk + J_ωkᵀ I_k J̇_ωk + ½ J_ωkᵀ ([ω_k]× I_k − I_k [ω_k]× − [I_k ω_k]×) J_ωk
+
+    (the translational part because ∂J_v/∂q is symmetric, the rotational part from the
+    structure equation ∂_j J_ωi − ∂_i J_ωj = J_ωi × J_ωj of body angular velocity). The time
+    derivatives need only ż_j = ω_(j-1) × z_j and velocities of points, no differentiation.
+    The tests compare it with the literal n³ construction of eq. (23).
+    """
+    n = robot.n
+    w = ca.SX.zeros(3, 1)
+    omegas, z_dot = [], []
+    for j in range(n):
+        z_dot.append(ca.cross(w, ch.axes[j]))  # the axis of joint j turns with link j-1
+        w = w + ch.axes[j] * qd[j]
+        omegas.append(w)
+
+    def velocity(x: ca.SX, k: int) -> ca.SX:  # velocity of a point x fixed to link k (joints 1..k move it)
+        v = ca.SX.zeros(3, 1)
+        for j in range(k):
+            v = v + ca.cross(ch.axes[j], x - ch.axis_points[j]) * qd[j]
+        return v
+
+    p_dot = [velocity(ch.axis_points[j], j) for j in range(n)]
+    C = ca.SX.zeros(n, n)
+    for k in range(n):
+        c, I, wk = lk.com[k], lk.inertia_world[k], omegas[k]
+        v_c = velocity(c, k + 1)
+        J_v = ca.horzcat(*[ca.cross(ch.axes[j], c - ch.axis_points[j]) for j in range(k + 1)])
+        J_v_dot = ca.horzcat(
+            *[ca.cross(z_dot[j], c - ch.axis_points[j]) + ca.cross(ch.axes[j], v_c - p_dot[j]) for j in range(k + 1)]
+        )
+        J_w = ca.horzcat(*ch.axes[: k + 1])
+        J_w_dot = ca.horzcat(*z_dot[: k + 1])
+        B = 0.5 * (_skew(wk) @ I - I @ _skew(wk) - _skew(I @ wk))
+        C[: k + 1, : k + 1] += lk.mass[k] * J_v.T @ J_v_dot + J_w.T @ (I @ J_w_dot) + J_w.T @ B @ J_w
+    return C
+
+
+def coriolis_matrix_literal(M: ca.SX, q: ca.SX, qd: ca.SX) -> ca.SX:
+    """C(q, q̇) from the n³ Christoffel symbols c_ijk exactly as in eq. (23) (reference)."""
+    n = q.numel()
+    dM = [ca.jacobian(M[:, :], q[k]) for k in range(n)]  # dM[k] = ∂M/∂q_k as a column
+    dM = [ca.reshape(d, n, n) for d in dM]
+    C = ca.SX.zeros(n, n)
+    for i in range(n):
+        for j in range(n):
+            C[i, j] = sum(0.5 * (dM[k][i, j] + dM[j][i, k] - dM[i][j, k]) * qd[k] for k in range(n))
+    return C
+
+
+def inverse_dynamics(robot: Robot, ch: Chain, lk: Links, qd: ca.SX, qdd: ca.SX) -> ca.SX:
+    """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (eq. 20), by recursive Newton-Euler in world axes.
+
+    Outward: angular velocity/acceleration of each link and the acceleration of the point p_i on
+    its joint axis (the base accelerates at −g⁽⁰⁾, which adds gravity); inward: the force and the
+    moment about p_i that link i needs, whose component along z_i is τ_i.
+    """
+    n = robot.n
+    g0 = ca.SX(list(robot.gravity))
+    w = ca.SX.zeros(3, 1)
+    dw = ca.SX.zeros(3, 1)
+    a_p = -g0
+    p_prev = ch.axis_points[0]
+    forces, moments = [], []
+    for i in range(n):
+        z, p = ch.axes[i], ch.axis_points[i]
+        r = p - p_prev  # both points fixed to link i-1
+        a_p = a_p + ca.cross(dw, r) + ca.cross(w, ca.cross(w, r))
+        dw = dw + z * qdd[i] + ca.cross(w, z * qd[i])
+        w = w + z * qd[i]
+        rc = lk.com[i] - p
+        a_c = a_p + ca.cross(dw, rc) + ca.cross(w, ca.cross(w, rc))
+        I = lk.inertia_world[i]
+        forces.append(lk.mass[i] * a_c)
+        moments.append(I @ dw + ca.cross(w, I @ w))
+        p_prev = p
+    tau = [None] * n
+    f_next, n_next, p_next = ca.SX.zeros(3, 1), ca.SX.zeros(3, 1), None
+    for i in reversed(range(n)):
+        p = ch.axis_points[i]
+        f = forces[i] + f_next
+        m = moments[i] + ca.cross(lk.com[i] - p, forces[i]) + n_next
+        if p_next is not None:
+            m = m + ca.cross(p_next - p, f_next)
+        tau[i] = ca.dot(ch.axes[i], m)
+        f_next, n_next, p_next = f, m, p
+    return ca.vertcat(*tau)
+
+
+def build_mass_matrix(robot: Robot) -> ca.Function:
+    """``<robot>_mass``: q -> M (n x n), the joint-space mass matrix of eq. (21)."""
+    q = ca.SX.sym("q", robot.n)
+    ch = chain(robot, q)
+    return _function(f"{robot.name}_mass", {"q": q}, {"M": mass_matrix(robot, ch, links(robot, ch))})
+
+
+def build_gravity(robot: Robot) -> ca.Function:
+    """``<robot>_gravity``: q -> g (n), the generalised gravity force of eq. (22)."""
+    q = ca.SX.sym("q", robot.n)
+    ch = chain(robot, q)
+    return _function(f"{robot.name}_gravity", {"q": q}, {"g": gravity_vector(robot, ch, links(robot, ch))})
+
+
+def build_coriolis(robot: Robot) -> ca.Function:
+    """``<robot>_coriolis``: q, qd -> C (n x n), the Christoffel Coriolis matrix of eq. (23)."""
+    q, qd = ca.SX.sym("q", robot.n), ca.SX.sym("qd", robot.n)
+    ch = chain(robot, q)
+    return _function(f"{robot.name}_coriolis", {"q": q, "qd": qd}, {"C": coriolis_matrix(robot, ch, links(robot, ch), qd)})
+
+
+def build_inverse_dynamics(robot: Robot) -> ca.Function:
+    """``<robot>_inverse_dynamics``: q, qd, qdd -> tau (n) = M q̈ + C q̇ + g (eq. 20)."""
+    q, qd, qdd = (ca.SX.sym(s, robot.n) for s in ("q", "qd", "qdd"))
+    ch = chain(robot, q)
+    tau = inverse_dynamics(robot, ch, links(robot, ch), qd, qdd)
+    return _function(f"{robot.name}_inverse_dynamics", {"q": q, "qd": qd, "qdd": qdd}, {"tau": tau})
+
+
+def build_christoffel_literal(robot: Robot) -> ca.Function:
+    """``<robot>_coriolis_literal``: C from n³ Christoffel symbols of the literal eq. (21) M (reference, not generated)."""
+    q, qd = ca.SX.sym("q", robot.n), ca.SX.sym("qd", robot.n)
+    ch = chain(robot, q)
+    M = mass_matrix_literal(robot, ch, links(robot, ch))
+    return _function(f"{robot.name}_coriolis_literal", {"q": q, "qd": qd}, {"C": coriolis_matrix_literal(M, q, qd)})
