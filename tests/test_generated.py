@@ -1,0 +1,115 @@
+"""The generated C: in sync, deterministic, strict C99 (double and float), math.h only, no
+writable globals, dense outputs, exact zeros for right angles, and equal to CasADi."""
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cobot_casadi.functions import FUNCTIONS, build_all
+from cobot_casadi.validation import TOL_SAME_GRAPH, c_vs_casadi
+from conftest import PYTHON, REPO
+from gen.emit import robot_files
+
+GENERATED = REPO / "generated"
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
+
+
+def test_gen_check_passes_on_committed_tree():
+    res = subprocess.run([PYTHON, "-m", "gen", "--check"], cwd=REPO, capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout[-3000:]
+
+
+def test_gen_check_detects_drift(tmp_path, robot):
+    """--check must fail on a stale tree: run it against a copy with one byte changed."""
+    from gen.__main__ import check
+
+    copy = tmp_path / "generated"
+    shutil.copytree(GENERATED / robot.name, copy / robot.name)
+    f = copy / robot.name / f"{robot.name}_mass.c"
+    f.write_text(f.read_text().replace("casadi_real a0", "casadi_real  a0", 1))
+    assert check([robot], copy) == 1
+    (copy / robot.name / "stray.c").write_text("/* stray */\n")
+    f.unlink()
+    assert check([robot], copy) == 1
+
+
+def test_output_is_deterministic(robot):
+    assert robot_files(robot) == robot_files(robot)
+
+
+def test_one_file_per_function_and_index_header(robot):
+    files = sorted(p.name for p in (GENERATED / robot.name).iterdir())
+    expected = sorted([f"{robot.name}_{s}.c" for s, _ in FUNCTIONS] + [f"{robot.name}.h"])
+    assert files == expected
+    header = (GENERATED / robot.name / f"{robot.name}.h").read_text()
+    assert robot.source_sha256 in header and "CasADi 3.8.2" in header
+    for s, _ in FUNCTIONS:
+        assert f"int {robot.name}_{s}(" in header and f"{robot.name.upper()}_{s.upper()}_SZ_W" in header
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_strict_c99_compile_and_no_writable_globals(tmp_path, robot, real):
+    objs = []
+    for src in sorted((GENERATED / robot.name).glob("*.c")):
+        obj = tmp_path / (src.stem + ".o")
+        subprocess.run(["gcc", *STRICT, "-O2", f"-Dcasadi_real={real}", "-I", str(src.parent), "-c", str(src), "-o", str(obj)], check=True)
+        objs.append(obj)
+    # the index header compiles on its own and in C++ would be extern "C"
+    hdr = tmp_path / "use.c"
+    hdr.write_text(f'#include "{robot.name}.h"\nint main(void) {{ return {robot.name.upper()}_N == {robot.n} ? 0 : 1; }}\n')
+    subprocess.run(["gcc", *STRICT, f"-Dcasadi_real={real}", "-I", str(GENERATED / robot.name), str(hdr), "-o", str(tmp_path / "use")], check=True)
+    nm = subprocess.run(["nm", *map(str, objs)], capture_output=True, text=True, check=True).stdout
+    writable = [line for line in nm.splitlines() if re.match(r"^[0-9a-f]+ [BbDdCcGgSs] ", line)]
+    assert writable == [], writable
+    undefined = {line.split()[-1] for line in nm.splitlines() if re.match(r"^\s+U ", line)}
+    assert undefined <= {"sin", "cos", "tan", "atan2", "sqrt", "sincos", "fabs", "sinf", "cosf", "tanf", "atan2f", "sqrtf", "sincosf"}, undefined
+    assert not any("alloc" in u or "free" in u for u in undefined)
+
+
+def test_includes_only_math_h(robot):
+    for src in (GENERATED / robot.name).glob("*.[ch]"):
+        includes = re.findall(r"#include\s*[<\"]([^>\"]+)[>\"]", src.read_text())
+        assert set(includes) <= {"math.h"}, (src.name, includes)
+
+
+def test_outputs_dense(robot):
+    for f in build_all(robot).values():
+        for i in range(f.n_out()):
+            assert f.sparsity_out(i).is_dense(), (f.name(), i)
+
+
+def test_right_angles_give_exact_zeros(robot):
+    """α = ±π/2 must give exact 0/1, not 6e-17: no tiny constants in the code, exact FK entries."""
+    for src in (GENERATED / robot.name).glob("*.c"):
+        tiny = re.findall(r"\b\d\.\d+e-1[5-7]\b", src.read_text())
+        assert tiny == [], (src.name, tiny)
+    # at q = 0 every rotation entry of every DH frame is exactly 0, +1 or -1 when all angles are right angles
+    import casadi as ca
+
+    from cobot_casadi.kinematics import quarter_turns
+
+    if all(quarter_turns(j.alpha) is not None and quarter_turns(j.offset) is not None for j in robot.joints):
+        f = build_all(robot)["fk_frames"]
+        T = np.array(f(ca.DM.zeros(robot.n)))
+        R = np.hstack([T[:3, 4 * k : 4 * k + 3] for k in range(robot.n + 2)])
+        assert set(np.unique(R)) <= {-1.0, 0.0, 1.0}
+
+
+def test_c_equals_casadi(robot, c_model, sx_model, states):
+    checks = c_vs_casadi(robot, c_model, sx_model, states[:30], seed=7)
+    assert len(checks) == len(FUNCTIONS)
+    for chk in checks:
+        assert chk.worst <= TOL_SAME_GRAPH, chk
+
+
+def test_generate_command_for_user_robot(tmp_path, robot):
+    out = tmp_path / "out"
+    res = subprocess.run([PYTHON, "-m", "cobot_casadi.cli", "generate", robot.source, "--out", str(out)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    for p in (GENERATED / robot.name).iterdir():
+        assert (out / robot.name / p.name).read_bytes() == p.read_bytes()
