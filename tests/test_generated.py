@@ -113,3 +113,16 @@ def test_generate_command_for_user_robot(tmp_path, robot):
     assert res.returncode == 0, res.stderr
     for p in (GENERATED / robot.name).iterdir():
         assert (out / robot.name / p.name).read_bytes() == p.read_bytes()
+
+
+def test_readme_c_example_compiles_and_matches(tmp_path, cobot7, sx_model):
+    """docs/example_fk.c (shown in the README) builds with the strict flags and prints the FK."""
+    if sx_model.robot.name != "cobot7":
+        pytest.skip("cobot7 only")
+    exe = tmp_path / "example"
+    subprocess.run(["gcc", *STRICT, "-O2", "-I", str(GENERATED / "cobot7"), str(REPO / "docs/example_fk.c"),
+                    str(GENERATED / "cobot7/cobot7_fk_jac.c"), "-lm", "-o", str(exe)], check=True)
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+    xyz = [float(v) for v in out.splitlines()[0].split(":")[1].split()]
+    T = sx_model.fk(np.array([0.3, 2.2, -0.4, 2.0, 0.5, 1.9, -0.6]))
+    assert np.allclose(xyz, T[:3, 3], atol=1e-6, rtol=0)  # printed with 6 decimals
