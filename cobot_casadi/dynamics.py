@@ -247,3 +247,49 @@ def build_christoffel_literal(robot: Robot) -> ca.Function:
     ch = chain(robot, q)
     M = mass_matrix_literal(robot, ch, links(robot, ch))
     return _function(f"{robot.name}_coriolis_literal", {"q": q, "qd": qd}, {"C": coriolis_matrix_literal(M, q, qd)})
+
+
+def potential_energy(robot: Robot, lk: Links) -> ca.SX:
+    """V(q) = −Σ m_i g⁽⁰⁾ · c_i, whose gradient is g(q) of eq. (22)."""
+    g0 = ca.SX(list(robot.gravity))
+    return -sum(m * ca.dot(g0, c) for m, c in zip(lk.mass, lk.com))
+
+
+def build_energy(robot: Robot) -> ca.Function:
+    """``<robot>_energy``: q, qd -> kinetic ½ q̇ᵀ M q̇ and potential −Σ m_i g⁽⁰⁾·c_i (J)."""
+    q, qd = ca.SX.sym("q", robot.n), ca.SX.sym("qd", robot.n)
+    ch = chain(robot, q)
+    lk = links(robot, ch)
+    kinetic = 0.5 * ca.dot(qd, mass_matrix(robot, ch, lk) @ qd)
+    return _function(f"{robot.name}_energy", {"q": q, "qd": qd}, {"kinetic": kinetic, "potential": potential_energy(robot, lk)})
+
+
+def build_forward_dynamics(robot: Robot) -> ca.Function:
+    """``<robot>_forward_dynamics``: q, qd, u -> qdd = M⁻¹(u − C q̇ − g) (eq. 20 solved for q̈).
+
+    C q̇ + g is one Newton-Euler pass with q̈ = 0; M (eq. 21) is factored by an unrolled
+    Cholesky and the system solved by substitution, never with an explicit inverse.
+    """
+    from .linalg import cholesky_solve
+
+    q, qd, u = (ca.SX.sym(s, robot.n) for s in ("q", "qd", "u"))
+    ch = chain(robot, q)
+    lk = links(robot, ch)
+    bias = inverse_dynamics(robot, ch, lk, qd, ca.SX.zeros(robot.n))
+    qdd = cholesky_solve(mass_matrix(robot, ch, lk), u - bias)
+    return _function(f"{robot.name}_forward_dynamics", {"q": q, "qd": qd, "u": u}, {"qdd": qdd})
+
+
+def build_computed_torque(robot: Robot) -> ca.Function:
+    """``<robot>_computed_torque``: q, qd, q_d, qd_d, qdd_d, Kp, Kd -> u, the control law of eq. (25).
+
+    u = M(q) y + C(q, q̇) q̇ + g(q) with y = q̈_d + K_d (q̇_d − q̇) + K_p (q_d − q) (K_p, K_d
+    diagonal, given as n-vectors, 1/s² and 1/s). Computed as one Newton-Euler pass τ(q, q̇, y),
+    which equals M y + C q̇ + g exactly (the tests compare with the literal form).
+    """
+    q, qd, q_d, qd_d, qdd_d, Kp, Kd = (ca.SX.sym(s, robot.n) for s in ("q", "qd", "q_d", "qd_d", "qdd_d", "Kp", "Kd"))
+    y = qdd_d + Kd * (qd_d - qd) + Kp * (q_d - q)
+    ch = chain(robot, q)
+    u = inverse_dynamics(robot, ch, links(robot, ch), qd, y)
+    inputs = {"q": q, "qd": qd, "q_d": q_d, "qd_d": qd_d, "qdd_d": qdd_d, "Kp": Kp, "Kd": Kd}
+    return _function(f"{robot.name}_computed_torque", inputs, {"u": u})

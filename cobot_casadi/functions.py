@@ -30,6 +30,9 @@ FUNCTIONS: list[tuple[str, Builder]] = [
     ("gravity", dynamics.build_gravity),
     ("coriolis", dynamics.build_coriolis),
     ("inverse_dynamics", dynamics.build_inverse_dynamics),
+    ("forward_dynamics", dynamics.build_forward_dynamics),
+    ("computed_torque", dynamics.build_computed_torque),
+    ("energy", dynamics.build_energy),
 ]
 
 SUFFIXES = tuple(s for s, _ in FUNCTIONS)

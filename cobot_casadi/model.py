@@ -4,7 +4,7 @@
 when it matches the robot file, else freshly generated into the cache) with the system C compiler
 into a shared library in the cache (``$COBOT_CASADI_CACHE``, default ``~/.cache/cobot-casadi``) and
 calls it through ctypes; ``backend="casadi"`` evaluates the CasADi Functions. Both return NumPy
-arrays: vectors 1-D, matrices 2-D.
+arrays: vectors 1-D, matrices 2-D, scalars as float.
 
 >>> import numpy as np
 >>> from cobot_casadi.robot import load_robot, ROBOTS_DIR
@@ -146,7 +146,10 @@ class CFunction:
         return shaped[0] if len(shaped) == 1 else tuple(shaped)
 
 
-def _shape_out(a: np.ndarray) -> np.ndarray:
+def _shape_out(a: np.ndarray):
+    """1x1 -> float, n x 1 -> 1-D array, else the 2-D array."""
+    if a.shape == (1, 1):
+        return float(a[0, 0])
     return a[:, 0].copy() if a.ndim == 2 and a.shape[1] == 1 else a
 
 

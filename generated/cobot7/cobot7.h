@@ -168,6 +168,62 @@ int cobot7_coriolis_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_
 int cobot7_inverse_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int cobot7_inverse_dynamics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
+/* cobot7_forward_dynamics: ``<robot>_forward_dynamics``: q, qd, u -> qdd = M⁻¹(u − C q̇ − g) (eq. 20 solved for q̈).
+ *   in  0: q             7x1  dense, column-major
+ *   in  1: qd            7x1  dense, column-major
+ *   in  2: u             7x1  dense, column-major
+ *   out 0: qdd           7x1  dense, column-major */
+#define COBOT7_FORWARD_DYNAMICS_SZ_ARG 3
+#define COBOT7_FORWARD_DYNAMICS_SZ_RES 1
+#define COBOT7_FORWARD_DYNAMICS_SZ_IW 0
+#define COBOT7_FORWARD_DYNAMICS_SZ_W 261
+#define COBOT7_FORWARD_DYNAMICS_IN_Q 0  /* 7x1 */
+#define COBOT7_FORWARD_DYNAMICS_IN_QD 1  /* 7x1 */
+#define COBOT7_FORWARD_DYNAMICS_IN_U 2  /* 7x1 */
+#define COBOT7_FORWARD_DYNAMICS_OUT_QDD 0  /* 7x1 */
+int cobot7_forward_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int cobot7_forward_dynamics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+
+/* cobot7_computed_torque: ``<robot>_computed_torque``: q, qd, q_d, qd_d, qdd_d, Kp, Kd -> u, the control law of eq. (25).
+ *   in  0: q             7x1  dense, column-major
+ *   in  1: qd            7x1  dense, column-major
+ *   in  2: q_d           7x1  dense, column-major
+ *   in  3: qd_d          7x1  dense, column-major
+ *   in  4: qdd_d         7x1  dense, column-major
+ *   in  5: Kp            7x1  dense, column-major
+ *   in  6: Kd            7x1  dense, column-major
+ *   out 0: u             7x1  dense, column-major */
+#define COBOT7_COMPUTED_TORQUE_SZ_ARG 7
+#define COBOT7_COMPUTED_TORQUE_SZ_RES 1
+#define COBOT7_COMPUTED_TORQUE_SZ_IW 0
+#define COBOT7_COMPUTED_TORQUE_SZ_W 188
+#define COBOT7_COMPUTED_TORQUE_IN_Q 0  /* 7x1 */
+#define COBOT7_COMPUTED_TORQUE_IN_QD 1  /* 7x1 */
+#define COBOT7_COMPUTED_TORQUE_IN_Q_D 2  /* 7x1 */
+#define COBOT7_COMPUTED_TORQUE_IN_QD_D 3  /* 7x1 */
+#define COBOT7_COMPUTED_TORQUE_IN_QDD_D 4  /* 7x1 */
+#define COBOT7_COMPUTED_TORQUE_IN_KP 5  /* 7x1 */
+#define COBOT7_COMPUTED_TORQUE_IN_KD 6  /* 7x1 */
+#define COBOT7_COMPUTED_TORQUE_OUT_U 0  /* 7x1 */
+int cobot7_computed_torque(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int cobot7_computed_torque_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+
+/* cobot7_energy: ``<robot>_energy``: q, qd -> kinetic ½ q̇ᵀ M q̇ and potential −Σ m_i g⁽⁰⁾·c_i (J).
+ *   in  0: q             7x1  dense, column-major
+ *   in  1: qd            7x1  dense, column-major
+ *   out 0: kinetic       1x1  dense, column-major
+ *   out 1: potential     1x1  dense, column-major */
+#define COBOT7_ENERGY_SZ_ARG 2
+#define COBOT7_ENERGY_SZ_RES 2
+#define COBOT7_ENERGY_SZ_IW 0
+#define COBOT7_ENERGY_SZ_W 232
+#define COBOT7_ENERGY_IN_Q 0  /* 7x1 */
+#define COBOT7_ENERGY_IN_QD 1  /* 7x1 */
+#define COBOT7_ENERGY_OUT_KINETIC 0  /* 1x1 */
+#define COBOT7_ENERGY_OUT_POTENTIAL 1  /* 1x1 */
+int cobot7_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int cobot7_energy_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+
 #ifdef __cplusplus
 }
 #endif

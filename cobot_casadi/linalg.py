@@ -1,0 +1,58 @@
+"""Small dense linear algebra written out in CasADi SX, so that it generates plain C.
+
+CasADi's SX ``solve`` and the ``symbolicqr`` solver are not code-generation friendly (see
+``../shared/notes``); a Cholesky factorisation of a symmetric positive definite matrix unrolled
+in SX is, and it never forms an inverse.
+
+>>> import casadi as ca, numpy as np
+>>> A = ca.SX.sym("A", 2, 2); b = ca.SX.sym("b", 2)
+>>> f = ca.Function("f", [A, b], [cholesky_solve(A, b)])
+>>> np.round(np.array(f(np.array([[4.0, 2.0], [2.0, 3.0]]), [2.0, 1.0])).ravel(), 12).tolist()
+[0.5, 0.0]
+"""
+from __future__ import annotations
+
+import casadi as ca
+
+
+def cholesky(A: ca.SX) -> list[list]:
+    """Lower-triangular L with A = L Lᵀ (A symmetric positive definite; only its lower half is read)."""
+    n = A.size1()
+    L = [[None] * n for _ in range(n)]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s = s - L[j][k] * L[j][k]
+        L[j][j] = ca.sqrt(s)
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s = s - L[i][k] * L[j][k]
+            L[i][j] = s / L[j][j]
+    return L
+
+
+def cholesky_solve_factored(L: list[list], b: ca.SX) -> ca.SX:
+    """x with L Lᵀ x = b, by forward then backward substitution; b may have several columns."""
+    n = len(L)
+    cols = []
+    for c in range(b.size2()):
+        y = [None] * n
+        for i in range(n):
+            s = b[i, c]
+            for k in range(i):
+                s = s - L[i][k] * y[k]
+            y[i] = s / L[i][i]
+        x = [None] * n
+        for i in reversed(range(n)):
+            s = y[i]
+            for k in range(i + 1, n):
+                s = s - L[k][i] * x[k]
+            x[i] = s / L[i][i]
+        cols.append(ca.vertcat(*x))
+    return ca.horzcat(*cols)
+
+
+def cholesky_solve(A: ca.SX, b: ca.SX) -> ca.SX:
+    """A⁻¹ b for symmetric positive definite A, without forming A⁻¹."""
+    return cholesky_solve_factored(cholesky(A), b)

@@ -1,0 +1,42 @@
+"""Forward dynamics, the computed-torque law (eq. 25) and energy: generated C against the literal
+forms built from M, C, g."""
+from __future__ import annotations
+
+import numpy as np
+
+from cobot_casadi.validation import TOL_INDEPENDENT, TOL_SAME_GRAPH
+
+# Same model, different operation order (Newton-Euler vs M y + C q̇ + g; Cholesky vs solve).
+TOL_REFORMULATION = 1e-10
+
+
+def test_forward_dynamics_inverts_inverse_dynamics(robot, c_model, states):
+    rng = np.random.default_rng(5)
+    for st in states[:40]:
+        u = rng.uniform(-20, 20, robot.n)
+        qdd = c_model.forward_dynamics(st.q, st.qd, u)
+        M, C, g = c_model.mass(st.q), c_model.coriolis(st.q, st.qd), c_model.gravity(st.q)
+        assert np.allclose(qdd, np.linalg.solve(M, u - C @ st.qd - g), atol=TOL_REFORMULATION, rtol=0)
+        assert np.allclose(c_model.inverse_dynamics(st.q, st.qd, qdd), u, atol=TOL_REFORMULATION, rtol=0)
+
+
+def test_computed_torque_equals_literal_eq25(robot, c_model, states):
+    rng = np.random.default_rng(6)
+    Kp, Kd = np.full(robot.n, 400.0), np.full(robot.n, 40.0)
+    for st in states[:40]:
+        q_d, qd_d, qdd_d = st.q + rng.uniform(-0.05, 0.05, robot.n), rng.uniform(-1, 1, robot.n), st.qdd
+        u = c_model.computed_torque(st.q, st.qd, q_d, qd_d, qdd_d, Kp, Kd)
+        y = qdd_d + Kd * (qd_d - st.qd) + Kp * (q_d - st.q)
+        literal = c_model.mass(st.q) @ y + c_model.coriolis(st.q, st.qd) @ st.qd + c_model.gravity(st.q)
+        assert np.allclose(u, literal, atol=TOL_REFORMULATION * 100, rtol=TOL_REFORMULATION), np.abs(u - literal).max()
+
+
+def test_energy_matches_mass_and_gravity(robot, c_model, states):
+    """Kinetic = ½ q̇ᵀMq̇; the gradient of the potential (central differences) is g(q) of eq. (22)."""
+    h = 1e-6
+    for st in states[:20]:
+        ke, pe = c_model.energy(st.q, st.qd)
+        assert abs(ke - 0.5 * st.qd @ c_model.mass(st.q) @ st.qd) <= TOL_SAME_GRAPH * max(1.0, ke)
+        grad = np.array([(c_model.energy(st.q + h * e, st.qd)[1] - c_model.energy(st.q - h * e, st.qd)[1]) / (2 * h) for e in np.eye(robot.n)])
+        assert np.allclose(grad, c_model.gravity(st.q), atol=1e-6, rtol=0)  # FD of O(10 J) values, h = 1e-6
+    assert TOL_INDEPENDENT > 0
