@@ -293,3 +293,27 @@ def build_computed_torque(robot: Robot) -> ca.Function:
     u = inverse_dynamics(robot, ch, links(robot, ch), qd, y)
     inputs = {"q": q, "qd": qd, "q_d": q_d, "qd_d": qd_d, "qdd_d": qdd_d, "Kp": Kp, "Kd": Kd}
     return _function(f"{robot.name}_computed_torque", inputs, {"u": u})
+
+
+def build_plant_rk4(robot: Robot) -> ca.Function:
+    """``<robot>_plant_rk4``: q, qd, u, dt, gcomp -> q_next, qd_next: one classical RK4 step of
+    the plant q̈ = M⁻¹(u − C q̇ − g) (eq. 20), torque u held over the step (zero-order hold,
+    as a digital controller applies it). gcomp = 1 adds g(q) at every stage, i.e. an ideal
+    gravity compensation inside the plant (used to check energy conservation); 0 for a real plant.
+    """
+    q, qd, u = (ca.SX.sym(s, robot.n) for s in ("q", "qd", "u"))
+    dt, gcomp = ca.SX.sym("dt"), ca.SX.sym("gcomp")
+    fd = build_forward_dynamics(robot)
+    grav = build_gravity(robot)
+
+    def f(x_q, x_qd):
+        return x_qd, fd(x_q, x_qd, u + gcomp * grav(x_q))
+
+    k1q, k1v = f(q, qd)
+    k2q, k2v = f(q + 0.5 * dt * k1q, qd + 0.5 * dt * k1v)
+    k3q, k3v = f(q + 0.5 * dt * k2q, qd + 0.5 * dt * k2v)
+    k4q, k4v = f(q + dt * k3q, qd + dt * k3v)
+    q_next = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+    qd_next = qd + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    inputs = {"q": q, "qd": qd, "u": u, "dt": dt, "gcomp": gcomp}
+    return _function(f"{robot.name}_plant_rk4", inputs, {"q_next": q_next, "qd_next": qd_next})

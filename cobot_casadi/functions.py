@@ -12,7 +12,7 @@ from typing import Callable
 
 import casadi as ca
 
-from . import dynamics, kinematics
+from . import dynamics, ik, kinematics
 from .robot import Robot
 
 Builder = Callable[[Robot], ca.Function]
@@ -33,6 +33,14 @@ FUNCTIONS: list[tuple[str, Builder]] = [
     ("forward_dynamics", dynamics.build_forward_dynamics),
     ("computed_torque", dynamics.build_computed_torque),
     ("energy", dynamics.build_energy),
+    ("plant_rk4", dynamics.build_plant_rk4),
+]
+
+# Inverse kinematics (eqs. 11-19): the step, its eq. (17) obstacle variant, the single-pose solve.
+FUNCTIONS += [
+    ("ik_step", ik.build_ik_step),
+    ("ik_step_obstacle", ik.build_ik_step_obstacle),
+    ("ik_solve", ik.build_ik_solve),
 ]
 
 SUFFIXES = tuple(s for s, _ in FUNCTIONS)

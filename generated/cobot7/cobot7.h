@@ -224,6 +224,124 @@ int cobot7_computed_torque_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_i
 int cobot7_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int cobot7_energy_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
+/* cobot7_plant_rk4: ``<robot>_plant_rk4``: q, qd, u, dt, gcomp -> q_next, qd_next: one classical RK4 step of the plant q̈ = M⁻¹(u − C q̇ − g) (eq. 20), torque u held over the step (zero-order hold, as a digital controller applies it). gcomp = 1 adds g(q) at every stage, i.e. an ideal gravity compensation inside the plant (used to check energy conservation); 0 for a real plant.
+ *   in  0: q             7x1  dense, column-major
+ *   in  1: qd            7x1  dense, column-major
+ *   in  2: u             7x1  dense, column-major
+ *   in  3: dt            1x1  dense, column-major
+ *   in  4: gcomp         1x1  dense, column-major
+ *   out 0: q_next        7x1  dense, column-major
+ *   out 1: qd_next       7x1  dense, column-major */
+#define COBOT7_PLANT_RK4_SZ_ARG 5
+#define COBOT7_PLANT_RK4_SZ_RES 2
+#define COBOT7_PLANT_RK4_SZ_IW 0
+#define COBOT7_PLANT_RK4_SZ_W 350
+#define COBOT7_PLANT_RK4_IN_Q 0  /* 7x1 */
+#define COBOT7_PLANT_RK4_IN_QD 1  /* 7x1 */
+#define COBOT7_PLANT_RK4_IN_U 2  /* 7x1 */
+#define COBOT7_PLANT_RK4_IN_DT 3  /* 1x1 */
+#define COBOT7_PLANT_RK4_IN_GCOMP 4  /* 1x1 */
+#define COBOT7_PLANT_RK4_OUT_Q_NEXT 0  /* 7x1 */
+#define COBOT7_PLANT_RK4_OUT_QD_NEXT 1  /* 7x1 */
+int cobot7_plant_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int cobot7_plant_rk4_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+
+/* cobot7_ik_step: ``<robot>_ik_step``: (q, eta_d, eta_d_dot, p) -> q̇ of eq. (19) with J_W⁺ of eq. (12) (damped near singularities) and z0 = α ∂Φ/∂q of eqs. (15)-(16); also η(q), the task error e, |e_pos|, the rotation angle error, manipulability w, damping λ², cos θ and a status (p: see cobot_casadi/ik.py).
+ *   in  0: q             7x1  dense, column-major
+ *   in  1: eta_d         6x1  dense, column-major
+ *   in  2: eta_d_dot     6x1  dense, column-major
+ *   in  3: p            25x1  dense, column-major
+ *   out 0: qdot          7x1  dense, column-major
+ *   out 1: eta           6x1  dense, column-major
+ *   out 2: e             6x1  dense, column-major
+ *   out 3: e_pos         1x1  dense, column-major
+ *   out 4: e_rot         1x1  dense, column-major
+ *   out 5: w             1x1  dense, column-major
+ *   out 6: lambda2       1x1  dense, column-major
+ *   out 7: cos_theta     1x1  dense, column-major
+ *   out 8: status        1x1  dense, column-major */
+#define COBOT7_IK_STEP_SZ_ARG 4
+#define COBOT7_IK_STEP_SZ_RES 9
+#define COBOT7_IK_STEP_SZ_IW 0
+#define COBOT7_IK_STEP_SZ_W 134
+#define COBOT7_IK_STEP_IN_Q 0  /* 7x1 */
+#define COBOT7_IK_STEP_IN_ETA_D 1  /* 6x1 */
+#define COBOT7_IK_STEP_IN_ETA_D_DOT 2  /* 6x1 */
+#define COBOT7_IK_STEP_IN_P 3  /* 25x1 */
+#define COBOT7_IK_STEP_OUT_QDOT 0  /* 7x1 */
+#define COBOT7_IK_STEP_OUT_ETA 1  /* 6x1 */
+#define COBOT7_IK_STEP_OUT_E 2  /* 6x1 */
+#define COBOT7_IK_STEP_OUT_E_POS 3  /* 1x1 */
+#define COBOT7_IK_STEP_OUT_E_ROT 4  /* 1x1 */
+#define COBOT7_IK_STEP_OUT_W 5  /* 1x1 */
+#define COBOT7_IK_STEP_OUT_LAMBDA2 6  /* 1x1 */
+#define COBOT7_IK_STEP_OUT_COS_THETA 7  /* 1x1 */
+#define COBOT7_IK_STEP_OUT_STATUS 8  /* 1x1 */
+int cobot7_ik_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int cobot7_ik_step_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+
+/* cobot7_ik_step_obstacle: ``<robot>_ik_step_obstacle``: as ``<robot>_ik_step`` with p extended by the obstacle point o (3) and alpha_obstacle: z0 also climbs eq. (17), the distance from o to the closest link point.
+ *   in  0: q             7x1  dense, column-major
+ *   in  1: eta_d         6x1  dense, column-major
+ *   in  2: eta_d_dot     6x1  dense, column-major
+ *   in  3: p            29x1  dense, column-major
+ *   out 0: qdot          7x1  dense, column-major
+ *   out 1: eta           6x1  dense, column-major
+ *   out 2: e             6x1  dense, column-major
+ *   out 3: e_pos         1x1  dense, column-major
+ *   out 4: e_rot         1x1  dense, column-major
+ *   out 5: w             1x1  dense, column-major
+ *   out 6: lambda2       1x1  dense, column-major
+ *   out 7: cos_theta     1x1  dense, column-major
+ *   out 8: status        1x1  dense, column-major */
+#define COBOT7_IK_STEP_OBSTACLE_SZ_ARG 4
+#define COBOT7_IK_STEP_OBSTACLE_SZ_RES 9
+#define COBOT7_IK_STEP_OBSTACLE_SZ_IW 0
+#define COBOT7_IK_STEP_OBSTACLE_SZ_W 183
+#define COBOT7_IK_STEP_OBSTACLE_IN_Q 0  /* 7x1 */
+#define COBOT7_IK_STEP_OBSTACLE_IN_ETA_D 1  /* 6x1 */
+#define COBOT7_IK_STEP_OBSTACLE_IN_ETA_D_DOT 2  /* 6x1 */
+#define COBOT7_IK_STEP_OBSTACLE_IN_P 3  /* 29x1 */
+#define COBOT7_IK_STEP_OBSTACLE_OUT_QDOT 0  /* 7x1 */
+#define COBOT7_IK_STEP_OBSTACLE_OUT_ETA 1  /* 6x1 */
+#define COBOT7_IK_STEP_OBSTACLE_OUT_E 2  /* 6x1 */
+#define COBOT7_IK_STEP_OBSTACLE_OUT_E_POS 3  /* 1x1 */
+#define COBOT7_IK_STEP_OBSTACLE_OUT_E_ROT 4  /* 1x1 */
+#define COBOT7_IK_STEP_OBSTACLE_OUT_W 5  /* 1x1 */
+#define COBOT7_IK_STEP_OBSTACLE_OUT_LAMBDA2 6  /* 1x1 */
+#define COBOT7_IK_STEP_OBSTACLE_OUT_COS_THETA 7  /* 1x1 */
+#define COBOT7_IK_STEP_OBSTACLE_OUT_STATUS 8  /* 1x1 */
+int cobot7_ik_step_obstacle(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int cobot7_ik_step_obstacle_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+
+/* cobot7_ik_solve: ``<robot>_ik_solve``: (q0, eta_d, p, s) -> q, iterations, e_pos, e_rot, w, status after up to 16 damped Newton iterations q <- clamp(q + q̇) of eq. (19) with η̇_d = 0 (K = 1: Gauss-Newton), α faded as the error vanishes, steps capped at max_step, q wrapped by 2π and clamped to the limits; stops once e_pos <= tol_pos and e_rot <= tol_rot (s = [tol_pos, tol_rot, max_step, e_ref]).
+ *   in  0: q0            7x1  dense, column-major
+ *   in  1: eta_d         6x1  dense, column-major
+ *   in  2: p            25x1  dense, column-major
+ *   in  3: s             4x1  dense, column-major
+ *   out 0: q             7x1  dense, column-major
+ *   out 1: iterations    1x1  dense, column-major
+ *   out 2: e_pos         1x1  dense, column-major
+ *   out 3: e_rot         1x1  dense, column-major
+ *   out 4: w             1x1  dense, column-major
+ *   out 5: status        1x1  dense, column-major */
+#define COBOT7_IK_SOLVE_SZ_ARG 16
+#define COBOT7_IK_SOLVE_SZ_RES 15
+#define COBOT7_IK_SOLVE_SZ_IW 0
+#define COBOT7_IK_SOLVE_SZ_W 1307
+#define COBOT7_IK_SOLVE_IN_Q0 0  /* 7x1 */
+#define COBOT7_IK_SOLVE_IN_ETA_D 1  /* 6x1 */
+#define COBOT7_IK_SOLVE_IN_P 2  /* 25x1 */
+#define COBOT7_IK_SOLVE_IN_S 3  /* 4x1 */
+#define COBOT7_IK_SOLVE_OUT_Q 0  /* 7x1 */
+#define COBOT7_IK_SOLVE_OUT_ITERATIONS 1  /* 1x1 */
+#define COBOT7_IK_SOLVE_OUT_E_POS 2  /* 1x1 */
+#define COBOT7_IK_SOLVE_OUT_E_ROT 3  /* 1x1 */
+#define COBOT7_IK_SOLVE_OUT_W 4  /* 1x1 */
+#define COBOT7_IK_SOLVE_OUT_STATUS 5  /* 1x1 */
+int cobot7_ik_solve(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int cobot7_ik_solve_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+
 #ifdef __cplusplus
 }
 #endif
