@@ -1,0 +1,77 @@
+"""``python -m bench [--robot NAME]... [--cflags FLAGS] [--quick] [--markdown] [--output PATH]``."""
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+from cobot_casadi.robot import RobotFileError
+
+from . import measure, report
+
+DEFAULT_OUTPUT = Path(__file__).resolve().parent / "results.json"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="python -m bench",
+        description="Benchmark the generated C: generation and compile time per robot, ns and "
+        "instructions per call per function (timed in C, counted with callgrind).",
+    )
+    ap.add_argument("--robot", action="append", metavar="NAME",
+                    help="robot name (robots/NAME.toml) or robot file; repeatable (default: every folder of generated/)")
+    ap.add_argument("--function", action="append", metavar="SUFFIX",
+                    help="benchmark only this function suffix (e.g. mass); repeatable")
+    ap.add_argument("--cflags", default=" ".join(measure.DEFAULT_CFLAGS),
+                    help="C compiler flags for the generated code and the harness, one string "
+                    "(--cflags='-O3 -march=native'; default: %(default)s)")
+    ap.add_argument("--cc", default=None, help="C compiler (default: $CC or gcc)")
+    ap.add_argument("--quick", action="store_true",
+                    help="tiny repeat counts and few callgrind calls: a smoke test in seconds, rough figures")
+    ap.add_argument("--markdown", action="store_true", help="print a Markdown table (for the README)")
+    ap.add_argument("--output", type=Path, default=None,
+                    help=f"write the results as JSON here (default: {DEFAULT_OUTPUT.relative_to(Path.cwd()) if DEFAULT_OUTPUT.is_relative_to(Path.cwd()) else DEFAULT_OUTPUT}; "
+                    "with --quick nothing is written unless given)")
+    ap.add_argument("--no-output", action="store_true", help="write no JSON")
+    ap.add_argument("--from-json", type=Path, metavar="PATH",
+                    help="measure nothing: print the report of a results file (e.g. bench/results.json)")
+    ap.add_argument("--cpu", type=int, default=-2, help="core to pin the timing to (default: 1 if allowed, else the last allowed)")
+    ap.add_argument("--no-pin", action="store_true", help="do not pin the timing loop to a core")
+    ap.add_argument("--no-callgrind", action="store_true", help="skip the instruction counts")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the pseudo-random inputs (default: %(default)s)")
+    ap.add_argument("--build-dir", type=Path, default=measure.DEFAULT_BUILD_DIR,
+                    help="where the harness and objects are built (default: build/bench/)")
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.from_json:
+        results = json.loads(args.from_json.read_text(encoding="utf-8"))
+        print(report.markdown_report(results) if args.markdown else report.text_report(results))
+        return 0
+    try:
+        results = measure.run(
+            args.robot, quick=args.quick, cflags=shlex.split(args.cflags), cc=args.cc, build_dir=args.build_dir,
+            cpu=None if args.no_pin else args.cpu, functions=args.function, seed=args.seed,
+            callgrind=not args.no_callgrind,
+        )
+    except (measure.BenchError, RobotFileError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except subprocess.CalledProcessError as exc:
+        print(f"error: {shlex.join(map(str, exc.cmd))} failed with exit code {exc.returncode}", file=sys.stderr)
+        return 1
+    print(report.markdown_report(results) if args.markdown else report.text_report(results))
+    output = args.output if args.output is not None else (None if args.quick else DEFAULT_OUTPUT)
+    if output is not None and not args.no_output:
+        report.write_json(results, output)
+        print(f"bench: wrote {output}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
