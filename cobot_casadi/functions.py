@@ -12,7 +12,7 @@ from typing import Callable
 
 import casadi as ca
 
-from . import dynamics, ik, kinematics
+from . import control, dynamics, ik, kinematics
 from .robot import Robot
 
 Builder = Callable[[Robot], ca.Function]
@@ -41,6 +41,7 @@ FUNCTIONS += [
     ("ik_step", ik.build_ik_step),
     ("ik_step_obstacle", ik.build_ik_step_obstacle),
     ("ik_solve", ik.build_ik_solve),
+    ("ik_step_rate", control.build_ik_step_rate),
 ]
 
 SUFFIXES = tuple(s for s, _ in FUNCTIONS)

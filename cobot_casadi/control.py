@@ -1,0 +1,191 @@
+"""Computed-torque trajectory tracking (eqs. 24-25) of a simulated plant (eq. 20), Fig. 5.
+
+Per control tick k (period dt, fixed):
+  1. the desired joint motion q_d, q̇_d comes from the null-space IK of eq. (19) run at the same
+     period (``ik_loop.run_path``); q̈_d is the *analytic* time derivative of the IK step along
+     the trajectory, d/dt q̇(q, η_d, η̇_d) = ∂q̇/∂q q̇ + ∂q̇/∂η_d η̇_d + ∂q̇/∂η̇_d η̈_d, generated
+     as ``<robot>_ik_step_rate`` (no filter, no finite differences; a test compares it with
+     central differences of q̇_d);
+  2. u_k = M(q) y + C(q, q̇) q̇ + g(q), y = q̈_d + K_d (q̇_d − q̇) + K_p (q_d − q)
+     (eq. 25, ``<robot>_computed_torque`` of the *controller's* robot file), optionally clipped
+     to ±tau_max;
+  3. the plant (``<robot>_plant_rk4`` of the *plant's* robot file, possibly a different one:
+     model mismatch) advances one RK4 step of dt with u_k held (zero-order hold).
+
+>>> from cobot_casadi.robot import load_robot, ROBOTS_DIR
+>>> f = build_ik_step_rate(load_robot(ROBOTS_DIR / "cobot7.toml"))
+>>> f.name(), f.name_out()
+('cobot7_ik_step_rate', ['qdot', 'qddot'])
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .kinematics import _function
+from .robot import Robot
+
+# Default gains: ω_n = 100 rad/s, critically damped (K_d = 2 ω_n); at dt = 1 ms, ω_n dt = 0.1.
+KP_DEFAULT = 1.0e4  # 1/s²
+KD_DEFAULT = 200.0  # 1/s
+DT_DEFAULT = 1e-3  # s, the control period
+
+
+def build_ik_step_rate(robot: Robot) -> ca.Function:
+    """``<robot>_ik_step_rate``: q, eta_d, eta_d_dot, eta_d_ddot, p -> qdot (eq. 19) and its time
+    derivative qddot along q̇ = qdot: the q̈_d feed-forward of eq. (25)."""
+    from .ik import build_ik_step
+
+    step = build_ik_step(robot)
+    q = ca.SX.sym("q", robot.n)
+    eta_d, eta_d_dot, eta_d_ddot = (ca.SX.sym(s, 6) for s in ("eta_d", "eta_d_dot", "eta_d_ddot"))
+    p = ca.SX.sym("p", step.size_in(3)[0])
+    qdot = step(q=q, eta_d=eta_d, eta_d_dot=eta_d_dot, p=p)["qdot"]
+    x = ca.vertcat(q, eta_d, eta_d_dot)
+    xdot = ca.vertcat(qdot, eta_d_dot, eta_d_ddot)
+    qddot = ca.jtimes(qdot, x, xdot)
+    inputs = {"q": q, "eta_d": eta_d, "eta_d_dot": eta_d_dot, "eta_d_ddot": eta_d_ddot, "p": p}
+    return _function(f"{robot.name}_ik_step_rate", inputs, {"qdot": qdot, "qddot": qddot})
+
+
+def rotation_angle(R_d: np.ndarray, R: np.ndarray) -> float:
+    """Angle (rad) of the rotation R_d Rᵀ: the orientation error, free of RPY singularities."""
+    c = 0.5 * (np.trace(R_d @ R.T) - 1.0)
+    s = 0.5 * np.linalg.norm(np.array([*(R_d @ R.T - R @ R_d.T)[[2, 0, 1], [1, 2, 0]]]))
+    return math.atan2(s, c)
+
+
+def rpy_matrix(eta2) -> np.ndarray:
+    from .validation import rpy_matrix as _r
+
+    return _r(eta2)
+
+
+@dataclass
+class ControlRun:
+    """Samples k = 0..steps of a tracking run (arrays have steps + 1 rows; u has steps rows)."""
+
+    robot: Robot
+    plant: Robot
+    path: object
+    dt: float
+    Kp: np.ndarray
+    Kd: np.ndarray
+    saturate: bool
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    q_d: np.ndarray
+    qd_d: np.ndarray
+    qdd_d: np.ndarray
+    u: np.ndarray
+    saturated: np.ndarray
+    eta_d: np.ndarray
+    eta: np.ndarray
+    e_pos: np.ndarray
+    e_rot: np.ndarray
+    seconds: float
+    ik_summary: dict
+
+    @property
+    def steps(self) -> int:
+        return len(self.t) - 1
+
+    def limit_violations(self) -> int:
+        lo, hi = self.plant.q_min, self.plant.q_max
+        return int(np.count_nonzero(np.any((self.q < lo) | (self.q > hi), axis=1)))
+
+    def summary(self) -> dict:
+        return {
+            "max_position_error_m": float(np.max(self.e_pos)),
+            "max_orientation_error_rad": float(np.max(self.e_rot)),
+            "max_joint_error_rad": float(np.max(np.abs(self.q_d - self.q))),
+            "limit_violations": self.limit_violations(),
+            "saturated_steps": int(np.count_nonzero(self.saturated)),
+            "steps": self.steps,
+            "robot": self.robot.name,
+            "plant": self.plant.name,
+            "path": type(self.path).__name__,
+            "tf_s": float(self.path.tf),
+            "dt_s": self.dt,
+            "Kp": self.Kp.tolist(),
+            "Kd": self.Kd.tolist(),
+            "saturate": self.saturate,
+            "max_abs_torque_Nm": np.max(np.abs(self.u), axis=0).tolist(),
+            "ik_max_position_error_m": self.ik_summary["max_position_error_m"],
+            "wall_time_s": self.seconds,
+        }
+
+
+def run_control(robot: Robot, path, plant: Robot | None = None, dt: float = DT_DEFAULT, Kp=KP_DEFAULT, Kd=KD_DEFAULT,
+                saturate: bool = False, ik_params=None, progress: bool = False) -> ControlRun:
+    """Track `path` with the computed-torque law of `robot` on the plant `plant` (default: the same
+    robot file, i.e. the exact model); everything runs through the compiled generated C."""
+    from .ik_loop import FastCall, run_path
+    from .model import Model
+
+    plant = plant if plant is not None else robot
+    if plant.n != robot.n:
+        raise ValueError(f"plant {plant.name} has {plant.n} joints, controller {robot.name} has {robot.n}")
+    n = robot.n
+    Kp = np.broadcast_to(np.asarray(Kp, dtype=float), (n,)).copy()
+    Kd = np.broadcast_to(np.asarray(Kd, dtype=float), (n,)).copy()
+    tau_max = robot.tau_max
+    if saturate and tau_max is None:
+        raise ValueError(f"{robot.source}: --saturate needs tau_max on every joint")
+    mc = Model(robot, "c")
+    mp = mc if plant is robot else Model(plant, "c")
+    ik_run = run_path(robot, path, ik_params, dt=dt, model=mc, progress=progress)
+    p = ik_run.params.vector(n)
+    t = ik_run.t
+    eta_d, eta_d_dot, eta_d_ddot = path.evaluate(t)
+    rate = FastCall(mc, "ik_step_rate")
+    qdd_d = np.empty((len(t), n))
+    for k in range(len(t)):
+        qdd_d[k] = rate(ik_run.q[k], eta_d[k], eta_d_dot[k], eta_d_ddot[k], p)[1]
+    law = FastCall(mc, "computed_torque")
+    step = FastCall(mp, "plant_rk4")
+    fk = FastCall(mp, "fk")
+    steps = len(t) - 1
+    Q, QD = np.empty((steps + 1, n)), np.empty((steps + 1, n))
+    U, SAT = np.zeros((steps, n)), np.zeros(steps, dtype=bool)
+    ETA = np.empty((steps + 1, 6))
+    E_POS, E_ROT = np.empty(steps + 1), np.empty(steps + 1)
+    q, qd = ik_run.q[0].copy(), np.zeros(n)  # the path starts at rest (ṡ(0) = 0)
+    t0 = last = time.perf_counter()
+    for k in range(steps + 1):
+        Q[k], QD[k] = q, qd
+        T = fk(q)[0].reshape(4, 4, order="F")
+        R_d = rpy_matrix(eta_d[k, 3:])
+        E_POS[k] = float(np.linalg.norm(eta_d[k, :3] - T[:3, 3]))
+        E_ROT[k] = rotation_angle(R_d, T[:3, :3])
+        ETA[k, :3] = T[:3, 3]
+        ETA[k, 3:] = (math.atan2(T[1, 0], T[0, 0]), math.atan2(-T[2, 0], math.hypot(T[2, 1], T[2, 2])), math.atan2(T[2, 1], T[2, 2]))
+        if k == steps:
+            break
+        u = law(q, qd, ik_run.q[k], ik_run.qdot[k], qdd_d[k], Kp, Kd)[0].copy()
+        if not np.all(np.isfinite(u)):
+            raise FloatingPointError(f"non-finite torque at t = {t[k]:.4f} s (state q = {q.tolist()})")
+        if saturate:
+            clipped = np.clip(u, -tau_max, tau_max)
+            SAT[k] = bool(np.any(clipped != u))
+            u = clipped
+        U[k] = u
+        out = step(q, qd, u, dt, 0.0)
+        q, qd = out[0].copy(), out[1].copy()
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise FloatingPointError(f"the plant state became non-finite at t = {t[k + 1]:.4f} s")
+        if progress and time.perf_counter() - last > 1.0:
+            last = time.perf_counter()
+            print(f"\rcontrol {robot.name} on {plant.name}: tick {k + 1}/{steps}", end="", file=sys.stderr, flush=True)
+    seconds = time.perf_counter() - t0
+    if progress:
+        print(f"\rcontrol {robot.name} on {plant.name}: {steps} ticks in {seconds:.1f} s" + " " * 20, file=sys.stderr)
+    return ControlRun(robot=robot, plant=plant, path=path, dt=dt, Kp=Kp, Kd=Kd, saturate=saturate, t=t, q=Q, qd=QD,
+                      q_d=ik_run.q, qd_d=ik_run.qdot, qdd_d=qdd_d, u=U, saturated=SAT, eta_d=eta_d, eta=ETA,
+                      e_pos=E_POS, e_rot=E_ROT, seconds=seconds, ik_summary=ik_run.summary())

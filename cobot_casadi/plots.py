@@ -1,0 +1,110 @@
+"""Figures in the layout of the paper's Fig. 5 (computed-torque tracking), with matplotlib (Agg)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+RPY_LABELS = ("ψ (yaw)", "θ (pitch)", "φ (roll)")
+XYZ_LABELS = ("x", "y", "z")
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def origins_of(model_fk_frames, q: np.ndarray, n: int) -> np.ndarray:
+    """World positions (n+2, 3) of DH frames 0..n and the tool, from ``<robot>_fk_frames``."""
+    T = model_fk_frames(q)
+    return np.array([T[:3, 4 * k + 3] for k in range(n + 2)])
+
+
+def stick_figure(ax, robot, fk_frames, qs: np.ndarray, eta_d: np.ndarray | None = None, snapshots: int = 6) -> None:
+    """3-D stick figure of the arm at `snapshots` configurations of `qs` (fading from light to
+    dark), the desired end-effector path drawn over it."""
+    idx = np.linspace(0, len(qs) - 1, snapshots).round().astype(int)
+    for j, k in enumerate(idx):
+        P = origins_of(fk_frames, qs[k], robot.n)
+        shade = 0.25 + 0.75 * j / max(1, snapshots - 1)
+        ax.plot(P[:, 0], P[:, 1], P[:, 2], "-o", color=(0.1, 0.3, 0.8, shade), ms=2.5, lw=1.5)
+    if eta_d is not None:
+        ax.plot(eta_d[:, 0], eta_d[:, 1], eta_d[:, 2], "r-", lw=1.5, label="desired path")
+        ax.legend(loc="upper left", fontsize=7)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    P = np.vstack([origins_of(fk_frames, qs[k], robot.n) for k in idx])
+    c, r = P.mean(axis=0), max(np.ptp(P, axis=0).max() / 2, 0.1)
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+    ax.set_zlim(max(0.0, c[2] - r) if P[:, 2].min() >= 0 else c[2] - r, c[2] + r)
+
+
+def _lines(ax, t, Y, labels, title, ylabel, limits=None):
+    for i in range(Y.shape[1]):
+        (ln,) = ax.plot(t, Y[:, i], lw=1.2, label=labels[i])
+        if limits is not None:
+            for v in (limits[0][i], limits[1][i]):
+                ax.axhline(v, color=ln.get_color(), lw=0.6, ls="--", alpha=0.6)
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=6, ncol=2)
+
+
+def control_figures(run, out: Path) -> list[Path]:
+    """fig5.png (panels (a)-(h) of the paper's Fig. 5) and torques.png; returns the files written."""
+    from .model import Model
+
+    plt = _plt()
+    robot = run.robot
+    fk_frames = Model(run.plant, "c").fk_frames
+    n, t = robot.n, run.t
+    qlab = [f"q{i + 1}" for i in range(n)]
+    fig = plt.figure(figsize=(16, 9))
+    ax = fig.add_subplot(2, 4, 1, projection="3d")
+    stick_figure(ax, run.plant, fk_frames, run.q, run.eta_d)
+    ax.set_title("(a) motion of the robot", fontsize=9)
+    _lines(fig.add_subplot(2, 4, 2), t, run.q_d - run.q, qlab, "(b) joint errors q_d − q", "rad")
+    _lines(fig.add_subplot(2, 4, 3), t, run.q, qlab, "(c) calculated joint variables q", "rad", (run.plant.q_min, run.plant.q_max))
+    _lines(fig.add_subplot(2, 4, 4), t, run.q_d, qlab, "(d) desired joint variables q_d", "rad", (robot.q_min, robot.q_max))
+    _lines(fig.add_subplot(2, 4, 5), t, run.eta_d[:, :3], XYZ_LABELS, "(e) desired position", "m")
+    _lines(fig.add_subplot(2, 4, 6), t, run.eta_d[:, :3] - run.eta[:, :3], XYZ_LABELS, "(f) position error η1_d − η1", "m")
+    _lines(fig.add_subplot(2, 4, 7), t, run.eta_d[:, 3:], RPY_LABELS, "(g) desired RPY angles", "rad")
+    ax = fig.add_subplot(2, 4, 8)
+    ax.plot(t, run.e_rot, "k-", lw=1.2, label="rotation angle of R_d Rᵀ")
+    ax.set_title("(h) orientation error", fontsize=9)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("rad")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.suptitle(f"computed-torque tracking: {robot.name} controller on {run.plant.name} plant, "
+                 f"{type(run.path).__name__}, dt = {run.dt * 1e3:g} ms, max |e_pos| = {np.max(run.e_pos):.2e} m", fontsize=11)
+    fig.tight_layout()
+    files = [out / "fig5.png"]
+    fig.savefig(files[0], dpi=90)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    tu = t[:-1]
+    for i in range(n):
+        (ln,) = ax.plot(tu, run.u[:, i], lw=1.2, label=f"u{i + 1}")
+        if run.saturate and robot.tau_max is not None:
+            ax.axhline(robot.tau_max[i], color=ln.get_color(), ls="--", lw=0.6)
+            ax.axhline(-robot.tau_max[i], color=ln.get_color(), ls="--", lw=0.6)
+    ax.set_title("joint torques u of eq. (25)" + (" (clipped to ±tau_max)" if run.saturate else ""), fontsize=10)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("N·m")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=4)
+    fig.tight_layout()
+    files.append(out / "torques.png")
+    fig.savefig(files[1], dpi=90)
+    plt.close(fig)
+    return files

@@ -1,0 +1,123 @@
+"""Computed-torque tracking (eqs. 24-25) on the simulated plant: energy of the plant, the q̈_d
+feed-forward, exact-model accuracy on the paper's line and bounded error under model mismatch."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cobot_casadi.control import run_control
+from cobot_casadi.ik_loop import FastCall
+from cobot_casadi.paths import paper_path
+from cobot_casadi.robot import ROBOTS_DIR, load_robot
+from conftest import model_of
+
+# RK4 energy drift over 2 s at dt = 1 ms, relative to the initial total energy (issue target).
+ENERGY_DRIFT_REL = 1e-6
+# Fourth order: halving dt divides the error by 16 in theory; the issue asks for at least 10.
+MIN_ORDER_RATIO = 10.0
+# ik_step_rate vs central differences of q̇_d at the IK step dt: O(dt²) truncation of a smooth path.
+TOL_QDD_FD = 1e-5
+# The paper reports 1e-4 m; the issue demands 1e-6 m with the exact model at a 1 ms period.
+MAX_POSITION_ERROR_EXACT = 1e-6
+
+
+def start_state(robot):
+    """A stated start for the energy checks: the line path's start configuration, at rest."""
+    from cobot_casadi.ik_loop import path_start
+    from cobot_casadi.ik import IKParams
+
+    q0, _ = path_start(robot, paper_path("line"), IKParams(K=50.0, alpha=10.0), model_of(robot, "c"))
+    return q0
+
+
+def simulate_energy(robot, q0, qd0, dt, seconds, gcomp):
+    m = model_of(robot, "c")
+    step, energy = FastCall(m, "plant_rk4"), FastCall(m, "energy")
+    q, qd = q0.copy(), qd0.copy()
+    k0, p0 = (x[0] for x in energy(q, qd))
+    e0 = k0 if gcomp else k0 + p0
+    drift = 0.0
+    for _ in range(int(round(seconds / dt))):
+        out = step(q, qd, np.zeros(robot.n), dt, float(gcomp))
+        q, qd = out[0].copy(), out[1].copy()
+        k, p = (x[0] for x in energy(q, qd))
+        drift = max(drift, abs((k if gcomp else k + p) - e0))
+    return drift / abs(e0)
+
+
+def test_plant_conserves_kinetic_energy_with_gravity_cancelled(cobot7):
+    """u = g(q) at every RK4 stage, no friction: ½ q̇ᵀMq̇ is a constant of the motion."""
+    qd0 = np.random.default_rng(21).uniform(-1.0, 1.0, cobot7.n)
+    drift = simulate_energy(cobot7, start_state(cobot7), qd0, 1e-3, 2.0, gcomp=True)
+    print(f"kinetic energy drift (relative) over 2 s at 1 ms: {drift:.3e}")
+    assert drift < ENERGY_DRIFT_REL
+
+
+@pytest.mark.parametrize("name", ["cobot7", "panda"])
+def test_plant_total_energy_drift_fourth_order(name):
+    """u = 0: kinetic + potential energy drift < 1e-6 relative over 2 s at 1 ms, and halving dt
+    cuts it at least tenfold. Start: the line path's start (cobot7) / home-like start, at rest."""
+    robot = load_robot(ROBOTS_DIR / f"{name}.toml")
+    q0 = start_state(robot) if name == "cobot7" else robot.q_mid + 0.3 * (robot.q_max - robot.q_mid) * np.sin(np.arange(robot.n) + 1.0)
+    d1 = simulate_energy(robot, q0, np.zeros(robot.n), 1e-3, 2.0, gcomp=False)
+    d2 = simulate_energy(robot, q0, np.zeros(robot.n), 5e-4, 2.0, gcomp=False)
+    print(f"{name}: drift {d1:.3e} (1 ms), {d2:.3e} (0.5 ms), ratio {d1 / d2:.1f}")
+    assert d1 < ENERGY_DRIFT_REL
+    assert d1 / d2 >= MIN_ORDER_RATIO
+
+
+def test_qdd_feedforward_equals_derivative_of_ik_velocity(cobot7):
+    from cobot_casadi.ik_loop import run_path
+
+    path = paper_path("line", tf=2.0)
+    dt = 1e-3
+    run = run_path(cobot7, path, dt=dt, model=model_of(cobot7, "c"))
+    rate = FastCall(model_of(cobot7, "c"), "ik_step_rate")
+    eta, eta_dot, eta_ddot = path.evaluate(run.t)
+    p = run.params.vector(cobot7.n)
+    worst = 0.0
+    for k in range(1, len(run.t) - 1, 50):
+        qdd = rate(run.q[k], eta[k], eta_dot[k], eta_ddot[k], p)[1]
+        fd = (run.qdot[k + 1] - run.qdot[k - 1]) / (2 * dt)
+        worst = max(worst, float(np.max(np.abs(qdd - fd))))
+    assert worst < TOL_QDD_FD, worst
+
+
+def test_line_exact_model_meets_1e_6(cobot7):
+    run = run_control(cobot7, paper_path("line"), dt=1e-3)
+    s = run.summary()
+    print({k: s[k] for k in ("max_position_error_m", "max_orientation_error_rad", "max_joint_error_rad")})
+    assert s["max_position_error_m"] <= MAX_POSITION_ERROR_EXACT
+    assert s["limit_violations"] == 0 and s["steps"] == len(run.t) - 1
+
+
+def test_heavier_plant_keeps_error_bounded(cobot7):
+    """Plant links +10 % mass (robots/cobot7_heavy.toml): the error stays bounded (no divergence)."""
+    heavy = load_robot(ROBOTS_DIR / "cobot7_heavy.toml")
+    run = run_control(cobot7, paper_path("line"), plant=heavy, dt=1e-3)
+    s = run.summary()
+    print(f"mismatch: max position error {s['max_position_error_m']:.3e} m")
+    assert np.all(np.isfinite(run.q))
+    assert s["max_position_error_m"] < 1e-3  # bounded: well under a millimetre
+    # the error at the end is not growing: last 10 % of the run no larger than the overall max
+    tail = run.e_pos[int(0.9 * len(run.e_pos)):]
+    assert tail.max() <= s["max_position_error_m"]
+
+
+def test_heavy_file_is_cobot7_with_masses_plus_10_percent(cobot7):
+    heavy = load_robot(ROBOTS_DIR / "cobot7_heavy.toml")
+    assert heavy.n == cobot7.n and heavy.dh == cobot7.dh
+    for a, b in zip(cobot7.joints, heavy.joints):
+        assert (a.a, a.alpha, a.d, a.offset, a.q_min, a.q_max, a.com) == (b.a, b.alpha, b.d, b.offset, b.q_min, b.q_max, b.com)
+        assert np.isclose(b.mass, 1.1 * a.mass) and np.allclose(b.inertia, 1.1 * np.array(a.inertia))
+
+
+def test_saturation_reported(cobot7, tmp_path):
+    """Torque limits scaled down until they bind: saturated steps are counted, torques clipped."""
+    import dataclasses
+
+    weak = dataclasses.replace(cobot7, joints=tuple(dataclasses.replace(j, tau_max=j.tau_max * 0.05) for j in cobot7.joints))
+    run = run_control(weak, paper_path("line", tf=2.0), dt=2e-3, saturate=True)
+    s = run.summary()
+    assert s["saturated_steps"] > 0
+    assert np.all(np.abs(run.u) <= weak.tau_max + 1e-12)
