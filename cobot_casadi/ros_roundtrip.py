@@ -1,0 +1,621 @@
+"""The ROS 1 round trip: real ROS programs compute the tool pose from our URDF and our bag, and we
+compare it with our own forward kinematics (the paper's Fig. 6, checked instead of looked at).
+
+What :func:`round_trip` runs, all on 127.0.0.1 with ``ROS_HOME``/``ROS_LOG_DIR``/``HOME`` in a
+temporary folder, every process started in its own session and stopped by its PID:
+
+1. ``rosmaster --core`` on a free port (plus ``rosout``: what ``roscore`` starts);
+2. ``/robot_description`` = :func:`cobot_casadi.urdf.urdf_text`, and
+   ``/robot_state_publisher/publish_frequency`` high enough that no sample of the bag is dropped
+   (robot_state_publisher ignores a JointState stamped closer than 1/publish_frequency to the last);
+3. Debian's ``robot_state_publisher`` (C++, KDL), which turns each ``/joint_states`` message into
+   ``/tf`` (moving joints, stamped with the JointState's stamp) and ``/tf_static`` (fixed joints);
+4. a reader on Debian's Python 3 (``/usr/bin/python3`` with ``python3-rospy``, so the project's
+   venv stays free of ROS) that records every ``/tf``, ``/tf_static`` and ``/joint_states`` message
+   as ``tf2_msgs/TFMessage`` / ``sensor_msgs/JointState``;
+5. ``rosbag play`` of the exported bag.
+
+Then, for every JointState in the bag, the transforms ROS published with that exact stamp are
+chained base -> link0 -> ... -> tool and compared with ``Model(robot, "c")`` at the bag's q:
+position error (m), rotation angle error (rad), and the same for every link frame.
+
+:func:`render_path` uses the same session with RViz under Xvfb to take PNG screenshots of poses
+along a path (``cobot-casadi rviz``).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import tempfile
+import time
+import xmlrpc.client
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .robot import Robot
+from .urdf import BASE_LINK, TOOL_LINK, link_in_dh_frame, link_name, urdf_text
+
+ROS_PYTHON = os.environ.get("COBOT_CASADI_ROS_PYTHON", "/usr/bin/python3")
+RSP_BINARY = "/usr/lib/robot_state_publisher/robot_state_publisher"
+ROSOUT_BINARY = "/usr/lib/rosout/rosout"
+HOST = "127.0.0.1"
+# Debian packages of the headless round trip (docs/ros.md); RViz adds RVIZ_PACKAGES.
+ROS_PACKAGES = (
+    "python3-rosmaster python3-rospy python3-rosbag ros-robot-state-publisher python3-tf2-msgs "
+    "python3-sensor-msgs python3-roslaunch python3-rosparam python3-rostopic rosout"
+)
+RVIZ_PACKAGES = "rviz xvfb xauth imagemagick python3-visualization-msgs"
+
+
+class RosNotInstalled(RuntimeError):
+    """A program or module of Debian's ROS 1 that the round trip needs is missing."""
+
+
+class RosError(RuntimeError):
+    """A ROS process failed or timed out; the message names it and quotes its log."""
+
+
+def ros_missing(rviz: bool = False) -> str | None:
+    """None if the round trip (and RViz rendering, if `rviz`) can run here, else what is missing."""
+    missing = []
+    for exe in ("rosmaster", "rosbag"):
+        if shutil.which(exe, path="/usr/bin:/bin") is None:
+            missing.append(exe)
+    if not os.access(RSP_BINARY, os.X_OK):
+        missing.append(RSP_BINARY)
+    if not os.access(ROS_PYTHON, os.X_OK):
+        missing.append(ROS_PYTHON)
+    else:
+        mods = "rospy, tf2_msgs.msg, sensor_msgs.msg" + (", visualization_msgs.msg" if rviz else "")
+        res = subprocess.run([ROS_PYTHON, "-c", f"import {mods}"], capture_output=True, text=True, env=_clean_env())
+        if res.returncode != 0:
+            missing.append(f"{ROS_PYTHON} modules ({res.stderr.strip().splitlines()[-1] if res.stderr.strip() else mods})")
+    if rviz:
+        for exe in ("rviz", "Xvfb"):
+            if shutil.which(exe, path="/usr/bin:/bin") is None:
+                missing.append(exe)
+        if not os.access("/usr/bin/import", os.X_OK):
+            missing.append("/usr/bin/import (imagemagick)")
+    if not missing:
+        return None
+    pkgs = ROS_PACKAGES + (" " + RVIZ_PACKAGES if rviz else "")
+    return f"ROS 1 not installed ({', '.join(missing)} missing): apt-get install -y --no-install-recommends {pkgs}"
+
+
+def _clean_env() -> dict:
+    """An environment with no trace of the venv (Debian's Python must not see its site-packages)."""
+    keep = ("LANG", "LC_ALL", "TERM", "USER", "LOGNAME", "TZ")
+    env = {k: os.environ[k] for k in keep if k in os.environ}
+    env.update(PATH="/usr/bin:/bin", PYTHONNOUSERSITE="1", PYTHONDONTWRITEBYTECODE="1")
+    return env
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((HOST, 0))
+        return s.getsockname()[1]
+
+
+# ---------------------------------------------------------------------------------------------
+# Processes
+# ---------------------------------------------------------------------------------------------
+
+
+class RosSession:
+    """A private ROS master on 127.0.0.1 and the processes started against it.
+
+    A context manager: leaving it stops every process it started (SIGINT, then SIGTERM, then
+    SIGKILL, each to the process group of a PID it created) and removes its temporary folder
+    unless ``keep`` is set.
+    """
+
+    def __init__(self, work_dir: str | Path | None = None, keep: bool = False):
+        self._own_dir = work_dir is None
+        self.dir = Path(tempfile.mkdtemp(prefix="cobot-casadi-ros-")) if work_dir is None else Path(work_dir)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.keep = keep or not self._own_dir
+        self.port = _free_port()
+        self.uri = f"http://{HOST}:{self.port}"
+        for sub in ("home", "ros_home", "log"):
+            (self.dir / sub).mkdir(exist_ok=True)
+        self.env = _clean_env()
+        self.env.update(
+            HOME=str(self.dir / "home"),
+            XDG_CACHE_HOME=str(self.dir / "home" / ".cache"),
+            ROS_MASTER_URI=self.uri,
+            ROS_IP=HOST,
+            ROS_HOME=str(self.dir / "ros_home"),
+            ROS_LOG_DIR=str(self.dir / "log"),
+        )
+        self.procs: list[tuple[str, subprocess.Popen]] = []
+        self._stopped: set[int] = set()
+        self.timings: dict[str, float] = {}
+
+    # -- lifetime --
+
+    def __enter__(self) -> "RosSession":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        for name, p in reversed(self.procs):
+            self.stop(p)
+        self.procs.clear()
+        if not self.keep:
+            shutil.rmtree(self.dir, ignore_errors=True)
+
+    def start(self, name: str, argv: list[str], env: dict | None = None) -> subprocess.Popen:
+        log = open(self.dir / f"{name}.log", "ab")
+        p = subprocess.Popen(argv, env=env or self.env, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                             start_new_session=True, cwd=self.dir)
+        log.close()
+        self.procs.append((name, p))
+        return p
+
+    def stop(self, p: subprocess.Popen, grace: float = 3.0) -> None:
+        """Stop a process we started, and what it spawned in its own session, by its PID.
+
+        SIGINT (ROS nodes shut down cleanly on it), then SIGTERM, then SIGKILL, each sent to the
+        process group whose id is the PID we started (``start_new_session=True``); a final SIGKILL
+        to that group catches children that outlived their leader (rosbag's player). Done once per
+        process, right after it ends, so a group id is never signalled after it could be reused.
+        """
+        if p.pid in self._stopped:
+            return
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            if p.poll() is not None:
+                break
+            try:
+                os.killpg(p.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                p.wait(timeout=grace)
+            except subprocess.TimeoutExpired:
+                continue
+        try:
+            os.killpg(p.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        self._stopped.add(p.pid)
+
+    def log_tail(self, name: str, lines: int = 15) -> str:
+        path = self.dir / f"{name}.log"
+        if not path.exists():
+            return "(no log)"
+        return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
+
+    def _check_alive(self, name: str, p: subprocess.Popen) -> None:
+        if p.poll() is not None:
+            raise RosError(f"{name} exited with code {p.returncode}:\n{self.log_tail(name)}")
+
+    # -- master --
+
+    @property
+    def master(self) -> xmlrpc.client.ServerProxy:
+        return xmlrpc.client.ServerProxy(self.uri)
+
+    def start_master(self, timeout: float = 15.0) -> None:
+        t0 = time.monotonic()
+        p = self.start("rosmaster", ["rosmaster", "--core", "-p", str(self.port), "-w", "3"])
+        while True:
+            self._check_alive("rosmaster", p)
+            try:
+                code, _, _ = self.master.getPid("/cobot_casadi")
+                if code == 1:
+                    break
+            except (ConnectionError, OSError, xmlrpc.client.Error):
+                pass
+            if time.monotonic() - t0 > timeout:
+                raise RosError(f"rosmaster did not answer on {self.uri} within {timeout} s:\n{self.log_tail('rosmaster')}")
+            time.sleep(0.05)
+        if os.access(ROSOUT_BINARY, os.X_OK):
+            self.start("rosout", [ROSOUT_BINARY, "__name:=rosout"])
+        self.timings["master"] = time.monotonic() - t0
+
+    def set_param(self, key: str, value) -> None:
+        code, msg, _ = self.master.setParam("/cobot_casadi", key, value)
+        if code != 1:
+            raise RosError(f"setParam {key}: {msg}")
+
+    def wait_for(self, what: str, predicate, timeout: float, procs=()) -> None:
+        t0 = time.monotonic()
+        while not predicate():
+            for name, p in procs:
+                self._check_alive(name, p)
+            if time.monotonic() - t0 > timeout:
+                raise RosError(f"timed out after {timeout} s waiting for {what}")
+            time.sleep(0.02)
+
+    def subscribers(self, topic: str) -> list[str]:
+        code, _, (pubs, subs, _) = self.master.getSystemState("/cobot_casadi")
+        return next((nodes for t, nodes in subs if t == topic), [])
+
+    def publishers(self, topic: str) -> list[str]:
+        code, _, (pubs, subs, _) = self.master.getSystemState("/cobot_casadi")
+        return next((nodes for t, nodes in pubs if t == topic), [])
+
+    # -- nodes --
+
+    def start_robot_state_publisher(self, urdf: str, publish_frequency: float, name: str = "robot_state_publisher",
+                                    timeout: float = 15.0) -> subprocess.Popen:
+        """robot_state_publisher with `urdf` as /robot_description, subscribed to /joint_states."""
+        self.set_param("/robot_description", urdf)
+        self.set_param(f"/{name}/publish_frequency", float(publish_frequency))
+        p = self.start(name, [RSP_BINARY, f"__name:={name}"])
+        self.wait_for(f"{name} to subscribe to /joint_states",
+                      lambda: f"/{name}" in self.subscribers("/joint_states") and f"/{name}" in self.publishers("/tf_static"),
+                      timeout, [(name, p)])
+        return p
+
+    def run_ros_python(self, name: str, script: str, args: list[str]) -> subprocess.Popen:
+        """Start a script on Debian's Python (rospy) as a node of this session."""
+        path = self.dir / f"{name}.py"
+        path.write_text(script)
+        return self.start(name, [ROS_PYTHON, str(path), *args])
+
+
+# ---------------------------------------------------------------------------------------------
+# The /tf reader (runs on Debian's Python 3 with rospy)
+# ---------------------------------------------------------------------------------------------
+
+TF_READER = r'''
+"""Record /tf, /tf_static and /joint_states until every expected stamp has its /tf (or quiet)."""
+import json, os, sys, threading, time
+import rospy
+from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
+
+out, ready_file, played_file, expected, quiet, timeout = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4]), float(sys.argv[5]), float(sys.argv[6])
+lock = threading.Lock()
+tf, tf_static, js = [], [], []
+tf_stamps = set()
+last = [time.monotonic()]
+
+def rows(msg):
+    return [[tr.header.stamp.secs, tr.header.stamp.nsecs, tr.header.frame_id, tr.child_frame_id,
+             tr.transform.translation.x, tr.transform.translation.y, tr.transform.translation.z,
+             tr.transform.rotation.x, tr.transform.rotation.y, tr.transform.rotation.z, tr.transform.rotation.w]
+            for tr in msg.transforms]
+
+def on_tf(msg, static):
+    r = rows(msg)
+    with lock:
+        (tf_static if static else tf).append(r)
+        if not static:
+            tf_stamps.update((x[0], x[1]) for x in r)
+        last[0] = time.monotonic()
+
+def on_js(msg):
+    with lock:
+        js.append([msg.header.stamp.secs, msg.header.stamp.nsecs, list(msg.name), list(msg.position)])
+        last[0] = time.monotonic()
+
+rospy.init_node("cobot_casadi_tf_reader", anonymous=True, disable_signals=True)
+sub_tf = rospy.Subscriber("/tf", TFMessage, on_tf, callback_args=False, queue_size=None, tcp_nodelay=True)
+sub_static = rospy.Subscriber("/tf_static", TFMessage, on_tf, callback_args=True, queue_size=None)
+sub_js = rospy.Subscriber("/joint_states", JointState, on_js, queue_size=None, tcp_nodelay=True)
+t0 = time.monotonic()
+while not (tf_static and sub_tf.get_num_connections() > 0):
+    if time.monotonic() - t0 > timeout:
+        sys.exit("no /tf_static or /tf publisher within %g s" % timeout)
+    time.sleep(0.01)
+open(ready_file, "w").close()
+while True:
+    time.sleep(0.01)
+    with lock:
+        done = len(tf_stamps) >= expected and len(js) >= expected
+        idle = time.monotonic() - last[0]
+    if done or (os.path.exists(played_file) and idle > quiet) or time.monotonic() - t0 > timeout:
+        break
+with lock:
+    json.dump({"tf": tf, "tf_static": tf_static, "joint_states": js}, open(out + ".tmp", "w"))
+os.replace(out + ".tmp", out)
+rospy.signal_shutdown("done")
+'''
+
+
+# ---------------------------------------------------------------------------------------------
+# Comparison
+# ---------------------------------------------------------------------------------------------
+
+
+def quat_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (normalised first)."""
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def rotation_angle(R: np.ndarray) -> float:
+    """Angle of a rotation matrix, accurate near 0 (atan2 of the skew and symmetric parts)."""
+    s = 0.5 * np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    c = 0.5 * (np.trace(R) - 1.0)
+    return float(math.atan2(s, c))
+
+
+def _transform(row) -> tuple[str, str, np.ndarray]:
+    T = np.eye(4)
+    T[:3, :3] = quat_matrix(*row[7:11])
+    T[:3, 3] = row[4:7]
+    return row[2].lstrip("/"), row[3].lstrip("/"), T
+
+
+def chain_to_base(frame: str, dynamic: dict, static: dict, base: str = BASE_LINK) -> np.ndarray:
+    """base -> frame from child -> (parent, T_parent_child) tables (a stamp's /tf, then /tf_static)."""
+    T = np.eye(4)
+    seen = set()
+    while frame != base:
+        if frame in seen:
+            raise RosError(f"/tf has a loop at {frame!r}")
+        seen.add(frame)
+        if frame in dynamic:
+            parent, Tpc = dynamic[frame]
+        elif frame in static:
+            parent, Tpc = static[frame]
+        else:
+            raise RosError(f"no transform to frame {frame!r} in /tf or /tf_static")
+        T = Tpc @ T
+        frame = parent
+    return T
+
+
+@dataclass
+class PathResult:
+    """The round trip of one bag: every sample's tool pose from /tf vs FK."""
+
+    label: str
+    samples: int  # JointState messages in the bag
+    joint_states_received: int  # of them, seen on /joint_states by the reader
+    tf_samples: int  # bag stamps with a /tf message from robot_state_publisher
+    compared: int  # samples compared (every bag sample with its /tf)
+    max_position_error_m: float
+    max_rotation_error_rad: float
+    max_link_frame_error: float  # worst |T_ros - T_fk| entry over every link frame and sample
+    play_seconds: float
+    missing_stamps: list = field(default_factory=list)
+
+    @property
+    def every_sample(self) -> bool:
+        return self.compared == self.samples and self.samples > 0
+
+
+def read_bag(path: Path) -> tuple[list[int], list[list[str]], np.ndarray]:
+    """(stamps_ns, names, q) of every /joint_states message in a ROS 1 bag (PyPI rosbags)."""
+    from rosbags.rosbag1 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    stamps, names, qs = [], [], []
+    with Reader(path) as reader:
+        conns = [c for c in reader.connections if c.topic == "/joint_states"]
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = ts.deserialize_ros1(raw, conn.msgtype)
+            stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+            names.append(list(msg.name))
+            qs.append(np.array(msg.position, dtype=float))
+    return stamps, names, np.array(qs)
+
+
+def compare(robot: Robot, label: str, bag: Path, recorded: dict, model=None, play_seconds: float = 0.0) -> PathResult:
+    """Every sample of `bag`: chain ROS's /tf at its stamp base -> tool (and each link) vs our FK."""
+    from .model import Model
+    from .urdf import revolute_joint_names
+
+    m = model or Model(robot, "c")
+    stamps, names, q = read_bag(bag)
+    want = revolute_joint_names(robot)
+    static: dict = {}
+    for msg in recorded["tf_static"]:
+        for row in msg:
+            parent, child, T = _transform(row)
+            static[child] = (parent, T)
+    by_stamp: dict = {}
+    for msg in recorded["tf"]:
+        for row in msg:
+            parent, child, T = _transform(row)
+            by_stamp.setdefault(row[0] * 1_000_000_000 + row[1], {})[child] = (parent, T)
+    js_stamps = {r[0] * 1_000_000_000 + r[1] for r in recorded["joint_states"]}
+    worst_p = worst_r = worst_f = 0.0
+    compared, missing = 0, []
+    for k, ns in enumerate(stamps):
+        if names[k] != want:
+            raise RosError(f"{bag}: sample {k} names {names[k]}, the URDF's joints are {want}")
+        dyn = by_stamp.get(ns)
+        if dyn is None:
+            missing.append(ns)
+            continue
+        F = m.fk_frames(q[k])
+        T_fk = F[:, 4 * (robot.n + 1) : 4 * (robot.n + 2)]
+        T_ros = chain_to_base(TOOL_LINK, dyn, static)
+        worst_p = max(worst_p, float(np.linalg.norm(T_ros[:3, 3] - T_fk[:3, 3])))
+        worst_r = max(worst_r, rotation_angle(T_fk[:3, :3].T @ T_ros[:3, :3]))
+        for i in range(robot.n + 1):
+            Ti = chain_to_base(link_name(i), dyn, static)
+            worst_f = max(worst_f, float(np.max(np.abs(Ti - F[:, 4 * i : 4 * i + 4] @ link_in_dh_frame(robot, i)))))
+        compared += 1
+    return PathResult(
+        label=label, samples=len(stamps), joint_states_received=len(js_stamps & set(stamps)),
+        tf_samples=len(set(by_stamp) & set(stamps)), compared=compared,
+        max_position_error_m=worst_p, max_rotation_error_rad=worst_r, max_link_frame_error=worst_f,
+        play_seconds=play_seconds, missing_stamps=missing[:10],
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# The round trip
+# ---------------------------------------------------------------------------------------------
+
+
+def min_spacing_s(stamps_ns: list[int]) -> float:
+    d = np.diff(np.asarray(stamps_ns, dtype=np.int64))
+    return float(d.min()) * 1e-9 if len(d) else 1.0
+
+
+def play_bag(session: RosSession, robot: Robot, urdf: str, label: str, bag: Path, rate: float = 1.0,
+             timeout_margin: float = 20.0) -> dict:
+    """robot_state_publisher + /tf reader + ``rosbag play`` of one bag; returns what the reader recorded."""
+    stamps, _, _ = read_bag(bag)
+    if not stamps:
+        raise RosError(f"{bag}: no /joint_states messages")
+    # robot_state_publisher uses a JointState only if stamped >= last + 1/publish_frequency
+    frequency = max(50.0, 2.0 / min_spacing_s(stamps))
+    duration = (stamps[-1] - stamps[0]) * 1e-9 / rate
+    tag = f"{label}".replace("/", "_")
+    t0 = time.monotonic()
+    rsp = session.start_robot_state_publisher(urdf, frequency, name=f"rsp_{tag}")
+    out, ready, played = (session.dir / f"tf_{tag}{ext}" for ext in (".json", ".ready", ".played"))
+    reader = session.run_ros_python(
+        f"tf_reader_{tag}", TF_READER,
+        [str(out), str(ready), str(played), str(len(stamps)), "1.0", str(duration + timeout_margin)],
+    )
+    session.wait_for("the /tf reader to connect", ready.exists, 20.0, [(f"tf_reader_{tag}", reader)])
+    t_ready = time.monotonic()
+    sockets = listening_sockets([p.pid for _, p in session.procs if p.poll() is None])
+    player = session.start(f"rosbag_{tag}", ["rosbag", "play", "-q", "-d", "1", "-r", repr(float(rate)), str(bag)])
+    try:
+        player.wait(timeout=duration + timeout_margin)
+    except subprocess.TimeoutExpired:
+        raise RosError(f"rosbag play {bag} did not finish within {duration + timeout_margin:.0f} s") from None
+    if player.returncode != 0:
+        raise RosError(f"rosbag play {bag} exited with {player.returncode}:\n{session.log_tail(f'rosbag_{tag}')}")
+    t_played = time.monotonic()
+    session.stop(player)  # it has exited: reap any child left in its group
+    played.touch()
+    try:
+        reader.wait(timeout=timeout_margin)
+    except subprocess.TimeoutExpired:
+        raise RosError(f"the /tf reader did not finish:\n{session.log_tail(f'tf_reader_{tag}')}") from None
+    if reader.returncode != 0 or not out.exists():
+        raise RosError(f"the /tf reader failed ({reader.returncode}):\n{session.log_tail(f'tf_reader_{tag}')}")
+    session.stop(reader)
+    session.stop(rsp)
+    recorded = json.loads(out.read_text())
+    session.timings[f"{label}: nodes up"] = t_ready - t0
+    session.timings[f"{label}: rosbag play"] = t_played - t_ready
+    session.timings[f"{label}: total"] = time.monotonic() - t0
+    recorded["play_seconds"] = t_played - t_ready
+    recorded["listening"] = sockets
+    return recorded
+
+
+@dataclass
+class RoundTrip:
+    robot: str
+    results: list[PathResult]
+    timings: dict[str, float]
+    listening: list[str]  # TCP sockets the master, rosout, robot_state_publisher and reader listen on
+    master_uri: str
+    pids: list[int]  # every process the session started (all stopped when it returns)
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        for r, res in zip(d["results"], self.results):
+            r["every_sample"] = res.every_sample
+        return d
+
+
+def listening_sockets(pids: list[int]) -> list[str]:
+    """Local addresses on which the given processes listen (from /proc; empty if unreadable)."""
+    inodes = {}
+    for pid in pids:
+        try:
+            for fd in os.listdir(f"/proc/{pid}/fd"):
+                try:
+                    link = os.readlink(f"/proc/{pid}/fd/{fd}")
+                except OSError:
+                    continue
+                if link.startswith("socket:["):
+                    inodes[link[8:-1]] = pid
+        except OSError:
+            continue
+    out = []
+    for table, v6 in (("/proc/net/tcp", False), ("/proc/net/tcp6", True)):
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            parts = line.split()
+            if parts[3] != "0A" or parts[9] not in inodes:  # 0A = LISTEN
+                continue
+            addr, port = parts[1].split(":")
+            if v6:
+                ip = "::1" if addr == "0" * 31 + "1" else ("::" if set(addr) == {"0"} else addr)
+            else:
+                ip = ".".join(str(int(addr[i : i + 2], 16)) for i in (6, 4, 2, 0))
+            out.append(f"{ip}:{int(port, 16)}")
+    return sorted(set(out))
+
+
+def round_trip(robot: Robot, bags: dict[str, Path], rate: float = 1.0, work_dir: Path | None = None) -> RoundTrip:
+    """Play each bag through robot_state_publisher and compare every sample's /tf with our FK.
+
+    Raises RosNotInstalled when Debian's ROS 1 is not there, RosError when a process fails.
+    """
+    reason = ros_missing()
+    if reason:
+        raise RosNotInstalled(reason)
+    from .model import Model
+
+    urdf = urdf_text(robot)
+    model = Model(robot, "c")
+    t0 = time.monotonic()
+    results, listening = [], []
+    with RosSession(work_dir) as session:
+        session.start_master()
+        for label, bag in bags.items():
+            recorded = play_bag(session, robot, urdf, label, Path(bag), rate=rate)
+            listening = sorted(set(listening) | set(recorded["listening"]))
+            results.append(compare(robot, label, Path(bag), recorded, model, recorded["play_seconds"]))
+        timings = dict(session.timings)
+        pids = [p.pid for _, p in session.procs]
+        uri = session.uri
+    timings["wall"] = time.monotonic() - t0
+    return RoundTrip(robot=robot.name, results=results, timings=timings, listening=listening, master_uri=uri, pids=pids)
+
+
+# ---------------------------------------------------------------------------------------------
+# Trajectories of the paper's paths
+# ---------------------------------------------------------------------------------------------
+
+# The round trip plays the IK trajectory at this sample rate: robot_state_publisher's default
+# publish_frequency (a 1 kHz bag is fine for RViz, but ROS's own /joint_states rates are 30-100 Hz
+# and robot_state_publisher's subscriber keeps one message, so dense streams lose samples).
+ROUND_TRIP_RATE_HZ = 50.0
+# rosbag play speed-up of the round trip: 20 ms stamps arrive 10 ms apart (measured: no sample
+# lost on 2 cores under full CPU load; at 2 ms apart a few are lost).
+ROUND_TRIP_PLAY_RATE = 2.0
+
+
+def path_trajectory(robot: Robot, path: str, **run_kw):
+    """The IK loop's run (:func:`cobot_casadi.ik_loop.run_path`, default settings) on the paper's
+    path ``"circle"`` or ``"line"``: the trajectory the ``ik`` command exports."""
+    from .ik_loop import run_path
+    from .paths import paper_path
+
+    return run_path(robot, paper_path(path), **run_kw)
+
+
+def export_path_bags(robot: Robot, paths, out_dir: Path, max_rate_hz: float | None = ROUND_TRIP_RATE_HZ) -> dict:
+    """Run the IK loop on each path and export it (bag + YAML); returns {path: (run, ExportedTrajectory)}."""
+    from .ros_export import export_trajectory
+
+    out = {}
+    for name in paths:
+        run = path_trajectory(robot, name)
+        out[name] = (run, export_trajectory(robot, run.t, run.q, run.qdot, out_dir, f"{robot.name}_{name}", max_rate_hz=max_rate_hz))
+    return out
