@@ -13,7 +13,8 @@ import sys
 from .robot import RobotFileError
 
 # Modules that add commands, in the order `--help` lists them.
-COMMAND_MODULES = ("cobot_casadi.cmd_core", "cobot_casadi.cmd_ik", "cobot_casadi.cmd_control", "cobot_casadi.cmd_ros")
+COMMAND_MODULES = ("cobot_casadi.cmd_core", "cobot_casadi.cmd_ik", "cobot_casadi.cmd_control", "cobot_casadi.cmd_ros",
+                   "cobot_casadi.cmd_compare")
 
 
 class UsageError(ValueError):
