@@ -1,0 +1,144 @@
+# c_harness/Makefile - the firmware-style C loop on the host, in float, on a Cortex-M4F in QEMU.
+#
+#   make -C c_harness host float arm qemu sizes sanitize     (each is a target; see docs/c_harness.md)
+#
+#   host      build/host/loop         double, -O2, strict C99
+#   float     build/float/loop        casadi_real = float
+#   arm       build/arm/loop.elf      Cortex-M4F bare metal (double; build/arm-float/loop.elf: float)
+#   qemu      runs build/arm/loop.elf under qemu-system-arm -machine mps2-an386: the CSV on stdout
+#   sizes     .text/.data/.bss and the worst-case stack of the control library for the Cortex-M4F
+#   sanitize  ASan + UBSan build of the loop and the fuzzer, run on both paths and 100000 fuzz cases
+#   valgrind  memcheck run of the host loop (both paths)
+#   fuzz      the fuzzer (build/asan/fuzz) run alone
+#   bench     host tick timing (build/host/bench) and Cortex-M4F instruction counts (QEMU -icount)
+#
+# Variables: ROBOT (cobot7), LOOP_ARGS (arguments of the loop for run-host, run-float and qemu),
+# SCENARIO (the scenario source, default scenario_$(ROBOT).c), BUILD (build), FUZZ_CASES.
+
+ROBOT ?= cobot7
+ROBOT_UPPER := $(shell echo $(ROBOT) | tr a-z A-Z)
+GEN ?= ../generated/$(ROBOT)
+BUILD ?= build
+SCENARIO ?= scenario_$(ROBOT).c
+LOOP_ARGS ?= --path line
+FUZZ_CASES ?= 100000
+PYTHON ?= python3
+
+ARM_CC ?= arm-none-eabi-gcc
+ARM_SIZE ?= arm-none-eabi-size
+ARM_NM ?= arm-none-eabi-nm
+QEMU ?= qemu-system-arm
+QEMU_FLAGS := -machine mps2-an386 -cpu cortex-m4 -nographic -monitor none -serial none
+VALGRIND ?= valgrind
+
+STRICT := -std=c99 -Wall -Wextra -Wpedantic -Werror
+COMMON := $(STRICT) -ffp-contract=off -MMD -MP -DCOBOT_ROBOT=$(ROBOT) -DCOBOT_ROBOT_UPPER=$(ROBOT_UPPER) -I. -I$(GEN)
+HOST_OPT ?= -O2
+FLOAT := -Dcasadi_real=float -fsingle-precision-constant -include cobot_float_math.h -DCOBOT_FLOAT_OUTPUT
+SAN := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fsanitize=float-cast-overflow -fno-sanitize-recover=all
+ARM_CPU := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+ARM_OPT ?= -O2
+ARM_FLAGS := $(ARM_CPU) $(ARM_OPT) -fno-math-errno -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
+ARM_LINK := $(ARM_CPU) -nostartfiles -T arm/mps2_an386.ld -Wl,--gc-sections
+
+LIB := cobot_path.c cobot_ctrl.c
+GEN_CTRL := $(addprefix $(ROBOT)_,ik_step.c ik_step_rate.c computed_torque.c)
+GEN_SIM := $(addprefix $(ROBOT)_,plant_rk4.c fk.c)
+LOOP := loop_main.c cobot_sim.c
+CTRL_OBJ = $(addprefix $(BUILD)/$(1)/,$(LIB:.c=.o) $(GEN_CTRL:.c=.o))
+LOOP_OBJ = $(call CTRL_OBJ,$(1)) $(addprefix $(BUILD)/$(1)/,$(LOOP:.c=.o) $(GEN_SIM:.c=.o) scenario.o)
+
+.PHONY: all host float arm qemu sizes sanitize valgrind fuzz bench run-host run-float clean
+all: host float arm
+
+# --- one object directory per variant: $(call variant,NAME,COMPILER,FLAGS) ---
+define variant
+$(BUILD)/$(1)/%.o: %.c | $(BUILD)/$(1)/
+	$(2) $(3) -c $$< -o $$@
+$(BUILD)/$(1)/%.o: $(GEN)/%.c | $(BUILD)/$(1)/
+	$(2) $(3) -c $$< -o $$@
+$(BUILD)/$(1)/%.o: arm/%.c | $(BUILD)/$(1)/
+	$(2) $(3) -c $$< -o $$@
+$(BUILD)/$(1)/scenario.o: $(SCENARIO) | $(BUILD)/$(1)/
+	$(2) $(3) -c $$< -o $$@
+-include $(wildcard $(BUILD)/$(1)/*.d)
+endef
+$(eval $(call variant,host,$(CC),$(COMMON) $(HOST_OPT)))
+$(eval $(call variant,float,$(CC),$(COMMON) $(HOST_OPT) $(FLOAT)))
+$(eval $(call variant,asan,$(CC),$(COMMON) $(SAN)))
+$(eval $(call variant,arm,$(ARM_CC),$(COMMON) $(ARM_FLAGS)))
+$(eval $(call variant,arm-float,$(ARM_CC),$(COMMON) $(ARM_FLAGS) $(FLOAT)))
+
+$(BUILD)/%/:
+	mkdir -p $@
+
+# --- host ---
+host: $(BUILD)/host/loop
+$(BUILD)/host/loop: $(call LOOP_OBJ,host)
+	$(CC) $(HOST_OPT) -o $@ $^ -lm
+$(BUILD)/host/bench: $(call CTRL_OBJ,host) $(BUILD)/host/bench_tick.o $(BUILD)/host/scenario.o
+	$(CC) $(HOST_OPT) -o $@ $^ -lm
+run-host: $(BUILD)/host/loop
+	$(BUILD)/host/loop $(LOOP_ARGS)
+
+# --- float ---
+float: $(BUILD)/float/loop
+$(BUILD)/float/loop: $(call LOOP_OBJ,float)
+	$(CC) $(HOST_OPT) -o $@ $^ -lm
+run-float: $(BUILD)/float/loop
+	$(BUILD)/float/loop $(LOOP_ARGS)
+
+# --- sanitizers, valgrind, fuzz ---
+$(BUILD)/asan/loop: $(call LOOP_OBJ,asan)
+	$(CC) $(SAN) -o $@ $^ -lm
+$(BUILD)/asan/fuzz: $(call CTRL_OBJ,asan) $(BUILD)/asan/fuzz_step.o $(BUILD)/asan/scenario.o
+	$(CC) $(SAN) -o $@ $^ -lm
+sanitize: $(BUILD)/asan/loop $(BUILD)/asan/fuzz
+	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:halt_on_error=1 \
+	  $(BUILD)/asan/loop --path line --no-rows
+	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:halt_on_error=1 \
+	  $(BUILD)/asan/loop --path circle --no-rows
+	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:halt_on_error=1 \
+	  $(BUILD)/asan/fuzz --cases $(FUZZ_CASES) --seed 1
+fuzz: $(BUILD)/asan/fuzz
+	$(BUILD)/asan/fuzz --cases $(FUZZ_CASES) --seed 1
+valgrind: $(BUILD)/host/loop
+	$(VALGRIND) --tool=memcheck --error-exitcode=99 --leak-check=full -q $(BUILD)/host/loop --path line --no-rows
+	$(VALGRIND) --tool=memcheck --error-exitcode=99 --leak-check=full -q $(BUILD)/host/loop --path circle --no-rows
+
+# --- Cortex-M4F ---
+arm: $(BUILD)/arm/loop.elf $(BUILD)/arm-float/loop.elf
+$(BUILD)/arm/loop.elf: $(call LOOP_OBJ,arm) $(BUILD)/arm/startup.o arm/mps2_an386.ld
+	$(ARM_CC) $(ARM_LINK) -o $@ $(filter %.o,$^) -lc -lm -lgcc
+$(BUILD)/arm-float/loop.elf: $(call LOOP_OBJ,arm-float) $(BUILD)/arm-float/startup.o arm/mps2_an386.ld
+	$(ARM_CC) $(ARM_LINK) -o $@ $(filter %.o,$^) -lc -lm -lgcc
+$(BUILD)/%/bench.elf: $(BUILD)/%/bench_tick.o $(BUILD)/%/startup.o $(BUILD)/%/scenario.o arm/mps2_an386.ld
+	$(ARM_CC) $(ARM_LINK) -o $@ $(filter %.o,$^) $(call CTRL_OBJ,$*) -lc -lm -lgcc
+$(BUILD)/arm/bench.elf: $(call CTRL_OBJ,arm)
+$(BUILD)/arm-float/bench.elf: $(call CTRL_OBJ,arm-float)
+# the control library alone, linked as a firmware would (init + step roots, unused sections dropped)
+$(BUILD)/arm/ctrl_lib.o: $(call CTRL_OBJ,arm)
+	$(ARM_CC) $(ARM_CPU) -nostdlib -r -Wl,--gc-sections -Wl,-u,cobot_ctrl_init -Wl,-u,cobot_ctrl_step \
+	  -Wl,-u,cobot_ctrl_reset -Wl,-u,cobot_status_name -o $@ $^
+$(BUILD)/arm-float/ctrl_lib.o: $(call CTRL_OBJ,arm-float)
+	$(ARM_CC) $(ARM_CPU) -nostdlib -r -Wl,--gc-sections -Wl,-u,cobot_ctrl_init -Wl,-u,cobot_ctrl_step \
+	  -Wl,-u,cobot_ctrl_reset -Wl,-u,cobot_status_name -o $@ $^
+
+qemu: $(BUILD)/arm/loop.elf
+	$(QEMU) $(QEMU_FLAGS) -semihosting-config enable=on,target=native$(foreach a,loop $(LOOP_ARGS),$(comma)arg=$(a)) \
+	  -kernel $<
+
+comma := ,
+
+sizes: $(BUILD)/arm/ctrl_lib.o $(BUILD)/arm-float/ctrl_lib.o $(BUILD)/arm/bench.elf $(BUILD)/arm-float/bench.elf
+	$(PYTHON) sizes.py --size $(ARM_SIZE) --nm $(ARM_NM) --build $(BUILD) --robot $(ROBOT)
+
+bench: $(BUILD)/host/bench $(BUILD)/arm/bench.elf $(BUILD)/arm-float/bench.elf
+	$(BUILD)/host/bench --ticks 2000 --flags "$(CC) $(HOST_OPT) -std=c99 -ffp-contract=off"
+	$(QEMU) $(QEMU_FLAGS) -icount shift=0 -semihosting-config enable=on,target=native,arg=bench,arg=--ticks,arg=20 \
+	  -kernel $(BUILD)/arm/bench.elf
+	$(QEMU) $(QEMU_FLAGS) -icount shift=0 -semihosting-config enable=on,target=native,arg=bench,arg=--ticks,arg=20 \
+	  -kernel $(BUILD)/arm-float/bench.elf
+
+clean:
+	rm -rf $(BUILD)

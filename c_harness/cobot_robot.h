@@ -1,0 +1,47 @@
+/* cobot_robot.h - which robot's generated code the harness is built on, and the name macros.
+ *
+ * The generated functions are prefixed by the robot name (cobot7_ik_step, COBOT7_IK_STEP_SZ_W).
+ * The build selects the robot with two defines (default: the paper's cobot7):
+ *     -DCOBOT_ROBOT=panda -DCOBOT_ROBOT_UPPER=PANDA   and   -I generated/panda
+ * CC_FN(ik_step) is then panda_ik_step and CC_MAC(IK_STEP_SZ_W) is PANDA_IK_STEP_SZ_W.
+ */
+#ifndef COBOT_ROBOT_H
+#define COBOT_ROBOT_H
+
+#ifndef COBOT_ROBOT
+#define COBOT_ROBOT cobot7
+#define COBOT_ROBOT_UPPER COBOT7
+#endif
+
+#define CC_CAT_(a, b) a##b
+#define CC_CAT(a, b) CC_CAT_(a, b)
+#define CC_FN(suffix) CC_CAT(CC_CAT(COBOT_ROBOT, _), suffix)
+#define CC_MAC(suffix) CC_CAT(CC_CAT(COBOT_ROBOT_UPPER, _), suffix)
+#define CC_STR_(x) #x
+#define CC_STR(x) CC_STR_(x)
+#define CC_MAX(a, b) ((a) > (b) ? (a) : (b))
+
+/* the index header of the generated code: generated/<robot>/<robot>.h */
+#include CC_STR(COBOT_ROBOT.h)
+
+/* number of joints */
+#define COBOT_N CC_MAC(N)
+/* length of the parameter vector p of <robot>_ik_step (layout: cobot_casadi/ik.py): K (6), W (n),
+ * c (n), alpha, lambda0, w0, mode, cos_theta_min; checked against the generated sparsity at init */
+#define COBOT_N_P (6 + 2 * COBOT_N + 5)
+
+/* introspection entry points that CasADi exports from every generated file (not in the index
+ * header); the harness checks the layout it was written for with them at init */
+#define CC_DECLARE_INTROSPECTION(fn) \
+    int CC_FN(CC_CAT(fn, _casadi_real_size))(void); \
+    casadi_int CC_FN(CC_CAT(fn, _n_in))(void); \
+    casadi_int CC_FN(CC_CAT(fn, _n_out))(void); \
+    const casadi_int *CC_FN(CC_CAT(fn, _sparsity_in))(casadi_int i); \
+    const casadi_int *CC_FN(CC_CAT(fn, _sparsity_out))(casadi_int i);
+CC_DECLARE_INTROSPECTION(ik_step)
+CC_DECLARE_INTROSPECTION(ik_step_rate)
+CC_DECLARE_INTROSPECTION(computed_torque)
+CC_DECLARE_INTROSPECTION(plant_rk4)
+CC_DECLARE_INTROSPECTION(fk)
+
+#endif /* COBOT_ROBOT_H */

@@ -1,0 +1,14 @@
+/* cobot_scenario.h - default parameters and the paper's two paths for the loop programs.
+ * Implemented by the generated scenario_<robot>.c (python -m cobot_casadi.c_harness_run scenario). */
+#ifndef COBOT_SCENARIO_H
+#define COBOT_SCENARIO_H
+
+#include "cobot_ctrl.h"
+
+/* The defaults of the Python loops (gains, weights, limits, dt, RK4); the path is left zeroed. */
+void cobot_scenario_params(cobot_params *p);
+
+/* Path `name` ("line" or "circle") of section 4 and its start configuration; 0 if unknown. */
+int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[COBOT_N]);
+
+#endif /* COBOT_SCENARIO_H */

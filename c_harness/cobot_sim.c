@@ -1,0 +1,89 @@
+/* cobot_sim.c - the simulated plant; see cobot_sim.h. */
+#include <math.h>
+
+#include "cobot_sim.h"
+
+#define NJ COBOT_N
+#define COUNT(a) ((long)(sizeof(a) / sizeof((a)[0])))
+
+static int all_finite(const casadi_real *x, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!isfinite(x[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+typedef int (*work_fn)(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
+
+static cobot_status check_work(const cobot_sim *s, work_fn f)
+{
+    casadi_int a = 0, r = 0, i = 0, x = 0;
+    if (f(&a, &r, &i, &x) != 0 || (long)a > COUNT(s->arg) || (long)r > COUNT(s->res) ||
+        (long)i > COUNT(s->iw) || (long)x > COUNT(s->w)) {
+        return COBOT_WORK_TOO_SMALL;
+    }
+    return COBOT_OK;
+}
+
+cobot_status cobot_sim_init(cobot_sim *s, const casadi_real q0[NJ], const casadi_real qd0[NJ])
+{
+    int i;
+    cobot_status st;
+    if (s == 0 || q0 == 0 || qd0 == 0) {
+        return COBOT_BAD_PARAMS;
+    }
+    st = check_work(s, CC_FN(plant_rk4_work)) | check_work(s, CC_FN(fk_work));
+    if (CC_FN(plant_rk4_casadi_real_size)() != (int)sizeof(casadi_real)) {
+        st |= COBOT_BAD_PARAMS;
+    }
+    if (st != COBOT_OK) {
+        return st;
+    }
+    if (!all_finite(q0, NJ) || !all_finite(qd0, NJ)) {
+        return COBOT_BAD_INPUT;
+    }
+    for (i = 0; i < NJ; ++i) {
+        s->q[i] = q0[i];
+        s->qd[i] = qd0[i];
+    }
+    s->gcomp = 0;
+    return COBOT_OK;
+}
+
+cobot_status cobot_sim_step(cobot_sim *s, const casadi_real u[NJ], casadi_real dt)
+{
+    casadi_real q[NJ], qd[NJ];
+    int i;
+    if (!all_finite(u, NJ) || !isfinite(dt)) {
+        return COBOT_BAD_INPUT;
+    }
+    for (i = 0; i < NJ; ++i) {
+        q[i] = s->q[i];
+        qd[i] = s->qd[i];
+    }
+    s->arg[0] = q;
+    s->arg[1] = qd;
+    s->arg[2] = u;
+    s->arg[3] = &dt;
+    s->arg[4] = &s->gcomp;
+    s->res[0] = s->q;
+    s->res[1] = s->qd;
+    if (CC_FN(plant_rk4)(s->arg, s->res, s->iw, s->w, 0) != 0 || !all_finite(s->q, NJ) || !all_finite(s->qd, NJ)) {
+        return COBOT_NOT_FINITE;
+    }
+    return COBOT_OK;
+}
+
+cobot_status cobot_sim_pose(cobot_sim *s, casadi_real T[16])
+{
+    s->arg[0] = s->q;
+    s->res[0] = T;
+    if (CC_FN(fk)(s->arg, s->res, s->iw, s->w, 0) != 0 || !all_finite(T, 16)) {
+        return COBOT_NOT_FINITE;
+    }
+    return COBOT_OK;
+}

@@ -1,0 +1,278 @@
+/* loop_main.c - the closed loop (controller + simulated plant) on one path, as CSV on stdout.
+ *
+ * The same program runs on the host and, built for the Cortex-M4F, under qemu-system-arm
+ * (arguments and output through semihosting). Its columns are those of the Python control loop
+ * (cobot_casadi/cmd_control.py write_csv): per tick k the plant state q, qd, the desired q_d,
+ * qd_d, qdd_d, the command u (nan in the last row, as in Python), saturated, eta_d, the tool pose
+ * eta of the plant, the position and rotation errors and q_d - q.
+ *
+ *   loop [--path line|circle] [--tf S] [--dt S] [--steps N] [--every M] [--q0 a,b,...]
+ *        [--A x,y,z] [--B x,y,z] [--bulge x,y,z] [--eta2-start r,p,y] [--eta2-end r,p,y]
+ *        [--integrator rk4|euler] [--mode rpy|rotation] [--saturate] [--no-rows]
+ * Defaults: scenario_<robot>.c. Non-ok statuses and a summary go to stderr. Exit 0 when every
+ * tick was ok (info bits allowed), 1 when a fault was held, 2 on a usage error.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cobot_ctrl.h"
+#include "cobot_scenario.h"
+#include "cobot_sim.h"
+
+#define NJ COBOT_N
+
+#ifdef COBOT_FLOAT_OUTPUT
+#define FMT "%.9g"
+#else
+#define FMT "%.17g"
+#endif
+
+static int usage(const char *msg)
+{
+    fprintf(stderr, "loop: %s\n", msg);
+    return 2;
+}
+
+/* "a,b,c" -> n reals; 1 on success */
+static int parse_list(const char *s, casadi_real *v, int n)
+{
+    int i;
+    char *end;
+    for (i = 0; i < n; ++i) {
+        double x = strtod(s, &end);
+        if (end == s) {
+            return 0;
+        }
+        v[i] = (casadi_real)x;
+        s = end;
+        if (i < n - 1) {
+            if (*s != ',') {
+                return 0;
+            }
+            ++s;
+        }
+    }
+    return *s == '\0';
+}
+
+static int parse_real(const char *s, casadi_real *v)
+{
+    return parse_list(s, v, 1);
+}
+
+static void put(casadi_real x)
+{
+    printf("," FMT, (double)x);
+}
+
+static void put_n(const casadi_real *x, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        put(x[i]);
+    }
+}
+
+static void header(void)
+{
+    static const char *eta[6] = {"x", "y", "z", "psi", "theta", "phi"};
+    static const char *groups[6] = {"q", "qd", "q_d", "qd_d", "qdd_d", "u"};
+    int g, i;
+    printf("t");
+    for (g = 0; g < 6; ++g) {
+        for (i = 1; i <= NJ; ++i) printf(",%s%d", groups[g], i);
+    }
+    printf(",saturated");
+    for (i = 0; i < 6; ++i) printf(",eta_d_%s", eta[i]);
+    for (i = 0; i < 6; ++i) printf(",eta_%s", eta[i]);
+    printf(",e_pos_m,e_rot_rad");
+    for (i = 1; i <= NJ; ++i) printf(",e_q%d", i);
+    printf("\n");
+}
+
+/* R = Rz(psi) Ry(theta) Rx(phi), row-major */
+static void rpy_matrix(const casadi_real *e, casadi_real R[3][3])
+{
+    casadi_real cz = cos(e[0]), sz = sin(e[0]), cy = cos(e[1]), sy = sin(e[1]), cx = cos(e[2]), sx = sin(e[2]);
+    R[0][0] = cz * cy; R[0][1] = cz * sy * sx - sz * cx; R[0][2] = cz * sy * cx + sz * sx;
+    R[1][0] = sz * cy; R[1][1] = sz * sy * sx + cz * cx; R[1][2] = sz * sy * cx - cz * sx;
+    R[2][0] = -sy;     R[2][1] = cy * sx;                R[2][2] = cy * cx;
+}
+
+/* tool pose eta = [p, RPY] of T (column-major), |p_d - p| and the rotation angle of R_d R^T */
+static void pose_errors(const casadi_real *T, const casadi_real *eta_d, casadi_real *eta, casadi_real *e_pos,
+                        casadi_real *e_rot)
+{
+    casadi_real Rd[3][3], E[3][3], dx, dy, dz, s, c, v[3];
+    int i, j, k;
+#define TM(r, col) T[(r) + 4 * (col)]
+    for (i = 0; i < 3; ++i) eta[i] = TM(i, 3);
+    eta[3] = atan2(TM(1, 0), TM(0, 0));
+    eta[4] = atan2(-TM(2, 0), hypot(TM(2, 1), TM(2, 2)));
+    eta[5] = atan2(TM(2, 1), TM(2, 2));
+    dx = eta_d[0] - eta[0];
+    dy = eta_d[1] - eta[1];
+    dz = eta_d[2] - eta[2];
+    *e_pos = sqrt(dx * dx + dy * dy + dz * dz);
+    rpy_matrix(eta_d + 3, Rd);
+    for (i = 0; i < 3; ++i) {
+        for (j = 0; j < 3; ++j) {
+            E[i][j] = 0;
+            for (k = 0; k < 3; ++k) E[i][j] += Rd[i][k] * TM(j, k); /* R_d R^T */
+        }
+    }
+#undef TM
+    c = (casadi_real)0.5 * (E[0][0] + E[1][1] + E[2][2] - 1);
+    v[0] = E[2][1] - E[1][2];
+    v[1] = E[0][2] - E[2][0];
+    v[2] = E[1][0] - E[0][1];
+    s = (casadi_real)0.5 * sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    *e_rot = atan2(s, c);
+}
+
+static void row(const cobot_sim *sim, const cobot_tick *tk, int last, int saturated)
+{
+    casadi_real T[16], eta[6], e_pos, e_rot, dq[NJ];
+    int i;
+    cobot_sim_pose((cobot_sim *)sim, T);
+    pose_errors(T, tk->eta_d, eta, &e_pos, &e_rot);
+    printf("%.6f", (double)tk->t);
+    put_n(sim->q, NJ);
+    put_n(sim->qd, NJ);
+    put_n(tk->q_d, NJ);
+    put_n(tk->qd_d, NJ);
+    put_n(tk->qdd_d, NJ);
+    for (i = 0; i < NJ; ++i) {
+        if (last) printf(",nan");
+        else put(tk->u[i]);
+    }
+    printf(",%d", last ? 0 : saturated);
+    put_n(tk->eta_d, 6);
+    put_n(eta, 6);
+    put(e_pos);
+    put(e_rot);
+    for (i = 0; i < NJ; ++i) dq[i] = tk->q_d[i] - sim->q[i];
+    put_n(dq, NJ);
+    printf("\n");
+}
+
+static void print_status(long k, cobot_status st)
+{
+    cobot_status b;
+    fprintf(stderr, "tick %ld: status 0x%03x", k, st);
+    for (b = 1; b <= COBOT_ALL_BITS; b <<= 1) {
+        if (st & b) fprintf(stderr, " %s", cobot_status_name(b));
+    }
+    fprintf(stderr, "\n");
+}
+
+int main(int argc, char **argv)
+{
+    static cobot_ctrl ctrl; /* static storage in the program, not in the library: one instance */
+    static cobot_sim sim;
+    cobot_params prm;
+    casadi_real q0[NJ], zero[NJ], u[NJ], tf = -1;
+    const char *path_name = "line";
+    long steps = -1, every = 1, k, counts[16] = {0};
+    int i, rows = 1, faults = 0;
+    cobot_status st;
+
+    cobot_scenario_params(&prm);
+    for (i = 1; i < argc; ++i) { /* the path first: the other options override its values */
+        if (strcmp(argv[i], "--path") == 0 && i + 1 < argc) path_name = argv[i + 1];
+    }
+    if (!cobot_scenario_path(path_name, &prm.path, q0)) {
+        return usage("--path: unknown path (line, circle)");
+    }
+    for (i = 1; i < argc; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : 0;
+        int ok = 1, takes = 1;
+        if (strcmp(a, "--path") == 0) ok = v != 0;
+        else if (strcmp(a, "--tf") == 0) ok = v && parse_real(v, &tf);
+        else if (strcmp(a, "--dt") == 0) ok = v && parse_real(v, &prm.dt);
+        else if (strcmp(a, "--steps") == 0) ok = v && (steps = strtol(v, 0, 10)) > 0;
+        else if (strcmp(a, "--every") == 0) ok = v && (every = strtol(v, 0, 10)) > 0;
+        else if (strcmp(a, "--q0") == 0) ok = v && parse_list(v, q0, NJ);
+        else if (strcmp(a, "--A") == 0) ok = v && parse_list(v, prm.path.A, 3);
+        else if (strcmp(a, "--B") == 0) ok = v && parse_list(v, prm.path.B, 3);
+        else if (strcmp(a, "--bulge") == 0) ok = v && parse_list(v, prm.path.bulge, 3);
+        else if (strcmp(a, "--eta2-start") == 0) ok = v && parse_list(v, prm.path.eta2_start, 3);
+        else if (strcmp(a, "--eta2-end") == 0) ok = v && parse_list(v, prm.path.eta2_end, 3);
+        else if (strcmp(a, "--integrator") == 0) {
+            ok = v && (strcmp(v, "rk4") == 0 || strcmp(v, "euler") == 0);
+            if (ok) prm.integrator = strcmp(v, "rk4") == 0 ? COBOT_RK4 : COBOT_EULER;
+        } else if (strcmp(a, "--mode") == 0) {
+            ok = v && (strcmp(v, "rpy") == 0 || strcmp(v, "rotation") == 0);
+            if (ok) prm.orientation_mode = strcmp(v, "rpy") == 0 ? COBOT_MODE_RPY : COBOT_MODE_ROTATION;
+        } else {
+            takes = 0;
+            if (strcmp(a, "--saturate") == 0) prm.saturate = 1;
+            else if (strcmp(a, "--no-rows") == 0) rows = 0;
+            else {
+                fprintf(stderr, "loop: unknown option %s\n", a);
+                return 2;
+            }
+        }
+        if (!ok) {
+            fprintf(stderr, "loop: bad value for %s\n", a);
+            return 2;
+        }
+        i += takes;
+    }
+    if (tf > 0) prm.path.tf = tf;
+    if (steps < 0) {
+        double n = floor((double)(prm.path.tf / prm.dt) + 0.5);
+        if (!(n >= 1 && fabs(n * (double)prm.dt - (double)prm.path.tf) <= 1e-6 * (double)prm.path.tf)) {
+            return usage("tf is not a whole number of steps dt (give --steps)");
+        }
+        steps = (long)n;
+    }
+    for (i = 0; i < NJ; ++i) zero[i] = 0;
+
+    st = cobot_ctrl_init(&ctrl, &prm, q0);
+    if (st != COBOT_OK) {
+        print_status(-1, st);
+        return usage("cobot_ctrl_init failed");
+    }
+    st = cobot_sim_init(&sim, q0, zero); /* the path starts at rest */
+    if (st != COBOT_OK) {
+        print_status(-1, st);
+        return usage("cobot_sim_init failed");
+    }
+    if (rows) header();
+    for (k = 0; k <= steps; ++k) {
+        cobot_status b;
+        int j;
+        st = cobot_ctrl_step(&ctrl, sim.q, sim.qd, u);
+        for (b = 1, j = 0; b <= COBOT_ALL_BITS; b <<= 1, ++j) {
+            if (st & b) counts[j] += 1;
+        }
+        if ((st & ~(COBOT_DAMPED | COBOT_SATURATED)) != 0 && k < steps) {
+            print_status(k, st);
+            faults += 1;
+        }
+        if (rows && (k % every == 0 || k == steps)) {
+            row(&sim, &ctrl.last, k == steps, (st & COBOT_SATURATED) != 0);
+        }
+        if (k == steps) break;
+        st = cobot_sim_step(&sim, u, prm.dt);
+        if (st != COBOT_OK) {
+            print_status(k, st);
+            fprintf(stderr, "loop: the plant state left the finite numbers\n");
+            return 1;
+        }
+    }
+    fprintf(stderr, "loop: %s, %ld steps of %g s, casadi_real = %s, faulted ticks %d", path_name, steps, (double)prm.dt,
+            sizeof(casadi_real) == sizeof(double) ? "double" : "float", faults);
+    {
+        cobot_status b;
+        int j;
+        for (b = 1, j = 0; b <= COBOT_ALL_BITS; b <<= 1, ++j) {
+            if (counts[j]) fprintf(stderr, ", %s %ld", cobot_status_name(b), counts[j]);
+        }
+    }
+    fprintf(stderr, "\n");
+    return faults ? 1 : 0;
+}
