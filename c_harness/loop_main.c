@@ -223,11 +223,16 @@ int main(int argc, char **argv)
     }
     if (tf > 0) prm.path.tf = tf;
     if (steps < 0) {
-        double n = floor((double)(prm.path.tf / prm.dt) + 0.5);
-        if (!(n >= 1 && fabs(n * (double)prm.dt - (double)prm.path.tf) <= 1e-6 * (double)prm.path.tf)) {
+        double ratio = (double)prm.path.tf / (double)prm.dt, miss;
+        if (!(ratio >= 0.5 && ratio < 1e9)) {
+            return usage("tf/dt out of range (give --steps)");
+        }
+        steps = (long)(ratio + 0.5);
+        miss = (double)steps * (double)prm.dt - (double)prm.path.tf;
+        if (miss < 0) miss = -miss;
+        if (!(miss <= 1e-6 * (double)prm.path.tf)) {
             return usage("tf is not a whole number of steps dt (give --steps)");
         }
-        steps = (long)n;
     }
     for (i = 0; i < NJ; ++i) zero[i] = 0;
 

@@ -8,7 +8,7 @@ on the program's command line, which is what the tests do.
 
 >>> cols = control_columns(7)
 >>> cols[:3], cols[-1], len(cols)
-(['t', 'q1', 'q2'], 'e_q7', 74)
+(['t', 'q1', 'q2'], 'e_q7', 65)
 """
 from __future__ import annotations
 

@@ -15,7 +15,7 @@ _stack_size = 256K;
 
 SECTIONS
 {
-    .vectors : { KEEP(*(.vectors)) } > FLASH
+    .vectors : { LONG(_estack) KEEP(*(.vectors)) } > FLASH
     .text :
     {
         *(.text*)

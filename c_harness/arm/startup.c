@@ -13,7 +13,7 @@
 
 #include "arm_board.h"
 
-extern unsigned int _sidata, _sdata, _edata, _sbss, _ebss, _estack, _heap_start, _heap_end;
+extern unsigned int _sidata, _sdata, _edata, _sbss, _ebss, _heap_start, _heap_end;
 int main(int argc, char **argv);
 void Reset_Handler(void);
 void Default_Handler(void);
@@ -32,11 +32,11 @@ static int semihost(int op, void *arg)
     return r0;
 }
 
-/* the vector table: initial stack pointer, reset, and every fault to Default_Handler */
-__attribute__((section(".vectors"), used)) static void (*const vectors[16])(void) = {
-    (void (*)(void))(&_estack), Reset_Handler, Default_Handler, Default_Handler, Default_Handler,
-    Default_Handler, Default_Handler, 0, 0, 0, 0, Default_Handler, Default_Handler, 0, Default_Handler,
-    Default_Handler,
+/* the vector table after the initial stack pointer (which the linker script writes at address 0):
+ * reset, and every exception to Default_Handler */
+__attribute__((section(".vectors"), used)) static void (*const vectors[15])(void) = {
+    Reset_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler, Default_Handler,
+    0, 0, 0, 0, Default_Handler, Default_Handler, 0, Default_Handler, Default_Handler,
 };
 
 void board_exit(int status)
