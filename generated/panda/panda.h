@@ -246,7 +246,7 @@ int panda_energy_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw,
 int panda_plant_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_plant_rk4_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_ik_step: ``<robot>_ik_step``: (q, eta_d, eta_d_dot, p) -> q̇ of eq. (19) with J_W⁺ of eq. (12) (damped near singularities) and z0 = α ∂Φ/∂q of eqs. (15)-(16); also η(q), the task error e, |e_pos|, the rotation angle error, manipulability w, damping λ², cos θ and a status (p: see cobot_casadi/ik.py).
+/* panda_ik_step: ``<robot>_ik_step``: (q, eta_d, eta_d_dot, p) -> qdot of eq. (19), q̇ = J_W⁺(η̇_d + K(η_d − η(q))) + (I − J_W⁺J) z0, J_W⁺ of eq. (12) damped by λ² = λ0²(1 − w/w0)² when w < w0, z0 = α ∂Φ/∂q of eqs. (15)-(16); with eta = η(q), task error e, e_pos = |e1|, e_rot = angle of R_d Rᵀ, manipulability w, lambda2, cos_theta = cos(pitch), status (1 damped, 2 RPY singular, 4 bad W). p = [K (6, 1/s), W (n), c (n), alpha, lambda0, w0, mode (0 RPY error, 1 rotation-matrix error), cos_theta_min].
  *   in  0: q             7x1  dense, column-major
  *   in  1: eta_d         6x1  dense, column-major
  *   in  2: eta_d_dot     6x1  dense, column-major
@@ -280,7 +280,7 @@ int panda_plant_rk4_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_
 int panda_ik_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_ik_step_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_ik_step_obstacle: ``<robot>_ik_step_obstacle``: as ``<robot>_ik_step`` with p extended by the obstacle point o (3) and alpha_obstacle: z0 also climbs eq. (17), the distance from o to the closest link point.
+/* panda_ik_step_obstacle: ``<robot>_ik_step_obstacle``: as ``<robot>_ik_step`` with p extended by o (3, the obstacle point, m) and alpha_obstacle: z0 also climbs Φ of eq. (17), the distance from o to the closest point of the link segments (DH-frame origins 0..n and the tool).
  *   in  0: q             7x1  dense, column-major
  *   in  1: eta_d         6x1  dense, column-major
  *   in  2: eta_d_dot     6x1  dense, column-major
@@ -314,7 +314,7 @@ int panda_ik_step_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw
 int panda_ik_step_obstacle(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_ik_step_obstacle_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_ik_solve: ``<robot>_ik_solve``: (q0, eta_d, p, s) -> q, iterations, e_pos, e_rot, w, status after up to 16 damped Newton iterations q <- clamp(q + q̇) of eq. (19) with η̇_d = 0 (K = 1: Gauss-Newton), α faded as the error vanishes, steps capped at max_step, q wrapped by 2π and clamped to the limits; stops once e_pos <= tol_pos and e_rot <= tol_rot (s = [tol_pos, tol_rot, max_step, e_ref]).
+/* panda_ik_solve: ``<robot>_ik_solve``: (q0, eta_d, p, s) -> q, iterations, e_pos, e_rot, w, status after up to 4 (ik.SOLVE_BLOCK) damped Newton iterations q <- clamp(q + q̇) of eq. (19) with η̇_d = 0 (K = 1: Gauss-Newton), α and λ² faded as the error vanishes, steps capped at max_step, q wrapped by 2π and clamped to the limits; stops once e_pos <= tol_pos and e_rot <= tol_rot (s = [tol_pos, tol_rot, max_step, e_ref]).
  *   in  0: q0            7x1  dense, column-major
  *   in  1: eta_d         6x1  dense, column-major
  *   in  2: p            25x1  dense, column-major
@@ -325,10 +325,10 @@ int panda_ik_step_obstacle_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_i
  *   out 3: e_rot         1x1  dense, column-major
  *   out 4: w             1x1  dense, column-major
  *   out 5: status        1x1  dense, column-major */
-#define PANDA_IK_SOLVE_SZ_ARG 16
-#define PANDA_IK_SOLVE_SZ_RES 15
+#define PANDA_IK_SOLVE_SZ_ARG 4
+#define PANDA_IK_SOLVE_SZ_RES 6
 #define PANDA_IK_SOLVE_SZ_IW 0
-#define PANDA_IK_SOLVE_SZ_W 1308
+#define PANDA_IK_SOLVE_SZ_W 214
 #define PANDA_IK_SOLVE_IN_Q0 0  /* 7x1 */
 #define PANDA_IK_SOLVE_IN_ETA_D 1  /* 6x1 */
 #define PANDA_IK_SOLVE_IN_P 2  /* 25x1 */
@@ -341,6 +341,28 @@ int panda_ik_step_obstacle_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_i
 #define PANDA_IK_SOLVE_OUT_STATUS 5  /* 1x1 */
 int panda_ik_solve(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_ik_solve_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+
+/* panda_ik_step_rate: ``<robot>_ik_step_rate``: q, eta_d, eta_d_dot, eta_d_ddot, p -> qdot (eq. 19) and its time derivative qddot along q̇ = qdot: the q̈_d feed-forward of eq. (25).
+ *   in  0: q             7x1  dense, column-major
+ *   in  1: eta_d         6x1  dense, column-major
+ *   in  2: eta_d_dot     6x1  dense, column-major
+ *   in  3: eta_d_ddot    6x1  dense, column-major
+ *   in  4: p            25x1  dense, column-major
+ *   out 0: qdot          7x1  dense, column-major
+ *   out 1: qddot         7x1  dense, column-major */
+#define PANDA_IK_STEP_RATE_SZ_ARG 5
+#define PANDA_IK_STEP_RATE_SZ_RES 2
+#define PANDA_IK_STEP_RATE_SZ_IW 0
+#define PANDA_IK_STEP_RATE_SZ_W 335
+#define PANDA_IK_STEP_RATE_IN_Q 0  /* 7x1 */
+#define PANDA_IK_STEP_RATE_IN_ETA_D 1  /* 6x1 */
+#define PANDA_IK_STEP_RATE_IN_ETA_D_DOT 2  /* 6x1 */
+#define PANDA_IK_STEP_RATE_IN_ETA_D_DDOT 3  /* 6x1 */
+#define PANDA_IK_STEP_RATE_IN_P 4  /* 25x1 */
+#define PANDA_IK_STEP_RATE_OUT_QDOT 0  /* 7x1 */
+#define PANDA_IK_STEP_RATE_OUT_QDDOT 1  /* 7x1 */
+int panda_ik_step_rate(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int panda_ik_step_rate_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
 #ifdef __cplusplus
 }

@@ -1,0 +1,90 @@
+"""Section-4 paths: the eq. (26) time law and its derivatives, the line and the half circle."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cobot_casadi import paths
+
+# Central differences with step FD_H on O(1) smooth signals: truncation ~h² ~ 1e-10, rounding ~1e-16/h.
+FD_H = 1e-5
+TOL_FD = 1e-7
+# End points and radii are sums of a few O(1) floating-point terms.
+TOL_EXACT = 1e-14
+
+
+def fd(f, t):
+    return (f(t + FD_H) - f(t - FD_H)) / (2 * FD_H)
+
+
+def test_time_law_ends_and_derivatives():
+    law = paths.TimeLaw(4.0)
+    assert [float(x) for x in law(0.0)] == [0.0, 0.0, 0.0]
+    assert [float(x) for x in law(4.0)] == [1.0, 0.0, 0.0]
+    assert [float(x) for x in law(9.0)] == [1.0, 0.0, 0.0]  # holds its end
+    for t in np.linspace(0.1, 3.9, 17):
+        s, sd, sdd = law(t)
+        assert abs(fd(lambda x: law(x)[0], t) - sd) < TOL_FD
+        assert abs(fd(lambda x: law(x)[1], t) - sdd) < TOL_FD
+        # eq. (26) as printed, with s_i = 0, s_f = 1
+        assert abs(s - (math.pi * t / 4.0 - 0.5 * math.sin(2 * math.pi * t / 4.0)) / math.pi) < TOL_EXACT
+
+
+@pytest.mark.parametrize("name", ["line", "circle"])
+def test_path_ends_rest_and_derivatives(name):
+    path = paths.paper_path(name, "cobot7", tf=5.0)
+    A, B = (paths.CIRCLE_A, paths.CIRCLE_B) if name == "circle" else (paths.LINE_A, paths.LINE_B)
+    eta0, v0, a0 = path(0.0)
+    eta1, v1, _ = path(path.tf)
+    assert np.max(np.abs(eta0[:3] - A)) < TOL_EXACT and np.max(np.abs(eta1[:3] - B)) < TOL_EXACT
+    assert np.max(np.abs(eta0[3:] - path.eta2_start)) < TOL_EXACT and np.max(np.abs(eta1[3:] - path.eta2_end)) < TOL_EXACT
+    assert np.max(np.abs(v0)) == 0.0 and np.max(np.abs(v1)) == 0.0  # starts and stops at rest
+    for t in np.linspace(0.3, 4.7, 9):
+        eta, eta_dot, eta_ddot = path(t)
+        assert np.max(np.abs(fd(lambda x: path(x)[0], t) - eta_dot)) < TOL_FD
+        assert np.max(np.abs(fd(lambda x: path(x)[1], t) - eta_ddot)) < TOL_FD
+
+
+def test_circle_geometry():
+    c = paths.paper_path("circle")
+    A, B = np.array(paths.CIRCLE_A), np.array(paths.CIRCLE_B)
+    assert round(c.radius, 3) == paths.CIRCLE_R_PAPER  # |AB|/2 = 0.13304: the paper's R to 3 digits
+    pts = c.sample(101)[:, :3]
+    assert np.max(np.abs(np.linalg.norm(pts - c.center, axis=1) - c.radius)) < TOL_EXACT
+    normal = np.cross(A - c.center, pts[50] - c.center)
+    assert np.max(np.abs((pts - c.center) @ normal)) < 1e-15  # planar
+    mid = pts[50]  # t = tf/2: σ = 1/2, the apex of the arc, bulging up (+z) by R
+    assert abs(mid[2] - (c.center[2] + c.radius * np.sqrt(1 - ((B - A)[2] / np.linalg.norm(B - A)) ** 2))) < 1e-12
+
+
+def test_bulge_and_shift_parameters():
+    down = paths.paper_path("circle", bulge=(0.0, 0.0, -1.0))
+    assert down.sample(3)[1, 2] < down.center[2]
+    moved = paths.paper_path("line", shift=(0.1, 0.0, -0.05))
+    assert np.allclose(moved(0.0)[0][:3], np.array(paths.LINE_A) + [0.1, 0.0, -0.05], atol=TOL_EXACT, rtol=0)
+    with pytest.raises(ValueError):
+        paths.HalfCirclePath(A=(0, 0, 0), B=(1, 0, 0), bulge=(1, 0, 0))
+    with pytest.raises(ValueError):
+        paths.paper_path("spiral")
+
+
+def test_orientation_defaults_per_robot():
+    assert paths.paper_path("line", "panda").eta2_start == paths.ORIENTATIONS["panda"][0]
+    assert paths.paper_path("line", "some_arm").eta2_start == paths.ORIENTATIONS["cobot7"][0]
+    for e0, e1 in paths.ORIENTATIONS.values():
+        assert max(abs(e0[1]), abs(e1[1])) < 1.0  # pitch far from the RPY singularity at ±π/2
+
+
+def test_user_path_is_a_subclass_with_position_only():
+    class Helix(paths.Path):
+        def position(self, s):
+            a = 2 * math.pi * s
+            return (np.stack([0.3 + 0.05 * np.cos(a), -0.4 + 0.05 * np.sin(a), 0.3 + 0.1 * s], axis=1),
+                    np.stack([-0.1 * math.pi * np.sin(a), 0.1 * math.pi * np.cos(a), 0.1 + 0 * s], axis=1),
+                    np.stack([-0.2 * math.pi ** 2 * np.cos(a), -0.2 * math.pi ** 2 * np.sin(a), 0 * s], axis=1))
+
+    h = Helix(tf=2.0)
+    eta, eta_dot, _ = h(1.0)
+    assert np.max(np.abs(fd(lambda x: h(x)[0], 1.0) - eta_dot)) < TOL_FD
