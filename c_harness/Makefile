@@ -102,9 +102,12 @@ sanitize: $(BUILD)/asan/loop $(BUILD)/asan/fuzz
 	  $(BUILD)/asan/fuzz --cases $(FUZZ_CASES) --seed 1
 fuzz: $(BUILD)/asan/fuzz
 	$(BUILD)/asan/fuzz --cases $(FUZZ_CASES) --seed 1
-valgrind: $(BUILD)/host/loop
+$(BUILD)/host/fuzz: $(call CTRL_OBJ,host) $(BUILD)/host/fuzz_step.o $(BUILD)/host/scenario.o
+	$(CC) $(HOST_OPT) -o $@ $^ -lm
+valgrind: $(BUILD)/host/loop $(BUILD)/host/fuzz
 	$(VALGRIND) --tool=memcheck --error-exitcode=99 --leak-check=full -q $(BUILD)/host/loop --path line --no-rows
 	$(VALGRIND) --tool=memcheck --error-exitcode=99 --leak-check=full -q $(BUILD)/host/loop --path circle --no-rows
+	$(VALGRIND) --tool=memcheck --error-exitcode=99 --leak-check=full -q $(BUILD)/host/fuzz --cases 5000 --seed 2
 
 # --- Cortex-M4F ---
 arm: $(BUILD)/arm/loop.elf $(BUILD)/arm-float/loop.elf

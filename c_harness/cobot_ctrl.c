@@ -241,7 +241,7 @@ cobot_status cobot_ctrl_reset(cobot_ctrl *c, const casadi_real q0[NJ], long k)
     if (!inside_limits(&c->prm, q0)) {
         return COBOT_JOINT_LIMIT;
     }
-    if (k < 0) {
+    if (k < 0 || k > COBOT_TICK_MAX) {
         return COBOT_BAD_PARAMS;
     }
     copy(c->q_d, q0, NJ);
@@ -334,7 +334,7 @@ cobot_status cobot_ctrl_step(cobot_ctrl *c, const casadi_real q[NJ], const casad
     if (c->prm.integrator == COBOT_EULER) {
         for (i = 0; i < NJ; ++i) q_next[i] = c->q_d[i] + dt * tk->qd_d[i];
     } else {
-        casadi_real t_mid = t + (casadi_real)0.5 * dt, t_next = (casadi_real)(c->k + 1) * dt;
+        casadi_real t_mid = t + (casadi_real)0.5 * dt, t_next = (casadi_real)(c->k + 1) * dt; /* k < COBOT_TICK_MAX */
         cobot_path_eval(&c->path, t_mid, eta_m, eta_m_dot, 0);
         cobot_path_eval(&c->path, t_next, eta_n, eta_n_dot, 0);
         h = (casadi_real)0.5 * dt;
@@ -365,8 +365,10 @@ cobot_status cobot_ctrl_step(cobot_ctrl *c, const casadi_real q[NJ], const casad
     } else {
         copy(u, u_new, NJ);
         copy(c->u_safe, u_new, NJ);
-        copy(c->q_d, q_next, NJ);
-        c->k += 1;
+                copy(c->q_d, q_next, NJ);
+        if (c->k < COBOT_TICK_MAX) {
+            c->k += 1; /* past COBOT_TICK_MAX (25 days at 1 kHz) the path time stops: it has long ended */
+        }
     }
     copy(tk->u, u, NJ);
     tk->status = st;

@@ -26,6 +26,9 @@
 #define COBOT_RK4 0   /* classical RK4, the default of the Python loop */
 #define COBOT_EULER 1 /* explicit Euler, as in the paper */
 
+/* the largest tick index (fits a 32-bit long; 24.8 days at 1 kHz) */
+#define COBOT_TICK_MAX 2147483646L
+
 #define COBOT_MODE_RPY 0      /* the paper's RPY orientation error */
 #define COBOT_MODE_ROTATION 1 /* rotation-matrix error, free of the RPY singularity */
 
@@ -107,7 +110,8 @@ typedef struct {
  * COBOT_BAD_PARAMS or COBOT_WORK_TOO_SMALL; on failure the controller stays unusable. */
 cobot_status cobot_ctrl_init(cobot_ctrl *ctrl, const cobot_params *prm, const casadi_real q0[COBOT_N]);
 
-/* Restart the desired motion at q_d = q0 and tick k (keeps the parameters and the held command). */
+/* Restart the desired motion at q_d = q0 and tick k in [0, COBOT_TICK_MAX] (keeps the parameters
+ * and the held command): the way out of a latched fault such as an RPY singularity at q_d. */
 cobot_status cobot_ctrl_reset(cobot_ctrl *ctrl, const casadi_real q0[COBOT_N], long k);
 
 /* One tick: measured joints q, qd in, command u out (always written, always finite). */

@@ -11,4 +11,7 @@ void cobot_scenario_params(cobot_params *p);
 /* Path `name` ("line" or "circle") of section 4 and its start configuration; 0 if unknown. */
 int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[COBOT_N]);
 
+/* Singular configuration i for the fuzzer: kind 0 Jacobian-singular, 1 RPY-singular; 0 past the end. */
+int cobot_scenario_singular(int i, casadi_real q[COBOT_N], int *kind);
+
 #endif /* COBOT_SCENARIO_H */

@@ -139,7 +139,81 @@ def scenario_source(robot: Robot) -> str:
             "    }",
         ]
     out += ["    return 0;", "}", ""]
+    jac, rpy = singular_configurations(robot, model)
+    rows = [(q, 0) for q in jac] + [(q, 1) for q in rpy]
+    out += [
+        "/* Configurations for the fuzzer (found by minimising over in-limit q from seeded random starts):",
+        f" * kind 0: the weighted manipulability w < {SINGULAR_W} (Jacobian singular, damping active);",
+        f" * kind 1: |cos pitch| < {SINGULAR_COS} of the tool (the RPY singularity of eq. 9). */",
+        "int cobot_scenario_singular(int i, casadi_real q[COBOT_N], int *kind)",
+        "{",
+        f"    static const casadi_real table[{len(rows)}][{n}] = {{",
+        *[f"        {_arr(q)}," for q, _ in rows],
+        "    };",
+        f"    static const int kinds[{len(rows)}] = {{{', '.join(str(k) for _, k in rows)}}};",
+        "    int j;",
+        f"    if (i < 0 || i >= {len(rows)}) return 0;",
+        f"    for (j = 0; j < {n}; ++j) q[j] = table[i][j];",
+        "    *kind = kinds[i];",
+        "    return 1;",
+        "}",
+        "",
+    ]
     return "\n".join(out)
+
+
+SINGULAR_W = 1e-4
+SINGULAR_COS = 1e-5
+SINGULAR_COUNT = 4
+
+
+def _minimise(fun, q, lo, hi, iterations: int = 300) -> tuple[np.ndarray, float]:
+    """Projected gradient descent with forward differences and backtracking (a few hundred C calls)."""
+    f, h = fun(q), 1e-6
+    for _ in range(iterations):
+        g = np.array([(fun(np.clip(q + h * e, lo, hi)) - f) / h for e in np.eye(len(q))])
+        t = 1.0
+        while t > 1e-12:
+            qn = np.clip(q - t * g, lo, hi)
+            fn = fun(qn)
+            if fn < f:
+                q, f = qn, fn
+                break
+            t *= 0.5
+        else:
+            break
+    return q, f
+
+
+def singular_configurations(robot: Robot, model, count: int = SINGULAR_COUNT, seed: int = 0):
+    """`count` in-limit q with w < SINGULAR_W and `count` with |cos pitch| < SINGULAR_COS (seeded)."""
+    from .ik import IKParams
+    from .ik_loop import FastCall
+
+    step = FastCall(model, "ik_step")
+    p, z = IKParams().vector(robot.n), np.zeros(6)
+
+    def w_of(q):
+        return float(step(q, z, z, p)[5][0])
+
+    def cos_of(q):
+        return float(step(q, z, z, p)[7][0])
+
+    rng = np.random.default_rng(seed)
+    jac, rpy = [], []
+    for _ in range(50 * count):
+        if len(jac) >= count and len(rpy) >= count:
+            break
+        q0 = robot.random_q(rng)
+        if len(jac) < count:
+            q, f = _minimise(w_of, q0, robot.q_min, robot.q_max)
+            if f < SINGULAR_W:
+                jac.append(q)
+        if len(rpy) < count:
+            q, f = _minimise(cos_of, q0, robot.q_min, robot.q_max)
+            if f < SINGULAR_COS:
+                rpy.append(q)
+    return jac, rpy
 
 
 def scenario_path(robot: Robot) -> Path:

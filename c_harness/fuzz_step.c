@@ -1,0 +1,278 @@
+/* fuzz_step.c - seeded random and adversarial inputs to cobot_ctrl_step (and cobot_ctrl_init).
+ *
+ *   fuzz [--cases N] [--seed S]
+ *
+ * Each case sets the desired state (cobot_ctrl_reset: q_d, tick) and a measurement (q, qd), drawn
+ * from: random in-limit values, exact limits and values just outside them, the singular
+ * configurations of scenario_<robot>.c (Jacobian-singular, RPY-singular), and per-element
+ * adversarial values (NaN, +-Inf, +-1e308, +-1e30, subnormals, -0); one case in 16 runs a short
+ * stretch of consecutive ticks, one in 64 corrupts one field of the parameter block for init.
+ * After every call it checks the contract: the status has only defined bits, the command is finite,
+ * a fault sets COBOT_HELD and returns the previous command, no fault means no COBOT_HELD.
+ * Built with ASan + UBSan (make sanitize), any undefined behaviour aborts the run.
+ * Prints the count of every status bit; exits 1 on the first contract violation.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cobot_ctrl.h"
+#include "cobot_scenario.h"
+
+#define NJ COBOT_N
+
+static unsigned long long rng_state;
+
+static unsigned long long next_u64(void)
+{ /* xorshift64* */
+    rng_state ^= rng_state >> 12;
+    rng_state ^= rng_state << 25;
+    rng_state ^= rng_state >> 27;
+    return rng_state * 2685821657736338717ULL;
+}
+
+static double uniform(void)
+{
+    return (double)(next_u64() >> 11) * (1.0 / 9007199254740992.0);
+}
+
+static int pick(int n)
+{
+    return (int)(next_u64() % (unsigned long long)n);
+}
+
+static casadi_real adversarial(void)
+{
+    switch (pick(12)) {
+    case 0: return (casadi_real)NAN;
+    case 1: return (casadi_real)INFINITY;
+    case 2: return (casadi_real)-INFINITY;
+    case 3: return (casadi_real)1e308; /* +-Inf in the float build */
+    case 4: return (casadi_real)-1e308;
+    case 5: return (casadi_real)1e30;
+    case 6: return (casadi_real)-1e30;
+    case 7: return (casadi_real)1e-310; /* subnormal (0 in float) */
+    case 8: return (casadi_real)-0.0;
+    case 9: return (casadi_real)1e15;
+    case 10: return (casadi_real)(uniform() * 2e6 - 1e6);
+    default: return 0;
+    }
+}
+
+/* a joint vector of kind 0 random in limits, 1 exact limits, 2 just outside, 3 singular, 4 adversarial
+ * elements mixed into in-limit values */
+static void joints(const cobot_params *p, casadi_real *q, int kind)
+{
+    int i, sk;
+    for (i = 0; i < NJ; ++i) {
+        q[i] = p->q_min[i] + (casadi_real)uniform() * (p->q_max[i] - p->q_min[i]);
+    }
+    switch (kind) {
+    case 1:
+        for (i = 0; i < NJ; ++i) {
+            if (pick(2)) q[i] = pick(2) ? p->q_min[i] : p->q_max[i];
+        }
+        break;
+    case 2:
+        i = pick(NJ);
+        q[i] = pick(2) ? p->q_min[i] - (casadi_real)1e-9 * (casadi_real)(1 + pick(1000))
+                       : p->q_max[i] + (casadi_real)1e-9 * (casadi_real)(1 + pick(1000));
+        break;
+    case 3: {
+        int n = 0;
+        while (cobot_scenario_singular(n, q, &sk)) ++n;
+        if (n > 0) cobot_scenario_singular(pick(n), q, &sk);
+        break;
+    }
+    case 4: {
+        int m = 1 + pick(NJ);
+        while (m--) q[pick(NJ)] = adversarial();
+        break;
+    }
+    default:
+        break;
+    }
+}
+
+static void velocities(casadi_real *qd)
+{
+    int i, kind = pick(5);
+    double scale = kind == 0 ? 0.0 : (kind == 1 ? 0.1 : (kind == 2 ? 3.0 : 1e3));
+    for (i = 0; i < NJ; ++i) qd[i] = (casadi_real)((uniform() * 2 - 1) * scale);
+    if (kind == 4) {
+        int m = 1 + pick(NJ);
+        while (m--) qd[pick(NJ)] = adversarial();
+    }
+}
+
+static int finite_vec(const casadi_real *x, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!isfinite(x[i])) return 0;
+    }
+    return 1;
+}
+
+static long counts[16], cases_run, steps_run, resets_rejected, inits_rejected;
+
+static int check_step(cobot_ctrl *c, const casadi_real *q, const casadi_real *qd, long id)
+{
+    casadi_real u[NJ], before[NJ];
+    cobot_status st, b;
+    int i, j;
+    memcpy(before, c->u_safe, sizeof before);
+    for (i = 0; i < NJ; ++i) u[i] = (casadi_real)NAN; /* the step must overwrite it */
+    st = cobot_ctrl_step(c, q, qd, u);
+    steps_run += 1;
+    for (b = 1, j = 0; b <= COBOT_ALL_BITS; b <<= 1, ++j) {
+        if (st & b) counts[j] += 1;
+    }
+    if (st & ~COBOT_ALL_BITS) {
+        fprintf(stderr, "case %ld: undefined status bits 0x%x\n", id, st);
+        return 0;
+    }
+    if (!finite_vec(u, NJ)) {
+        fprintf(stderr, "case %ld: non-finite command (status 0x%x)\n", id, st);
+        return 0;
+    }
+    if (st & COBOT_FAULTS) {
+        if (!(st & COBOT_HELD) || memcmp(u, before, sizeof before) != 0) {
+            fprintf(stderr, "case %ld: fault 0x%x without holding the last command\n", id, st);
+            return 0;
+        }
+    } else if (st & COBOT_HELD) {
+        fprintf(stderr, "case %ld: held without a fault (0x%x)\n", id, st);
+        return 0;
+    }
+    if (c->last.status != st) {
+        fprintf(stderr, "case %ld: last.status differs from the returned status\n", id);
+        return 0;
+    }
+    return 1;
+}
+
+/* corrupt one field of the parameter block; init must refuse or work, never crash */
+static int fuzz_init(const cobot_params *base, const casadi_real *q0, long id)
+{
+    static cobot_ctrl c2;
+    cobot_params p = *base;
+    casadi_real q[NJ], qd[NJ];
+    cobot_status st;
+    casadi_real v = pick(3) ? adversarial() : (casadi_real)(uniform() * 4 - 2);
+    int i = pick(NJ);
+    switch (pick(14)) {
+    case 0: p.dt = v; break;
+    case 1: p.K[pick(6)] = v; break;
+    case 2: p.W[i] = v; break;
+    case 3: p.c[i] = v; break;
+    case 4: p.alpha = v; break;
+    case 5: p.lambda0 = v; break;
+    case 6: p.w0 = v; break;
+    case 7: p.cos_theta_min = v; break;
+    case 8: p.Kp[i] = v; break;
+    case 9: p.q_min[i] = v; break;
+    case 10: p.path.A[pick(3)] = v; break;
+    case 11: p.path.tf = v; break;
+    case 12: p.integrator = pick(4) - 1; p.orientation_mode = pick(4) - 1; p.saturate = pick(2); break;
+    default: p.path.kind = pick(3); p.path.bulge[0] = p.path.B[0] - p.path.A[0];
+        p.path.bulge[1] = p.path.B[1] - p.path.A[1]; p.path.bulge[2] = p.path.B[2] - p.path.A[2]; break;
+    }
+    st = cobot_ctrl_init(&c2, &p, q0);
+    if (st & ~COBOT_ALL_BITS) {
+        fprintf(stderr, "case %ld: init returned undefined bits 0x%x\n", id, st);
+        return 0;
+    }
+    if (st != COBOT_OK) {
+        inits_rejected += 1;
+        if (!(st & COBOT_NOT_INITIALISED)) {
+            fprintf(stderr, "case %ld: failed init without COBOT_NOT_INITIALISED (0x%x)\n", id, st);
+            return 0;
+        }
+        /* a step on the refused controller must say so and still write a finite command */
+        joints(base, q, 0);
+        velocities(qd);
+        {
+            casadi_real u[NJ];
+            int j;
+            for (j = 0; j < NJ; ++j) u[j] = (casadi_real)NAN;
+            st = cobot_ctrl_step(&c2, q, qd, u);
+            if (!(st & COBOT_NOT_INITIALISED) || !finite_vec(u, NJ)) {
+                fprintf(stderr, "case %ld: step after a failed init: 0x%x\n", id, st);
+                return 0;
+            }
+        }
+        return 1;
+    }
+    joints(base, q, pick(5));
+    velocities(qd);
+    return check_step(&c2, q, qd, id);
+}
+
+int main(int argc, char **argv)
+{
+    static cobot_ctrl ctrl;
+    cobot_params prm;
+    casadi_real q0[NJ], q[NJ], qd[NJ];
+    long n_cases = 100000, id;
+    unsigned long long seed = 1;
+    int i, kinds_seen = 0, dummy;
+    cobot_status st, b;
+    for (i = 1; i + 1 < argc; i += 2) {
+        if (strcmp(argv[i], "--cases") == 0) n_cases = strtol(argv[i + 1], 0, 10);
+        else if (strcmp(argv[i], "--seed") == 0) seed = strtoull(argv[i + 1], 0, 10);
+        else {
+            fprintf(stderr, "usage: fuzz [--cases N] [--seed S]\n");
+            return 2;
+        }
+    }
+    rng_state = seed * 0x9E3779B97F4A7C15ULL + 1;
+    cobot_scenario_params(&prm);
+    if (!cobot_scenario_path("line", &prm.path, q0)) return 2;
+    prm.saturate = 1; /* as a firmware would run it; the init cases also try it off */
+    st = cobot_ctrl_init(&ctrl, &prm, q0);
+    if (st != COBOT_OK) {
+        fprintf(stderr, "fuzz: init failed 0x%x\n", st);
+        return 1;
+    }
+    while (cobot_scenario_singular(kinds_seen, q, &dummy)) ++kinds_seen;
+
+    for (id = 0; id < n_cases; ++id) {
+        int ok = 1;
+        cases_run += 1;
+        if (pick(64) == 0) {
+            ok = fuzz_init(&prm, q0, id);
+        } else {
+            long k = pick(4) == 0 ? (long)pick(20000) : (pick(8) == 0 ? COBOT_TICK_MAX - pick(3) : (long)pick(10001));
+            joints(&prm, q, pick(5));
+            if (pick(16) == 0) k = -1 - pick(5); /* rejected */
+            st = cobot_ctrl_reset(&ctrl, q, k);
+            if (st != COBOT_OK) resets_rejected += 1;
+            if (pick(16) == 0) { /* a stretch of consecutive ticks from the last state */
+                int t, n = 2 + pick(30);
+                for (t = 0; t < n && ok; ++t) {
+                    memcpy(q, ctrl.q_d, sizeof q);
+                    velocities(qd);
+                    if (pick(8) == 0) q[pick(NJ)] = adversarial();
+                    ok = check_step(&ctrl, q, qd, id);
+                }
+            } else {
+                joints(&prm, q, pick(5));
+                velocities(qd);
+                ok = check_step(&ctrl, pick(64) == 0 ? 0 : q, qd, id);
+            }
+        }
+        if (!ok) {
+            fprintf(stderr, "fuzz: contract violated (seed %llu, case %ld)\n", seed, id);
+            return 1;
+        }
+    }
+    printf("fuzz: %ld cases, %ld steps (seed %llu, casadi_real = %s), %ld resets and %ld inits refused, 0 violations\n",
+           cases_run, steps_run, seed, sizeof(casadi_real) == sizeof(double) ? "double" : "float", resets_rejected,
+           inits_rejected);
+    printf("status bits:");
+    for (b = 1, i = 0; b <= COBOT_ALL_BITS; b <<= 1, ++i) printf(" %s=%ld", cobot_status_name(b), counts[i]);
+    printf("\n");
+    return 0;
+}
