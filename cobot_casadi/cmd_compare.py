@@ -41,8 +41,9 @@ def run_cmd(args) -> int:
             orient["eta2_start"] = triple(args.eta2_start, "--eta2-start")
         if args.eta2_end:
             orient["eta2_end"] = triple(args.eta2_end, "--eta2-end")
-        path = paper_path(args.path, **orient)
-        cmp = compare(robot, path, shrink=args.shrink_limits, knots=args.knots, w_margin=args.w_margin, progress=True)
+        path = paper_path(args.path, robot.name, **orient)
+        cmp = compare(robot, path, shrink=args.shrink_limits, knots=args.knots, w_margin=args.w_margin,
+                      relax_start=args.relax_start, progress=True)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     files = write_outputs(cmp, Path(args.out))
@@ -70,7 +71,9 @@ def register(sub) -> None:
     p.add_argument("--w-margin", type=float, default=W_MARGIN_DEFAULT,
                    help=f"weight of the optimisation's joint-margin term (default {W_MARGIN_DEFAULT:g})")
     p.add_argument("--eta2-start", metavar="PSI,THETA,PHI",
-                   help="RPY of the tool at the path start, rad (default: the path module's)")
+                   help="RPY of the tool at the path start, rad (default: the path module's for the robot)")
     p.add_argument("--eta2-end", metavar="PSI,THETA,PHI", help="RPY at the path end, rad (default: the path module's)")
+    p.add_argument("--relax-start", action="store_true",
+                   help="start from the IK loop's start moved along its self-motion to the eq. (16) optimum (as ik --relax-start)")
     p.add_argument("--out", required=True, metavar="DIR")
     p.set_defaults(run=run_cmd)

@@ -20,11 +20,12 @@ method then climbs Φ of eq. (16) on the shrunk ranges, which is eq. (16) on the
 c_i = 1/F² (the mid-points are the same), so the compiled robot functions are reused unchanged.
 
 Start: all three methods start from one configuration q_start at η_d(0). It is the IK loop's own
-start procedure with the relaxation switched on (:func:`~cobot_casadi.ik_loop.path_start` with
-``relax=True``: single-pose IK, then the null-space self-motion to the optimum of eq. (16)) when that lies inside the limits of the run; otherwise the single-pose
-program of :class:`~cobot_casadi.trajopt.StartProblem` (the configuration of η_d(0) with the largest
-smallest normalised margin), warm-started from the loop's start. The relaxation's optimum does not
-depend on F (Φ is only scaled by 1/F²), so for small F the loop's start is outside the shrunk range.
+start (:func:`~cobot_casadi.ik_loop.path_start`, as the ``ik`` command: single-pose IK of η_d(0) from
+the robot's stated seed, with ``relax_start`` also the null-space self-motion to the optimum of
+eq. (16)) when that lies inside the limits of the run; otherwise the single-pose program of
+:class:`~cobot_casadi.trajopt.StartProblem` (the configuration of η_d(0) with the largest smallest
+normalised margin), warm-started from the loop's start. Neither the IK solution nor the relaxed
+optimum depends on F (Φ is only scaled by 1/F²), so for small F the loop's start falls outside.
 """
 from __future__ import annotations
 
@@ -112,7 +113,7 @@ class Comparison:
     def table(self) -> str:
         """The table as Markdown (one row per method)."""
         head = ["method", "max pos. err. [m]", "max orient. err. [rad]", "min margin", "max abs(q̇) [rad/s]",
-                "limit viol.", "q̇ viol.", "wall [s]", "per knot [µs]", "knots", "Ipopt status", "iter."]
+                "limit viol.", "q̇ viol.", "wall [s]", "per sample [µs]", "samples", "Ipopt status", "iter."]
         rows = []
         for m in METHODS:
             r = self.results[m]
@@ -126,11 +127,12 @@ class Comparison:
         return "\n".join([fmt(head), "|" + "|".join("-" * (x + 2) for x in w) + "|", *map(fmt, rows)])
 
 
-def choose_start(robot: Robot, path, limits: Limits, nullspace: IKParams, model) -> tuple[np.ndarray, dict]:
+def choose_start(robot: Robot, path, limits: Limits, nullspace: IKParams, model,
+                 relax_start: bool = False) -> tuple[np.ndarray, dict]:
     """q_start of the module docstring and how it was found."""
-    q_loop, info = path_start(robot, path, nullspace, model, relax=True)
+    q_loop, info = path_start(robot, path, nullspace, model, relax=relax_start)
     m_loop = float(np.min(limits.margins(q_loop)))
-    info = {"loop_start_q": q_loop.tolist(), "loop_start_min_margin": m_loop}
+    info = {"loop_start_q": q_loop.tolist(), "loop_start_min_margin": m_loop, "relax_start": relax_start}
     if m_loop >= 0.0:
         return q_loop, {**info, "start": "ik_loop", "min_margin": m_loop}
     q, s, status = StartProblem(robot).solve(path(0.0)[0], limits, q_loop)
@@ -141,7 +143,7 @@ def choose_start(robot: Robot, path, limits: Limits, nullspace: IKParams, model)
 
 
 def compare(robot: Robot, path, shrink: float = 1.0, knots: int = KNOTS_DEFAULT, w_margin: float = W_MARGIN_DEFAULT,
-            dt: float = DT_DEFAULT, model=None, progress: bool = False) -> Comparison:
+            dt: float = DT_DEFAULT, relax_start: bool = False, model=None, progress: bool = False) -> Comparison:
     """Run ``pinv``, ``nullspace`` and ``ipopt`` on `path` within the robot's limits shrunk by `shrink`."""
     from .model import Model
 
@@ -151,7 +153,7 @@ def compare(robot: Robot, path, shrink: float = 1.0, knots: int = KNOTS_DEFAULT,
     c = tuple(np.full(robot.n, 1.0 / shrink ** 2).tolist())
     params = {"pinv": IKParams(K=K_DEFAULT, alpha=0.0), "nullspace": IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT, c=c)}
 
-    q_start, start_info = choose_start(robot, path, limits, params["nullspace"], model)
+    q_start, start_info = choose_start(robot, path, limits, params["nullspace"], model, relax_start)
     results, T, Q, runs = {}, {}, {}, {}
     for m in ("pinv", "nullspace"):
         if progress:

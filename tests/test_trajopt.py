@@ -27,7 +27,7 @@ TF_SMALL, KNOTS_SMALL = 1.0, 8
 @pytest.fixture(scope="module")
 def small(cobot7):
     """(robot, path, start q, built TrajOpt) for the small case."""
-    path = paper_path("line", tf=TF_SMALL)
+    path = paper_path("line", "cobot7", tf=TF_SMALL)
     res = IKSolver(cobot7, model_of(cobot7, "c")).solve(path(0.0)[0])
     assert res.success
     return cobot7, path, res.q, TrajOpt(cobot7, KNOTS_SMALL)
@@ -142,7 +142,7 @@ def test_margin_term_moves_joints_towards_mid_range(small):
 
 
 def test_start_problem_finds_a_start_inside_shrunk_limits(cobot7):
-    path = paper_path("line", tf=TF_SMALL)
+    path = paper_path("line", "cobot7", tf=TF_SMALL)
     eta0 = path(0.0)[0]
     q_ik = IKSolver(cobot7, model_of(cobot7, "c")).solve(eta0).q
     margins = robot_limits(cobot7).margins(q_ik)
@@ -158,7 +158,7 @@ def test_start_problem_finds_a_start_inside_shrunk_limits(cobot7):
 
 
 def test_no_start_inside_tiny_limits_is_a_clear_error(cobot7):
-    path = paper_path("line", tf=TF_SMALL)
+    path = paper_path("line", "cobot7", tf=TF_SMALL)
     lim = robot_limits(cobot7, 0.05)
     with pytest.raises(ValueError, match="choose a larger F"):
         choose_start(cobot7, path, lim, IKParams(K=20.0, alpha=10.0), model_of(cobot7, "c"))
@@ -174,7 +174,7 @@ def test_robot_limits_shrink_about_the_middle(panda):
 
 
 def test_compare_short_path_outputs(cobot7, tmp_path):
-    cmp = compare(cobot7, paper_path("circle", tf=2.0), knots=10, model=model_of(cobot7, "c"))
+    cmp = compare(cobot7, paper_path("circle", "cobot7", tf=2.0), knots=10, model=model_of(cobot7, "c"))
     assert set(cmp.results) == set(METHODS)
     for m in METHODS:
         r = cmp.results[m]
