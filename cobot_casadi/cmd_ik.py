@@ -127,7 +127,7 @@ def register(sub) -> None:
     p.add_argument("--seed-q", metavar="Q1,...", help="seed of the start IK (default: robot file's home, else mid-range)")
     p.add_argument("--relax-start", action="store_true", help="move the start along its self-motion to the eq. (16) optimum")
     p.add_argument("--obstacle", metavar="X,Y,Z", help="also climb eq. (17), the distance to this point obstacle")
-    p.add_argument("--alpha-obstacle", type=float, default=1.0, help="α of the obstacle objective, default %(default)g")
+    p.add_argument("--alpha-obstacle", type=float, default=2.0, help="α of the obstacle objective, default %(default)g")
     p.add_argument("--no-compare", action="store_true", help="skip the α = 0 reference run")
     p.add_argument("--no-figures", action="store_true", help="write only ik.csv and summary.json")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")

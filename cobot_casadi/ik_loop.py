@@ -109,6 +109,7 @@ class PathRun:
     status: np.ndarray
     seconds: float
     start_info: dict = field(default_factory=dict)
+    obstacle_distance: np.ndarray | None = None  # eq. (17) Φ per sample when an obstacle is set
 
     @property
     def steps(self) -> int:
@@ -145,6 +146,9 @@ class PathRun:
             "q_start": self.q_start.tolist(),
             "start": self.start_info,
             "wall_time_s": self.seconds,
+            **({} if self.obstacle_distance is None else {
+                "obstacle": list(self.params.obstacle), "alpha_obstacle": self.params.alpha_obstacle,
+                "min_obstacle_distance_m": float(np.min(self.obstacle_distance))}),
         }
 
     def status_text(self) -> str:
@@ -205,6 +209,22 @@ def path_start(robot: Robot, path, params: IKParams, model, seed_q=None, relax: 
         info.update({"relax_steps": n, "relaxed_q": q0.tolist(), "relaxed_position_error_m": r2.position_error,
                      "relaxed_orientation_error_rad": r2.orientation_error})
     return q0, info
+
+
+def link_points(robot: Robot, frames: np.ndarray) -> np.ndarray:
+    """Origins of DH frames 0..n and the tool from a ``<robot>_fk_frames`` output (4 x 4(n+2))."""
+    return np.array([frames[:3, 4 * i + 3] for i in range(robot.n + 2)])
+
+
+def obstacle_distance(points: np.ndarray, o: np.ndarray) -> float:
+    """Φ of eq. (17) in NumPy: the distance from o to the closest point of the polyline `points`."""
+    best = math.inf
+    for a, b in zip(points[:-1], points[1:]):
+        ab = b - a
+        L2 = float(ab @ ab)
+        t = 0.0 if L2 < 1e-18 else min(1.0, max(0.0, float((o - a) @ ab) / L2))
+        best = min(best, float(np.linalg.norm(a + t * ab - o)))
+    return best
 
 
 def run_path(robot: Robot, path, params: IKParams | None = None, dt: float = DT_DEFAULT,
@@ -268,7 +288,11 @@ def run_path(robot: Robot, path, params: IKParams | None = None, dt: float = DT_
         print(f"\r{robot.name} {type(path).__name__}: {steps} steps in {seconds:.1f} s" + " " * 30, file=sys.stderr)
     e_rpy = wrap(eta_d[:, 3:] - ETA[:, 3:])
     margin = joint_margins(robot, Q)
-    return PathRun(robot=robot, path=path, params=params, dt=dt, integrator=integrator, q_start=np.asarray(q0, float),
+    dist = None
+    if obstacle is not None:
+        frames, o = FastCall(model, "fk_frames"), np.asarray(params.obstacle)
+        dist = np.array([obstacle_distance(link_points(robot, frames(qk)[0].reshape(4, -1, order="F")), o) for qk in Q])
+    return PathRun(obstacle_distance=dist, robot=robot, path=path, params=params, dt=dt, integrator=integrator, q_start=np.asarray(q0, float),
                    t=t, q=Q, qdot=QD, eta_d=eta_d, eta=ETA, e_pos=E_POS, e_rot=E_ROT, e_rpy=e_rpy, margin=margin,
                    w=W, lambda2=L2, cos_theta=CT, status=ST, seconds=seconds, start_info=start_info)
 

@@ -336,3 +336,16 @@ def test_bad_values_are_one_line_errors(capsys):
     assert main(["ik", "robots/cobot7.toml", "--path", "line", "--dt", "0.3", "--tf", "1", "--out", "/tmp/x"]) == 2
     assert "whole number" in capsys.readouterr().err
     assert main(["ik", "robots/cobot7.toml", "--path", "line", "--eta2-start", "1,2", "--out", "/tmp/x"]) == 2
+
+
+def test_obstacle_run_keeps_farther_from_the_point(c7):
+    """Eq. (17) in the loop: a point 8 cm above the elbow at mid-path; α_o = 2 keeps the arm farther."""
+    robot, m = c7
+    path = paths.paper_path("circle", robot.name)
+    base = ik_loop.run_path(robot, path, dt=1e-2, model=m)
+    o = ik_loop.link_points(robot, m.fk_frames(base.q[len(base.q) // 2]))[4] + [0.0, 0.0, 0.08]
+    near = ik_loop.run_path(robot, path, dt=1e-2, q0=base.q_start, model=m, obstacle=(o, 0.0)).summary()
+    far = ik_loop.run_path(robot, path, dt=1e-2, q0=base.q_start, model=m, obstacle=(o, 2.0)).summary()
+    print(f"closest distance to the obstacle: α_o = 0: {near['min_obstacle_distance_m']:.3f} m, α_o = 2: {far['min_obstacle_distance_m']:.3f} m")
+    assert far["min_obstacle_distance_m"] > near["min_obstacle_distance_m"] + 0.02
+    assert far["max_position_error_m"] < 1e-6 and far["limit_violations"] == 0
