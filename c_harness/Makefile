@@ -37,8 +37,8 @@ HOST_OPT ?= -O2
 FLOAT := -Dcasadi_real=float -fsingle-precision-constant -include cobot_float_math.h -DCOBOT_FLOAT_OUTPUT
 SAN := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fsanitize=float-cast-overflow -fno-sanitize-recover=all
 ARM_CPU := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
-ARM_OPT ?= -O2
-ARM_FLAGS := $(ARM_CPU) $(ARM_OPT) -fno-math-errno -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
+ARM_OPT ?= -Os
+ARM_FLAGS := -Iarm $(ARM_CPU) $(ARM_OPT) -fno-math-errno -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
 ARM_LINK := $(ARM_CPU) -nostartfiles -T arm/mps2_an386.ld -Wl,--gc-sections
 
 LIB := cobot_path.c cobot_ctrl.c
@@ -48,6 +48,8 @@ LOOP := loop_main.c cobot_sim.c
 CTRL_OBJ = $(addprefix $(BUILD)/$(1)/,$(LIB:.c=.o) $(GEN_CTRL:.c=.o))
 LOOP_OBJ = $(call CTRL_OBJ,$(1)) $(addprefix $(BUILD)/$(1)/,$(LOOP:.c=.o) $(GEN_SIM:.c=.o) scenario.o)
 
+.DELETE_ON_ERROR:
+.SECONDARY:
 .PHONY: all host float arm qemu sizes sanitize valgrind fuzz bench run-host run-float clean
 all: host float arm
 
@@ -116,7 +118,7 @@ $(BUILD)/arm/loop.elf: $(call LOOP_OBJ,arm) $(BUILD)/arm/startup.o arm/mps2_an38
 $(BUILD)/arm-float/loop.elf: $(call LOOP_OBJ,arm-float) $(BUILD)/arm-float/startup.o arm/mps2_an386.ld
 	$(ARM_CC) $(ARM_LINK) -o $@ $(filter %.o,$^) -lc -lm -lgcc
 $(BUILD)/%/bench.elf: $(BUILD)/%/bench_tick.o $(BUILD)/%/startup.o $(BUILD)/%/scenario.o arm/mps2_an386.ld
-	$(ARM_CC) $(ARM_LINK) -o $@ $(filter %.o,$^) $(call CTRL_OBJ,$*) -lc -lm -lgcc
+	$(ARM_CC) $(ARM_LINK) -o $@ $(filter %.o,$^) -lc -lm -lgcc
 $(BUILD)/arm/bench.elf: $(call CTRL_OBJ,arm)
 $(BUILD)/arm-float/bench.elf: $(call CTRL_OBJ,arm-float)
 # the control library alone, linked as a firmware would (init + step roots, unused sections dropped)
@@ -127,14 +129,21 @@ $(BUILD)/arm-float/ctrl_lib.o: $(call CTRL_OBJ,arm-float)
 	$(ARM_CC) $(ARM_CPU) -nostdlib -r -Wl,--gc-sections -Wl,-u,cobot_ctrl_init -Wl,-u,cobot_ctrl_step \
 	  -Wl,-u,cobot_ctrl_reset -Wl,-u,cobot_status_name -o $@ $^
 
+# the smallest firmware: library + libm + startup (make sizes)
+$(BUILD)/%/firmware.elf: $(BUILD)/%/firmware_main.o $(BUILD)/%/startup.o $(BUILD)/%/scenario.o arm/mps2_an386.ld
+	$(ARM_CC) $(ARM_LINK) -Wl,-Map=$(BUILD)/$*/firmware.map -o $@ $(filter %.o,$^) -lm -lc -lgcc
+$(BUILD)/arm/firmware.elf: $(call CTRL_OBJ,arm)
+$(BUILD)/arm-float/firmware.elf: $(call CTRL_OBJ,arm-float)
+
 qemu: $(BUILD)/arm/loop.elf
 	$(QEMU) $(QEMU_FLAGS) -semihosting-config enable=on,target=native$(foreach a,loop $(LOOP_ARGS),$(comma)arg=$(a)) \
 	  -kernel $<
 
 comma := ,
 
-sizes: $(BUILD)/arm/ctrl_lib.o $(BUILD)/arm-float/ctrl_lib.o $(BUILD)/arm/bench.elf $(BUILD)/arm-float/bench.elf
-	$(PYTHON) sizes.py --size $(ARM_SIZE) --nm $(ARM_NM) --build $(BUILD) --robot $(ROBOT)
+SIZE_VARIANTS := arm-float arm
+sizes: $(foreach v,$(SIZE_VARIANTS),$(BUILD)/$(v)/ctrl_lib.o $(BUILD)/$(v)/firmware.elf $(BUILD)/$(v)/sizes_probe.o)
+	$(PYTHON) sizes.py --size $(ARM_SIZE) --nm $(ARM_NM) --build $(BUILD) --robot $(ROBOT) $(SIZE_VARIANTS)
 
 bench: $(BUILD)/host/bench $(BUILD)/arm/bench.elf $(BUILD)/arm-float/bench.elf
 	$(BUILD)/host/bench --ticks 2000 --flags "$(CC) $(HOST_OPT) -std=c99 -ffp-contract=off"

@@ -61,18 +61,14 @@ static int inside_limits(const cobot_params *p, const casadi_real *q)
     return 1;
 }
 
-/* work sizes of one generated function against the arrays of `w` */
-typedef int (*work_fn)(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
-
+/* work sizes that one generated function reports (<fn>_work) against the arrays of `w` */
 #define COUNT(a) ((long)(sizeof(a) / sizeof((a)[0])))
+#define CHECK_WORK(w, fn) check_work((w), CC_FN(fn)(&sz[0], &sz[1], &sz[2], &sz[3]), sz)
 
-static cobot_status check_work(const cobot_work *w, work_fn f)
+static cobot_status check_work(const cobot_work *w, int ret, const casadi_int *sz)
 {
-    casadi_int a = 0, r = 0, i = 0, x = 0;
-    if (f(&a, &r, &i, &x) != 0) {
-        return COBOT_WORK_TOO_SMALL;
-    }
-    if ((long)a > COUNT(w->arg) || (long)r > COUNT(w->res) || (long)i > COUNT(w->iw) || (long)x > COUNT(w->w)) {
+    if (ret != 0 || (long)sz[0] > COUNT(w->arg) || (long)sz[1] > COUNT(w->res) || (long)sz[2] > COUNT(w->iw) ||
+        (long)sz[3] > COUNT(w->w)) {
         return COBOT_WORK_TOO_SMALL;
     }
     return COBOT_OK;
@@ -196,6 +192,7 @@ static cobot_status hold_torque_at(cobot_ctrl *c, const casadi_real *q0)
 cobot_status cobot_ctrl_init(cobot_ctrl *c, const cobot_params *prm, const casadi_real q0[NJ])
 {
     cobot_status st;
+    casadi_int sz[4] = {0, 0, 0, 0};
     int i;
     if (c == 0) {
         return COBOT_BAD_PARAMS | COBOT_NOT_INITIALISED;
@@ -204,8 +201,9 @@ cobot_status cobot_ctrl_init(cobot_ctrl *c, const cobot_params *prm, const casad
     if (prm == 0 || q0 == 0) {
         return COBOT_BAD_PARAMS | COBOT_NOT_INITIALISED;
     }
-    st = check_work(&c->work, CC_FN(ik_step_work)) | check_work(&c->work, CC_FN(ik_step_rate_work)) |
-         check_work(&c->work, CC_FN(computed_torque_work));
+    st = CHECK_WORK(&c->work, ik_step_work);
+    st |= CHECK_WORK(&c->work, ik_step_rate_work);
+    st |= CHECK_WORK(&c->work, computed_torque_work);
     if (st == COBOT_OK) st = check_layout();
     if (st == COBOT_OK) st = check_params(prm);
     if (st == COBOT_OK) st = cobot_path_init(&c->path, &prm->path);

@@ -17,13 +17,12 @@ static int all_finite(const casadi_real *x, int n)
     return 1;
 }
 
-typedef int (*work_fn)(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
+#define CHECK_WORK(s, fn) check_work((s), CC_FN(fn)(&sz[0], &sz[1], &sz[2], &sz[3]), sz)
 
-static cobot_status check_work(const cobot_sim *s, work_fn f)
+static cobot_status check_work(const cobot_sim *s, int ret, const casadi_int *sz)
 {
-    casadi_int a = 0, r = 0, i = 0, x = 0;
-    if (f(&a, &r, &i, &x) != 0 || (long)a > COUNT(s->arg) || (long)r > COUNT(s->res) ||
-        (long)i > COUNT(s->iw) || (long)x > COUNT(s->w)) {
+    if (ret != 0 || (long)sz[0] > COUNT(s->arg) || (long)sz[1] > COUNT(s->res) || (long)sz[2] > COUNT(s->iw) ||
+        (long)sz[3] > COUNT(s->w)) {
         return COBOT_WORK_TOO_SMALL;
     }
     return COBOT_OK;
@@ -33,10 +32,12 @@ cobot_status cobot_sim_init(cobot_sim *s, const casadi_real q0[NJ], const casadi
 {
     int i;
     cobot_status st;
+    casadi_int sz[4] = {0, 0, 0, 0};
     if (s == 0 || q0 == 0 || qd0 == 0) {
         return COBOT_BAD_PARAMS;
     }
-    st = check_work(s, CC_FN(plant_rk4_work)) | check_work(s, CC_FN(fk_work));
+    st = CHECK_WORK(s, plant_rk4_work);
+    st |= CHECK_WORK(s, fk_work);
     if (CC_FN(plant_rk4_casadi_real_size)() != (int)sizeof(casadi_real)) {
         st |= COBOT_BAD_PARAMS;
     }
