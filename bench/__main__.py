@@ -22,7 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
         "instructions per call per function (timed in C, counted with callgrind).",
     )
     ap.add_argument("--robot", action="append", metavar="NAME",
-                    help="robot name (robots/NAME.toml) or robot file; repeatable (default: every folder of generated/)")
+                    help="robot name (robots/NAME.toml) or robot file; repeatable (default: cobot7 and panda)")
     ap.add_argument("--function", action="append", metavar="SUFFIX",
                     help="benchmark only this function suffix (e.g. mass); repeatable")
     ap.add_argument("--cflags", default=" ".join(measure.DEFAULT_CFLAGS),
@@ -30,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "(--cflags='-O3 -march=native'; default: %(default)s)")
     ap.add_argument("--cc", default=None, help="C compiler (default: $CC or gcc)")
     ap.add_argument("--quick", action="store_true",
-                    help="tiny repeat counts and few callgrind calls: a smoke test in seconds, rough figures")
+                    help="tiny repeat counts, few callgrind calls, no Pinocchio: a smoke test in seconds, rough figures")
     ap.add_argument("--markdown", action="store_true", help="print a Markdown table (for the README)")
     ap.add_argument("--output", type=Path, default=None,
                     help=f"write the results as JSON here (default: {DEFAULT_OUTPUT.relative_to(Path.cwd()) if DEFAULT_OUTPUT.is_relative_to(Path.cwd()) else DEFAULT_OUTPUT}; "
@@ -41,6 +41,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--cpu", type=int, default=-2, help="core to pin the timing to (default: 1 if allowed, else the last allowed)")
     ap.add_argument("--no-pin", action="store_true", help="do not pin the timing loop to a core")
     ap.add_argument("--no-callgrind", action="store_true", help="skip the instruction counts")
+    pin = ap.add_mutually_exclusive_group()
+    pin.add_argument("--no-pinocchio", action="store_true", help="time our generated C only")
+    pin.add_argument("--pinocchio", action="store_true",
+                     help="also with --quick, compare with Pinocchio C++ (an error when it cannot be built)")
     ap.add_argument("--seed", type=int, default=1, help="seed of the pseudo-random inputs (default: %(default)s)")
     ap.add_argument("--build-dir", type=Path, default=measure.DEFAULT_BUILD_DIR,
                     help="where the harness and objects are built (default: build/bench/)")
@@ -58,6 +62,7 @@ def main(argv=None) -> int:
             args.robot, quick=args.quick, cflags=shlex.split(args.cflags), cc=args.cc, build_dir=args.build_dir,
             cpu=None if args.no_pin else args.cpu, functions=args.function, seed=args.seed,
             callgrind=not args.no_callgrind,
+            implementations=["ours"] if args.no_pinocchio else (["ours", "pinocchio"] if args.pinocchio else None),
         )
     except (measure.BenchError, RobotFileError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -116,8 +116,10 @@ def parse_header(text: str) -> list[FunctionSpec]:
 
 
 # ---- inputs --------------------------------------------------------------------------------
-# An input model draws (value, perturbation scale) for one input, both flat column-major arrays.
-InputModel = Callable[["object", IOSpec, np.random.Generator], tuple[np.ndarray, np.ndarray]]
+# An input model draws (value, perturbation scale) for one input, both flat column-major arrays,
+# from the robot, the input's spec, the seeded generator and the inputs of the same call drawn
+# before it ({name: value}, e.g. q when drawing a reachable target η_d near the pose at q).
+InputModel = Callable[["object", IOSpec, np.random.Generator, dict], tuple[np.ndarray, np.ndarray]]
 
 PITCH_MAX = 1.2  # |θ| < 1.2 rad keeps the RPY maps well away from their singularity at ±π/2
 Q_MARGIN = 0.1  # fraction of each joint range kept away from the limits
@@ -143,7 +145,7 @@ def _flat(a: np.ndarray) -> np.ndarray:
     return np.asarray(a, dtype=float).reshape(-1, order="F")
 
 
-def _q(robot, io: IOSpec, rng):
+def _q(robot, io: IOSpec, rng, drawn=None):
     lo, hi = robot.q_min, robot.q_max
     span = hi - lo
     lo, hi = lo + Q_MARGIN * span, hi - Q_MARGIN * span
@@ -156,38 +158,38 @@ def _q(robot, io: IOSpec, rng):
     return q, np.ones_like(q)
 
 
-def _qd(robot, io: IOSpec, rng):
+def _qd(robot, io: IOSpec, rng, drawn=None):
     vmax = robot.qd_max if robot.qd_max is not None else np.ones(robot.n)
     v = rng.uniform(-0.5 * vmax, 0.5 * vmax)
     return v, np.ones_like(v)
 
 
-def _qdd(robot, io: IOSpec, rng):
+def _qdd(robot, io: IOSpec, rng, drawn=None):
     a = rng.uniform(-2.0, 2.0, robot.n)
     return a, np.ones_like(a)
 
 
-def _tau(robot, io: IOSpec, rng):
+def _tau(robot, io: IOSpec, rng, drawn=None):
     tmax = robot.tau_max if robot.tau_max is not None else 10.0 * np.ones(robot.n)
     t = rng.uniform(-0.3 * tmax, 0.3 * tmax)
     return t, np.ones_like(t)
 
 
-def _eta2(robot, io: IOSpec, rng):
+def _eta2(robot, io: IOSpec, rng, drawn=None):
     e = _rpy(rng)
     return e, np.ones(3)
 
 
-def _eta(robot, io: IOSpec, rng):
+def _eta(robot, io: IOSpec, rng, drawn=None):
     e = np.concatenate([rng.uniform(-0.5, 0.5, 3), _rpy(rng)])
     return e, np.ones(6)
 
 
-def _R(robot, io: IOSpec, rng):
+def _R(robot, io: IOSpec, rng, drawn=None):
     return _flat(_rot(_rpy(rng))), np.ones(9)
 
 
-def _T(robot, io: IOSpec, rng):
+def _T(robot, io: IOSpec, rng, drawn=None):
     T = np.eye(4)
     T[:3, :3] = _rot(_rpy(rng))
     T[:3, 3] = rng.uniform(-0.5, 0.5, 3)
@@ -197,7 +199,7 @@ def _T(robot, io: IOSpec, rng):
 
 
 def _gain(lo: float, hi: float):
-    def model(robot, io: IOSpec, rng):
+    def model(robot, io: IOSpec, rng, drawn=None):
         k = rng.uniform(lo, hi, io.size)
         return k, np.ones_like(k)
 
@@ -205,18 +207,18 @@ def _gain(lo: float, hi: float):
 
 
 def _const(value: float, scale: float):
-    def model(robot, io: IOSpec, rng):
+    def model(robot, io: IOSpec, rng, drawn=None):
         return np.full(io.size, value), np.full(io.size, scale)
 
     return model
 
 
-def _eta_dot(robot, io: IOSpec, rng):
+def _eta_dot(robot, io: IOSpec, rng, drawn=None):
     v = np.concatenate([rng.uniform(-0.1, 0.1, 3), rng.uniform(-0.3, 0.3, 3)])  # m/s, rad/s
     return v, np.ones(6)
 
 
-def _generic(robot, io: IOSpec, rng):
+def _generic(robot, io: IOSpec, rng, drawn=None):
     return rng.uniform(-0.5, 0.5, io.size), np.ones(io.size)
 
 
@@ -240,11 +242,119 @@ INPUT_MODELS: dict[str, tuple[Callable, InputModel]] = {
     "gcomp": (lambda r: (1, 1), _const(0.0, 0.0)),  # a 0/1 switch: off, never perturbed
 }
 
+# ---- inputs of the IK functions (eqs. 11-19) ------------------------------------------------
+# The IK step is benchmarked as the path loop calls it (cobot_casadi/ik_loop.py): the parameter
+# vector p of IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT) (RPY error, the paper's), a target η_d a
+# small tracking error away from the pose at the drawn q, a moderate η̇_d. The single-pose solve
+# as IKSolver calls it: p of ik.SOLVE_PARAMS, s of ik.SolveSettings(), a start q0 about 0.2 rad per
+# joint away from a configuration whose pose is the target (one call = ik.SOLVE_BLOCK iterations).
+IK_TRACKING_ERROR = (1e-3, 1e-3)  # m, rad: about what the 1 kHz loop sees
+IK_SOLVE_START_OFFSET = 0.2  # rad per joint between q0 and the configuration of the target
+OBSTACLE_OFFSET = 0.15  # m: obstacle point beside the middle DH frame's origin
+
+
+def _pose_eta(robot, q: np.ndarray) -> np.ndarray:
+    """η(q) = [x, y, z, ψ, θ, φ] of the tool (NumPy reference FK)."""
+    from cobot_casadi.ik import rpy_from_matrix
+    from cobot_casadi.reference_numpy import tool_transform
+
+    T = tool_transform(robot, q)
+    return np.concatenate([T[:3, 3], rpy_from_matrix(T[:3, :3])])
+
+
+def _q_of(robot, drawn: dict | None, rng) -> np.ndarray:
+    if drawn:
+        for key in ("q", "q0"):
+            if key in drawn and drawn[key].size == robot.n:
+                return drawn[key]
+    return _q(robot, None, rng)[0]
+
+
+def _ik_target(robot, io: IOSpec, rng, drawn=None):
+    """η_d a small tracking error (IK_TRACKING_ERROR) away from η(q) of the drawn q."""
+    eta = _pose_eta(robot, _q_of(robot, drawn, rng))
+    e_pos, e_rot = IK_TRACKING_ERROR
+    d = np.concatenate([rng.normal(size=3), rng.normal(size=3)])
+    d[:3] *= e_pos / np.linalg.norm(d[:3])
+    d[3:] *= e_rot / np.linalg.norm(d[3:])
+    return eta + d, np.ones(6)
+
+
+def _ik_solve_target(robot, io: IOSpec, rng, drawn=None):
+    """η_d = η(q*) with q* = the drawn q0 moved by ±IK_SOLVE_START_OFFSET per joint (inside the limits)."""
+    q0 = _q_of(robot, drawn, rng)
+    q_star = np.clip(q0 + rng.choice([-1.0, 1.0], robot.n) * IK_SOLVE_START_OFFSET, robot.q_min, robot.q_max)
+    return _pose_eta(robot, q_star), np.ones(6)
+
+
+def _eta_ddot(robot, io: IOSpec, rng, drawn=None):
+    a = np.concatenate([rng.uniform(-0.5, 0.5, 3), rng.uniform(-1.0, 1.0, 3)])  # m/s², rad/s²
+    return a, np.ones(6)
+
+
+def _loop_params(robot, io: IOSpec, rng, drawn=None):
+    """p of the path loop's defaults: IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT); never perturbed."""
+    from cobot_casadi.ik import IKParams
+    from cobot_casadi.ik_loop import ALPHA_DEFAULT, K_DEFAULT
+
+    p = IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT).vector(robot.n)
+    return p, np.zeros_like(p)
+
+
+def _loop_params_obstacle(robot, io: IOSpec, rng, drawn=None):
+    """As _loop_params with an obstacle point OBSTACLE_OFFSET beside the middle DH frame's origin
+    at the drawn q and α_o = 1 (the ik command's default --alpha-obstacle)."""
+    from cobot_casadi.ik import IKParams
+    from cobot_casadi.ik_loop import ALPHA_DEFAULT, K_DEFAULT
+    from cobot_casadi.reference_numpy import frame_transforms
+
+    frames = frame_transforms(robot, _q_of(robot, drawn, rng))
+    mid = frames[len(frames) // 2]
+    o = mid[:3, 3] + OBSTACLE_OFFSET * mid[:3, 0]
+    p = IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT, obstacle=tuple(o), alpha_obstacle=1.0).vector(robot.n)
+    return p, np.zeros_like(p)
+
+
+def _solve_params(robot, io: IOSpec, rng, drawn=None):
+    """p of the single-pose solve (ik.SOLVE_PARAMS); never perturbed."""
+    from cobot_casadi.ik import SOLVE_PARAMS
+
+    p = SOLVE_PARAMS.vector(robot.n)
+    return p, np.zeros_like(p)
+
+
+def _solve_settings(robot, io: IOSpec, rng, drawn=None):
+    """s = ik.SolveSettings().vector() = [tol_pos, tol_rot, max_step, e_ref]; never perturbed."""
+    from cobot_casadi.ik import SolveSettings
+
+    s = SolveSettings().vector()
+    return s, np.zeros_like(s)
+
+
+def _n_params(obstacle: bool = False):
+    def shape(r):
+        from cobot_casadi.ik import n_params
+
+        return (n_params(r.n, obstacle=obstacle), 1)
+
+    return shape
+
+
+def _six(r):
+    return (6, 1)
+
+
 # Per function (by suffix), models that take precedence over INPUT_MODELS: for inputs whose
 # meaning depends on the function, e.g. a packed parameter vector ``p``. Inputs without any model
 # get uniform(-0.5, 0.5) and are listed in the results ("generic_inputs"), since figures measured
 # with meaningless inputs (a negative damping, a solver that never converges) may not be typical.
-FUNCTION_INPUTS: dict[str, dict[str, tuple[Callable, InputModel]]] = {}
+FUNCTION_INPUTS: dict[str, dict[str, tuple[Callable, InputModel]]] = {
+    "ik_step": {"eta_d": (_six, _ik_target), "p": (_n_params(), _loop_params)},
+    "ik_step_rate": {"eta_d": (_six, _ik_target), "eta_d_ddot": (_six, _eta_ddot), "p": (_n_params(), _loop_params)},
+    "ik_step_obstacle": {"eta_d": (_six, _ik_target), "p": (_n_params(obstacle=True), _loop_params_obstacle)},
+    "ik_solve": {"eta_d": (_six, _ik_solve_target), "p": (_n_params(), _solve_params),
+                 "s": (lambda r: (4, 1), _solve_settings)},
+}
 
 
 def _model_of(robot, spec: FunctionSpec, io: IOSpec):
@@ -263,6 +373,7 @@ def draw_inputs(robot, spec: FunctionSpec, seed: int, warn=True) -> tuple[list[n
     the names of the inputs drawn by the generic fallback."""
     rng = np.random.default_rng([seed, zlib.crc32(spec.name.encode())])
     values, scales, generic = [], [], []
+    drawn: dict[str, np.ndarray] = {}
     for io in spec.inputs:
         model = _model_of(robot, spec, io)
         if model is None:
@@ -271,7 +382,8 @@ def draw_inputs(robot, spec: FunctionSpec, seed: int, warn=True) -> tuple[list[n
             if warn:
                 print(f"bench: note: {spec.name}: no input model for '{io.name}' ({io.rows}x{io.cols}); "
                       "using uniform(-0.5, 0.5)", file=sys.stderr)
-        v, s = model(robot, io, rng)
+        v, s = model(robot, io, rng, drawn)
+        drawn[io.name] = _flat(v)
         values.append(_flat(v))
         scales.append(_flat(s))
     return values, scales, generic

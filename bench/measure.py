@@ -1,18 +1,21 @@
 """The benchmark: generation and compile time per robot, ns per call and instructions per call per
-generated function. ``run()`` does it all and returns the results dict that ``results.json`` holds.
+generated function, for our generated C and, side by side on the same model, Pinocchio C++.
+``run()`` does it all and returns the results dict that ``results.json`` holds.
 
 Results shape::
 
     {"robots": ["cobot7", ...],
-     "cobot7": {"fk": {"ours_ns": .., "ours_ns_spread": {"min": .., "max": ..},
-                       "ours_instructions": .., "ours_calls_per_repeat": .., "target_ns": ..}, ...},
-     "build": {"cobot7": {"generation_s": .., "compile_s": .., "total_s": .., "target_s": 30.0}},
+     "cobot7": {"mass": {"ours_ns": .., "ours_ns_spread": {"min": .., "max": ..}, "ours_instructions": ..,
+                         "pinocchio_ns": .., "pinocchio_instructions": .., "pinocchio_call": "crba ...",
+                         "ratio_ns": .., "ratio_instructions": .., "target_ratio": 0.5,
+                         "target_met": {"ns": true, "instructions": true}}, ...},
+     "build": {"cobot7": {"generation_s": .., "compile_s": .., "total_s": .., "pinocchio_check": {...}}},
+     "pinocchio": {"binary": .., "cached": .., "compile_s": .., "flags": ..},
      "machine": {...}, "flags": "-O2", "settings": {...}}
 
-Per-function figures come from the entries of ``IMPLEMENTATIONS``: each maps a robot to
-``{suffix: {"ns", "ns_spread", "instructions", ...}}`` and its figures are stored with its name as
-prefix (``ours_ns``...). A second implementation (e.g. Pinocchio, giving ``pinocchio_ns`` and
-``pinocchio_instructions``) is one more entry; the report shows a column group per implementation.
+Each implementation is a :class:`Harness` (a binary speaking the protocol of
+bench/harness_template.c); its figures are stored with its name as prefix (``ours_ns``,
+``pinocchio_ns``...). With two implementations the timed repeats alternate between them in chunks.
 """
 from __future__ import annotations
 
@@ -56,9 +59,10 @@ class Settings:
     target_ms: float  # wall time of one repeat (N is chosen for it)
     warmup_ms: float
     callgrind_calls: int  # calls per function under callgrind
+    chunks: int = 1  # with two implementations, the repeats are split in chunks timed alternately
 
 
-FULL = Settings(repeats=15, target_ms=30.0, warmup_ms=100.0, callgrind_calls=1000)
+FULL = Settings(repeats=15, target_ms=30.0, warmup_ms=100.0, callgrind_calls=1000, chunks=3)
 QUICK = Settings(repeats=3, target_ms=1.0, warmup_ms=1.0, callgrind_calls=10)
 
 
@@ -111,12 +115,22 @@ def _run(cmd: list[str], log, cwd: Path | None = None, stderr_to=subprocess.PIPE
 # ---- robots --------------------------------------------------------------------------------
 
 
-def default_robot_names() -> list[str]:
+# The robots of the comparison (issue 7); other robots with generated C are benchmarked on request.
+DEFAULT_ROBOTS = ("cobot7", "panda")
+
+
+def generated_robot_names() -> list[str]:
     """Every robot with a folder (holding its index header) in generated/."""
     if not GENERATED_DIR.is_dir():
         return []
     return sorted(p.name for p in GENERATED_DIR.iterdir()
                   if p.is_dir() and not p.name.startswith(".") and (p / f"{p.name}.h").exists())
+
+
+def default_robot_names() -> list[str]:
+    """DEFAULT_ROBOTS that have generated C (all generated robots when none of them has)."""
+    have = generated_robot_names()
+    return [r for r in DEFAULT_ROBOTS if r in have] or have
 
 
 def resolve_robot(name: str) -> Robot:
@@ -216,38 +230,56 @@ def verify_ours(ctx: RobotContext) -> bool:
     return ok
 
 
-def _time_ours(ctx: RobotContext) -> dict[str, dict]:
+@dataclass
+class Harness:
+    """A built timing harness of one implementation, as the bench drives it.
+
+    Both harnesses (ours: bench/harness_template.c, Pinocchio's: bench/pinocchio_harness.cpp)
+    speak the same protocol after ``argv``: ``time R TARGET_MS WARMUP_MS CPU name...`` prints
+    ``time <name> <N> <ns/call of each repeat>``; ``count K name...`` brackets K calls of each
+    function with callgrind client requests."""
+
+    impl: str
+    argv: list[str]  # the binary (and its arguments) before the mode word
+    names: dict[str, str]  # the harness's function name -> our suffix
+    empty: str  # the harness's empty function (loop overhead)
+    callees: dict[str, str]  # the symbol callgrind sees called from the loop -> our suffix
+    info: dict = field(default_factory=dict)  # per-suffix extras stored with the figures
+
+
+def ours_harness(ctx: RobotContext) -> Harness:
+    names = {spec.name: ctx.suffix(spec.name) for spec in ctx.specs}
+    return Harness("ours", [str(ctx.extra["binary"])], names, EMPTY, dict(names))
+
+
+def time_harness(ctx: RobotContext, h: Harness, repeats: int) -> tuple[dict[str, dict], list[float]]:
+    """`repeats` timed repeats of every function of `h` (round-robin inside the harness):
+    ({suffix: {"calls": N, "per_call": [ns...]}}, per-call ns of the empty function)."""
     cfg, s = ctx.config, ctx.config.settings
-    binary = ctx.extra["binary"]
-    cmd = [str(binary), "time", str(s.repeats), repr(s.target_ms), repr(s.warmup_ms)]
+    cmd = [*h.argv, "time", str(repeats), repr(s.target_ms), repr(s.warmup_ms)]
     if cfg.cpu is not None and shutil.which("taskset"):
         cmd = ["taskset", "-c", str(cfg.cpu), *cmd, "-1"]
     else:
         cmd = [*cmd, str(cfg.cpu if cfg.cpu is not None else -1)]
-    names = [spec.name for spec in ctx.specs] + [EMPTY]
-    ctx.log(f"[{ctx.robot.name}] timing {len(names) - 1} functions ({s.repeats} repeats of ~{s.target_ms:g} ms, round-robin)")
+    label = report_label(h.impl)
+    ctx.log(f"[{ctx.robot.name}] timing {label}: {len(h.names)} functions, {repeats} repeats of ~{s.target_ms:g} ms (round-robin)")
     live = ctx.log is _log  # the harness's progress goes straight to our stderr, else through log
-    res = _run([*cmd, *names], ctx.log, stderr_to=None if live else subprocess.PIPE)
+    res = _run([*cmd, *h.names, h.empty], ctx.log, stderr_to=None if live else subprocess.PIPE)
     if not live:
         for line in (res.stderr or "").splitlines():
             ctx.log(line.removeprefix("bench: "))
-    text = res.stdout
     out: dict[str, dict] = {}
-    for line in text.splitlines():
+    empty: list[float] = []
+    for line in res.stdout.splitlines():
         if not line.startswith("time "):
             continue
         _, name, n, *per = line.split()
         per_call = [float(x) for x in per]
-        if name == EMPTY:
-            ctx.extra["loop_overhead_ns"] = statistics.median(per_call)
-            continue
-        out[ctx.suffix(name)] = {
-            "ns": statistics.median(per_call),
-            "ns_spread": {"min": min(per_call), "max": max(per_call)},
-            "calls_per_repeat": int(n),
-            "repeats": len(per_call),
-        }
-    return out
+        if name == h.empty:
+            empty = per_call
+        elif name in h.names:
+            out[h.names[name]] = {"calls": int(n), "per_call": per_call}
+    return out, empty
 
 
 def parse_callgrind(text: str, names: set[str]) -> dict[str, tuple[int, int]]:
@@ -274,53 +306,85 @@ def parse_callgrind(text: str, names: set[str]) -> dict[str, tuple[int, int]]:
     return {k: (v[0], v[1]) for k, v in out.items()}
 
 
-def _count_ours(ctx: RobotContext) -> dict[str, float]:
-    """Instructions per call from one callgrind run of ``harness count K``: the inclusive cost
-    (the function and what it calls, libm included) of the harness's calls to each function,
-    divided by the number of calls. With the callgrind client requests (valgrind/callgrind.h) the
-    warm-up calls are zeroed away and each function gets its own dump; without, they count too."""
+def count_harness(ctx: RobotContext, h: Harness) -> dict[str, float]:
+    """Instructions per call from one callgrind run of ``count K``: the inclusive cost (the
+    function and what it calls, libm included) of the loop's calls to each function, divided by
+    the number of calls. With the callgrind client requests (valgrind/callgrind.h) the warm-up
+    calls are zeroed away and each function gets its own dump; without, they count too."""
     k = ctx.config.settings.callgrind_calls
-    out_file = ctx.build_dir / "callgrind.out"
-    names = [s.name for s in ctx.specs]
-    ctx.log(f"[{ctx.robot.name}] callgrind: {k} calls of each of {len(names)} functions")
+    out_file = ctx.build_dir / f"callgrind-{h.impl}.out"
+    ctx.log(f"[{ctx.robot.name}] callgrind {report_label(h.impl)}: {k} calls of each of {len(h.names)} functions")
     for old in out_file.parent.glob(out_file.name + "*"):
         old.unlink()
     cmd = ["valgrind", "--tool=callgrind", "-q", "--compress-strings=no", "--compress-pos=no",
-           f"--callgrind-out-file={out_file}", str(ctx.extra["binary"]), "count", str(k), *names]
+           f"--callgrind-out-file={out_file}", *h.argv, "count", str(k), *h.names]
     _run(cmd, ctx.log)
     totals: dict[str, list[int]] = {}
     for path in sorted(out_file.parent.glob(out_file.name + "*")):
-        for name, (calls, cost) in parse_callgrind(path.read_text(encoding="utf-8", errors="replace"), set(names)).items():
+        for name, (calls, cost) in parse_callgrind(path.read_text(encoding="utf-8", errors="replace"), set(h.callees)).items():
             acc = totals.setdefault(name, [0, 0])
             acc[0] += calls
             acc[1] += cost
-    return {ctx.suffix(n): cost / calls for n, (calls, cost) in totals.items() if calls}
+    return {h.callees[n]: cost / calls for n, (calls, cost) in totals.items() if calls}
 
 
-def measure_ours(ctx: RobotContext) -> dict[str, dict]:
-    """Our generated C: median ns per call (pinned tight loop) and callgrind instructions per call."""
-    figures = _time_ours(ctx)
-    counts: dict[str, float] = {}
-    if ctx.config.callgrind:
-        if shutil.which("valgrind") is None:
-            ctx.log("note: valgrind not found: no instruction counts")
-        else:
-            try:
-                counts = _count_ours(ctx)
-            except subprocess.CalledProcessError:
-                ctx.log("note: callgrind failed (SIGILL means code valgrind cannot decode, e.g. AVX-512 from -march=native): "
-                        "no instruction counts")
+def counts_or_none(ctx: RobotContext, h: Harness) -> dict[str, float]:
+    if not ctx.config.callgrind:
+        return {}
+    if shutil.which("valgrind") is None:
+        ctx.log("note: valgrind not found: no instruction counts")
+        return {}
+    try:
+        return count_harness(ctx, h)
+    except subprocess.CalledProcessError:
+        ctx.log("note: callgrind failed (SIGILL means code valgrind cannot decode, e.g. AVX-512 from -march=native): "
+                "no instruction counts")
+        return {}
+
+
+def measure(ctx: RobotContext, harnesses: dict[str, Harness]) -> dict[str, dict[str, dict]]:
+    """Time every harness in interleaved chunks (ours, Pinocchio, ours, Pinocchio...: a burst of
+    noise on this shared machine hits both), then count instructions.
+    Returns {impl: {suffix: {"ns", "ns_spread", "calls_per_repeat", "repeats", "instructions"}}}."""
+    s = ctx.config.settings
+    chunks = max(1, min(s.chunks, s.repeats)) if len(harnesses) > 1 else 1
+    sizes = [s.repeats // chunks + (1 if c < s.repeats % chunks else 0) for c in range(chunks)]
+    per: dict[str, dict[str, dict]] = {impl: {} for impl in harnesses}
+    empty: dict[str, list[float]] = {impl: [] for impl in harnesses}
+    for c, size in enumerate(sizes):
+        if chunks > 1:
+            ctx.log(f"[{ctx.robot.name}] timing chunk {c + 1}/{chunks}")
+        for impl, h in harnesses.items():
+            figs, e = time_harness(ctx, h, size)
+            empty[impl] += e
+            for suffix, fig in figs.items():
+                acc = per[impl].setdefault(suffix, {"calls": [], "per_call": []})
+                acc["calls"].append(fig["calls"])
+                acc["per_call"] += fig["per_call"]
+    out: dict[str, dict[str, dict]] = {}
+    for impl, h in harnesses.items():
+        counts = counts_or_none(ctx, h)
+        figs = {}
+        for suffix, acc in per[impl].items():
+            v = acc["per_call"]
+            figs[suffix] = {"ns": statistics.median(v), "ns_spread": {"min": min(v), "max": max(v)},
+                            "calls_per_repeat": int(statistics.median(acc["calls"])), "repeats": len(v),
+                            "instructions": counts.get(suffix), **h.info.get(suffix, {})}
+        out[impl] = figs
+        ctx.extra.setdefault("loop_overhead_ns", {})[impl] = statistics.median(empty[impl]) if empty[impl] else None
     generic = ctx.extra.get("generic_inputs", {})
-    for suffix, fig in figures.items():
-        fig["instructions"] = counts.get(suffix)
+    for suffix, fig in out.get("ours", {}).items():
         names = generic.get(f"{ctx.robot.name}_{suffix}")
         if names:
             fig["generic_inputs"] = names
-    return figures
+    return out
 
 
-# name -> measure(ctx) -> {suffix: {"ns", "ns_spread", "instructions", ...}}
-IMPLEMENTATIONS: dict[str, Callable[[RobotContext], dict[str, dict]]] = {"ours": measure_ours}
+def report_label(impl: str) -> str:
+    return {"ours": "generated C", "pinocchio": "Pinocchio"}.get(impl, impl)
+
+
+IMPLEMENTATIONS = ("ours", "pinocchio")
 
 
 # ---- the benchmark -------------------------------------------------------------------------
@@ -336,14 +400,90 @@ def _default_cpu() -> int | None:
     return 1 if 1 in allowed else allowed[-1]
 
 
+def ours_dump(ctx: RobotContext) -> dict[str, list[np.ndarray]]:
+    """{suffix: [flat outputs]} of our harness at its base inputs."""
+    dump = _run([str(ctx.extra["binary"]), "dump"], ctx.log).stdout
+    out = {}
+    for line in dump.splitlines():
+        _, name, *vals = line.split()
+        spec = next((sp for sp in ctx.specs if sp.name == name), None)
+        if spec is None:
+            continue
+        flat, k, outs = np.array([float(v) for v in vals]), 0, []
+        for o in spec.outputs:
+            outs.append(flat[k : k + o.size])
+            k += o.size
+        out[ctx.suffix(name)] = outs
+    return out
+
+
+def prepare_pinocchio(ctx: RobotContext, build: dict) -> Harness | None:
+    """Model and inputs files of this robot for the (already built) Pinocchio harness, and the
+    equality check: Pinocchio's outputs at the benchmark's base inputs against our generated C's.
+    Returns None when none of the mapped functions is benchmarked."""
+    from . import pinocchio as pn
+    from .harness import draw_inputs
+
+    entries = []
+    for spec in ctx.specs:
+        suffix = ctx.suffix(spec.name)
+        if suffix not in pn.CALLS:
+            continue
+        values, scales, _ = draw_inputs(ctx.robot, spec, ctx.config.seed, warn=False)  # the same as our harness's
+        entries.append((suffix, pn.CALLS[suffix][1], values, scales))
+    if not entries:
+        return None
+    rng = np.random.default_rng(ctx.config.seed)
+    q_empty = ctx.robot.random_q(rng)
+    entries.append((pn.EMPTY, 1, [q_empty], [np.ones(ctx.robot.n)]))
+    model_file, inputs_file = ctx.build_dir / "pinocchio_model.txt", ctx.build_dir / "pinocchio_inputs.txt"
+    model_file.write_text(pn.model_file_text(ctx.robot), encoding="utf-8")
+    inputs_file.write_text(pn.inputs_file_text(ctx.robot.n, entries), encoding="utf-8")
+    argv = [str(build["binary"]), str(model_file), str(inputs_file)]
+    listing = _run([*argv, "list"], ctx.log).stdout
+    nv = next((int(line.split()[3]) for line in listing.splitlines() if line.startswith("nq ")), None)
+    if nv != ctx.robot.n:
+        raise BenchError(f"{ctx.robot.name}: the Pinocchio model has nv = {nv}, the robot {ctx.robot.n} joints")
+    dump = pn.parse_dump(_run([*argv, "dump"], ctx.log).stdout)
+    pin_outs = {sfx: pn.pinocchio_outputs(sfx, d, ctx.robot.n) for sfx, d in dump.items() if sfx != pn.EMPTY}
+    errors = pn.compare(ours_dump(ctx), pin_outs)
+    worst = max(errors.values()) if errors else 0.0
+    ok = worst <= pn.EQUALITY_TOL
+    ctx.log(f"[{ctx.robot.name}] Pinocchio vs generated C at the benchmark inputs: max relative difference "
+            f"{worst:.1e} ({'ok' if ok else 'ABOVE'} {pn.EQUALITY_TOL:g}): "
+            + ", ".join(f"{k} {v:.1e}" for k, v in errors.items()))
+    ctx.extra["pinocchio_check"] = {"max_rel_diff": errors, "tolerance": pn.EQUALITY_TOL, "ok": ok}
+    names = {sfx: sfx for sfx, *_ in entries if sfx != pn.EMPTY}
+    info = {sfx: {"call": pn.CALLS[sfx][0], "max_rel_diff": errors.get(sfx)} for sfx in names}
+    return Harness("pinocchio", argv, names, pn.EMPTY, {f"pinbench_{sfx}": sfx for sfx in names}, info)
+
+
+# The issue's targets: ours / Pinocchio, both in time and in instructions, for every robot.
+TARGET_RATIOS = {"fk_jac": 0.3, "mass": 0.5, "gravity": 0.25, "coriolis": 0.5, "inverse_dynamics": 0.25}
+
+
+def add_ratios(per_fn: dict[str, dict]) -> None:
+    """ours / Pinocchio per function (ns and instructions) and the target status."""
+    for suffix, fig in per_fn.items():
+        for key in ("ns", "instructions"):
+            a, b = fig.get(f"ours_{key}"), fig.get(f"pinocchio_{key}")
+            if a is not None and b:
+                fig[f"ratio_{key}"] = a / b
+        target = TARGET_RATIOS.get(suffix)
+        if target is not None and "ratio_ns" in fig:
+            fig["target_ratio"] = target
+            fig["target_met"] = {k: fig[f"ratio_{k}"] <= target for k in ("ns", "instructions") if f"ratio_{k}" in fig}
+
+
 def run(robots: list[str] | None = None, quick: bool = False, *, cflags: list[str] | tuple[str, ...] | None = None,
         cc: str | None = None, build_dir: str | Path | None = None, cpu: int | None = -2,
         functions: list[str] | None = None, seed: int = 1, callgrind: bool = True,
         implementations: list[str] | None = None, log: Callable[[str], None] = _log) -> dict:
-    """Benchmark `robots` (names or robot-file paths; default: every folder of generated/) and
-    return the results dict (see the module docstring). `quick` uses tiny repeat counts (CI smoke
-    test); `functions` limits the run to these suffixes; `cpu` pins to a core (-2: choose, None:
-    no pinning)."""
+    """Benchmark `robots` (names or robot-file paths; default: cobot7 and panda) and
+    return the results dict (see the module docstring). `quick` uses tiny repeat counts and no
+    Pinocchio (CI smoke test); `functions` limits the run to these suffixes; `cpu` pins to a core
+    (-2: choose, None: no pinning); `implementations` defaults to ours and, unless quick,
+    Pinocchio (skipped with a note when its headers are missing)."""
     t_start = time.perf_counter()
     load_start = _loadavg()
     settings = QUICK if quick else FULL
@@ -364,15 +504,30 @@ def run(robots: list[str] | None = None, quick: bool = False, *, cflags: list[st
         cfg.pinning = f"taskset -c {cfg.cpu}"
     else:
         cfg.pinning = f"sched_setaffinity(cpu {cfg.cpu})"
-    impls = implementations or list(IMPLEMENTATIONS)
+    explicit = implementations is not None
+    impls = list(implementations) if explicit else (["ours"] if quick else list(IMPLEMENTATIONS))
     unknown = [i for i in impls if i not in IMPLEMENTATIONS]
     if unknown:
         raise BenchError(f"unknown implementation(s) {unknown}; known: {list(IMPLEMENTATIONS)}")
+    if "ours" not in impls:
+        impls.insert(0, "ours")  # the Pinocchio check and inputs come from our harness
     names = list(robots) if robots else default_robot_names()
     if not names:
         raise BenchError(f"no robots: no folders in {GENERATED_DIR} and none given")
 
     results: dict = {"robots": [], "build": {}}
+    pin_build = None
+    if "pinocchio" in impls:
+        from . import pinocchio as pn
+
+        try:
+            pin_build = pn.build_harness(pn.cxx_for(cfg.cc), cfg.cflags, log)
+            results["pinocchio"] = {k: str(v) if isinstance(v, Path) else v for k, v in pin_build.items()}
+        except pn.PinocchioUnavailable as exc:
+            if explicit:
+                raise BenchError(f"Pinocchio: {exc}") from None
+            log(f"note: no Pinocchio comparison: {exc}")
+            impls.remove("pinocchio")
     for name in names:
         robot = resolve_robot(name)
         log(f"[{robot.name}] generating C (timing gen.emit.robot_files)")
@@ -395,14 +550,24 @@ def run(robots: list[str] | None = None, quick: bool = False, *, cflags: list[st
             "sources": _display_path(src_dir), "verified": verify_ours(ctx),
         }
         log(f"[{robot.name}] generation {generation_s:.2f} s, compile {build['compile_s']:.2f} s")
+        harnesses = {"ours": ours_harness(ctx)}
+        if pin_build is not None:
+            h = prepare_pinocchio(ctx, pin_build)
+            if h is not None:
+                harnesses["pinocchio"] = h
+                results["build"][robot.name]["pinocchio_check"] = ctx.extra["pinocchio_check"]
         per_fn: dict[str, dict] = {s.name[len(robot.name) + 1 :]: {} for s in specs}
-        for impl in impls:
-            for suffix, fig in IMPLEMENTATIONS[impl](ctx).items():
+        for impl, figs in measure(ctx, harnesses).items():
+            for suffix, fig in figs.items():
                 per_fn.setdefault(suffix, {}).update({f"{impl}_{k}": v for k, v in fig.items()})
-        results["build"][robot.name]["loop_overhead_ns"] = ctx.extra.get("loop_overhead_ns")
+        overhead = ctx.extra.get("loop_overhead_ns", {})
+        results["build"][robot.name]["loop_overhead_ns"] = overhead.get("ours")
+        if "pinocchio" in overhead:
+            results["build"][robot.name]["pinocchio_loop_overhead_ns"] = overhead["pinocchio"]
         for suffix, target in TARGETS_NS.get(robot.name, {}).items():
             if suffix in per_fn:
                 per_fn[suffix]["target_ns"] = target
+        add_ratios(per_fn)
         results["robots"].append(robot.name)
         results[robot.name] = per_fn
     results["machine"] = {**machine_info(cfg.cc), "loadavg_1min": {"start": load_start, "end": _loadavg()}}

@@ -1,7 +1,8 @@
 """Printing the results dict of :func:`bench.measure.run`: a plain table, Markdown, JSON.
 
-Columns come in one group per implementation found in the results (``ours_*`` now; a later
-``pinocchio_*`` gets its own group without changes here).
+With Pinocchio figures in the results, each robot gets a side-by-side table of the functions that
+have a Pinocchio counterpart (ns and instructions of both, the ratio ours / Pinocchio, the issue's
+target ratio and whether it is met), then the other generated functions alone.
 """
 from __future__ import annotations
 
@@ -27,6 +28,10 @@ def fmt_instr(x: float | None) -> str:
     return "-" if x is None else f"{x:,.0f}"
 
 
+def fmt_ratio(x: float | None) -> str:
+    return "-" if x is None else f"{x:.2f}x"
+
+
 def fmt_spread(s: dict | None) -> str:
     if not s:
         return "-"
@@ -40,32 +45,49 @@ def _status(fig: dict, impl: str = "ours") -> str:
     return "ok" if v <= t else "OVER"
 
 
-def _rows(results: dict, robot: str) -> tuple[list[str], list[list[str]]]:
-    impls = implementations(results)
-    head = ["function"]
-    for impl in impls:
-        label = LABELS.get(impl, impl)
-        head += [f"{label} ns/call (median)", "spread (min – max)", "instr/call"]
-    head += ["target", ""]
+def _met(fig: dict) -> str:
+    met = fig.get("target_met")
+    if not met:
+        return ""
+    words = [f"{'time' if k == 'ns' else 'instr'} {'ok' if v else 'MISSED'}" for k, v in met.items()]
+    return ", ".join(words)
+
+
+def _compared(results: dict, robot: str) -> list[str]:
+    return [s for s, fig in results[robot].items() if fig.get("pinocchio_ns") is not None]
+
+
+def _comparison_rows(results: dict, robot: str) -> tuple[list[str], list[list[str]]]:
+    head = ["function", "Pinocchio call", "ours ns", "Pinocchio ns", "ratio (time)", "ours instr", "Pinocchio instr",
+            "ratio (instr)", "target", "met"]
+    rows = []
+    for suffix in _compared(results, robot):
+        fig = results[robot][suffix]
+        t = fig.get("target_ratio")
+        rows.append([suffix, fig.get("pinocchio_call", ""), fmt_ns(fig.get("ours_ns")), fmt_ns(fig.get("pinocchio_ns")),
+                     fmt_ratio(fig.get("ratio_ns")), fmt_instr(fig.get("ours_instructions")),
+                     fmt_instr(fig.get("pinocchio_instructions")), fmt_ratio(fig.get("ratio_instructions")),
+                     f"<= {t:g}x" if t is not None else "", _met(fig)])
+    return head, rows
+
+
+def _rows(results: dict, robot: str, skip: set[str] = frozenset()) -> tuple[list[str], list[list[str]]]:
+    """Our functions alone (the ones in `skip` left out)."""
+    head = ["function", "ns/call (median)", "spread (min – max)", "instr/call", "target", ""]
     rows = []
     for suffix, fig in results[robot].items():
-        generic = any(fig.get(f"{impl}_generic_inputs") for impl in impls)
-        row = [f"{robot}_{suffix}" + (" *" if generic else "")]
-        for impl in impls:
-            row += [fmt_ns(fig.get(f"{impl}_ns")), fmt_spread(fig.get(f"{impl}_ns_spread")),
-                    fmt_instr(fig.get(f"{impl}_instructions"))]
+        if suffix in skip:
+            continue
+        generic = bool(fig.get("ours_generic_inputs"))
         t = fig.get("target_ns")
-        row += [f"<= {fmt_ns(t)}" if t is not None else "", _status(fig)]
-        rows.append(row)
+        rows.append([f"{robot}_{suffix}" + (" *" if generic else ""), fmt_ns(fig.get("ours_ns")),
+                     fmt_spread(fig.get("ours_ns_spread")), fmt_instr(fig.get("ours_instructions")),
+                     f"<= {fmt_ns(t)}" if t is not None else "", _status(fig)])
     return head, rows
 
 
 def _footnotes(results: dict, robot: str) -> list[str]:
-    marked = {}
-    for suffix, fig in results[robot].items():
-        for impl in implementations(results):
-            if fig.get(f"{impl}_generic_inputs"):
-                marked[suffix] = fig[f"{impl}_generic_inputs"]
+    marked = {s: f["ours_generic_inputs"] for s, f in results[robot].items() if f.get("ours_generic_inputs")}
     if not marked:
         return []
     what = "; ".join(f"{s}: {', '.join(v)}" for s, v in marked.items())
@@ -82,6 +104,28 @@ def _build_line(results: dict, robot: str) -> str:
             f" = {b['total_s']:.2f} s  (target <= {b['target_s']:.0f} s: {status})")
 
 
+def _check_line(results: dict, robot: str) -> str | None:
+    chk = results["build"][robot].get("pinocchio_check")
+    if not chk:
+        return None
+    errs = chk["max_rel_diff"]
+    worst = max(errs.values()) if errs else 0.0
+    return (f"equality first: Pinocchio and the generated C at the benchmark's inputs differ by at most "
+            f"{worst:.1e} (relative to max(1, |value|); tolerance {chk['tolerance']:g}: "
+            f"{'ok' if chk['ok'] else 'ABOVE'})")
+
+
+def _overhead_line(results: dict, robot: str) -> str | None:
+    b = results["build"][robot]
+    ours, pin = b.get("loop_overhead_ns"), b.get("pinocchio_loop_overhead_ns")
+    if ours is None:
+        return None
+    txt = f"the harness loop around an empty function costs {fmt_ns(ours)} a call"
+    if pin is not None:
+        txt += f" (Pinocchio's loop: {fmt_ns(pin)})"
+    return txt + "; included in the times, not subtracted (instruction counts are of the call alone)"
+
+
 def header_lines(results: dict) -> list[str]:
     m, s = results["machine"], results["settings"]
     cores = f"{m['logical_cpus']} logical CPUs" + (f", {m['physical_cores']} cores" if m.get("physical_cores") else "")
@@ -92,8 +136,16 @@ def header_lines(results: dict) -> list[str]:
         f"compiler: {m['compiler']}",
         f"flags:    {results['flags']}   (the harness: the same{' + ' + s['harness_cflags'] if s['harness_cflags'] else ''}, "
         f"linked with {s['harness_ldflags']})",
+    ]
+    pin = results.get("pinocchio")
+    if pin:
+        how = "cached binary" if pin.get("cached") else f"compiled in {pin['compile_s']:.0f} s, now cached"
+        lines.append(f"pinocchio: {pin['pinocchio_version']} headers (PyPI pin), Eigen {pin['eigen_version']}, "
+                     f"{pin['cxx']} {pin['flags']} ({how})")
+    lines += [
         f"timing:   median of {s['repeats']} repeats of N calls, N chosen for ~{s['target_ms']:g} ms a repeat, "
-        f"after {s['warmup_ms']:g} ms warm-up; CLOCK_MONOTONIC; pinned: {s['pinning']}",
+        f"after {s['warmup_ms']:g} ms warm-up; CLOCK_MONOTONIC; pinned: {s['pinning']}"
+        + (f"; repeats alternate between the implementations in {s['chunks']} chunks" if pin and s.get("chunks", 1) > 1 else ""),
         f"counts:   {m['valgrind'] or 'valgrind (not found)'} --tool=callgrind, {s['callgrind_calls']} calls a function, "
         "instructions inside the function incl. libm",
     ]
@@ -106,48 +158,78 @@ def header_lines(results: dict) -> list[str]:
     return lines
 
 
+def _plain_table(head: list[str], rows: list[list[str]]) -> list[str]:
+    widths = [max(len(r[k]) for r in [head, *rows]) for k in range(len(head))]
+    fmt = lambda r: "  ".join(c.ljust(w) if k < 2 else c.rjust(w) for k, (c, w) in enumerate(zip(r, widths))).rstrip()  # noqa: E731
+    line = fmt(head)
+    return [line, "-" * len(line), *map(fmt, rows)]
+
+
 def text_report(results: dict) -> str:
     out = header_lines(results)
     for robot in results["robots"]:
-        head, rows = _rows(results, robot)
-        widths = [max(len(r[k]) for r in [head, *rows]) for k in range(len(head))]
         out += ["", f"{robot}: {_build_line(results, robot)}"]
-        overhead = results["build"][robot].get("loop_overhead_ns")
-        if overhead is not None:
-            out.append(f"  (the harness loop around an empty function costs {fmt_ns(overhead)} a call; "
-                       "included in the figures below, not subtracted)")
+        for extra in (_check_line(results, robot), _overhead_line(results, robot)):
+            if extra:
+                out.append(f"  ({extra})")
         if not results["build"][robot].get("verified", True):
             out.append("  (harness outputs not checked against CasADi, or different: see stderr)")
-        line = "  ".join(h.ljust(w) if k == 0 else h.rjust(w) for k, (h, w) in enumerate(zip(head, widths)))
-        out += [line.rstrip(), "-" * len(line.rstrip())]
-        for r in rows:
-            out.append("  ".join(c.ljust(w) if k == 0 else c.rjust(w) for k, (c, w) in enumerate(zip(r, widths))).rstrip())
+        compared = _compared(results, robot)
+        if compared:
+            out += ["", *_plain_table(*_comparison_rows(results, robot)), ""]
+        head, rows = _rows(results, robot, skip=set(compared))
+        if rows:
+            out += _plain_table(head, rows)
         out += _footnotes(results, robot)
     out.append(f"\nwall time {results['settings']['wall_s']:.1f} s")
     return "\n".join(out)
 
 
+def _md_table(head: list[str], rows: list[list[str]], code_first: bool = True) -> list[str]:
+    out = ["| " + " | ".join(h or "status" for h in head) + " |",
+           "|" + "|".join([":---"] + [":---" if h == "Pinocchio call" else "---:" for h in head[1:]]) + "|"]
+    for r in rows:
+        name, star = (r[0][:-2], " \\*") if r[0].endswith(" *") else (r[0], "")
+        first = f"`{name}`{star}" if code_first else name + star
+        cells = [first, *(f"`{c}`" if head[k + 1] == "Pinocchio call" and c else c for k, c in enumerate(r[1:]))]
+        out.append("| " + " | ".join(cells) + " |")
+    return out
+
+
+def markdown_machine(results: dict) -> str:
+    m, s = results["machine"], results["settings"]
+    txt = (f"Measured on {m['cpu_model']} ({m['logical_cpus']} logical CPUs"
+           + (", virtual machine" if m.get("virtualized") else "") + f"), {m['kernel']}, {m['compiler']}, "
+           f"`{results['flags']}`; median of {s['repeats']} repeats of a tight C loop pinned to one core "
+           f"({s['pinning']}); instructions per call from `valgrind --tool=callgrind` ({m.get('valgrind') or '?'})"
+           f"{' (quick mode: rough figures)' if s.get('quick') else ''}.")
+    pin = results.get("pinocchio")
+    if pin:
+        txt += (f" Pinocchio {pin['pinocchio_version']} (headers of PyPI `pin`, Eigen {pin['eigen_version']}) "
+                f"compiled by the same compiler with `{pin['flags']}`; its repeats alternate with ours in "
+                f"{s.get('chunks', 1)} chunks.")
+    load = m.get("loadavg_1min") or {}
+    if load.get("start") is not None:
+        txt += f" 1-min load average {load['start']:.2f} at the start, {load['end']:.2f} at the end."
+    return txt
+
+
 def markdown_report(results: dict) -> str:
-    out = []
-    m = results["machine"]
-    s = results["settings"]
-    out.append(f"Measured on {m['cpu_model']} ({m['logical_cpus']} logical CPUs"
-               + (", virtual machine" if m.get("virtualized") else "") + f"), {m['compiler']}, "
-               f"`{results['flags']}`; median of {s['repeats']} repeats of a tight C loop pinned to one core "
-               f"({s['pinning']}); instructions per call from `valgrind --tool=callgrind`"
-               f"{' (quick mode: rough figures)' if s.get('quick') else ''}.")
+    out = [markdown_machine(results)]
     for robot in results["robots"]:
-        head, rows = _rows(results, robot)
-        if not any(r[-1] for r in rows):  # no targets for this robot: drop the two target columns
+        notes = [x for x in (_check_line(results, robot), _overhead_line(results, robot)) if x]
+        out += ["", f"**{robot}**: {_build_line(results, robot)}" + "".join(f"; {x}" for x in notes), ""]
+        compared = _compared(results, robot)
+        if compared:
+            head, rows = _comparison_rows(results, robot)
+            out += _md_table(head, rows) + [""]
+        head, rows = _rows(results, robot, skip=set(compared))
+        if not any(r[-1] for r in rows):  # no ns targets: drop the two target columns
             head, rows = head[:-2], [r[:-2] for r in rows]
-        overhead = results["build"][robot].get("loop_overhead_ns")
-        loop = f"; the harness loop alone costs {fmt_ns(overhead)} a call (included)" if overhead is not None else ""
-        out += ["", f"**{robot}**: {_build_line(results, robot)}{loop}", ""]
-        out.append("| " + " | ".join(h or "status" for h in head) + " |")
-        out.append("|" + "|".join([":---"] + ["---:"] * (len(head) - 1)) + "|")
-        for r in rows:
-            name, star = (r[0][:-2], " \\*") if r[0].endswith(" *") else (r[0], "")
-            out.append("| " + " | ".join([f"`{name}`{star}", *r[1:]]) + " |")
+        if rows:
+            if compared:
+                out += ["Other generated functions (no Pinocchio counterpart timed):", ""]
+            out += _md_table(head, rows)
         notes = ["\\" + n for n in _footnotes(results, robot)]  # "\*": not a list item
         out += ["", *notes] if notes else []
     return "\n".join(out)

@@ -1,16 +1,59 @@
-"""Smoke test of `python -m bench` (no timing assertions: these machines are noisy)."""
+"""Smoke tests of `python -m bench` (no timing assertions: these machines are noisy; no Pinocchio
+compile: it takes minutes)."""
 from __future__ import annotations
 
 import shutil
 
+import numpy as np
 import pytest
 
 import bench
+from bench import harness, pinocchio, report, synthetic
+from bench.measure import TARGET_RATIOS, add_ratios, resolve_robot
 
 
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
 def test_bench_quick_runs(tmp_path):
-    res = bench.run(["cobot7"], quick=True, functions=["fk_jac", "mass"], build_dir=tmp_path)
+    res = bench.run(["cobot7"], quick=True, functions=["fk_jac", "mass", "ik_step"], build_dir=tmp_path)
     row = res["cobot7"]["fk_jac"]
     assert row["ours_ns"] > 0 and row["ours_instructions"] > 0
     assert res["cobot7"]["mass"]["ours_instructions"] > row["ours_instructions"] / 10
+    assert res["settings"]["implementations"] == ["ours"]  # --quick: no Pinocchio build
+    assert "ours_generic_inputs" not in res["cobot7"]["ik_step"]  # the IK inputs have models
+    assert "cobot7_mass" in report.markdown_report(res)
+
+
+def test_ik_inputs_are_modelled():
+    robot = resolve_robot("cobot7")
+    specs = {s.name: s for s in harness.parse_header((bench.measure.GENERATED_DIR / "cobot7" / "cobot7.h").read_text())}
+    for suffix in ("ik_step", "ik_step_obstacle", "ik_solve", "ik_step_rate"):
+        spec = specs.get(f"cobot7_{suffix}")
+        if spec is None:
+            continue
+        values, scales, generic = harness.draw_inputs(robot, spec, seed=1, warn=False)
+        assert generic == [], suffix
+        named = dict(zip([io.name for io in spec.inputs], zip(values, scales)))
+        p, p_scale = named["p"]
+        assert not p_scale.any()  # parameters are never perturbed
+        if suffix == "ik_solve":
+            assert np.allclose(named["s"][0], [1e-12, 1e-12, 1.0, 0.1])
+
+
+def test_pinocchio_files_and_ratios():
+    robot = resolve_robot("panda")
+    text = pinocchio.model_file_text(robot)
+    assert text.count("\njoint ") == robot.n and "dh modified" in text
+    inputs = pinocchio.inputs_file_text(robot.n, [("coriolis", 2, [np.zeros(7), np.ones(7)], [np.ones(7)] * 2)])
+    assert inputs.splitlines()[0] == "fn coriolis 2" and len(inputs.splitlines()[1].split()) == 1 + 21
+    per_fn = {"mass": {"ours_ns": 100.0, "pinocchio_ns": 400.0, "ours_instructions": 3000.0,
+                       "pinocchio_instructions": 5000.0}}
+    add_ratios(per_fn)
+    assert per_fn["mass"]["ratio_ns"] == 0.25 and per_fn["mass"]["target_ratio"] == TARGET_RATIOS["mass"]
+    assert per_fn["mass"]["target_met"] == {"ns": True, "instructions": False}
+
+
+def test_synthetic_chains_pass_the_loader():
+    for n in synthetic.N_RANGE:
+        r = synthetic.chain_robot(n)
+        assert r.n == n and r.name == f"chain{n}"
+    assert synthetic.chain_robot(5).joints == synthetic.chain_robot(5).joints  # seeded

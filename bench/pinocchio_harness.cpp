@@ -1,0 +1,429 @@
+/* Pinocchio C++ side of `python -m bench` (bench/pinocchio.py compiles it once and caches the binary).
+ *
+ * One binary for every robot: the model is read at run time from a model file written by
+ * bench/pinocchio.py from the robot file (not from a URDF), built the way
+ * cobot_casadi/reference_pinocchio.py:model_from_robot builds it in Python: one revolute-Z joint
+ * per DH row (addJoint(parent, JointModelRZ(), placement)), the link inertia moved into the joint
+ * frame (appendBodyToJoint), an operational frame "tool".
+ *
+ * Usage:
+ *   pinocchio_harness MODEL INPUTS list
+ *   pinocchio_harness MODEL INPUTS dump                       "out <fn> <quantity> v0 v1 ..." at the base inputs
+ *   pinocchio_harness MODEL INPUTS time R TARGET_MS WARMUP_MS [CPU|-1] [fn ...]
+ *   pinocchio_harness MODEL INPUTS count K [fn ...]           callgrind client requests around K calls
+ *
+ * The benchmarked functions carry our suffixes (fk, fk_jac, mass, gravity, coriolis,
+ * inverse_dynamics, forward_dynamics) and wrap these Pinocchio calls, nothing else:
+ *   fk                forwardKinematics + updateFramePlacement(tool)
+ *   fk_jac            forwardKinematics + computeJointJacobians + getFrameJacobian(tool, LOCAL_WORLD_ALIGNED)
+ *   mass              crba            (fills the upper triangle only)
+ *   gravity           computeGeneralizedGravity
+ *   coriolis          computeCoriolisMatrix
+ *   inverse_dynamics  rnea
+ *   forward_dynamics  aba
+ * Each is an extern "C" noinline function pinbench_<fn> so that callgrind sees one callee per
+ * algorithm. The loop around them is the C harness's (bench/harness_template.c): inputs perturbed
+ * before every call (base + t * scale, 16 offsets of at most 1e-4), one output entry per call
+ * accumulated into a volatile sink, calibrated N, warm-up, round-robin repeats. */
+#ifndef _GNU_SOURCE
+#define _GNU_SOURCE
+#endif
+#include <sched.h>
+#include <time.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "pinocchio/multibody.hpp"
+#include "pinocchio/algorithm/aba.hpp"
+#include "pinocchio/algorithm/crba.hpp"
+#include "pinocchio/algorithm/frames.hpp"
+#include "pinocchio/algorithm/jacobian.hpp"
+#include "pinocchio/algorithm/kinematics.hpp"
+#include "pinocchio/algorithm/rnea.hpp"
+
+#if defined(__has_include)
+#if __has_include(<valgrind/callgrind.h>)
+#include <valgrind/callgrind.h>
+#define BENCH_HAVE_CALLGRIND_H 1
+#endif
+#endif
+#ifndef BENCH_HAVE_CALLGRIND_H
+#define BENCH_HAVE_CALLGRIND_H 0
+#define CALLGRIND_ZERO_STATS
+#define CALLGRIND_DUMP_STATS_AT(s) ((void)(s))
+#endif
+
+namespace pin = pinocchio;
+using Vec = Eigen::VectorXd;
+
+volatile double bench_sink;
+
+static const double bench_pert[16] = {
+    0.0,     1e-4,  -1e-4, 5e-5,  -5e-5, 2.5e-5, -2.5e-5, 7.5e-5,
+    -7.5e-5, 1e-5,  -1e-5, 3e-5,  -3e-5, 6e-5,   -6e-5,   9e-5,
+};
+
+/* ---- the model ------------------------------------------------------------------------------ */
+
+static Eigen::Matrix3d rot_axis(int axis, double angle) {
+  return Eigen::AngleAxisd(angle, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+}
+
+static pin::SE3 rot(int axis, double angle) { return pin::SE3(rot_axis(axis, angle), Eigen::Vector3d::Zero()); }
+
+static pin::SE3 trans(double x, double y, double z) {
+  return pin::SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(x, y, z));
+}
+
+/* xyz, rpy with R = Rz(yaw) Ry(pitch) Rx(roll) */
+static pin::SE3 frame_se3(const double *v) {
+  Eigen::Matrix3d R = rot_axis(2, v[5]) * rot_axis(1, v[4]) * rot_axis(0, v[3]);
+  return pin::SE3(R, Eigen::Vector3d(v[0], v[1], v[2]));
+}
+
+struct Bench {
+  pin::Model model;
+  pin::Data *data = nullptr;
+  pin::FrameIndex tool = 0;
+  int n = 0;
+};
+
+static Bench B;
+
+/* Model file (bench/pinocchio.py: model_file_text):
+ *   dh standard|modified
+ *   gravity gx gy gz
+ *   base x y z roll pitch yaw
+ *   tool x y z roll pitch yaw
+ *   joint a alpha d offset mass cx cy cz Ixx Iyy Izz Ixy Ixz Iyz      (one line per joint) */
+static void load_model(const char *path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(std::string("cannot read model file ") + path);
+  std::string dh = "standard", key;
+  double g[3] = {0, 0, -9.81}, base[6] = {0}, tool[6] = {0};
+  std::vector<std::vector<double>> joints;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream ls(line);
+    if (!(ls >> key)) continue;
+    if (key == "dh") ls >> dh;
+    else if (key == "gravity") ls >> g[0] >> g[1] >> g[2];
+    else if (key == "base") for (double &x : base) ls >> x;
+    else if (key == "tool") for (double &x : tool) ls >> x;
+    else if (key == "joint") {
+      std::vector<double> j(14);
+      for (double &x : j) ls >> x;
+      joints.push_back(j);
+    }
+    if (ls.fail()) throw std::runtime_error("bad model line: " + line);
+  }
+  if (dh != "standard" && dh != "modified") throw std::runtime_error("unknown dh " + dh);
+  pin::Model &model = B.model;
+  pin::SE3 after_parent = frame_se3(base); /* parent joint frame -> DH frame i-1 */
+  pin::JointIndex parent = 0;
+  for (size_t i = 0; i < joints.size(); ++i) {
+    const std::vector<double> &j = joints[i];
+    const double a = j[0], alpha = j[1], d = j[2], offset = j[3], mass = j[4];
+    pin::SE3 placement, after_joint;
+    if (dh == "standard") { /* A_i = Rz(θ_i) Tz(d) Tx(a) Rx(α): joint frame J_i = T_{i-1} Rz(offset) Rz(q_i) */
+      placement = after_parent * rot(2, offset);
+      after_joint = trans(0, 0, d) * trans(a, 0, 0) * rot(0, alpha);
+    } else { /* A_i = Rx(α) Tx(a) Rz(θ_i) Tz(d): joint frame J_i = DH frame i */
+      placement = after_parent * rot(0, alpha) * trans(a, 0, 0) * trans(0, 0, d) * rot(2, offset);
+      after_joint = pin::SE3::Identity();
+    }
+    const pin::JointIndex id = model.addJoint(parent, pin::JointModelRZ(), placement, "joint" + std::to_string(i + 1));
+    Eigen::Matrix3d I;
+    I << j[8], j[11], j[12], j[11], j[9], j[13], j[12], j[13], j[10];
+    const pin::Inertia inertia_dh(mass, Eigen::Vector3d(j[5], j[6], j[7]), I); /* in DH frame i */
+    model.appendBodyToJoint(id, after_joint.act(inertia_dh), pin::SE3::Identity());
+    parent = id;
+    after_parent = after_joint;
+  }
+  B.tool = model.addFrame(pin::Frame("tool", parent, after_parent * frame_se3(tool), pin::FrameType::OP_FRAME));
+  model.gravity = pin::Motion(Eigen::Vector3d(g[0], g[1], g[2]), Eigen::Vector3d::Zero());
+  B.data = new pin::Data(model);
+  B.n = (int)model.nv;
+}
+
+/* ---- the benchmarked calls ------------------------------------------------------------------ */
+
+static pin::Data::Matrix6x J_tool; /* getFrameJacobian's output */
+
+extern "C" {
+__attribute__((noinline)) void pinbench_fk(const Vec &q, const Vec &, const Vec &) {
+  pin::forwardKinematics(B.model, *B.data, q);
+  pin::updateFramePlacement(B.model, *B.data, B.tool);
+}
+__attribute__((noinline)) void pinbench_fk_jac(const Vec &q, const Vec &, const Vec &) {
+  pin::forwardKinematics(B.model, *B.data, q);
+  pin::computeJointJacobians(B.model, *B.data);
+  pin::getFrameJacobian(B.model, *B.data, B.tool, pin::LOCAL_WORLD_ALIGNED, J_tool); /* also sets oMf[tool] */
+}
+__attribute__((noinline)) void pinbench_mass(const Vec &q, const Vec &, const Vec &) { pin::crba(B.model, *B.data, q); }
+__attribute__((noinline)) void pinbench_gravity(const Vec &q, const Vec &, const Vec &) {
+  pin::computeGeneralizedGravity(B.model, *B.data, q);
+}
+__attribute__((noinline)) void pinbench_coriolis(const Vec &q, const Vec &v, const Vec &) {
+  pin::computeCoriolisMatrix(B.model, *B.data, q, v);
+}
+__attribute__((noinline)) void pinbench_inverse_dynamics(const Vec &q, const Vec &v, const Vec &a) {
+  pin::rnea(B.model, *B.data, q, v, a);
+}
+__attribute__((noinline)) void pinbench_forward_dynamics(const Vec &q, const Vec &v, const Vec &tau) {
+  pin::aba(B.model, *B.data, q, v, tau);
+}
+__attribute__((noinline)) void pinbench_empty(const Vec &q, const Vec &, const Vec &) {
+  __asm__ __volatile__("" : : "r"(q.data()) : "memory");
+}
+}
+
+typedef void (*call_fn)(const Vec &, const Vec &, const Vec &);
+
+/* The outputs of one function after a call: (quantity name, pointer, size) — the accumulation
+ * cycles through all of them, the dump prints them. M is dumped symmetrised from its upper
+ * triangle (what crba fills); the timed loop reads it as crba left it. */
+struct Output {
+  std::string name;
+  const double *ptr;
+  int size;
+};
+
+static std::vector<Output> outputs_of(const std::string &fn) {
+  pin::Data &d = *B.data;
+  const int n = B.n;
+  if (fn == "fk") return {{"T", d.oMf[B.tool].rotation().data(), 9}, {"p", d.oMf[B.tool].translation().data(), 3}};
+  if (fn == "fk_jac")
+    return {{"T", d.oMf[B.tool].rotation().data(), 9}, {"p", d.oMf[B.tool].translation().data(), 3},
+            {"J", J_tool.data(), 6 * n}};
+  if (fn == "mass") return {{"M", d.M.data(), n * n}};
+  if (fn == "gravity") return {{"g", d.g.data(), n}};
+  if (fn == "coriolis") return {{"C", d.C.data(), n * n}};
+  if (fn == "inverse_dynamics") return {{"tau", d.tau.data(), n}};
+  if (fn == "forward_dynamics") return {{"qdd", d.ddq.data(), n}};
+  if (fn == "empty") return {{"q", nullptr, 0}};
+  throw std::runtime_error("unknown function " + fn);
+}
+
+struct Fn {
+  std::string name;
+  call_fn call;
+  int nin = 3;                  /* how many of q, v, a (or tau) the function reads */
+  Vec base[3], scale[3], in[3]; /* q, v, a (or tau) */
+  std::vector<Output> out;      /* pointers into B.data, stable after construction */
+  std::vector<const double *> flat;
+
+  void setup() {
+    for (int k = 0; k < 3; ++k) in[k] = base[k];
+  }
+  double loop(long calls) {
+    double acc = 0.0;
+    size_t j = 0;
+    for (long c = 0; c < calls; ++c) {
+      const double t = bench_pert[c & 15];
+      for (int k = 0; k < nin; ++k) { /* plain loops, as the C harness perturbs its inputs */
+        double *dst = in[k].data();
+        const double *b = base[k].data(), *s = scale[k].data();
+        for (Eigen::Index i = 0; i < in[k].size(); ++i) dst[i] = b[i] + t * s[i];
+      }
+      call(in[0], in[1], in[2]);
+      if (!flat.empty()) {
+        acc += *flat[j];
+        if (++j == flat.size()) j = 0;
+      }
+    }
+    for (const double *p : flat) acc += *p;
+    return acc;
+  }
+};
+
+static const std::map<std::string, call_fn> CALLS = {
+    {"fk", pinbench_fk},
+    {"fk_jac", pinbench_fk_jac},
+    {"mass", pinbench_mass},
+    {"gravity", pinbench_gravity},
+    {"coriolis", pinbench_coriolis},
+    {"inverse_dynamics", pinbench_inverse_dynamics},
+    {"forward_dynamics", pinbench_forward_dynamics},
+    {"empty", pinbench_empty},
+};
+
+/* Inputs file: "fn <name> <nin>" followed by "base v..." and "scale v..." with 3n values each
+ * (q, then v, then a or tau; zeros where the function takes fewer). */
+static std::vector<Fn> load_inputs(const char *path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(std::string("cannot read inputs file ") + path);
+  std::vector<Fn> fns;
+  std::string line, key;
+  const int n = B.n;
+  while (std::getline(in, line)) {
+    std::istringstream ls(line);
+    if (!(ls >> key)) continue;
+    if (key == "fn") {
+      Fn f;
+      ls >> f.name >> f.nin;
+      if (ls.fail() || f.nin < 1 || f.nin > 3) throw std::runtime_error("bad fn line: " + line);
+      auto it = CALLS.find(f.name);
+      if (it == CALLS.end()) throw std::runtime_error("unknown function " + f.name);
+      f.call = it->second;
+      fns.push_back(f);
+    } else if (key == "base" || key == "scale") {
+      if (fns.empty()) throw std::runtime_error("inputs before fn");
+      Vec *dst = key == "base" ? fns.back().base : fns.back().scale;
+      for (int k = 0; k < 3; ++k) {
+        dst[k].resize(n);
+        for (int i = 0; i < n; ++i) ls >> dst[k][i];
+      }
+      if (ls.fail()) throw std::runtime_error("bad inputs line: " + line);
+    }
+  }
+  J_tool = pin::Data::Matrix6x::Zero(6, n);
+  for (Fn &f : fns) {
+    for (int k = 0; k < 3; ++k) {
+      if (f.base[k].size() != n) f.base[k] = Vec::Zero(n);
+      if (f.scale[k].size() != n) f.scale[k] = Vec::Zero(n);
+    }
+    f.setup();
+    f.out = outputs_of(f.name);
+    for (const Output &o : f.out)
+      for (int i = 0; i < o.size; ++i) f.flat.push_back(o.ptr + i);
+  }
+  return fns;
+}
+
+/* ---- timing (as bench/harness_template.c) --------------------------------------------------- */
+
+static double now_ns() {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}
+
+static double timed_loop(Fn &f, long calls) {
+  const double t0 = now_ns();
+  const double acc = f.loop(calls);
+  const double t1 = now_ns();
+  bench_sink += acc;
+  return t1 - t0;
+}
+
+static void time_all(std::vector<Fn *> &fns, int repeats, double target_ns, double warmup_ns) {
+  std::vector<long> big(fns.size());
+  std::vector<double> ns(fns.size() * (size_t)(repeats > 0 ? repeats : 1));
+  for (size_t f = 0; f < fns.size(); ++f) {
+    Fn &b = *fns[f];
+    long calls = 1;
+    double el, spent = 0.0;
+    b.setup();
+    while ((el = timed_loop(b, calls)) < 0.1 * target_ns && calls < (1L << 40)) calls *= 2;
+    while (spent < warmup_ns) spent += timed_loop(b, calls);
+    el = timed_loop(b, calls);
+    big[f] = (long)(target_ns * (double)calls / (el > 1.0 ? el : 1.0));
+    if (big[f] < 1) big[f] = 1;
+    fprintf(stderr, "bench: calibrated pinocchio %s: %ld calls a repeat\n", b.name.c_str(), big[f]);
+  }
+  for (int r = 0; r < repeats; ++r) {
+    for (size_t f = 0; f < fns.size(); ++f)
+      ns[f * (size_t)repeats + (size_t)r] = timed_loop(*fns[f], big[f]) / (double)big[f];
+    if ((r + 1) % 5 == 0 || r + 1 == repeats) fprintf(stderr, "bench: round %d/%d done\n", r + 1, repeats);
+  }
+  for (size_t f = 0; f < fns.size(); ++f) {
+    printf("time %s %ld", fns[f]->name.c_str(), big[f]);
+    for (int r = 0; r < repeats; ++r) printf(" %.4f", ns[f * (size_t)repeats + (size_t)r]);
+    printf("\n");
+  }
+  fflush(stdout);
+}
+
+static void pin_cpu(int cpu) {
+#ifdef __linux__
+  cpu_set_t set;
+  if (cpu < 0) return;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  if (sched_setaffinity(0, sizeof set, &set) != 0) perror("sched_setaffinity");
+#else
+  (void)cpu;
+#endif
+}
+
+static bool selected(const std::string &name, int argc, char **argv, int first) {
+  if (first >= argc) return true;
+  for (int a = first; a < argc; ++a)
+    if (name == argv[a]) return true;
+  return false;
+}
+
+int main(int argc, char **argv) {
+  if (argc < 4) {
+    fprintf(stderr, "usage: %s MODEL INPUTS list | dump | time R TARGET_MS WARMUP_MS [CPU] [fn...] | count K [fn...]\n",
+            argv[0]);
+    return 2;
+  }
+  try {
+    load_model(argv[1]);
+    std::vector<Fn> fns = load_inputs(argv[2]);
+    const std::string mode = argv[3];
+    if (mode == "list") {
+      printf("callgrind_h %d\npinocchio %s\nnq %d nv %d njoints %d\n", BENCH_HAVE_CALLGRIND_H, PINOCCHIO_VERSION,
+             (int)B.model.nq, (int)B.model.nv, (int)B.model.njoints);
+      for (Fn &f : fns) printf("fn %s\n", f.name.c_str());
+      return 0;
+    }
+    if (mode == "dump") {
+      for (Fn &f : fns) {
+        f.setup();
+        f.call(f.in[0], f.in[1], f.in[2]);
+        if (f.name == "mass") B.data->M.triangularView<Eigen::StrictlyLower>() = B.data->M.transpose();
+        for (const Output &o : f.out) {
+          printf("out %s %s", f.name.c_str(), o.name.c_str());
+          for (int i = 0; i < o.size; ++i) printf(" %.17g", o.ptr[i]);
+          printf("\n");
+        }
+      }
+      return 0;
+    }
+    if (mode == "time" && argc >= 7) {
+      const int repeats = atoi(argv[4]);
+      const double target_ns = atof(argv[5]) * 1e6, warmup_ns = atof(argv[6]) * 1e6;
+      int first = 7;
+      if (argc >= 8) {
+        pin_cpu(atoi(argv[7]));
+        first = 8;
+      }
+      std::vector<Fn *> sel;
+      for (Fn &f : fns)
+        if (selected(f.name, argc, argv, first)) sel.push_back(&f);
+      time_all(sel, repeats, target_ns, warmup_ns);
+      return 0;
+    }
+    if (mode == "count" && argc >= 5) {
+      const long k = atol(argv[4]);
+      for (Fn &f : fns) {
+        if (!selected(f.name, argc, argv, 5)) continue;
+        f.setup();
+        bench_sink += f.loop(16); /* warm: first calls are not counted */
+        CALLGRIND_ZERO_STATS;
+        bench_sink += f.loop(k);
+        CALLGRIND_DUMP_STATS_AT(f.name.c_str());
+      }
+      return 0;
+    }
+  } catch (const std::exception &e) {
+    fprintf(stderr, "pinocchio_harness: %s\n", e.what());
+    return 1;
+  }
+  fprintf(stderr, "%s: bad arguments\n", argv[0]);
+  return 2;
+}
