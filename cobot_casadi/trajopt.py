@@ -41,7 +41,6 @@ Parameter vector ``p`` (n joints, N intervals; layout also in :meth:`TrajOpt.par
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
