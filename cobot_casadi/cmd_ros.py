@@ -27,8 +27,7 @@ def run_urdf(args) -> int:
 
 def run_rviz(args) -> int:
     from .cli import UsageError
-    from .ros_roundtrip import RosNotInstalled
-    from .rviz import render_path
+    from .ros_roundtrip import RosError, RosNotInstalled, render_path
 
     robot = load_robot(args.robot)
     if args.poses < 1:
@@ -37,6 +36,9 @@ def run_rviz(args) -> int:
         report = render_path(robot, args.path, Path(args.out), poses=args.poses, size=args.size)
     except RosNotInstalled as exc:
         raise UsageError(str(exc)) from None
+    except RosError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     print(report)
     return 0
 

@@ -24,7 +24,8 @@ its joint's axis:
 :func:`link_in_dh_frame` gives that pose of link i in DH frame i (identity or Tx(-a_i)). Inertials
 keep the robot file's values — mass, CoM (moved by +a_i along x where the link frame is), the full
 inertia tensor about the CoM in DH frame i's axes, which are the link frame's axes. Visuals are
-cylinders along each link's DH segments, a cylinder along each joint axis and a sphere at the tool.
+cylinders along each link's DH segments, a cylinder along each joint axis (the last one ending at
+the link origin, like a flange) and a sphere at the tool.
 
 >>> from cobot_casadi.robot import load_robot, ROBOTS_DIR
 >>> text = urdf_text(load_robot(ROBOTS_DIR / "cobot7.toml"))
@@ -50,10 +51,10 @@ BASE_JOINT = "base_joint"
 TOOL_JOINT = "tool_joint"
 
 # Visual sizes as fractions of the robot's reach (sum of |a| and |d|): cobot7 (1.53 m of DH lengths)
-# gets links of 3.8 cm radius.
-LINK_RADIUS_PER_REACH = 0.025
-JOINT_RADIUS_PER_REACH = 0.03
-TOOL_RADIUS_PER_REACH = 0.025
+# gets links of 2.8 cm radius.
+LINK_RADIUS_PER_REACH = 0.018
+JOINT_RADIUS_PER_REACH = 0.024
+TOOL_RADIUS_PER_REACH = 0.014
 MATERIALS = {"link": (0.75, 0.75, 0.78, 1.0), "joint": (0.15, 0.35, 0.75, 1.0), "tool": (0.95, 0.45, 0.1, 1.0)}
 
 
@@ -280,9 +281,10 @@ def urdf_text(robot: Robot) -> str:
             ET.SubElement(inertial, "mass", value=_num(j.mass))
             xx, yy, zz, xy, xz, yz = j.inertia
             ET.SubElement(inertial, "inertia", ixx=_num(xx), ixy=_num(xy), ixz=_num(xz), iyy=_num(yy), iyz=_num(yz), izz=_num(zz))
-            # the joint, drawn along its axis
+            # the joint, drawn along its axis (the last one ends at the link origin, like a flange)
             axis = np.array(joint_axis(robot, i))
-            _cylinder_between(link, -r_joint * axis, r_joint * axis, r_joint, "joint")
+            end = 0.0 if i == robot.n else r_joint
+            _cylinder_between(link, (end - 2 * r_joint) * axis, end * axis, r_joint, "joint")
         else:  # a plinth under DH frame 0
             _visual(link, Origin((0.0, 0.0, -0.5 * r_joint), (0.0, 0.0, 0.0)), "cylinder", "joint", radius=2 * r_joint, length=r_joint)
         for p0, p1 in segments(robot, i):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cobot_casadi.ros_export import START_STAMP, export_trajectory, stamp_ns, thin, yaml_float
-from cobot_casadi.ros_roundtrip import ROS_PYTHON, RosSession, _clean_env, read_bag, ros_missing, round_trip
+from cobot_casadi.ros_roundtrip import ROS_PYTHON, ROUND_TRIP_PLAY_RATE, RosSession, _clean_env, read_bag, ros_missing, round_trip
 from cobot_casadi.urdf import revolute_joint_names
 
 # The issue's bound for the pose ROS computes vs ours (both are double-precision chains of the
@@ -107,12 +107,13 @@ def _assert_round_trip(rt, expected_samples: dict):
     lines = []
     for r in rt.results:
         lines.append(f"{r.label}: {r.compared}/{r.samples} samples, {r.max_position_error_m:.2e} m, "
-                     f"{r.max_rotation_error_rad:.2e} rad, frames {r.max_link_frame_error:.2e}")
+                     f"{r.max_rotation_error_rad:.2e} rad, frames {r.max_link_frame_error:.2e}, "
+                     f"{r.lost_first_play} dropped by robot_state_publisher in the first play, {r.replays} replays")
     msg = "; ".join(lines)
     for r in rt.results:
         assert r.samples == expected_samples[r.label], msg
         assert r.joint_states_received == r.samples, f"rosbag play lost samples: {msg}"
-        assert r.every_sample, f"robot_state_publisher published no /tf for {r.samples - r.compared} samples (first stamps {r.missing_stamps}): {msg}"
+        assert r.every_sample, f"robot_state_publisher published no /tf for {r.samples - r.compared} samples (first stamps {r.missing_stamps[:10]}): {msg}"
         assert r.max_position_error_m <= TOL_POSITION_M, msg
         assert r.max_rotation_error_rad <= TOL_ROTATION_RAD, msg
         assert r.max_link_frame_error <= TOL_POSITION_M, msg
@@ -122,7 +123,7 @@ def _assert_round_trip(rt, expected_samples: dict):
     assert rt.master_uri.startswith("http://127.0.0.1:")
     port = rt.master_uri.rsplit(":", 1)[1]
     assert f"127.0.0.1:{port}" in rt.listening and f"0.0.0.0:{port}" not in rt.listening
-    print(msg, rt.timings)
+    print(msg, rt.timings, "private network" if rt.private_network else "host network")
 
 
 def _state(pid: int) -> str:
@@ -136,7 +137,7 @@ def _state(pid: int) -> str:
 def test_round_trip_both_paths_cobot7(tmp_path, cobot7):
     """The IK loop's circle and line (default settings), exported at 50 Hz and played by rosbag:
     the tool pose robot_state_publisher puts on /tf equals our FK on every played sample."""
-    from cobot_casadi.ros_roundtrip import ROUND_TRIP_PLAY_RATE, export_path_bags
+    from cobot_casadi.ros_roundtrip import export_path_bags
 
     exported = export_path_bags(cobot7, ("circle", "line"), tmp_path)
     for run, f in exported.values():
@@ -149,10 +150,10 @@ def test_round_trip_both_paths_cobot7(tmp_path, cobot7):
 
 @needs_ros
 def test_round_trip_panda_modified_dh(tmp_path, panda):
-    """Modified DH through KDL too: a seeded joint motion of the Panda, 101 samples 20 ms apart."""
+    """Modified DH through KDL too: a seeded joint motion of the Panda, 101 samples 20 ms apart, on the host network (no namespace)."""
     t, q, qd = _joint_motion(panda, 101, 0.02, seed=5)
     f = export_trajectory(panda, t, q, qd, tmp_path, "panda_motion")
-    rt = round_trip(panda, {"motion": f.bag}, rate=4.0)
+    rt = round_trip(panda, {"motion": f.bag}, rate=ROUND_TRIP_PLAY_RATE, private_network=False)  # the plain path too
     _assert_round_trip(rt, {"motion": 101})
 
 
@@ -163,3 +164,52 @@ def test_session_stops_what_it_started(tmp_path):
         pids = [p.pid for _, p in s.procs]
         assert s.master.getPid("/test")[0] == 1
     assert pids and all(not os.path.exists(f"/proc/{pid}") or "zombie" in _state(pid) for pid in pids)
+
+
+# ---- RViz rendering (the `rviz` command) -----------------------------------------------------
+
+
+def test_pose_indices_are_even_in_arc_length():
+    from cobot_casadi.ros_roundtrip import pose_indices
+
+    s = np.linspace(0, 1, 1001) ** 3  # slow start: time-even samples crowd the beginning
+    pts = np.c_[s, np.zeros_like(s), np.zeros_like(s)]
+    idx = pose_indices(pts, 5, np.arange(1001))
+    assert idx[0] == 0 and idx[-1] == 1000 and len(idx) == 5
+    assert np.allclose(np.diff(s[idx]), 0.25, atol=0.01)
+
+
+def test_rviz_config_names_our_frames_and_topics():
+    from cobot_casadi.ros_roundtrip import MARKER_TOPIC, rviz_config
+
+    text = rviz_config("base", (0.1, -0.2, 0.3), 1.8, -0.5, 0.35, 800, 600)
+    for needle in ("Fixed Frame: base", "Robot Description: robot_description", f"Marker Topic: {MARKER_TOPIC}",
+                   "Reference Frame: tool", "Width: 800", "Height: 600", "Distance: 1.8"):
+        assert needle in text
+
+
+RVIZ_MISSING = ros_missing(rviz=True)
+
+
+@pytest.mark.skipif(os.environ.get("COBOT_CASADI_TEST_RVIZ") != "1",
+                    reason="RViz rendering is not part of CI (~15 s, software GL): set COBOT_CASADI_TEST_RVIZ=1")
+def test_rviz_renders_the_circle(tmp_path, cobot7):
+    if RVIZ_MISSING:
+        pytest.fail(RVIZ_MISSING)
+    from cobot_casadi.ros_roundtrip import render_path
+
+    r = render_path(cobot7, "circle", tmp_path, poses=2, settle=1.0)
+    assert len(r.pngs) == 2
+    for png in [*r.pngs, r.overlay]:
+        data = open(png, "rb").read()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and 10_000 < len(data) < 200_000
+
+
+@needs_ros
+def test_round_trip_dense_stream_replays_what_ros_drops(tmp_path, cobot7):
+    """400 samples 1 ms apart: robot_state_publisher drops some (its subscriber keeps one message);
+    those are played again from a sub-bag until every sample has its /tf, and all are compared."""
+    t, q, qd = _joint_motion(cobot7, 400, 0.001, seed=9)
+    f = export_trajectory(cobot7, t, q, qd, tmp_path, "dense")
+    rt = round_trip(cobot7, {"dense": f.bag}, rate=1.0)
+    _assert_round_trip(rt, {"dense": 400})
