@@ -1,0 +1,80 @@
+"""Small reproducible studies whose tables go into the README: ``python -m cobot_casadi.studies NAME``.
+
+  control-periods   computed-torque line tracking on cobot7: max errors vs control period
+                    (4, 2, 1, 0.5 ms), exact model and +10 % plant masses
+  energy            plant energy drift over 2 s (u = 0 from rest; u = g cancelling gravity)
+                    for RK4 at 1 ms and 0.5 ms, on seeded starts
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from .robot import ROBOTS_DIR, load_robot
+
+
+def control_periods() -> str:
+    from .control import KD_DEFAULT, KP_DEFAULT, run_control
+    from .paths import paper_path
+
+    robot = load_robot(ROBOTS_DIR / "cobot7.toml")
+    heavy = load_robot(ROBOTS_DIR / "cobot7_heavy.toml")
+    rows = ["| control period | plant | max position error [m] | max orientation error [rad] | max joint error [rad] | limit violations | wall time [s] |",
+            "|---|---|---|---|---|---|---|"]
+    for dt in (4e-3, 2e-3, 1e-3, 5e-4):
+        for plant in (robot, heavy):
+            s = run_control(robot, paper_path("line"), plant=plant, dt=dt).summary()
+            label = "exact model" if plant is robot else "masses +10 %"
+            rows.append(f"| {dt * 1e3:g} ms | {label} | {s['max_position_error_m']:.2e} | {s['max_orientation_error_rad']:.2e} | "
+                        f"{s['max_joint_error_rad']:.2e} | {s['limit_violations']} | {s['wall_time_s']:.2f} |")
+            print(rows[-1], file=sys.stderr)
+    return f"line path, K_p = {KP_DEFAULT:g} 1/s², K_d = {KD_DEFAULT:g} 1/s, plant RK4 at the control period, torque held over the period\n\n" + "\n".join(rows)
+
+
+def energy(n_starts: int = 10, seed: int = 7) -> str:
+    from .ik_loop import FastCall
+    from .model import Model
+
+    rows = ["| robot | start | u | drift 1 ms | drift 0.5 ms | ratio |", "|---|---|---|---|---|---|"]
+    for name in ("cobot7", "panda"):
+        robot = load_robot(ROBOTS_DIR / f"{name}.toml")
+        m = Model(robot, "c")
+        step, en = FastCall(m, "plant_rk4"), FastCall(m, "energy")
+        rng = np.random.default_rng(seed)
+        for s in range(n_starts):
+            q0 = robot.random_q(rng, margin=0.1)
+            for gcomp in (0.0, 1.0):
+                qd0 = np.zeros(robot.n) if gcomp == 0.0 else rng.uniform(-1, 1, robot.n)
+                drifts = []
+                for dt in (1e-3, 5e-4):
+                    q, qd = q0.copy(), qd0.copy()
+                    k0, p0 = (x[0] for x in en(q, qd))
+                    e0 = k0 + (p0 if gcomp == 0.0 else 0.0)
+                    worst = 0.0
+                    for _ in range(int(round(2.0 / dt))):
+                        out = step(q, qd, np.zeros(robot.n), dt, gcomp)
+                        q, qd = out[0].copy(), out[1].copy()
+                        k, p = (x[0] for x in en(q, qd))
+                        worst = max(worst, abs(k + (p if gcomp == 0.0 else 0.0) - e0))
+                    drifts.append(worst / abs(e0))
+                u = "0 (free fall from rest)" if gcomp == 0.0 else "g(q) (KE only)"
+                rows.append(f"| {name} | seed {seed}:{s} | {u} | {drifts[0]:.2e} | {drifts[1]:.2e} | {drifts[0] / drifts[1]:.1f} |")
+                print(rows[-1], file=sys.stderr)
+    return "\n".join(rows)
+
+
+STUDIES = {"control-periods": control_periods, "energy": energy}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m cobot_casadi.studies", description=__doc__.splitlines()[0])
+    ap.add_argument("study", choices=sorted(STUDIES))
+    args = ap.parse_args(argv)
+    print(STUDIES[args.study]())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
