@@ -48,8 +48,8 @@ _DoubleP = ctypes.POINTER(ctypes.c_double)
 
 
 class FastCall:
-    """A generated C function called with preallocated buffers (the ctypes call costs ~2 µs
-    instead of the ~50 µs of the generic :class:`~cobot_casadi.model.CFunction` wrapper).
+    """A generated C function called with preallocated buffers (~6 µs per ik_step call from Python
+    instead of the ~60 µs of the generic :class:`~cobot_casadi.model.CFunction` wrapper).
 
     Returns the *same* output arrays on every call: copy what must be kept."""
 

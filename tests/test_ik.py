@@ -27,6 +27,19 @@ TOL_CIRCLE_ROT = 1e-10
 # Success target of the campaign (the issue's 99.5 %).
 CAMPAIGN_SUCCESS = 0.995
 CAMPAIGN_N = 300
+# Explicit Euler is first order: ~1.5e-6 m measured on the paths at dt = 1 ms, K = 20.
+TOL_EULER = 1e-5
+# J_rpy = [J_T; Q⁻¹ J_R] has entries up to ~1e2 (1/cos θ) on these states: rounding of J_G q̇_null
+# (1e-12) amplified by Q⁻¹, with margin.
+TOL_NULL_RPY = 1e-9
+# Coarse loop runs (dt = 10 ms, RK4) used where only the objective matters, not the accuracy.
+TOL_COARSE = 1e-6
+# A self-motion must move the joints by at least this (rad) to be a real test of pose invariance.
+MIN_SELF_MOTION = 0.04
+# Bounded means well below what a 1/cos θ at |cos θ| < 1e-3 would give (> 1e3 rad/s here).
+QDOT_BOUNDED = 10.0
+# The obstacle term must gain at least 2 cm of clearance (measured: 7.3 -> 11.5 cm).
+MIN_OBSTACLE_GAIN = 0.02
 
 
 @pytest.fixture(scope="module")
@@ -115,7 +128,7 @@ def test_null_space_term_is_in_the_null_space(robot, c_model):
             q_null = c_model.ik_step(st.q, eta, np.zeros(6), p)[0]
             z0 = 20.0 * (-(st.q - robot.q_mid) / (robot.q_max - robot.q_min) ** 2)
             assert np.max(np.abs(Jg @ q_null)) < TOL_NULL * max(1.0, np.max(np.abs(z0)))
-            assert np.max(np.abs(J_rpy @ q_null)) < 1e3 * TOL_NULL  # eq. (10)'s J, Q⁻¹ entries up to ~1e2
+            assert np.max(np.abs(J_rpy @ q_null)) < TOL_NULL_RPY  # eq. (10)'s J
             assert np.max(np.abs(q_null)) > 1e-3 * np.max(np.abs(z0))  # and it is not trivially zero
             # it climbs Φ of eq. (16): dΦ/dt = ∇Φᵀ q̇ > 0
             assert z0 @ q_null > 0
@@ -141,7 +154,7 @@ def test_self_motion_leaves_the_pose_unchanged(robot, c_model):
             q = q + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         e_pos, e_rot = ik.pose_errors(c_model.fk(q), eta0)
         print(f"{robot.name}: self-motion moved q by {np.max(np.abs(q - st.q)):.3f} rad, pose by {e_pos:.1e} m, {e_rot:.1e} rad")
-        assert np.max(np.abs(q - st.q)) > 0.04
+        assert np.max(np.abs(q - st.q)) > MIN_SELF_MOTION
         assert e_pos < TOL_SELF_MOTION and e_rot < TOL_SELF_MOTION
 
 
@@ -170,7 +183,7 @@ def test_rpy_singularity_is_reported_not_nan(c7):
     p = ik.IKParams(K=20.0, mode="rpy").vector(robot.n)
     qdot, eta, e, e_pos, e_rot, w, lambda2, cos_t, status = m.ik_step(res.q, target, np.array([0, 0, 0, 0.1, 0.1, 0.1]), p)
     assert cos_t < ik.COS_THETA_MIN and int(status) & ik.STATUS_RPY_SINGULAR
-    assert np.all(np.isfinite(qdot)) and np.max(np.abs(qdot)) < 10.0  # bounded, no 1/cos θ blow-up
+    assert np.all(np.isfinite(qdot)) and np.max(np.abs(qdot)) < QDOT_BOUNDED  # no 1/cos θ blow-up
     # the rotation-matrix mode does not flag it
     p_rot = ik.IKParams(K=20.0, mode="rotation").vector(robot.n)
     assert int(m.ik_step(res.q, target, np.zeros(6), p_rot)[8]) & ik.STATUS_RPY_SINGULAR == 0
@@ -248,7 +261,7 @@ def test_c_step_agrees_with_casadi_along_the_circle(circle_runs, c7):
 def test_euler_as_in_the_paper_also_tracks(c7):
     robot, m = c7
     run = ik_loop.run_path(robot, paths.paper_path("line", robot.name), integrator="euler", model=m)
-    assert run.summary()["max_position_error_m"] < 1e-5 and run.limit_violations() == 0
+    assert run.summary()["max_position_error_m"] < TOL_EULER and run.limit_violations() == 0
 
 
 def test_obstacle_objective_climbs_the_distance(c7):
@@ -279,9 +292,10 @@ def test_single_pose_ik_api(c7, panda):
     T = m.fk(q_true)
     res = ik.IKSolver(robot, m).solve(T)  # a 4x4 target, from the stated start
     assert res.success and res.reason == "converged"
-    assert res.position_error < 1e-12 and res.orientation_error < 1e-12
+    tol = ik.SolveSettings().tol_pos  # the solver's own convergence tolerance
+    assert res.position_error <= tol and res.orientation_error <= tol
     assert np.all(res.q >= robot.q_min) and np.all(res.q <= robot.q_max)
-    assert max(ik.pose_errors(m.fk(res.q), ik.IKSolver(robot, m).target_eta(T))) < 1e-12
+    assert max(ik.pose_errors(m.fk(res.q), ik.IKSolver(robot, m).target_eta(T))) <= 2 * tol  # re-measured in NumPy
     assert np.allclose(ik.start_configuration(panda)[:2], [0.0, -0.785398163397])  # panda's home
 
 
@@ -347,5 +361,5 @@ def test_obstacle_run_keeps_farther_from_the_point(c7):
     near = ik_loop.run_path(robot, path, dt=1e-2, q0=base.q_start, model=m, obstacle=(o, 0.0)).summary()
     far = ik_loop.run_path(robot, path, dt=1e-2, q0=base.q_start, model=m, obstacle=(o, 2.0)).summary()
     print(f"closest distance to the obstacle: α_o = 0: {near['min_obstacle_distance_m']:.3f} m, α_o = 2: {far['min_obstacle_distance_m']:.3f} m")
-    assert far["min_obstacle_distance_m"] > near["min_obstacle_distance_m"] + 0.02
-    assert far["max_position_error_m"] < 1e-6 and far["limit_violations"] == 0
+    assert far["min_obstacle_distance_m"] > near["min_obstacle_distance_m"] + MIN_OBSTACLE_GAIN
+    assert far["max_position_error_m"] < TOL_COARSE and far["limit_violations"] == 0
