@@ -135,13 +135,13 @@ static int ik_step(cobot_ctrl *c, const casadi_real *q, const casadi_real *eta_d
                    casadi_real *qdot, cobot_tick *diag, casadi_real *status)
 {
     cobot_work *w = &c->work;
-    casadi_real eta[6], e[6], dummy[5];
+    casadi_real e[6], dummy[5];
     w->arg[0] = q;
     w->arg[1] = eta_d;
     w->arg[2] = eta_d_dot;
     w->arg[3] = c->p_ik;
     w->res[0] = qdot;
-    w->res[1] = diag ? eta : 0;
+    w->res[1] = diag ? diag->eta : 0;
     w->res[2] = diag ? e : 0;
     w->res[3] = diag ? &diag->e_pos : 0;
     w->res[4] = diag ? &diag->e_rot : 0;

@@ -85,6 +85,7 @@ typedef struct {
     casadi_real qd_d[COBOT_N];     /* eq. (19) at (q_d, t_k) */
     casadi_real qdd_d[COBOT_N];    /* its time derivative */
     casadi_real u[COBOT_N];        /* the command returned (the held one on a fault) */
+    casadi_real eta[6];            /* the pose eta(q_d) = [p, RPY] of the desired joints */
     casadi_real e_pos;             /* IK position error |p_d - p(q_d)|, m */
     casadi_real e_rot;             /* IK rotation angle error, rad */
     casadi_real w;                 /* weighted manipulability at q_d */

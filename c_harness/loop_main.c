@@ -8,7 +8,10 @@
  *
  *   loop [--path line|circle] [--tf S] [--dt S] [--steps N] [--every M] [--q0 a,b,...]
  *        [--A x,y,z] [--B x,y,z] [--bulge x,y,z] [--eta2-start r,p,y] [--eta2-end r,p,y]
- *        [--integrator rk4|euler] [--mode rpy|rotation] [--saturate] [--no-rows]
+ *        [--integrator rk4|euler] [--mode rpy|rotation] [--saturate] [--no-rows] [--csv control|ik]
+ * --csv ik prints the columns of the Python IK loop instead (cobot_casadi/ik_loop.py write_csv: the
+ * desired motion q_d, its rate, eta_d, eta(q_d), errors, joint margins, w, lambda2, cos pitch, the
+ * IK status bits 1 damped / 2 RPY singular).
  * Defaults: scenario_<robot>.c. Non-ok statuses and a summary go to stderr. Exit 0 when every
  * tick was ok (info bits allowed), 1 when a fault was held, 2 on a usage error.
  */
@@ -158,6 +161,52 @@ static void row(const cobot_sim *sim, const cobot_tick *tk, int last, int satura
     printf("\n");
 }
 
+static void ik_header(void)
+{
+    static const char *task[6] = {"x", "y", "z", "psi", "theta", "phi"};
+    int i;
+    printf("t");
+    for (i = 1; i <= NJ; ++i) printf(",q%d", i);
+    for (i = 1; i <= NJ; ++i) printf(",qdot%d", i);
+    for (i = 0; i < 6; ++i) printf(",eta_d_%s", task[i]);
+    for (i = 0; i < 6; ++i) printf(",eta_%s", task[i]);
+    for (i = 0; i < 6; ++i) printf(",e_%s", task[i]);
+    printf(",e_pos,e_rot");
+    for (i = 1; i <= NJ; ++i) printf(",margin%d", i);
+    printf(",manipulability,lambda2,cos_pitch,status\n");
+}
+
+/* x wrapped to [-pi, pi) as ik_loop.wrap: (x + pi) mod 2 pi - pi */
+static double wrap(double x)
+{
+    const double pi = 3.14159265358979323846, two_pi = 2.0 * pi;
+    double m = fmod(x + pi, two_pi);
+    if (m < 0) m += two_pi;
+    return m - pi;
+}
+
+static void ik_row(const cobot_params *p, const cobot_tick *tk)
+{
+    int i;
+    printf(FMT, (double)tk->t);
+    put_n(tk->q_d, NJ);
+    put_n(tk->qd_d, NJ);
+    put_n(tk->eta_d, 6);
+    put_n(tk->eta, 6);
+    for (i = 0; i < 3; ++i) put(tk->eta_d[i] - tk->eta[i]);
+    for (i = 3; i < 6; ++i) printf("," FMT, wrap((double)tk->eta_d[i] - (double)tk->eta[i]));
+    put(tk->e_pos);
+    put(tk->e_rot);
+    for (i = 0; i < NJ; ++i) {
+        casadi_real lo = tk->q_d[i] - p->q_min[i], hi = p->q_max[i] - tk->q_d[i];
+        put((lo < hi ? lo : hi) / (p->q_max[i] - p->q_min[i]));
+    }
+    put(tk->w);
+    put(tk->lambda2);
+    put(tk->cos_theta);
+    printf(",%d\n", ((tk->status & COBOT_DAMPED) ? 1 : 0) | ((tk->status & COBOT_RPY_SINGULAR) ? 2 : 0));
+}
+
 static void print_status(long k, cobot_status st)
 {
     cobot_status b;
@@ -176,7 +225,7 @@ int main(int argc, char **argv)
     casadi_real q0[NJ], zero[NJ], u[NJ], tf = -1;
     const char *path_name = "line";
     long steps = -1, every = 1, k, counts[16] = {0};
-    int i, rows = 1, faults = 0;
+    int i, rows = 1, faults = 0, ik_csv = 0;
     cobot_status st;
 
     cobot_scenario_params(&prm);
@@ -200,7 +249,10 @@ int main(int argc, char **argv)
         else if (strcmp(a, "--bulge") == 0) ok = v && parse_list(v, prm.path.bulge, 3);
         else if (strcmp(a, "--eta2-start") == 0) ok = v && parse_list(v, prm.path.eta2_start, 3);
         else if (strcmp(a, "--eta2-end") == 0) ok = v && parse_list(v, prm.path.eta2_end, 3);
-        else if (strcmp(a, "--integrator") == 0) {
+        else if (strcmp(a, "--csv") == 0) {
+            ok = v && (strcmp(v, "control") == 0 || strcmp(v, "ik") == 0);
+            if (ok) ik_csv = strcmp(v, "ik") == 0;
+        } else if (strcmp(a, "--integrator") == 0) {
             ok = v && (strcmp(v, "rk4") == 0 || strcmp(v, "euler") == 0);
             if (ok) prm.integrator = strcmp(v, "rk4") == 0 ? COBOT_RK4 : COBOT_EULER;
         } else if (strcmp(a, "--mode") == 0) {
@@ -246,7 +298,10 @@ int main(int argc, char **argv)
         print_status(-1, st);
         return usage("cobot_sim_init failed");
     }
-    if (rows) header();
+    if (rows) {
+        if (ik_csv) ik_header();
+        else header();
+    }
     for (k = 0; k <= steps; ++k) {
         cobot_status b;
         int j;
@@ -259,7 +314,8 @@ int main(int argc, char **argv)
             faults += 1;
         }
         if (rows && (k % every == 0 || k == steps)) {
-            row(&sim, &ctrl.last, k == steps, (st & COBOT_SATURATED) != 0);
+            if (ik_csv) ik_row(&prm, &ctrl.last);
+            else row(&sim, &ctrl.last, k == steps, (st & COBOT_SATURATED) != 0);
         }
         if (k == steps) break;
         st = cobot_sim_step(&sim, u, prm.dt);

@@ -1,0 +1,316 @@
+"""The firmware-style C harness (c_harness/): the whole loop in C on the host, in float, on a
+Cortex-M4F in QEMU; equal to the Python loops; sanitizers, valgrind, fuzz; sizes.
+
+Everything is built once per session into a temporary folder with the Makefile (the same targets
+as ``make -C c_harness host float arm ...``), with a scenario file written from the Python loops'
+current defaults, so the C and Python sides run the same parameters. The ARM tests skip only
+when arm-none-eabi-gcc or qemu-system-arm is absent (docs/c_harness.md has the apt-get line).
+"""
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from cobot_casadi import c_harness_run as ch
+from cobot_casadi.paths import HalfCirclePath, paper_path
+from cobot_casadi.robot import ROBOTS_DIR, load_robot
+
+N = 7
+# Host C vs the Python loop, double: the same generated C, the same operation order, the same libm.
+TOL_HOST_VS_PYTHON = 1e-12
+# Cortex-M4F (newlib's libm, soft double) vs host (glibc): last-bit differences of sin/cos/atan2.
+TOL_QEMU_VS_HOST = 1e-9
+# casadi_real = float vs double: tool position difference along the whole path (issue target).
+TOL_FLOAT_EE = 1e-4
+# C path (eq. 26, line, half circle) vs cobot_casadi/paths.py.
+TOL_PATH = 1e-15
+FUZZ_CASES = 100_000
+# QEMU runs of the loop: the whole path in 1 s (1000 ticks) keeps each run ~15 s on soft double.
+QEMU_TF = 1.0
+
+HAVE_ARM = shutil.which("arm-none-eabi-gcc") is not None and shutil.which("qemu-system-arm") is not None
+needs_arm = pytest.mark.skipif(not HAVE_ARM, reason="arm-none-eabi-gcc / qemu-system-arm not installed")
+needs_valgrind = pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind not installed")
+
+
+@pytest.fixture(scope="module")
+def cobot7():
+    return load_robot(ROBOTS_DIR / "cobot7.toml")
+
+
+@pytest.fixture(scope="module")
+def build(tmp_path_factory, cobot7):
+    """A build folder with a fresh scenario file; `make(targets)` builds into it."""
+    root = tmp_path_factory.mktemp("c_harness")
+    scenario = root / "scenario_cobot7.c"
+    scenario.write_text(ch.scenario_source(cobot7))
+    variables = {"BUILD": str(root / "build"), "SCENARIO": str(scenario), "PYTHON": sys.executable}
+
+    def make(*targets, check=True):
+        cmd = ["make", "-C", str(ch.C_HARNESS_DIR), "--no-print-directory", "-j2", *targets]
+        cmd += [f"{k}={v}" for k, v in variables.items()]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=1200)
+        if check and r.returncode != 0:
+            raise AssertionError(f"{' '.join(cmd)} failed:\n{r.stdout[-4000:]}\n{r.stderr[-4000:]}")
+        return r
+
+    make.dir = root / "build"
+    make.root = root
+    return make
+
+
+@pytest.fixture(scope="module")
+def python_runs(cobot7):
+    from cobot_casadi.control import run_control
+
+    return {name: run_control(cobot7, paper_path(name)) for name in ("line", "circle")}
+
+
+def max_diff(a: np.ndarray, b: np.ndarray) -> float:
+    assert a.shape == b.shape, (a.shape, b.shape)
+    return float(np.nanmax(np.abs(a - b)))
+
+
+# ---------------------------------------------------------------------------------------------
+# host (double) vs Python
+# ---------------------------------------------------------------------------------------------
+
+
+def test_csv_columns_are_the_python_ones(build, python_runs, tmp_path):
+    """The host program's header is exactly the header of cmd_control.write_csv and ik_loop.write_csv."""
+    from cobot_casadi import ik_loop
+    from cobot_casadi.cmd_control import write_csv
+
+    build("host")
+    write_csv(python_runs["line"], tmp_path / "py.csv")
+    py_header = (tmp_path / "py.csv").read_text().splitlines()[0]
+    out = subprocess.run([str(build.dir / "host/loop"), "--steps", "2"], capture_output=True, text=True, check=True)
+    assert out.stdout.splitlines()[0] == py_header
+    out = subprocess.run([str(build.dir / "host/loop"), "--steps", "2", "--csv", "ik"], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.splitlines()[0] == ",".join(ik_loop.csv_header(N))
+
+
+@pytest.mark.parametrize("name", ["line", "circle"])
+def test_host_loop_equals_python_loop(build, python_runs, name):
+    """Host C (double) vs run_control on the paper's path: every joint column <= 1e-12."""
+    build("host")
+    run = python_runs[name]
+    cols, err = ch.run_program(build.dir / "host/loop", ch.loop_args(name, q0=run.q_d[0]))
+    assert "faulted ticks 0" in err
+    diffs = {
+        "q_d (IK, eq. 18-19)": max_diff(ch.stack(cols, "q_d", N), run.q_d),
+        "qd_d": max_diff(ch.stack(cols, "qd_d", N), run.qd_d),
+        "qdd_d": max_diff(ch.stack(cols, "qdd_d", N), run.qdd_d),
+        "q (plant)": max_diff(ch.stack(cols, "q", N), run.q),
+        "qd (plant)": max_diff(ch.stack(cols, "qd", N), run.qd),
+        "u (eq. 25)": max_diff(ch.stack(cols, "u", N)[:-1], run.u),
+    }
+    print(f"\n{name}: host C vs Python, max |difference| over {run.steps + 1} samples: "
+          + ", ".join(f"{k} {v:.3g}" for k, v in diffs.items()))
+    assert np.all(np.isnan(ch.stack(cols, "u", N)[-1]))  # the last row has no command, as in Python
+    for key in ("q_d (IK, eq. 18-19)", "qd_d", "q (plant)", "qd (plant)"):
+        assert diffs[key] <= TOL_HOST_VS_PYTHON, (key, diffs[key])
+    # torques and accelerations are ~1e2 larger in magnitude: the same bound relative to their size
+    assert diffs["u (eq. 25)"] <= TOL_HOST_VS_PYTHON * max(1.0, float(np.max(np.abs(run.u))))
+    assert diffs["qdd_d"] <= TOL_HOST_VS_PYTHON * max(1.0, float(np.max(np.abs(run.qdd_d))))
+    # the path evaluated in C (eq. 26) equals paths.py
+    eta_d = np.column_stack([cols[f"eta_d_{c}"] for c in ("x", "y", "z", "psi", "theta", "phi")])
+    assert max_diff(eta_d, run.eta_d) <= TOL_PATH
+
+
+def test_ik_csv_equals_python_ik_loop(build, cobot7):
+    """--csv ik: the IK loop columns against ik_loop.run_path (joints and rates <= 1e-12)."""
+    from cobot_casadi.ik_loop import run_path
+
+    build("host")
+    run = run_path(cobot7, paper_path("circle"))
+    cols, _ = ch.run_program(build.dir / "host/loop", ch.loop_args("circle", q0=run.q[0]) + ["--csv", "ik"])
+    assert max_diff(ch.stack(cols, "q", N), run.q) <= TOL_HOST_VS_PYTHON
+    assert max_diff(ch.stack(cols, "qdot", N), run.qdot) <= TOL_HOST_VS_PYTHON
+    assert max_diff(cols["e_pos"], run.e_pos) <= 1e-15
+    assert np.array_equal(cols["status"].astype(int), run.status.astype(int))
+
+
+def test_path_is_data_not_code(build):
+    """A half circle with another bulge and orientation, given on the command line, equals paths.py."""
+    build("host")
+    args = ["--path", "circle", "--A", "0.33,-0.45,0.3", "--B", "0.3,-0.25,0.28", "--bulge", "0,1,0.5",
+            "--eta2-start", "-1.0,0.2,2.5", "--eta2-end", "-0.8,0.1,2.3", "--tf", "4", "--steps", "4000",
+            "--every", "50"]
+    r = subprocess.run([str(build.dir / "host/loop"), *args], capture_output=True, text=True)
+    assert r.returncode in (0, 1), r.stderr  # the fixed start q0 belongs to another path: faults may be held
+    cols = ch.read_csv(r.stdout)
+    path = HalfCirclePath(A=(0.33, -0.45, 0.3), B=(0.3, -0.25, 0.28), bulge=(0, 1, 0.5), eta2_start=(-1.0, 0.2, 2.5),
+                          eta2_end=(-0.8, 0.1, 2.3), tf=4.0)
+    eta, _, _ = path.evaluate(np.round(cols["t"] / 1e-3) * 1e-3)
+    # rows of held ticks repeat the paused time: compare each row at its own tick time
+    c = np.column_stack([cols[f"eta_d_{k}"] for k in ("x", "y", "z", "psi", "theta", "phi")])
+    assert max_diff(c, eta) <= 1e-12
+
+
+# ---------------------------------------------------------------------------------------------
+# float build
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["line", "circle"])
+def test_float_build_end_effector_error(build, python_runs, name):
+    """casadi_real = float: tool position vs the double loop, reported, <= 1e-4 m."""
+    build("host", "float")
+    q0 = python_runs[name].q_d[0]
+    d, _ = ch.run_program(build.dir / "host/loop", ch.loop_args(name, q0=q0))
+    f, _ = ch.run_program(build.dir / "float/loop", ch.loop_args(name, q0=q0))
+
+    def pos(c):
+        return np.column_stack([c["eta_x"], c["eta_y"], c["eta_z"]])
+
+    ee = float(np.max(np.linalg.norm(pos(f) - pos(d), axis=1)))
+    dq = max_diff(ch.stack(f, "q", N), ch.stack(d, "q", N))
+    print(f"\n{name}: float vs double loop: max end-effector distance {ee:.3g} m, max joint difference {dq:.3g} rad, "
+          f"float tracking error max {float(np.max(f['e_pos_m'])):.3g} m (double {float(np.max(d['e_pos_m'])):.3g} m)")
+    assert ee <= TOL_FLOAT_EE
+
+
+# ---------------------------------------------------------------------------------------------
+# Cortex-M4F in QEMU
+# ---------------------------------------------------------------------------------------------
+
+
+def qemu_run(elf, args, timeout=600):
+    cmd = ["qemu-system-arm", "-machine", "mps2-an386", "-cpu", "cortex-m4", "-nographic", "-monitor", "none",
+           "-serial", "none", "-semihosting-config", "enable=on,target=native," + ",".join(f"arg={a}" for a in ["loop", *args]),
+           "-kernel", str(elf)]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+
+
+@needs_arm
+@pytest.mark.parametrize("name", ["line", "circle"])
+def test_qemu_cortex_m4f_equals_host(build, python_runs, name):
+    """The ARM image (double) under qemu-system-arm prints the host's CSV to <= 1e-9."""
+    build("host", "arm")
+    args = ch.loop_args(name, q0=python_runs[name].q_d[0], tf=QEMU_TF)
+    r = qemu_run(build.dir / "arm/loop.elf", args)
+    assert r.returncode == 0, r.stderr[-2000:]
+    arm = ch.read_csv(r.stdout)
+    host, _ = ch.run_program(build.dir / "host/loop", args)
+    assert list(arm) == list(host)
+    assert len(arm["t"]) == int(QEMU_TF / 1e-3) + 1
+    dq = {k: max_diff(ch.stack(arm, k, N), ch.stack(host, k, N)) for k in ("q", "qd", "q_d", "qd_d")}
+    du = max_diff(ch.stack(arm, "u", N)[:-1], ch.stack(host, "u", N)[:-1])
+    print(f"\n{name} (tf = {QEMU_TF} s): Cortex-M4F in QEMU vs host, max |difference|: "
+          + ", ".join(f"{k} {v:.3g}" for k, v in dq.items()) + f", u {du:.3g}")
+    for k, v in dq.items():
+        assert v <= TOL_QEMU_VS_HOST, (k, v)
+
+
+@needs_arm
+def test_sizes_within_targets(build):
+    """make sizes: the float control library within 64 KiB flash and 8 KiB RAM on the Cortex-M4F."""
+    r = build("sizes")
+    print("\n" + r.stdout)
+    row = next(ln for ln in r.stdout.splitlines() if ln.startswith("| Cortex-M4F, float"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    flash, ram = int(cells[6].split()[0]), int(cells[7].split()[0])
+    assert 0 < flash <= 64 * 1024
+    assert 0 < ram <= 8 * 1024
+    assert cells[2] == "0" and cells[3] == "0"  # no .data, no .bss: no writable globals
+
+
+# ---------------------------------------------------------------------------------------------
+# no writable globals, nothing but libm
+# ---------------------------------------------------------------------------------------------
+
+ALLOWED_UNDEFINED = re.compile(r"^(sin|cos|tan|atan2|sqrt|fabs|hypot)f?$|^(memcpy|memset|memmove)$|^__aeabi_|^_GLOBAL_")
+
+
+def library_objects(build_dir, variant):
+    d = build_dir / variant
+    return [d / "cobot_path.o", d / "cobot_ctrl.o"] + [d / f"cobot7_{g}.o" for g in ("ik_step", "ik_step_rate",
+                                                                                       "computed_torque")]
+
+
+@pytest.mark.parametrize("variant", ["host", "float"] + (["arm", "arm-float"] if HAVE_ARM else []))
+def test_library_has_no_writable_globals_and_needs_only_libm(build, variant):
+    nm = "arm-none-eabi-nm" if variant.startswith("arm") else "nm"
+    objs = library_objects(build.dir, variant)
+    build(*map(str, objs))
+    out = subprocess.run([nm, *map(str, objs)], capture_output=True, text=True, check=True).stdout
+    writable = [ln for ln in out.splitlines() if re.match(r"^\S*\s+[bBdDcCgGsS]\s", ln)]
+    assert not writable, writable
+    undefined = {ln.split()[-1] for ln in out.splitlines() if re.match(r"^\s+U\s", ln)}
+    undefined -= {ln.split()[-1] for ln in out.splitlines() if re.match(r"^\S+\s+T\s", ln)}
+    assert all(ALLOWED_UNDEFINED.match(s) for s in undefined), sorted(undefined)
+
+
+def test_work_too_small_is_refused_at_init(build, tmp_path):
+    """A work struct smaller than <fn>_work() asks for: init returns COBOT_WORK_TOO_SMALL."""
+    build("host")
+    d = build.dir / "host"
+    flags = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O1", f"-I{ch.C_HARNESS_DIR}",
+             f"-I{ch.C_HARNESS_DIR.parent / 'generated/cobot7'}", "-DCOBOT_SZ_RES_OVERRIDE=4"]
+    objs = []
+    for src in ("cobot_ctrl.c", "loop_main.c"):
+        o = tmp_path / src.replace(".c", ".o")
+        subprocess.run(["cc", *flags, "-c", str(ch.C_HARNESS_DIR / src), "-o", str(o)], check=True)
+        objs.append(str(o))
+    others = [d / f for f in ("cobot_path.o", "cobot_sim.o", "scenario.o", "cobot7_ik_step.o", "cobot7_ik_step_rate.o",
+                              "cobot7_computed_torque.o", "cobot7_plant_rk4.o", "cobot7_fk.o")]
+    exe = tmp_path / "loop_small"
+    subprocess.run(["cc", "-o", str(exe), *objs, *map(str, others), "-lm"], check=True)
+    r = subprocess.run([str(exe), "--steps", "3"], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert "work_too_small" in r.stderr and "not_initialised" in r.stderr
+
+
+# ---------------------------------------------------------------------------------------------
+# sanitizers, valgrind, fuzz
+# ---------------------------------------------------------------------------------------------
+
+
+def test_sanitizers_and_fuzz(build):
+    """ASan + UBSan: both paths and >= 100000 fuzz cases, zero reports, the status contract holds."""
+    r = build("sanitize", check=False)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
+    m = re.search(r"fuzz: (\d+) cases, (\d+) steps .* 0 violations", r.stdout)
+    assert m and int(m.group(1)) >= FUZZ_CASES, r.stdout[-2000:]
+    counts = dict(re.findall(r"(\w+)=(\d+)", r.stdout.split("status bits:")[-1]))
+    print(f"\nfuzz under ASan+UBSan: {m.group(1)} cases, {m.group(2)} steps; status counts {counts}")
+    # the adversarial classes were reached: every fault kind was seen, and held
+    for bit in ("damped", "rpy_singular", "bad_input", "joint_limit", "not_finite", "held", "saturated"):
+        assert int(counts[bit]) > 0, bit
+    assert r.stderr.count("faulted ticks 0") == 2  # the two paths ran clean under the sanitizers
+
+
+@needs_valgrind
+def test_valgrind_memcheck(build):
+    """valgrind memcheck of the host loop on both paths and of 5000 fuzz cases: zero errors."""
+    r = build("valgrind", check=False)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert "ERROR SUMMARY" not in r.stderr or "ERROR SUMMARY: 0 errors" in r.stderr
+
+
+# ---------------------------------------------------------------------------------------------
+# CMake
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not installed")
+def test_cmake_build_gives_the_same_loop(build, python_runs, tmp_path):
+    """CMake (cobot_generated library target + cobot_loop) builds the loop; its CSV equals the Makefile's."""
+    build("host")
+    b = tmp_path / "cmake"
+    subprocess.run(["cmake", "-S", str(ch.C_HARNESS_DIR), "-B", str(b), "-DCMAKE_BUILD_TYPE=Release",
+                    f"-DCOBOT_SCENARIO={build.root / 'scenario_cobot7.c'}"], check=True, capture_output=True)
+    subprocess.run(["cmake", "--build", str(b), "-j2", "--target", "cobot_loop", "cobot_generated"], check=True,
+                   capture_output=True)
+    args = ch.loop_args("line", q0=python_runs["line"].q_d[0], steps=500)
+    a, _ = ch.run_program(b / "cobot_loop", args)
+    m, _ = ch.run_program(build.dir / "host/loop", args)
+    assert max(max_diff(a[k], m[k]) for k in a) == 0.0
