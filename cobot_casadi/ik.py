@@ -486,7 +486,8 @@ REASONS = ("converged", "unreachable", "limit", "singular", "max_iterations", "n
 class IKResult:
     """Outcome of a single-pose IK. ``reason`` is "converged" on success, else one of
     "unreachable" (beyond the reach bound), "limit" (stalled with a joint on its limit),
-    "singular" (stalled at a damped, near-singular configuration), "max_iterations", "nan"."""
+    "singular" (stalled at a damped, near-singular configuration), "max_iterations" (also an
+    out-of-reach target that is neither provably so nor stalled at a singularity), "nan"."""
 
     q: np.ndarray
     success: bool
