@@ -492,8 +492,9 @@ def compare(robot: Robot, label: str, bag: Path, recorded: dict, model=None, pla
 # ---------------------------------------------------------------------------------------------
 
 
-# Plays of the samples robot_state_publisher dropped, after the first play of a bag.
-REPLAYS = 3
+# Plays of the samples robot_state_publisher dropped, after the first play of a bag; replay k runs
+# at 1/2^k of the play rate, so samples that were close in time arrive further apart.
+REPLAYS = 5
 
 
 def write_sub_bag(bag: Path, stamps_ns: set, out: Path) -> Path:
@@ -648,7 +649,7 @@ def round_trip(robot: Robot, bags: dict[str, Path], rate: float = 1.0, work_dir:
                 # robot_state_publisher dropped some (load: see ROUND_TRIP_PLAY_RATE): play them again
                 replays += 1
                 sub = write_sub_bag(Path(bag), set(result.missing_stamps), session.dir / f"{label}_replay{replays}.bag")
-                again = play_bag(session, robot, urdf, f"{label} replay {replays}", sub, rate=rate)
+                again = play_bag(session, robot, urdf, f"{label} replay {replays}", sub, rate=rate / 2**replays)
                 for key in ("tf", "tf_static", "joint_states"):
                     recorded[key] += again[key]
                 result = compare(robot, label, Path(bag), recorded, model, recorded["play_seconds"])

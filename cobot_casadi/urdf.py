@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -311,3 +312,72 @@ def urdf_text(robot: Robot) -> str:
 def revolute_joint_names(robot: Robot) -> list[str]:
     """Names of the revolute joints in order (the JointState ``name`` field)."""
     return [j.name or f"joint{i}" for i, j in enumerate(robot.joints, start=1)]
+
+
+# ---- checks (the `urdf --check` command and tests/test_urdf.py) ------------------------------
+
+# Pinocchio loading the URDF vs the robot file's generated code: both are double-precision
+# evaluations of the same model, differing in operation order and in cos(π/2) = 6e-17 from the
+# rpy text; the bound is absolute (gravity torques are ~1e2 N·m, so ~1e-14 relative).
+TOL_URDF = 1e-12
+
+
+def check_urdf(text: str) -> tuple[bool, str]:
+    """Run urdfdom's ``check_urdf`` (Debian liburdfdom-tools) on URDF text: (accepted, its output).
+
+    Raises FileNotFoundError when check_urdf is not installed.
+    """
+    import shutil
+    import subprocess
+    import tempfile
+
+    exe = shutil.which("check_urdf")
+    if exe is None:
+        raise FileNotFoundError("check_urdf not installed (Debian: apt-get install liburdfdom-tools)")
+    with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as f:
+        f.write(text)
+    try:
+        res = subprocess.run([exe, f.name], capture_output=True, text=True, timeout=60)
+    finally:
+        Path(f.name).unlink()
+    ok = res.returncode == 0 and "Successfully Parsed XML" in res.stdout
+    return ok, (res.stdout + res.stderr).strip()
+
+
+def compare_with_pinocchio(robot: Robot, model, n_states: int = 100, seed: int = 11) -> dict[str, float]:
+    """Worst |ours - Pinocchio(URDF)| over seeded states for T, J, M, g, C, tau, every link frame
+    (via :func:`link_in_dh_frame`) and the position limits. `model` is a
+    :class:`cobot_casadi.model.Model` of `robot` ("c" or "casadi")."""
+    import pinocchio as pin
+
+    from . import reference_pinocchio as pref
+    from .validation import random_states
+
+    pm = pin.buildModelFromXML(urdf_text(robot))
+    pm.gravity = pin.Motion(np.array(robot.gravity, dtype=float), np.zeros(3))
+    if pm.nq != robot.n or pm.nv != robot.n:
+        raise ValueError(f"Pinocchio read {pm.nq} joints from the URDF, the robot file has {robot.n}")
+    tool = pm.getFrameId(TOOL_LINK)
+    frame_ids = [pm.getFrameId(link_name(i)) for i in range(robot.n + 1)]
+    worst: dict[str, float] = {}
+
+    def upd(key, a, b):
+        worst[key] = max(worst.get(key, 0.0), float(np.max(np.abs(np.asarray(a) - np.asarray(b)))))
+
+    for st in random_states(robot, n_states, seed=seed):
+        ref = pref.evaluate(pm, tool, st.q, st.qd, st.qdd)
+        T, J = model.fk_jac(st.q)
+        upd("T", T, ref["T"])
+        upd("J", J, ref["J"])
+        upd("M", model.mass(st.q), ref["M"])
+        upd("g", model.gravity(st.q), ref["g"])
+        upd("C", model.coriolis(st.q, st.qd), ref["C"])
+        upd("tau", model.inverse_dynamics(st.q, st.qd, st.qdd), ref["tau"])
+        data = pm.createData()
+        pin.framesForwardKinematics(pm, data, st.q)
+        F = model.fk_frames(st.q)
+        for i, fid in enumerate(frame_ids):
+            upd("link frames", F[:, 4 * i : 4 * i + 4] @ link_in_dh_frame(robot, i), data.oMf[fid].homogeneous)
+    upd("q limits", pm.lowerPositionLimit, robot.q_min)
+    upd("q limits", pm.upperPositionLimit, robot.q_max)
+    return worst

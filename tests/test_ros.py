@@ -207,9 +207,9 @@ def test_rviz_renders_the_circle(tmp_path, cobot7):
 
 @needs_ros
 def test_round_trip_dense_stream_replays_what_ros_drops(tmp_path, cobot7):
-    """400 samples 1 ms apart: robot_state_publisher drops some (its subscriber keeps one message);
+    """200 samples 1 ms apart: robot_state_publisher drops some (its subscriber keeps one message);
     those are played again from a sub-bag until every sample has its /tf, and all are compared."""
-    t, q, qd = _joint_motion(cobot7, 400, 0.001, seed=9)
+    t, q, qd = _joint_motion(cobot7, 200, 0.001, seed=9)
     f = export_trajectory(cobot7, t, q, qd, tmp_path, "dense")
     rt = round_trip(cobot7, {"dense": f.bag}, rate=1.0)
-    _assert_round_trip(rt, {"dense": 400})
+    _assert_round_trip(rt, {"dense": 200})

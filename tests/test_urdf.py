@@ -4,7 +4,6 @@ joint offsets, non-right twist angles and base/tool transforms in both DH conven
 from __future__ import annotations
 
 import shutil
-import subprocess
 import tomllib
 import xml.etree.ElementTree as ET
 
@@ -14,14 +13,9 @@ import pytest
 from cobot_casadi.cli import main as cli_main
 from cobot_casadi.model import Model
 from cobot_casadi.robot import ROBOTS_DIR, load_robot, parse_robot, shipped_robots
-from cobot_casadi.urdf import link_in_dh_frame, link_name, urdf_text
-from cobot_casadi.validation import random_states
+from cobot_casadi.urdf import TOL_URDF, check_urdf, compare_with_pinocchio, link_name, urdf_text
 from conftest import model_of
 
-# Pinocchio on the URDF vs the generated code: both are double-precision evaluations of the same
-# model, differing only in operation order (and in cos(π/2) = 6e-17 from the URDF's rpy text):
-# the issue asks for 1e-12 absolute (gravity torques are ~1e2 N·m, so ~1e-14 relative).
-TOL_URDF = 1e-12
 CHECK_URDF = shutil.which("check_urdf")
 
 
@@ -66,13 +60,10 @@ def variant(request):
 
 
 def _check_urdf(tmp_path, robot):
-    path = tmp_path / f"{robot.name}.urdf"
-    path.write_text(urdf_text(robot))
-    res = subprocess.run([CHECK_URDF, str(path)], capture_output=True, text=True, timeout=30)
-    assert res.returncode == 0, res.stdout + res.stderr
-    assert "Successfully Parsed XML" in res.stdout
+    ok, out = check_urdf(urdf_text(robot))
+    assert ok, out
     # the chain check_urdf prints: base -> link0 -> ... -> tool, one child each
-    names = [line.split(":")[1].strip() for line in res.stdout.splitlines() if "child(1):" in line]
+    names = [line.split(":")[1].strip() for line in out.splitlines() if "child(1):" in line]
     assert names == [link_name(i) for i in range(robot.n + 1)] + ["tool"]
 
 
@@ -138,40 +129,6 @@ def test_cli_urdf(tmp_path, capsys):
 pin = pytest.importorskip("pinocchio")
 
 
-def _compare(robot, m: Model, n_states: int, seed: int) -> dict[str, float]:
-    """Worst |ours - Pinocchio(URDF)| over seeded states, per quantity."""
-    from cobot_casadi import reference_pinocchio as pref
-
-    pm = pin.buildModelFromXML(urdf_text(robot))
-    pm.gravity = pin.Motion(np.array(robot.gravity, dtype=float), np.zeros(3))
-    assert pm.nq == robot.n and pm.nv == robot.n
-    tool = pm.getFrameId("tool")
-    frame_ids = [pm.getFrameId(link_name(i)) for i in range(robot.n + 1)]
-    worst: dict[str, float] = {}
-
-    def upd(key, a, b):
-        worst[key] = max(worst.get(key, 0.0), float(np.max(np.abs(np.asarray(a) - np.asarray(b)))))
-
-    for st in random_states(robot, n_states, seed=seed):
-        ref = pref.evaluate(pm, tool, st.q, st.qd, st.qdd)
-        T, J = m.fk_jac(st.q)
-        upd("T", T, ref["T"])
-        upd("J", J, ref["J"])
-        upd("M", m.mass(st.q), ref["M"])
-        upd("g", m.gravity(st.q), ref["g"])
-        upd("C", m.coriolis(st.q, st.qd), ref["C"])
-        upd("tau", m.inverse_dynamics(st.q, st.qd, st.qdd), ref["tau"])
-        data = pm.createData()
-        pin.framesForwardKinematics(pm, data, st.q)
-        F = m.fk_frames(st.q)
-        for i, fid in enumerate(frame_ids):
-            upd("link frames", F[:, 4 * i : 4 * i + 4] @ link_in_dh_frame(robot, i), data.oMf[fid].homogeneous)
-    # limits as Pinocchio read them
-    upd("q limits", pm.lowerPositionLimit, robot.q_min)
-    upd("q limits", pm.upperPositionLimit, robot.q_max)
-    return worst
-
-
 def _assert_within(worst, tol):
     bad = {k: v for k, v in worst.items() if not v <= tol}
     assert not bad, ", ".join(f"{k}: {v:.3e} > {tol:.0e}" for k, v in bad.items())
@@ -180,9 +137,19 @@ def _assert_within(worst, tol):
 @pytest.mark.parametrize("backend", ["c", "casadi"])
 def test_pinocchio_on_urdf_matches_robot_file(robot, backend):
     """FK, J, M, g, C, tau and every link frame, 100 seeded states, vs the generated C and CasADi."""
-    _assert_within(_compare(robot, model_of(robot, backend), 100, seed=11), TOL_URDF)
+    _assert_within(compare_with_pinocchio(robot, model_of(robot, backend), 100, seed=11), TOL_URDF)
 
 
 def test_pinocchio_on_urdf_matches_variants(variant):
     """Offsets, twist angles off π/2, a_n != 0, base and tool transforms, both conventions."""
-    _assert_within(_compare(variant, Model(variant, "casadi"), 50, seed=12), TOL_URDF)
+    _assert_within(compare_with_pinocchio(variant, Model(variant, "casadi"), 50, seed=12), TOL_URDF)
+
+
+def test_cli_urdf_check(tmp_path, capsys):
+    """`cobot-casadi urdf --check`: check_urdf (if installed) and the Pinocchio comparison, exit 0."""
+    out = tmp_path / "panda.urdf"
+    assert cli_main(["urdf", str(ROBOTS_DIR / "panda.toml"), "-o", str(out), "--check", "--states", "5"]) == 0
+    text = capsys.readouterr().out
+    assert "Pinocchio on the URDF vs generated C, 5 seeded states" in text and "FAILED" not in text
+    if CHECK_URDF:
+        assert "check_urdf: accepted" in text
