@@ -136,7 +136,8 @@ $(BUILD)/arm/firmware.elf: $(call CTRL_OBJ,arm)
 $(BUILD)/arm-float/firmware.elf: $(call CTRL_OBJ,arm-float)
 
 qemu: $(BUILD)/arm/loop.elf
-	$(QEMU) $(QEMU_FLAGS) -semihosting-config enable=on,target=native$(foreach a,loop $(LOOP_ARGS),$(comma)arg=$(a)) \
+	$(QEMU) $(QEMU_FLAGS) -semihosting-config \
+	  enable=on,target=native$(foreach a,loop $(LOOP_ARGS),$(comma)arg=$(subst $(comma),$(comma)$(comma),$(a))) \
 	  -kernel $<
 
 comma := ,

@@ -184,7 +184,8 @@ def test_float_build_end_effector_error(build, python_runs, name):
 
 def qemu_run(elf, args, timeout=600):
     cmd = ["qemu-system-arm", "-machine", "mps2-an386", "-cpu", "cortex-m4", "-nographic", "-monitor", "none",
-           "-serial", "none", "-semihosting-config", "enable=on,target=native," + ",".join(f"arg={a}" for a in ["loop", *args]),
+           "-serial", "none", "-semihosting-config", "enable=on,target=native,"
+           + ",".join("arg=" + a.replace(",", ",,") for a in ["loop", *args]),  # QEMU escapes "," as ",,"
            "-kernel", str(elf)]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
 
@@ -226,7 +227,7 @@ def test_sizes_within_targets(build):
 # no writable globals, nothing but libm
 # ---------------------------------------------------------------------------------------------
 
-ALLOWED_UNDEFINED = re.compile(r"^(sin|cos|tan|atan2|sqrt|fabs|hypot)f?$|^(memcpy|memset|memmove)$|^__aeabi_|^_GLOBAL_")
+ALLOWED_UNDEFINED = re.compile(r"^(sin|cos|sincos|tan|atan2|sqrt|fabs|hypot)f?$|^(memcpy|memset|memmove)$|^__aeabi_|^_GLOBAL_")
 
 
 def library_objects(build_dir, variant):
