@@ -126,7 +126,8 @@ def run_control(robot: Robot, path, plant: Robot | None = None, dt: float = DT_D
                 saturate: bool = False, ik_params=None, progress: bool = False) -> ControlRun:
     """Track `path` with the computed-torque law of `robot` on the plant `plant` (default: the same
     robot file, i.e. the exact model); everything runs through the compiled generated C."""
-    from .ik_loop import FastCall, run_path
+    from .ik_loop import run_path
+    from .model import FastCall
     from .model import Model
 
     plant = plant if plant is not None else robot

@@ -56,6 +56,7 @@ import casadi as ca
 import numpy as np
 
 from .kinematics import _function, chain, geometric_jacobian, rot_to_rpy, rpy_rate_matrix, rpy_to_rot
+from .linalg import cholesky, cholesky_solve_factored
 from .robot import Robot
 
 TWO_PI = 2.0 * math.pi
@@ -110,44 +111,6 @@ def _lt(a, b):
 
 def _gt(a, b):
     return ca.if_else(a > b, a, b)
-
-
-def cholesky_lower(A: ca.SX, floor: float | None = None) -> list[list]:
-    """L with L Lᵀ = A (lower half of A read); pivots below `floor` are replaced by it."""
-    n = A.size1()
-    L = [[None] * n for _ in range(n)]
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s = s - L[j][k] * L[j][k]
-        if floor is not None:
-            s = _gt(s, floor)
-        L[j][j] = ca.sqrt(s)
-        inv = 1.0 / L[j][j]
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s = s - L[i][k] * L[j][k]
-            L[i][j] = s * inv
-    return L
-
-
-def cholesky_solve(L: list[list], b: ca.SX) -> ca.SX:
-    """x with L Lᵀ x = b (forward then backward substitution; no inverse is formed)."""
-    n = len(L)
-    y = [None] * n
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s = s - L[i][k] * y[k]
-        y[i] = s / L[i][i]
-    x = [None] * n
-    for i in reversed(range(n)):
-        s = y[i]
-        for k in range(i + 1, n):
-            s = s - L[k][i] * x[k]
-        x[i] = s / L[i][i]
-    return ca.vertcat(*x)
 
 
 def wrap_angle(x):
@@ -261,15 +224,15 @@ def step_expressions(robot: Robot, q, eta_d, eta_d_dot, p, obstacle_p=None, fade
     J = geometric_jacobian(ch)
     JW = J * ca.repmat(W_inv.T, 6, 1)  # J W⁻¹
     A = JW @ J.T
-    L0 = cholesky_lower(A, floor=PIVOT_FLOOR)
+    L0 = cholesky(A, floor=PIVOT_FLOOR)
     w = L0[0][0]
     for i in range(1, 6):
         w = w * L0[i][i]  # √det(A) = Π L_ii
     lambda2 = ca.if_else(w < w0, lambda0 ** 2 * (1.0 - w / w0) ** 2, 0.0)
     if f is not None:
         lambda2 = lambda2 * f
-    L = cholesky_lower(A + lambda2 * ca.SX.eye(6))
-    y = cholesky_solve(L, v - J @ z0)
+    L = cholesky(A + lambda2 * ca.SX.eye(6))
+    y = cholesky_solve_factored(L, v - J @ z0)
     qdot = z0 + JW.T @ y
     qdot = ca.if_else(valid, qdot, ca.DM.zeros(n))
 

@@ -16,7 +16,6 @@ with η_d, η̇_d of the path at those times). Each sample k records q_k, q̇(q_
 from __future__ import annotations
 
 import csv
-import ctypes
 import json
 import math
 import sys
@@ -27,6 +26,7 @@ from pathlib import Path as FsPath
 import numpy as np
 
 from .ik import COS_THETA_MIN, STATUS_DAMPED, STATUS_RPY_SINGULAR, IKParams, IKSolver, SolveSettings, start_configuration
+from .model import FastCall
 from .robot import Robot
 
 # Defaults of the path loop (the issue's "default settings"; reasons in docs/ik.md).
@@ -43,36 +43,6 @@ INTEGRATORS = ("euler", "rk4")
 # self-motion towards the eq. (16) optimum is considered settled.
 RELAX_QDOT_TOL = 1e-10
 RELAX_MAX_STEPS = 20000
-
-_DoubleP = ctypes.POINTER(ctypes.c_double)
-
-
-class FastCall:
-    """A generated C function called with preallocated buffers (~6 µs per ik_step call from Python
-    instead of the ~60 µs of the generic :class:`~cobot_casadi.model.CFunction` wrapper).
-
-    Returns the *same* output arrays on every call: copy what must be kept."""
-
-    def __init__(self, model, suffix: str):
-        cf = model.functions[suffix]
-        lib = ctypes.CDLL(str(model.library_path))
-        self._f = getattr(lib, cf.name)
-        self._f.restype = ctypes.c_int
-        self._f.argtypes = [ctypes.POINTER(_DoubleP), ctypes.POINTER(_DoubleP), ctypes.POINTER(ctypes.c_int), _DoubleP, ctypes.c_int]
-        self.name = cf.name
-        self.ins = [np.zeros(r * c) for r, c in cf.in_shapes]
-        self.outs = [np.zeros(r * c) for r, c in cf.out_shapes]
-        self._arg = (_DoubleP * max(cf.sz_arg, 1))(*[a.ctypes.data_as(_DoubleP) for a in self.ins])
-        self._res = (_DoubleP * max(cf.sz_res, 1))(*[o.ctypes.data_as(_DoubleP) for o in self.outs])
-        self._iw = (ctypes.c_int * max(cf.sz_iw, 1))()
-        self._w = (ctypes.c_double * max(cf.sz_w, 1))()
-
-    def __call__(self, *args) -> list[np.ndarray]:
-        for buf, a in zip(self.ins, args):
-            buf[:] = a
-        if self._f(self._arg, self._res, self._iw, self._w, 0) != 0:
-            raise RuntimeError(f"{self.name} returned a non-zero status")
-        return self.outs
 
 
 def joint_margins(robot: Robot, q: np.ndarray) -> np.ndarray:

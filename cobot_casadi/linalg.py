@@ -15,20 +15,27 @@ from __future__ import annotations
 import casadi as ca
 
 
-def cholesky(A: ca.SX) -> list[list]:
-    """Lower-triangular L with A = L Lᵀ (A symmetric positive definite; only its lower half is read)."""
+def cholesky(A: ca.SX, floor: float | None = None) -> list[list]:
+    """Lower-triangular L with A = L Lᵀ (A symmetric positive definite; only its lower half is read).
+
+    Pivots below `floor` are replaced by it (a comparison, no libm call): used where A may be
+    singular and only a finite determinant estimate is wanted. One division per column.
+    """
     n = A.size1()
     L = [[None] * n for _ in range(n)]
     for j in range(n):
         s = A[j, j]
         for k in range(j):
             s = s - L[j][k] * L[j][k]
+        if floor is not None:
+            s = ca.if_else(s > floor, s, floor)
         L[j][j] = ca.sqrt(s)
+        inv = 1.0 / L[j][j]
         for i in range(j + 1, n):
             s = A[i, j]
             for k in range(j):
                 s = s - L[i][k] * L[j][k]
-            L[i][j] = s / L[j][j]
+            L[i][j] = s * inv
     return L
 
 

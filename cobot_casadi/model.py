@@ -89,22 +89,32 @@ def generated_sources(robot: Robot) -> Path:
     return target / robot.name
 
 
-_ArgT = ctypes.POINTER(ctypes.POINTER(ctypes.c_double))
+_DoubleP = ctypes.POINTER(ctypes.c_double)
+_ArgT = ctypes.POINTER(_DoubleP)
 
 
 class CFunction:
-    """A generated C function called through ctypes, with NumPy inputs and outputs."""
+    """A generated C function called through ctypes, with NumPy inputs and outputs.
+
+    Buffers are allocated once: :meth:`raw` copies the inputs in, calls the C and returns the
+    flat (column-major) output buffers themselves, the ~5 µs path for fixed-step loops — copy what
+    must be kept. Calling the object returns shaped copies (vectors 1-D, 1x1 as float).
+    """
 
     def __init__(self, lib: ctypes.CDLL, name: str):
         self.name = name
         self._f = getattr(lib, name)
         self._f.restype = ctypes.c_int
-        self._f.argtypes = [_ArgT, _ArgT, ctypes.POINTER(ctypes.c_int), ctypes.POINTER(ctypes.c_double), ctypes.c_int]
+        self._f.argtypes = [_ArgT, _ArgT, ctypes.POINTER(ctypes.c_int), _DoubleP, ctypes.c_int]
         sz = [ctypes.c_int() for _ in range(4)]
         getattr(lib, f"{name}_work")(*map(ctypes.byref, sz))
         self.sz_arg, self.sz_res, self.sz_iw, self.sz_w = (s.value for s in sz)
         self.in_shapes = self._shapes(lib, "in")
         self.out_shapes = self._shapes(lib, "out")
+        self._ins = [np.zeros(r * c) for r, c in self.in_shapes]
+        self._outs = [np.zeros(r * c) for r, c in self.out_shapes]
+        self._arg = (_DoubleP * max(self.sz_arg, 1))(*[a.ctypes.data_as(_DoubleP) for a in self._ins])
+        self._res = (_DoubleP * max(self.sz_res, 1))(*[o.ctypes.data_as(_DoubleP) for o in self._outs])
         self._iw = (ctypes.c_int * max(self.sz_iw, 1))()
         self._w = (ctypes.c_double * max(self.sz_w, 1))()
 
@@ -123,27 +133,29 @@ class CFunction:
             shapes.append((nrow, ncol))
         return shapes
 
+    def raw(self, *args) -> list[np.ndarray]:
+        """Evaluate; returns the internal flat output buffers (overwritten by the next call)."""
+        if len(args) != len(self._ins):
+            raise TypeError(f"{self.name} takes {len(self._ins)} inputs, got {len(args)}")
+        for k, (buf, a) in enumerate(zip(self._ins, args)):
+            a = np.asarray(a, dtype=np.float64)
+            if a.size != buf.size:
+                r, c = self.in_shapes[k]
+                raise ValueError(f"{self.name}: input {k} needs {r}x{c} values, got shape {a.shape}")
+            buf[:] = a.reshape(-1, order="F") if a.ndim > 1 else a
+        if self._f(self._arg, self._res, self._iw, self._w, 0) != 0:
+            raise RuntimeError(f"{self.name} returned a non-zero status")
+        return self._outs
+
     def __call__(self, *args):
-        if len(args) != len(self.in_shapes):
-            raise TypeError(f"{self.name} takes {len(self.in_shapes)} inputs, got {len(args)}")
-        ins = []
-        for k, (a, shape) in enumerate(zip(args, self.in_shapes)):
-            arr = np.asarray(a, dtype=np.float64)
-            if arr.size != shape[0] * shape[1]:
-                raise ValueError(f"{self.name}: input {k} needs {shape[0]}x{shape[1]} values, got shape {arr.shape}")
-            ins.append(np.ascontiguousarray(arr.reshape(shape, order="F").ravel(order="F")))
-        outs = [np.empty(r * c) for r, c in self.out_shapes]
-        arg = (ctypes.POINTER(ctypes.c_double) * max(self.sz_arg, 1))()
-        res = (ctypes.POINTER(ctypes.c_double) * max(self.sz_res, 1))()
-        for k, a in enumerate(ins):
-            arg[k] = a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        for k, o in enumerate(outs):
-            res[k] = o.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        status = self._f(arg, res, self._iw, self._w, 0)
-        if status != 0:
-            raise RuntimeError(f"{self.name} returned status {status}")
-        shaped = [_shape_out(o.reshape(s, order="F")) for o, s in zip(outs, self.out_shapes)]
+        outs = self.raw(*args)
+        shaped = [_shape_out(o.reshape(s, order="F").copy()) for o, s in zip(outs, self.out_shapes)]
         return shaped[0] if len(shaped) == 1 else tuple(shaped)
+
+
+def FastCall(model: "Model", suffix: str):
+    """The raw evaluator of a compiled function of `model` (see :meth:`CFunction.raw`)."""
+    return model.functions[suffix].raw
 
 
 def _shape_out(a: np.ndarray):

@@ -34,7 +34,7 @@ def control_periods() -> str:
 
 
 def energy(n_starts: int = 10, seed: int = 7) -> str:
-    from .ik_loop import FastCall
+    from .model import FastCall
     from .model import Model
 
     rows = ["| robot | start | u | drift 1 ms | drift 0.5 ms | ratio |", "|---|---|---|---|---|---|"]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cobot_casadi.control import run_control
-from cobot_casadi.ik_loop import FastCall
+from cobot_casadi.model import FastCall
 from cobot_casadi.paths import paper_path
 from cobot_casadi.robot import ROBOTS_DIR, load_robot
 from conftest import model_of
