@@ -64,6 +64,10 @@ def run_rviz(args) -> int:
     if args.poses < 1:
         raise UsageError(f"--poses: must be >= 1, got {args.poses}")
     try:
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out {args.out}: cannot create the folder: {exc.strerror}") from None
+    try:
         report = render_path(robot, args.path, Path(args.out), poses=args.poses, size=args.size)
         print(report)
         if args.round_trip:

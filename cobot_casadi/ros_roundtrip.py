@@ -49,7 +49,7 @@ HOST = "127.0.0.1"
 # Debian packages of the headless round trip (docs/ros.md); RViz adds RVIZ_PACKAGES.
 ROS_PACKAGES = (
     "python3-rosmaster python3-rospy python3-rosbag ros-robot-state-publisher python3-tf2-msgs "
-    "python3-sensor-msgs python3-roslaunch python3-rosparam python3-rostopic rosout"
+    "python3-sensor-msgs python3-trajectory-msgs python3-roslaunch python3-rosparam python3-rostopic rosout"
 )
 RVIZ_PACKAGES = "rviz xvfb xauth imagemagick python3-visualization-msgs"
 
