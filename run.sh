@@ -7,15 +7,28 @@ set -euo pipefail
 cd "$(dirname "$0")"
 what="${1:-main}"
 
-# --- system packages (Debian): compiler and valgrind for the C checks and benchmarks ---
-need=()
-command -v gcc >/dev/null || need+=(gcc)
-command -v make >/dev/null || need+=(make)
-command -v valgrind >/dev/null || need+=(valgrind)
-if [ ${#need[@]} -gt 0 ]; then
+# --- system packages (Debian bookworm) ---
+#   gcc make cmake valgrind         C checks, c_harness host builds, benchmarks (callgrind)
+#   gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
+#                                   the Cortex-M4F build of c_harness and its run under QEMU
+#   liburdfdom-tools                check_urdf
+#   python3-rosmaster ... rosout    ROS 1 from Debian's archive for the URDF/bag round trip
+#   iproute2                        the round trip's private loopback network
+APT_PACKAGES=(gcc make cmake valgrind
+  gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
+  liburdfdom-tools
+  python3-rosmaster python3-rospy python3-rosbag ros-robot-state-publisher python3-tf2-msgs
+  python3-sensor-msgs python3-trajectory-msgs python3-roslaunch python3-rosparam python3-rostopic rosout
+  iproute2)
+missing=()
+for p in "${APT_PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
   SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  echo "installing Debian packages: ${missing[*]}" >&2
   $SUDO apt-get update -qq
-  $SUDO apt-get install -y --no-install-recommends "${need[@]}"
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
 # --- Python packages, in a venv of the project's own ---
