@@ -141,6 +141,8 @@ qemu: $(BUILD)/arm/loop.elf
 	  -kernel $<
 
 comma := ,
+space := $(subst ,, )
+ARM_BENCH_FLAGS = $(ARM_CC) $(ARM_CPU) $(ARM_OPT) -fno-math-errno -ffp-contract=off
 
 SIZE_VARIANTS := arm-float arm
 sizes: $(foreach v,$(SIZE_VARIANTS),$(BUILD)/$(v)/ctrl_lib.o $(BUILD)/$(v)/firmware.elf $(BUILD)/$(v)/sizes_probe.o)
@@ -148,9 +150,11 @@ sizes: $(foreach v,$(SIZE_VARIANTS),$(BUILD)/$(v)/ctrl_lib.o $(BUILD)/$(v)/firmw
 
 bench: $(BUILD)/host/bench $(BUILD)/arm/bench.elf $(BUILD)/arm-float/bench.elf
 	$(BUILD)/host/bench --ticks 2000 --flags "$(CC) $(HOST_OPT) -std=c99 -ffp-contract=off"
-	$(QEMU) $(QEMU_FLAGS) -icount shift=0 -semihosting-config enable=on,target=native,arg=bench,arg=--ticks,arg=20 \
+	$(QEMU) $(QEMU_FLAGS) -icount shift=0 -semihosting-config \
+	  enable=on,target=native,arg=bench,arg=--ticks,arg=20,arg=--flags,arg=$(subst $(space),+,$(ARM_BENCH_FLAGS)) \
 	  -kernel $(BUILD)/arm/bench.elf
-	$(QEMU) $(QEMU_FLAGS) -icount shift=0 -semihosting-config enable=on,target=native,arg=bench,arg=--ticks,arg=20 \
+	$(QEMU) $(QEMU_FLAGS) -icount shift=0 -semihosting-config \
+	  enable=on,target=native,arg=bench,arg=--ticks,arg=20,arg=--flags,arg=$(subst $(space),+,$(ARM_BENCH_FLAGS)+float) \
 	  -kernel $(BUILD)/arm-float/bench.elf
 
 clean:
