@@ -157,7 +157,9 @@ def run_control(robot: Robot, path, plant: Robot | None = None, dt: float = DT_D
     U, SAT = np.zeros((steps, n)), np.zeros(steps, dtype=bool)
     ETA = np.empty((steps + 1, 6))
     E_POS, E_ROT = np.empty(steps + 1), np.empty(steps + 1)
-    q, qd = ik_run.q[0].copy(), np.zeros(n)  # the path starts at rest (ṡ(0) = 0)
+    # the plant starts on the desired motion: q_d(0) and q̇_d(0) (the path is at rest at t = 0, but
+    # the null-space term of eq. (19) may already move the joints)
+    q, qd = ik_run.q[0].copy(), ik_run.qdot[0].copy()
     t0 = last = time.perf_counter()
     for k in range(steps + 1):
         Q[k], QD[k] = q, qd
