@@ -33,6 +33,7 @@ def run_cmd(args) -> int:
     from .control import run_control
     from .paths import paper_path
     from .plots import control_figures
+    from .ros_export import export_trajectory
 
     robot = load_robot(args.robot)
     plant = load_robot(args.plant) if args.plant else robot
@@ -53,15 +54,10 @@ def run_cmd(args) -> int:
     summary = run.summary()
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     figs = control_figures(run, out)
-    try:
-        from .ros_export import export_trajectory
-
-        export_trajectory(robot, run.t, run.q, run.qd, out, "control")
-    except ImportError:
-        pass
+    export_trajectory(plant, run.t, run.q, run.qd, out, "control")  # control.bag (JointState), control.yaml
     print(json.dumps({k: summary[k] for k in ("max_position_error_m", "max_orientation_error_rad", "max_joint_error_rad",
                                                 "limit_violations", "saturated_steps", "steps")}, indent=2))
-    print(f"wrote {out}/control.csv, summary.json and {len(figs)} figures")
+    print(f"wrote {out}/control.csv, summary.json, control.bag, control.yaml and {len(figs)} figures")
     return 0
 
 

@@ -28,6 +28,7 @@ def _positive(flag: str, value: float) -> float:
 def run_ik(args) -> int:
     from . import ik, ik_loop, paths
     from .cli import UsageError
+    from .ros_export import export_trajectory
     from .model import Model
 
     robot = load_robot(args.robot)
@@ -82,6 +83,7 @@ def run_ik(args) -> int:
               f"alpha = 0: {summary['alpha0_min_joint_margin']:.4f} (same path, same start)", file=sys.stderr)
     ik_loop.write_csv(run, out / "ik.csv")
     ik_loop.write_summary(summary, out / "summary.json")
+    export_trajectory(robot, run.t, run.q, run.qdot, out, "ik")  # ik.bag (JointState), ik.yaml (JointTrajectory)
     files = [] if args.no_figures else ik_loop.plot_figures(run, out, model)
     print(json.dumps({k: summary[k] for k in ik_loop.SUMMARY_KEYS + ("status",)}, indent=2))
     print(f"wrote {out / 'ik.csv'}, {out / 'summary.json'}" + (f" and {len(files)} figures" if files else ""), file=sys.stderr)
