@@ -50,7 +50,7 @@ cos_theta_min), 4 invalid parameters (some W_i <= 0: q̇ is then 0).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np

@@ -25,7 +25,7 @@ from pathlib import Path as FsPath
 
 import numpy as np
 
-from .ik import COS_THETA_MIN, STATUS_DAMPED, STATUS_RPY_SINGULAR, IKParams, IKSolver, SolveSettings, start_configuration
+from .ik import STATUS_DAMPED, STATUS_RPY_SINGULAR, IKParams, IKSolver, SolveSettings, start_configuration
 from .model import FastCall
 from .robot import Robot
 
@@ -299,11 +299,6 @@ def write_summary(summary: dict, path) -> None:
     FsPath(path).write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
 
 
-def _frames_origins(model, q: np.ndarray, n: int) -> np.ndarray:
-    F = model.fk_frames(q)
-    return np.array([F[:3, 4 * i + 3] for i in range(n + 2)])
-
-
 def plot_figures(run: PathRun, out_dir, model=None, snapshots: int = 6) -> list[FsPath]:
     """Fig. 4 (a)-(f) as PNGs in out_dir (matplotlib, Agg): (a) stick-figure snapshots of the arm,
     (b) joint variables with their limits, (c) desired position, (d) position error, (e) desired
@@ -314,6 +309,7 @@ def plot_figures(run: PathRun, out_dir, model=None, snapshots: int = 6) -> list[
     import matplotlib.pyplot as plt
 
     from .model import Model
+    from .plots import stick_figure
 
     model = model if model is not None else Model(run.robot, "c")
     out_dir = FsPath(out_dir)
@@ -321,22 +317,11 @@ def plot_figures(run: PathRun, out_dir, model=None, snapshots: int = 6) -> list[
     n = robot.n
     title = f"{robot.name}, {type(run.path).__name__}, {run.integrator} dt = {run.dt:g} s, K = {np.max(run.params.K):g}, α = {run.params.alpha:g}"
     idx = np.linspace(0, run.steps, snapshots).round().astype(int)
-    arms = [_frames_origins(model, run.q[k], n) for k in idx]
+    arms = [link_points(robot, model.fk_frames(run.q[k])) for k in idx]
     files = []
 
     def panel_a(ax):
-        cmap = plt.get_cmap("viridis")
-        for j, (k, P) in enumerate(zip(idx, arms)):
-            col = cmap(j / max(len(idx) - 1, 1))
-            ax.plot(P[:, 0], P[:, 1], P[:, 2], "-o", color=col, ms=2.5, lw=1.6, label=f"t = {t[k]:.1f} s")
-        ax.plot(run.eta_d[:, 0], run.eta_d[:, 1], run.eta_d[:, 2], "r-", lw=2, label="desired path")
-        allp = np.vstack(arms + [run.eta_d[:, :3]])
-        c, r = 0.5 * (allp.max(0) + allp.min(0)), 0.5 * np.max(allp.max(0) - allp.min(0))
-        ax.set_xlim(c[0] - r, c[0] + r), ax.set_ylim(c[1] - r, c[1] + r), ax.set_zlim(max(c[2] - r, allp[:, 2].min() - 0.05), c[2] + r)
-        ax.set_box_aspect((1, 1, 1))
-        ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]"), ax.set_zlabel("z [m]")
-        ax.view_init(elev=22, azim=-135)
-        ax.legend(loc="upper left", fontsize=7)
+        stick_figure(ax, arms, t[idx], run.eta_d)
         ax.set_title("(a) motion of the arm")
 
     def panel_b(fig, spec):

@@ -18,31 +18,28 @@ def _plt():
     return plt
 
 
-def origins_of(model_fk_frames, q: np.ndarray, n: int) -> np.ndarray:
-    """World positions (n+2, 3) of DH frames 0..n and the tool, from ``<robot>_fk_frames``."""
-    T = model_fk_frames(q)
-    return np.array([T[:3, 4 * k + 3] for k in range(n + 2)])
-
-
-def stick_figure(ax, robot, fk_frames, qs: np.ndarray, eta_d: np.ndarray | None = None, snapshots: int = 6) -> None:
-    """3-D stick figure of the arm at `snapshots` configurations of `qs` (fading from light to
-    dark), the desired end-effector path drawn over it."""
-    idx = np.linspace(0, len(qs) - 1, snapshots).round().astype(int)
-    for j, k in enumerate(idx):
-        P = origins_of(fk_frames, qs[k], robot.n)
-        shade = 0.25 + 0.75 * j / max(1, snapshots - 1)
-        ax.plot(P[:, 0], P[:, 1], P[:, 2], "-o", color=(0.1, 0.3, 0.8, shade), ms=2.5, lw=1.5)
+def stick_figure(ax, arms: list[np.ndarray], times, eta_d: np.ndarray | None = None) -> None:
+    """3-D stick-figure snapshots: `arms[j]` are the (n+2, 3) origins of DH frames 0..n and the
+    tool at time `times[j]` (``ik_loop.link_points``), coloured early to late; the desired tool
+    path drawn over them."""
+    plt = _plt()
+    cmap = plt.get_cmap("viridis")
+    for j, (tj, P) in enumerate(zip(times, arms)):
+        ax.plot(P[:, 0], P[:, 1], P[:, 2], "-o", color=cmap(j / max(len(arms) - 1, 1)), ms=2.5, lw=1.6, label=f"t = {tj:.1f} s")
+    allp = np.vstack(arms)
     if eta_d is not None:
-        ax.plot(eta_d[:, 0], eta_d[:, 1], eta_d[:, 2], "r-", lw=1.5, label="desired path")
-        ax.legend(loc="upper left", fontsize=7)
+        ax.plot(eta_d[:, 0], eta_d[:, 1], eta_d[:, 2], "r-", lw=2, label="desired path")
+        allp = np.vstack([allp, eta_d[:, :3]])
+    c, r = 0.5 * (allp.max(0) + allp.min(0)), 0.5 * np.max(allp.max(0) - allp.min(0))
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+    ax.set_zlim(max(c[2] - r, allp[:, 2].min() - 0.05), c[2] + r)
+    ax.set_box_aspect((1, 1, 1))
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
-    P = np.vstack([origins_of(fk_frames, qs[k], robot.n) for k in idx])
-    c, r = P.mean(axis=0), max(np.ptp(P, axis=0).max() / 2, 0.1)
-    ax.set_xlim(c[0] - r, c[0] + r)
-    ax.set_ylim(c[1] - r, c[1] + r)
-    ax.set_zlim(max(0.0, c[2] - r) if P[:, 2].min() >= 0 else c[2] - r, c[2] + r)
+    ax.view_init(elev=22, azim=-135)
+    ax.legend(loc="upper left", fontsize=7)
 
 
 def _lines(ax, t, Y, labels, title, ylabel, limits=None):
@@ -60,6 +57,7 @@ def _lines(ax, t, Y, labels, title, ylabel, limits=None):
 
 def control_figures(run, out: Path) -> list[Path]:
     """fig5.png (panels (a)-(h) of the paper's Fig. 5) and torques.png; returns the files written."""
+    from .ik_loop import link_points
     from .model import Model
 
     plt = _plt()
@@ -69,7 +67,8 @@ def control_figures(run, out: Path) -> list[Path]:
     qlab = [f"q{i + 1}" for i in range(n)]
     fig = plt.figure(figsize=(16, 9))
     ax = fig.add_subplot(2, 4, 1, projection="3d")
-    stick_figure(ax, run.plant, fk_frames, run.q, run.eta_d)
+    idx = np.linspace(0, len(t) - 1, 6).round().astype(int)
+    stick_figure(ax, [link_points(run.plant, fk_frames(run.q[k])) for k in idx], t[idx], run.eta_d)
     ax.set_title("(a) motion of the robot", fontsize=9)
     _lines(fig.add_subplot(2, 4, 2), t, run.q_d - run.q, qlab, "(b) joint errors q_d − q", "rad")
     _lines(fig.add_subplot(2, 4, 3), t, run.q, qlab, "(c) calculated joint variables q", "rad", (run.plant.q_min, run.plant.q_max))
