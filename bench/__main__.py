@@ -37,7 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "with --quick nothing is written unless given)")
     ap.add_argument("--no-output", action="store_true", help="write no JSON")
     ap.add_argument("--from-json", type=Path, metavar="PATH",
-                    help="measure nothing: print the report of a results file (e.g. bench/results.json)")
+                    help="measure nothing: print the report of a results file (bench/results.json; with --scaling "
+                    "bench/scaling.json, and redraw the figure given with --figure)")
     ap.add_argument("--cpu", type=int, default=-2, help="core to pin the timing to (default: 1 if allowed, else the last allowed)")
     ap.add_argument("--no-pin", action="store_true", help="do not pin the timing loop to a core")
     ap.add_argument("--no-callgrind", action="store_true", help="skip the instruction counts")
@@ -46,6 +47,13 @@ def build_parser() -> argparse.ArgumentParser:
     pin.add_argument("--pinocchio", action="store_true",
                      help="also with --quick, compare with Pinocchio C++ (an error when it cannot be built)")
     ap.add_argument("--seed", type=int, default=1, help="seed of the pseudo-random inputs (default: %(default)s)")
+    sc = ap.add_argument_group("scaling study")
+    sc.add_argument("--scaling", action="store_true",
+                    help="instead: the scaling study over synthetic DH chains n = 2..14 (writes bench/scaling.json "
+                    "and docs/img/scaling.png; with --quick n = 2..4 and nothing written unless asked)")
+    sc.add_argument("--scaling-n", type=lambda s: [int(x) for x in s.split(",")], metavar="N,N,...",
+                    help="the chain lengths of the scaling study (default 2,3,...,14)")
+    sc.add_argument("--figure", type=Path, default=None, help="where the scaling figure goes (default docs/img/scaling.png)")
     ap.add_argument("--build-dir", type=Path, default=measure.DEFAULT_BUILD_DIR,
                     help="where the harness and objects are built (default: build/bench/)")
     return ap
@@ -53,11 +61,25 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    args.cflags_list = shlex.split(args.cflags)
+    if args.from_json and args.scaling:
+        from . import scaling
+
+        results = json.loads(args.from_json.read_text(encoding="utf-8"))
+        print(scaling.markdown(results) if args.markdown else scaling.text_summary(results))
+        if args.figure is not None:
+            scaling.figure(results, args.figure)
+            print(f"bench: wrote {args.figure} ({args.figure.stat().st_size / 1024:.0f} kB)", file=sys.stderr)
+        return 0
     if args.from_json:
         results = json.loads(args.from_json.read_text(encoding="utf-8"))
         print(report.markdown_report(results) if args.markdown else report.text_report(results))
         return 0
     try:
+        if args.scaling:
+            from .scaling import main_scaling
+
+            return main_scaling(args)
         results = measure.run(
             args.robot, quick=args.quick, cflags=shlex.split(args.cflags), cc=args.cc, build_dir=args.build_dir,
             cpu=None if args.no_pin else args.cpu, functions=args.function, seed=args.seed,
