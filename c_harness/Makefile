@@ -137,7 +137,7 @@ $(BUILD)/arm-float/firmware.elf: $(call CTRL_OBJ,arm-float)
 
 qemu: $(BUILD)/arm/loop.elf
 	$(QEMU) $(QEMU_FLAGS) -semihosting-config \
-	  enable=on,target=native$(foreach a,loop $(LOOP_ARGS),$(comma)arg=$(subst $(comma),$(comma)$(comma),$(a))) \
+	  enable=on,target=native$(subst $(space),,$(foreach a,loop $(LOOP_ARGS),$(comma)arg=$(subst $(comma),$(comma)$(comma),$(a)))) \
 	  -kernel $<
 
 comma := ,

@@ -135,20 +135,19 @@ static int ik_step(cobot_ctrl *c, const casadi_real *q, const casadi_real *eta_d
                    casadi_real *qdot, cobot_tick *diag, casadi_real *status)
 {
     cobot_work *w = &c->work;
-    casadi_real e[6], dummy[5];
     w->arg[0] = q;
     w->arg[1] = eta_d;
     w->arg[2] = eta_d_dot;
     w->arg[3] = c->p_ik;
     w->res[0] = qdot;
     w->res[1] = diag ? diag->eta : 0;
-    w->res[2] = diag ? e : 0;
+    w->res[2] = 0; /* the task error vector e is not needed */
     w->res[3] = diag ? &diag->e_pos : 0;
     w->res[4] = diag ? &diag->e_rot : 0;
     w->res[5] = diag ? &diag->w : 0;
     w->res[6] = diag ? &diag->lambda2 : 0;
     w->res[7] = diag ? &diag->cos_theta : 0;
-    w->res[8] = status ? status : dummy;
+    w->res[8] = status;
     return IK_STEP(w->arg, w->res, w->iw, w->w, 0);
 }
 
@@ -185,6 +184,12 @@ static cobot_status hold_torque_at(cobot_ctrl *c, const casadi_real *q0)
             c->u_safe[i] = 0;
         }
         return COBOT_NOT_FINITE;
+    }
+    if (c->prm.saturate) {
+        for (i = 0; i < NJ; ++i) {
+            casadi_real m = c->prm.tau_max[i];
+            c->u_safe[i] = c->u_safe[i] < -m ? -m : (c->u_safe[i] > m ? m : c->u_safe[i]);
+        }
     }
     return COBOT_OK;
 }
@@ -245,6 +250,27 @@ cobot_status cobot_ctrl_reset(cobot_ctrl *c, const casadi_real q0[NJ], long k)
     copy(c->q_d, q0, NJ);
     c->k = k;
     return COBOT_OK;
+}
+
+cobot_status cobot_ctrl_desired_rate(cobot_ctrl *c, casadi_real qd_d[NJ])
+{
+    casadi_real eta_d[6], eta_d_dot[6], ik_status = 0;
+    cobot_status st;
+    int i;
+    if (qd_d == 0) {
+        return COBOT_BAD_INPUT;
+    }
+    for (i = 0; i < NJ; ++i) qd_d[i] = 0;
+    if (c == 0 || !c->initialised) {
+        return COBOT_NOT_INITIALISED;
+    }
+    cobot_path_eval(&c->path, (casadi_real)c->k * c->prm.dt, eta_d, eta_d_dot, 0);
+    if (ik_step(c, c->q_d, eta_d, eta_d_dot, qd_d, 0, &ik_status) != 0 || !all_finite(qd_d, NJ)) {
+        for (i = 0; i < NJ; ++i) qd_d[i] = 0;
+        return COBOT_NOT_FINITE;
+    }
+    st = ik_bits(ik_status);
+    return st;
 }
 
 /* q̈_d = d/dt q̇(q_d, eta_d, eta_d_dot) along the motion (<robot>_ik_step_rate, output 1) */

@@ -115,6 +115,10 @@ cobot_status cobot_ctrl_init(cobot_ctrl *ctrl, const cobot_params *prm, const ca
  * and the held command): the way out of a latched fault such as an RPY singularity at q_d. */
 cobot_status cobot_ctrl_reset(cobot_ctrl *ctrl, const casadi_real q0[COBOT_N], long k);
 
+/* The desired joint velocity qd_d = q̇(q_d, t_k) the next step will use (eq. 19 at the current
+ * desired state; nothing changes): e.g. to start a plant on the desired motion. */
+cobot_status cobot_ctrl_desired_rate(cobot_ctrl *ctrl, casadi_real qd_d[COBOT_N]);
+
 /* One tick: measured joints q, qd in, command u out (always written, always finite). */
 cobot_status cobot_ctrl_step(cobot_ctrl *ctrl, const casadi_real q[COBOT_N], const casadi_real qd[COBOT_N],
                              casadi_real u[COBOT_N]);

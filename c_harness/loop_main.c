@@ -222,7 +222,7 @@ int main(int argc, char **argv)
     static cobot_ctrl ctrl; /* static storage in the program, not in the library: one instance */
     static cobot_sim sim;
     cobot_params prm;
-    casadi_real q0[NJ], zero[NJ], u[NJ], tf = -1;
+    casadi_real q0[NJ], qd0[NJ], u[NJ], tf = -1;
     const char *path_name = "line";
     long steps = -1, every = 1, k, counts[16] = {0};
     int i, rows = 1, faults = 0, ik_csv = 0;
@@ -286,14 +286,20 @@ int main(int argc, char **argv)
             return usage("tf is not a whole number of steps dt (give --steps)");
         }
     }
-    for (i = 0; i < NJ; ++i) zero[i] = 0;
 
     st = cobot_ctrl_init(&ctrl, &prm, q0);
     if (st != COBOT_OK) {
         print_status(-1, st);
         return usage("cobot_ctrl_init failed");
     }
-    st = cobot_sim_init(&sim, q0, zero); /* the path starts at rest */
+    /* the plant starts on the desired motion, q_d(0) and qd_d(0), as control.run_control: the path
+     * is at rest at t = 0 but the null-space term of eq. (19) may already move the joints */
+    st = cobot_ctrl_desired_rate(&ctrl, qd0);
+    if (st & COBOT_FAULTS) {
+        print_status(-1, st);
+        return usage("cobot_ctrl_desired_rate failed");
+    }
+    st = cobot_sim_init(&sim, q0, qd0);
     if (st != COBOT_OK) {
         print_status(-1, st);
         return usage("cobot_sim_init failed");

@@ -225,13 +225,6 @@ def scenario_path(robot: Robot) -> Path:
 # ---------------------------------------------------------------------------------------------
 
 
-def make(*targets: str, variables: dict | None = None, capture: bool = True) -> subprocess.CompletedProcess:
-    """``make -C c_harness TARGET...`` (raises CalledProcessError with the output on failure)."""
-    cmd = ["make", "-C", str(C_HARNESS_DIR), "--no-print-directory", *targets]
-    cmd += [f"{k}={v}" for k, v in (variables or {}).items()]
-    return subprocess.run(cmd, check=True, capture_output=capture, text=True)
-
-
 def loop_args(path: str, q0=None, tf=None, dt=None, steps=None, every=None, saturate=False) -> list[str]:
     """Command-line arguments of the loop program (host or ARM)."""
     a = ["--path", path]
