@@ -75,6 +75,21 @@ def _banner(robot: Robot, lines: list[str]) -> str:
     return "/* " + "\n * ".join(body) + "\n */\n"
 
 
+_WORK = re.compile(r"_work\(casadi_int \*sz_arg, casadi_int\* sz_res, casadi_int \*sz_iw, casadi_int \*sz_w\) \{\n"
+                   r"  if \(sz_arg\) \*sz_arg = (\d+);\n  if \(sz_res\) \*sz_res = (\d+);\n"
+                   r"  if \(sz_iw\) \*sz_iw = (\d+);\n  if \(sz_w\) \*sz_w = (\d+);")
+
+
+def work_sizes(src: str) -> tuple[int, int, int, int]:
+    """(sz_arg, sz_res, sz_iw, sz_w) exactly as the generated ``<f>_work()`` reports them (the
+    generated code keeps its intermediates in local variables, so sz_w is often 0 where the
+    CasADi Function's own VM needs more)."""
+    m = _WORK.search(src)
+    if m is None:  # pragma: no cover - guards against CasADi output changes
+        raise RuntimeError("no _work() function in the generated source")
+    return tuple(int(x) for x in m.groups())
+
+
 def function_source(robot: Robot, f: ca.Function, builder) -> str:
     """C source of one Function, strict-C99 clean, with the banner and the builder's docstring."""
     cg = ca.CodeGenerator(f.name(), CODEGEN_OPTIONS)
@@ -88,7 +103,7 @@ def function_source(robot: Robot, f: ca.Function, builder) -> str:
     return _banner(robot, [f"{f.name()}: " + " ".join(_doc(builder)), *_io_lines(f)]) + src
 
 
-def index_header(robot: Robot, functions: list[tuple[ca.Function, object]]) -> str:
+def index_header(robot: Robot, functions: list[tuple[ca.Function, object, tuple[int, int, int, int]]]) -> str:
     """``<robot>.h``: prototypes, shapes and work sizes of every generated function."""
     up = robot.name.upper()
     out = [
@@ -112,13 +127,13 @@ def index_header(robot: Robot, functions: list[tuple[ca.Function, object]]) -> s
         f'#define {up}_ROBOT_SHA256 "{robot.source_sha256}"',
         "",
         "/* Calling convention (CasADi): f(arg, res, iw, w, 0) with arg[i] -> input i, res[i] -> output i,",
-        " * iw and w work arrays of at least <F>_SZ_IW ints and <F>_SZ_W reals. Every array is dense and",
+        " * iw and w work arrays of at least <F>_SZ_IW ints and <F>_SZ_W reals (the figures <F>_work()",
+        " * reports; pass a non-null pointer even when 0). Every array is dense and",
         " * column-major; the functions return 0. Units: m, rad, kg, N, N*m, seconds. */",
         "",
     ]
-    for f, builder in functions:
+    for f, builder, (sz_arg, sz_res, sz_iw, sz_w) in functions:
         fu = f.name().upper()
-        sz_arg, sz_res, sz_iw, sz_w = f.sz_arg(), f.sz_res(), f.sz_iw(), f.sz_w()
         out.append("/* " + f"{f.name()}: " + "\n * ".join([" ".join(_doc(builder)), *_io_lines(f)]) + " */")
         out.append(f"#define {fu}_SZ_ARG {sz_arg}")
         out.append(f"#define {fu}_SZ_RES {sz_res}")
@@ -143,8 +158,9 @@ def robot_files(robot: Robot) -> dict[str, str]:
     files = {}
     for suffix, builder in FUNCTIONS:
         f = builder(robot)
-        functions.append((f, builder))
-        files[f"{f.name()}.c"] = function_source(robot, f, builder)
+        src = function_source(robot, f, builder)
+        functions.append((f, builder, work_sizes(src)))
+        files[f"{f.name()}.c"] = src
     files[f"{robot.name}.h"] = index_header(robot, functions)
     return files
 

@@ -23,7 +23,8 @@ extern "C" {
 #define PANDA_ROBOT_SHA256 "6d888a4529c950203baeca5db69a59534f5c80ff7807cb3008726316de8be628"
 
 /* Calling convention (CasADi): f(arg, res, iw, w, 0) with arg[i] -> input i, res[i] -> output i,
- * iw and w work arrays of at least <F>_SZ_IW ints and <F>_SZ_W reals. Every array is dense and
+ * iw and w work arrays of at least <F>_SZ_IW ints and <F>_SZ_W reals (the figures <F>_work()
+ * reports; pass a non-null pointer even when 0). Every array is dense and
  * column-major; the functions return 0. Units: m, rad, kg, N, N*m, seconds. */
 
 /* panda_fk: ``<robot>_fk``: q (n) -> T (4x4), world -> tool, eqs. (1)-(2).
@@ -32,7 +33,7 @@ extern "C" {
 #define PANDA_FK_SZ_ARG 1
 #define PANDA_FK_SZ_RES 1
 #define PANDA_FK_SZ_IW 0
-#define PANDA_FK_SZ_W 28
+#define PANDA_FK_SZ_W 0
 #define PANDA_FK_IN_Q 0  /* 7x1 */
 #define PANDA_FK_OUT_T 0  /* 4x4 */
 int panda_fk(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
@@ -44,7 +45,7 @@ int panda_fk_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, cas
 #define PANDA_FK_FRAMES_SZ_ARG 1
 #define PANDA_FK_FRAMES_SZ_RES 1
 #define PANDA_FK_FRAMES_SZ_IW 0
-#define PANDA_FK_FRAMES_SZ_W 21
+#define PANDA_FK_FRAMES_SZ_W 0
 #define PANDA_FK_FRAMES_IN_Q 0  /* 7x1 */
 #define PANDA_FK_FRAMES_OUT_T_FRAMES 0  /* 4x36 */
 int panda_fk_frames(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
@@ -57,7 +58,7 @@ int panda_fk_frames_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_
 #define PANDA_FK_JAC_SZ_ARG 1
 #define PANDA_FK_JAC_SZ_RES 2
 #define PANDA_FK_JAC_SZ_IW 0
-#define PANDA_FK_JAC_SZ_W 40
+#define PANDA_FK_JAC_SZ_W 0
 #define PANDA_FK_JAC_IN_Q 0  /* 7x1 */
 #define PANDA_FK_JAC_OUT_T 0  /* 4x4 */
 #define PANDA_FK_JAC_OUT_J 1  /* 6x7 */
@@ -70,7 +71,7 @@ int panda_fk_jac_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw,
 #define PANDA_RPY_FROM_ROT_SZ_ARG 1
 #define PANDA_RPY_FROM_ROT_SZ_RES 1
 #define PANDA_RPY_FROM_ROT_SZ_IW 0
-#define PANDA_RPY_FROM_ROT_SZ_W 5
+#define PANDA_RPY_FROM_ROT_SZ_W 0
 #define PANDA_RPY_FROM_ROT_IN_R 0  /* 3x3 */
 #define PANDA_RPY_FROM_ROT_OUT_ETA2 0  /* 3x1 */
 int panda_rpy_from_rot(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
@@ -82,7 +83,7 @@ int panda_rpy_from_rot_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* 
 #define PANDA_RPY_Q_SZ_ARG 1
 #define PANDA_RPY_Q_SZ_RES 1
 #define PANDA_RPY_Q_SZ_IW 0
-#define PANDA_RPY_Q_SZ_W 4
+#define PANDA_RPY_Q_SZ_W 0
 #define PANDA_RPY_Q_IN_ETA2 0  /* 3x1 */
 #define PANDA_RPY_Q_OUT_Q 0  /* 3x3 */
 int panda_rpy_q(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
@@ -94,7 +95,7 @@ int panda_rpy_q_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, 
 #define PANDA_RPY_QINV_SZ_ARG 1
 #define PANDA_RPY_QINV_SZ_RES 1
 #define PANDA_RPY_QINV_SZ_IW 0
-#define PANDA_RPY_QINV_SZ_W 5
+#define PANDA_RPY_QINV_SZ_W 0
 #define PANDA_RPY_QINV_IN_ETA2 0  /* 3x1 */
 #define PANDA_RPY_QINV_OUT_Q_INV 0  /* 3x3 */
 int panda_rpy_qinv(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
@@ -107,7 +108,7 @@ int panda_rpy_qinv_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_i
 #define PANDA_JAC_RPY_SZ_ARG 1
 #define PANDA_JAC_RPY_SZ_RES 2
 #define PANDA_JAC_RPY_SZ_IW 0
-#define PANDA_JAC_RPY_SZ_W 42
+#define PANDA_JAC_RPY_SZ_W 0
 #define PANDA_JAC_RPY_IN_Q 0  /* 7x1 */
 #define PANDA_JAC_RPY_OUT_ETA 0  /* 6x1 */
 #define PANDA_JAC_RPY_OUT_J_RPY 1  /* 6x7 */
@@ -120,7 +121,7 @@ int panda_jac_rpy_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw
 #define PANDA_MASS_SZ_ARG 1
 #define PANDA_MASS_SZ_RES 1
 #define PANDA_MASS_SZ_IW 0
-#define PANDA_MASS_SZ_W 221
+#define PANDA_MASS_SZ_W 0
 #define PANDA_MASS_IN_Q 0  /* 7x1 */
 #define PANDA_MASS_OUT_M 0  /* 7x7 */
 int panda_mass(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
@@ -132,7 +133,7 @@ int panda_mass_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, c
 #define PANDA_GRAVITY_SZ_ARG 1
 #define PANDA_GRAVITY_SZ_RES 1
 #define PANDA_GRAVITY_SZ_IW 0
-#define PANDA_GRAVITY_SZ_W 61
+#define PANDA_GRAVITY_SZ_W 0
 #define PANDA_GRAVITY_IN_Q 0  /* 7x1 */
 #define PANDA_GRAVITY_OUT_G 0  /* 7x1 */
 int panda_gravity(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
@@ -145,7 +146,7 @@ int panda_gravity_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw
 #define PANDA_CORIOLIS_SZ_ARG 2
 #define PANDA_CORIOLIS_SZ_RES 1
 #define PANDA_CORIOLIS_SZ_IW 0
-#define PANDA_CORIOLIS_SZ_W 329
+#define PANDA_CORIOLIS_SZ_W 0
 #define PANDA_CORIOLIS_IN_Q 0  /* 7x1 */
 #define PANDA_CORIOLIS_IN_QD 1  /* 7x1 */
 #define PANDA_CORIOLIS_OUT_C 0  /* 7x7 */
@@ -160,7 +161,7 @@ int panda_coriolis_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_i
 #define PANDA_INVERSE_DYNAMICS_SZ_ARG 3
 #define PANDA_INVERSE_DYNAMICS_SZ_RES 1
 #define PANDA_INVERSE_DYNAMICS_SZ_IW 0
-#define PANDA_INVERSE_DYNAMICS_SZ_W 184
+#define PANDA_INVERSE_DYNAMICS_SZ_W 0
 #define PANDA_INVERSE_DYNAMICS_IN_Q 0  /* 7x1 */
 #define PANDA_INVERSE_DYNAMICS_IN_QD 1  /* 7x1 */
 #define PANDA_INVERSE_DYNAMICS_IN_QDD 2  /* 7x1 */
@@ -176,7 +177,7 @@ int panda_inverse_dynamics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_i
 #define PANDA_FORWARD_DYNAMICS_SZ_ARG 3
 #define PANDA_FORWARD_DYNAMICS_SZ_RES 1
 #define PANDA_FORWARD_DYNAMICS_SZ_IW 0
-#define PANDA_FORWARD_DYNAMICS_SZ_W 261
+#define PANDA_FORWARD_DYNAMICS_SZ_W 0
 #define PANDA_FORWARD_DYNAMICS_IN_Q 0  /* 7x1 */
 #define PANDA_FORWARD_DYNAMICS_IN_QD 1  /* 7x1 */
 #define PANDA_FORWARD_DYNAMICS_IN_U 2  /* 7x1 */
@@ -196,7 +197,7 @@ int panda_forward_dynamics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_i
 #define PANDA_COMPUTED_TORQUE_SZ_ARG 7
 #define PANDA_COMPUTED_TORQUE_SZ_RES 1
 #define PANDA_COMPUTED_TORQUE_SZ_IW 0
-#define PANDA_COMPUTED_TORQUE_SZ_W 184
+#define PANDA_COMPUTED_TORQUE_SZ_W 0
 #define PANDA_COMPUTED_TORQUE_IN_Q 0  /* 7x1 */
 #define PANDA_COMPUTED_TORQUE_IN_QD 1  /* 7x1 */
 #define PANDA_COMPUTED_TORQUE_IN_Q_D 2  /* 7x1 */
@@ -216,7 +217,7 @@ int panda_computed_torque_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_in
 #define PANDA_ENERGY_SZ_ARG 2
 #define PANDA_ENERGY_SZ_RES 2
 #define PANDA_ENERGY_SZ_IW 0
-#define PANDA_ENERGY_SZ_W 229
+#define PANDA_ENERGY_SZ_W 0
 #define PANDA_ENERGY_IN_Q 0  /* 7x1 */
 #define PANDA_ENERGY_IN_QD 1  /* 7x1 */
 #define PANDA_ENERGY_OUT_KINETIC 0  /* 1x1 */
@@ -235,7 +236,7 @@ int panda_energy_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw,
 #define PANDA_PLANT_RK4_SZ_ARG 5
 #define PANDA_PLANT_RK4_SZ_RES 2
 #define PANDA_PLANT_RK4_SZ_IW 0
-#define PANDA_PLANT_RK4_SZ_W 386
+#define PANDA_PLANT_RK4_SZ_W 0
 #define PANDA_PLANT_RK4_IN_Q 0  /* 7x1 */
 #define PANDA_PLANT_RK4_IN_QD 1  /* 7x1 */
 #define PANDA_PLANT_RK4_IN_U 2  /* 7x1 */
@@ -263,7 +264,7 @@ int panda_plant_rk4_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_
 #define PANDA_IK_STEP_SZ_ARG 4
 #define PANDA_IK_STEP_SZ_RES 9
 #define PANDA_IK_STEP_SZ_IW 0
-#define PANDA_IK_STEP_SZ_W 131
+#define PANDA_IK_STEP_SZ_W 0
 #define PANDA_IK_STEP_IN_Q 0  /* 7x1 */
 #define PANDA_IK_STEP_IN_ETA_D 1  /* 6x1 */
 #define PANDA_IK_STEP_IN_ETA_D_DOT 2  /* 6x1 */
@@ -297,7 +298,7 @@ int panda_ik_step_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw
 #define PANDA_IK_STEP_OBSTACLE_SZ_ARG 4
 #define PANDA_IK_STEP_OBSTACLE_SZ_RES 9
 #define PANDA_IK_STEP_OBSTACLE_SZ_IW 0
-#define PANDA_IK_STEP_OBSTACLE_SZ_W 161
+#define PANDA_IK_STEP_OBSTACLE_SZ_W 0
 #define PANDA_IK_STEP_OBSTACLE_IN_Q 0  /* 7x1 */
 #define PANDA_IK_STEP_OBSTACLE_IN_ETA_D 1  /* 6x1 */
 #define PANDA_IK_STEP_OBSTACLE_IN_ETA_D_DOT 2  /* 6x1 */
@@ -328,7 +329,7 @@ int panda_ik_step_obstacle_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_i
 #define PANDA_IK_SOLVE_SZ_ARG 4
 #define PANDA_IK_SOLVE_SZ_RES 6
 #define PANDA_IK_SOLVE_SZ_IW 0
-#define PANDA_IK_SOLVE_SZ_W 214
+#define PANDA_IK_SOLVE_SZ_W 0
 #define PANDA_IK_SOLVE_IN_Q0 0  /* 7x1 */
 #define PANDA_IK_SOLVE_IN_ETA_D 1  /* 6x1 */
 #define PANDA_IK_SOLVE_IN_P 2  /* 25x1 */
@@ -353,7 +354,7 @@ int panda_ik_solve_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_i
 #define PANDA_IK_STEP_RATE_SZ_ARG 5
 #define PANDA_IK_STEP_RATE_SZ_RES 2
 #define PANDA_IK_STEP_RATE_SZ_IW 0
-#define PANDA_IK_STEP_RATE_SZ_W 335
+#define PANDA_IK_STEP_RATE_SZ_W 0
 #define PANDA_IK_STEP_RATE_IN_Q 0  /* 7x1 */
 #define PANDA_IK_STEP_RATE_IN_ETA_D 1  /* 6x1 */
 #define PANDA_IK_STEP_RATE_IN_ETA_D_DOT 2  /* 6x1 */
