@@ -20,14 +20,13 @@ Per control tick k (period dt, fixed):
 from __future__ import annotations
 
 import math
-import sys
-import time
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from .kinematics import _function
+from .progress import Progress
 from .robot import Robot
 
 # Default gains: ω_n = 100 rad/s, critically damped (K_d = 2 ω_n); at dt = 1 ms, ω_n dt = 0.1.
@@ -160,7 +159,7 @@ def run_control(robot: Robot, path, plant: Robot | None = None, dt: float = DT_D
     # the plant starts on the desired motion: q_d(0) and q̇_d(0) (the path is at rest at t = 0, but
     # the null-space term of eq. (19) may already move the joints)
     q, qd = ik_run.q[0].copy(), ik_run.qdot[0].copy()
-    t0 = last = time.perf_counter()
+    prog = Progress(f"control {robot.name} on {plant.name}", progress)
     for k in range(steps + 1):
         Q[k], QD[k] = q, qd
         T = fk(q)[0].reshape(4, 4, order="F")
@@ -183,12 +182,9 @@ def run_control(robot: Robot, path, plant: Robot | None = None, dt: float = DT_D
         q, qd = out[0].copy(), out[1].copy()
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
             raise FloatingPointError(f"the plant state became non-finite at t = {t[k + 1]:.4f} s")
-        if progress and time.perf_counter() - last > 1.0:
-            last = time.perf_counter()
-            print(f"\rcontrol {robot.name} on {plant.name}: tick {k + 1}/{steps}", end="", file=sys.stderr, flush=True)
-    seconds = time.perf_counter() - t0
-    if progress:
-        print(f"\rcontrol {robot.name} on {plant.name}: {steps} ticks in {seconds:.1f} s" + " " * 20, file=sys.stderr)
+        prog.update(f"tick {k + 1}/{steps}")
+    seconds = prog.elapsed
+    prog.done(f"{steps} ticks in {seconds:.1f} s")
     return ControlRun(robot=robot, plant=plant, path=path, dt=dt, Kp=Kp, Kd=Kd, saturate=saturate, t=t, q=Q, qd=QD,
                       q_d=ik_run.q, qd_d=ik_run.qdot, qdd_d=qdd_d, u=U, saturated=SAT, eta_d=eta_d, eta=ETA,
                       e_pos=E_POS, e_rot=E_ROT, seconds=seconds, ik_summary=ik_run.summary())

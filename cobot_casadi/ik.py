@@ -57,6 +57,7 @@ import numpy as np
 
 from .kinematics import _function, chain, geometric_jacobian, rot_to_rpy, rpy_rate_matrix, rpy_to_rot
 from .linalg import cholesky, cholesky_solve_factored
+from .progress import Progress
 from .robot import Robot
 
 TWO_PI = 2.0 * math.pi
@@ -581,9 +582,6 @@ def run_campaign(robot: Robot, n: int = 10000, seed: int = 0, model=None, settin
                  params: IKParams = SOLVE_PARAMS, progress: bool = False) -> dict:
     """Solve n random reachable targets from the stated start (:func:`start_configuration`),
     restarting from seeded random starts; returns the statistics (JSON-ready)."""
-    import sys
-    import time
-
     from .model import Model
 
     model = model if model is not None else Model(robot, "c")
@@ -594,7 +592,7 @@ def run_campaign(robot: Robot, n: int = 10000, seed: int = 0, model=None, settin
     its, restarts, reasons = [], [], {}
     successes = violations = first_ok = 0
     worst_pos = worst_rot = 0.0
-    t0 = last = time.perf_counter()
+    prog = Progress(f"{robot.name} campaign", progress)
     for k, eta in enumerate(etas):
         res = solver.solve(eta, q_start)
         inside = bool(np.all(res.q >= robot.q_min) and np.all(res.q <= robot.q_max))
@@ -610,12 +608,9 @@ def run_campaign(robot: Robot, n: int = 10000, seed: int = 0, model=None, settin
             reasons[reason] = reasons.get(reason, 0) + 1
         its.append(res.iterations)
         restarts.append(res.restarts)
-        if progress and time.perf_counter() - last > 1.0:
-            last = time.perf_counter()
-            print(f"\r{robot.name} campaign: {k + 1}/{n} targets, {successes} solved", end="", file=sys.stderr, flush=True)
-    seconds = time.perf_counter() - t0
-    if progress:
-        print(f"\r{robot.name} campaign: {n} targets in {seconds:.1f} s" + " " * 20, file=sys.stderr)
+        prog.update(f"{k + 1}/{n} targets, {successes} solved")
+    seconds = prog.elapsed
+    prog.done(f"{n} targets in {seconds:.1f} s")
     its_a, rs = np.array(its), np.array(restarts)
     return {
         "success_rate": successes / n,

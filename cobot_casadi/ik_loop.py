@@ -18,8 +18,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
 
@@ -27,6 +25,7 @@ import numpy as np
 
 from .ik import STATUS_DAMPED, STATUS_RPY_SINGULAR, IKParams, IKSolver, SolveSettings, start_configuration
 from .model import FastCall
+from .progress import Progress
 from .robot import Robot
 
 # Defaults of the path loop (the "default settings"; reasons in docs/ik.md).
@@ -233,8 +232,7 @@ def run_path(robot: Robot, path, params: IKParams | None = None, dt: float = DT_
     Q, QD = np.empty((steps + 1, n)), np.empty((steps + 1, n))
     ETA = np.empty((steps + 1, 6))
     E_POS, E_ROT, W, L2, CT, ST = (np.empty(steps + 1) for _ in range(6))
-    t0 = time.perf_counter()
-    last = t0
+    prog = Progress(f"{robot.name} {type(path).__name__}", progress)
     for k in range(steps + 1):
         out = step(q, eta_d[k], eta_d_dot[k], p)
         Q[k], QD[k], ETA[k] = q, out[0], out[1]
@@ -249,13 +247,9 @@ def run_path(robot: Robot, path, params: IKParams | None = None, dt: float = DT_
             k3 = step(q + 0.5 * dt * k2, mid[k], mid_dot[k], p)[0].copy()
             k4 = step(q + dt * k3, eta_d[k + 1], eta_d_dot[k + 1], p)[0]
             q = q + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        if progress and time.perf_counter() - last > 1.0:
-            last = time.perf_counter()
-            print(f"\r{robot.name} {type(path).__name__}: step {k + 1}/{steps} (t = {t[k + 1]:.3f} s), "
-                  f"max |e_pos| so far {np.max(E_POS[:k + 1]):.2e} m", end="", file=sys.stderr, flush=True)
-    seconds = time.perf_counter() - t0
-    if progress:
-        print(f"\r{robot.name} {type(path).__name__}: {steps} steps in {seconds:.1f} s" + " " * 30, file=sys.stderr)
+        prog.update(f"step {k + 1}/{steps} (t = {t[k + 1]:.3f} s), max |e_pos| so far {np.max(E_POS[:k + 1]):.2e} m")
+    seconds = prog.elapsed
+    prog.done(f"{steps} steps in {seconds:.1f} s")
     e_rpy = wrap(eta_d[:, 3:] - ETA[:, 3:])
     margin = joint_margins(robot, Q)
     dist = None
