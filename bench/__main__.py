@@ -1,4 +1,5 @@
-"""``python -m bench [--robot NAME]... [--cflags FLAGS] [--quick] [--markdown] [--output PATH]``."""
+"""``python -m bench [--robot NAME]... [--cflags FLAGS] [--quick] [--markdown] [--output PATH]``;
+``python -m bench --scaling [--quick]``. See BENCHMARKS.md."""
 from __future__ import annotations
 
 import argparse
@@ -18,8 +19,10 @@ DEFAULT_OUTPUT = Path(__file__).resolve().parent / "results.json"
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="python -m bench",
-        description="Benchmark the generated C: generation and compile time per robot, ns and "
-        "instructions per call per function (timed in C, counted with callgrind).",
+        description="Benchmark the generated C side by side with Pinocchio C++ on the same model: "
+        "generation and compile time per robot, ns and instructions per call per function (timed in C, "
+        "counted with callgrind), ratios ours / Pinocchio. --scaling: growth with the number of joints. "
+        "See BENCHMARKS.md.",
     )
     ap.add_argument("--robot", action="append", metavar="NAME",
                     help="robot name (robots/NAME.toml) or robot file; repeatable (default: cobot7 and panda)")
@@ -31,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--cc", default=None, help="C compiler (default: $CC or gcc)")
     ap.add_argument("--quick", action="store_true",
                     help="tiny repeat counts, few callgrind calls, no Pinocchio: a smoke test in seconds, rough figures")
-    ap.add_argument("--markdown", action="store_true", help="print a Markdown table (for the README)")
+    ap.add_argument("--markdown", action="store_true", help="print Markdown tables (for BENCHMARKS.md)")
     ap.add_argument("--output", type=Path, default=None,
                     help=f"write the results as JSON here (default: {DEFAULT_OUTPUT.relative_to(Path.cwd()) if DEFAULT_OUTPUT.is_relative_to(Path.cwd()) else DEFAULT_OUTPUT}; "
                     "with --quick nothing is written unless given)")

@@ -306,6 +306,40 @@ def parse_callgrind(text: str, names: set[str]) -> dict[str, tuple[int, int]]:
     return {k: (v[0], v[1]) for k, v in out.items()}
 
 
+def parse_libm_self(text: str) -> tuple[str | None, int]:
+    """(the client-request name that triggered this callgrind dump, the instructions executed in
+    libm during it): the self cost of every function whose object is libm (sin, cos, sincos...).
+
+    >>> parse_libm_self("desc: Trigger: Client Request: r_fk\\nob=(4) /lib/libm.so.6\\nfn=(1) sincos\\n37 700\\n"
+    ...                 "ob=(6) /h\\nfn=(2) r_fk\\n5 90\\ncob=(4)\\ncfn=(1)\\ncalls=1 0\\n0 700\\n")
+    ('r_fk', 700)
+    """
+    trigger, objects, ob, after_call, total = None, {}, None, False, 0
+    for line in text.splitlines():
+        if line.startswith("desc: Trigger: Client Request: "):
+            trigger = line.removeprefix("desc: Trigger: Client Request: ").strip()
+        elif line.startswith(("ob=", "cob=")):
+            ref = line.split("=", 1)[1].strip()
+            if ref.startswith("("):
+                key, _, name = ref.partition(")")
+                if name.strip():
+                    objects[key] = name.strip()
+                name = objects.get(key, "")
+            else:
+                name = ref
+            if line.startswith("ob="):
+                ob = name
+        elif line.startswith("calls="):
+            after_call = True
+        elif line[:1].isdigit() or line[:1] in "+-*":
+            if after_call:  # the inclusive cost of a call, not self cost
+                after_call = False
+            elif ob and "libm" in Path(ob).name:
+                parts = line.split()
+                total += int(parts[1]) if len(parts) > 1 else 0
+    return trigger, total
+
+
 def count_harness(ctx: RobotContext, h: Harness) -> dict[str, float]:
     """Instructions per call from one callgrind run of ``count K``: the inclusive cost (the
     function and what it calls, libm included) of the loop's calls to each function, divided by
@@ -320,11 +354,20 @@ def count_harness(ctx: RobotContext, h: Harness) -> dict[str, float]:
            f"--callgrind-out-file={out_file}", *h.argv, "count", str(k), *h.names]
     _run(cmd, ctx.log)
     totals: dict[str, list[int]] = {}
+    libm: dict[str, float] = {}
     for path in sorted(out_file.parent.glob(out_file.name + "*")):
-        for name, (calls, cost) in parse_callgrind(path.read_text(encoding="utf-8", errors="replace"), set(h.callees)).items():
+        text = path.read_text(encoding="utf-8", errors="replace")
+        per = parse_callgrind(text, set(h.callees))
+        for name, (calls, cost) in per.items():
             acc = totals.setdefault(name, [0, 0])
             acc[0] += calls
             acc[1] += cost
+        trigger, libm_ir = parse_libm_self(text)
+        if trigger in h.names and len(per) == 1:  # one dump per function (client requests)
+            (calls, _), = per.values()
+            if calls:
+                libm[h.names[trigger]] = libm_ir / calls
+    ctx.extra.setdefault("libm_instructions", {})[h.impl] = libm
     return {h.callees[n]: cost / calls for n, (calls, cost) in totals.items() if calls}
 
 
@@ -369,7 +412,9 @@ def measure(ctx: RobotContext, harnesses: dict[str, Harness]) -> dict[str, dict[
             v = acc["per_call"]
             figs[suffix] = {"ns": statistics.median(v), "ns_spread": {"min": min(v), "max": max(v)},
                             "calls_per_repeat": int(statistics.median(acc["calls"])), "repeats": len(v),
-                            "instructions": counts.get(suffix), **h.info.get(suffix, {})}
+                            "instructions": counts.get(suffix),
+                            "libm_instructions": ctx.extra.get("libm_instructions", {}).get(impl, {}).get(suffix),
+                            **h.info.get(suffix, {})}
         out[impl] = figs
         ctx.extra.setdefault("loop_overhead_ns", {})[impl] = statistics.median(empty[impl]) if empty[impl] else None
     generic = ctx.extra.get("generic_inputs", {})
@@ -469,6 +514,10 @@ def add_ratios(per_fn: dict[str, dict]) -> None:
             a, b = fig.get(f"ours_{key}"), fig.get(f"pinocchio_{key}")
             if a is not None and b:
                 fig[f"ratio_{key}"] = a / b
+        la, lb = fig.get("ours_libm_instructions"), fig.get("pinocchio_libm_instructions")
+        if "ratio_instructions" in fig and la is not None and lb is not None:
+            # both call the same glibc sin/cos: the ratio of the instructions outside libm
+            fig["ratio_instructions_excluding_libm"] = (fig["ours_instructions"] - la) / (fig["pinocchio_instructions"] - lb)
         target = TARGET_RATIOS.get(suffix)
         if target is not None and "ratio_ns" in fig:
             fig["target_ratio"] = target

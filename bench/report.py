@@ -59,7 +59,7 @@ def _compared(results: dict, robot: str) -> list[str]:
 
 def _comparison_rows(results: dict, robot: str) -> tuple[list[str], list[list[str]]]:
     head = ["function", "Pinocchio call", "ours ns", "Pinocchio ns", "ratio (time)", "ours instr", "Pinocchio instr",
-            "ratio (instr)", "target", "met"]
+            "ratio (instr)", "target", "met", "in libm (ours / Pinocchio)", "ratio (instr, excl. libm)"]
     rows = []
     for suffix in _compared(results, robot):
         fig = results[robot][suffix]
@@ -67,7 +67,10 @@ def _comparison_rows(results: dict, robot: str) -> tuple[list[str], list[list[st
         rows.append([suffix, fig.get("pinocchio_call", ""), fmt_ns(fig.get("ours_ns")), fmt_ns(fig.get("pinocchio_ns")),
                      fmt_ratio(fig.get("ratio_ns")), fmt_instr(fig.get("ours_instructions")),
                      fmt_instr(fig.get("pinocchio_instructions")), fmt_ratio(fig.get("ratio_instructions")),
-                     f"<= {t:g}x" if t is not None else "", _met(fig)])
+                     f"<= {t:g}x" if t is not None else "", _met(fig),
+                     f"{fmt_instr(fig.get('ours_libm_instructions'))} / {fmt_instr(fig.get('pinocchio_libm_instructions'))}"
+                     if fig.get("ours_libm_instructions") is not None else "-",
+                     fmt_ratio(fig.get("ratio_instructions_excluding_libm"))])
     return head, rows
 
 
@@ -232,7 +235,34 @@ def markdown_report(results: dict) -> str:
             out += _md_table(head, rows)
         notes = ["\\" + n for n in _footnotes(results, robot)]  # "\*": not a list item
         out += ["", *notes] if notes else []
+    targets = targets_table(results)
+    if targets:
+        out += ["", "Targets (ours / Pinocchio; ✗ = missed):", "", *targets]
     return "\n".join(out)
+
+
+def targets_table(results: dict) -> list[str]:
+    """Markdown: the issue's ratio targets against every robot's time and instruction ratios."""
+    from .measure import TARGET_RATIOS
+
+    robots = [r for r in results["robots"] if _compared(results, r)]
+    if not robots:
+        return []
+    head = ["function", "target", *[f"{r} {k}" for r in robots for k in ("time", "instr")], "verdict"]
+    out = ["| " + " | ".join(head) + " |", "|:---|" + "---:|" * (len(head) - 2) + ":---|"]
+    for suffix, target in TARGET_RATIOS.items():
+        cells, missed = [suffix, f"<= {target:g}x"], []
+        for r in robots:
+            fig = results[r].get(suffix, {})
+            for key, word in (("ns", "time"), ("instructions", "instr")):
+                ratio = fig.get(f"ratio_{key}")
+                ok = ratio is not None and ratio <= target
+                cells.append("-" if ratio is None else f"{ratio:.2f}x" + ("" if ok else " **✗**"))
+                if ratio is not None and not ok:
+                    missed.append(f"{r} {word}")
+        cells.append("met" if not missed else "missed: " + ", ".join(missed))
+        out.append("| " + " | ".join(cells) + " |")
+    return out
 
 
 def write_json(results: dict, path: Path) -> None:

@@ -6,9 +6,12 @@ For the seeded synthetic standard-DH chains of :mod:`bench.synthetic` (n = 2 ...
   and to emit its C (``gen.emit.function_source``), per function and in total;
 * for FK+J, M, C, τ and the IK step (and the literal n³ Christoffel construction of C,
   ``cobot_casadi.dynamics.build_christoffel_literal``, as the reference curve for C): the C file's
-  size, its compile time (one ``gcc -c`` per file) and the ns and callgrind instructions per call
-  in the bench's harness; the same figures of Pinocchio C++ (fkJ, crba, computeCoriolisMatrix,
-  rnea) on the same chains, after the same equality check;
+  size, its compile time (one ``gcc -c`` per file) and the callgrind instructions and the ns per
+  call in the bench's harness (median, and the fastest repeat: the figure plots that one, less
+  disturbed by the other jobs of this shared VM); the same figures of Pinocchio C++ (FK+J, crba,
+  computeCoriolisMatrix, rnea) on the same chains, after the same equality check. The literal C
+  is compiled and run only while its compile time (about x2 per joint) stays within
+  LITERAL_COMPILE_BUDGET_S; beyond, its size and build time are still recorded;
 * growth exponents: the slope of a least-squares line through (log n, log y), over all n and
   over n >= FIT_TAIL_FROM (the asymptotic part);
 * a log-log figure (``docs/img/scaling.png``) and ``bench/scaling.json``.
@@ -36,8 +39,8 @@ LABELS = {"fk_jac": "FK+J", "mass": "M", "coriolis": "C", "inverse_dynamics": "�
           LITERAL: "C, literal Christoffel"}
 PIN_LABELS = {"fk_jac": "FK+J", "mass": "crba", "coriolis": "computeCoriolisMatrix", "inverse_dynamics": "rnea"}
 FIT_TAIL_FROM = 7
-# The literal C's compile time grows fastest of all; once one n takes longer than this, larger n
-# are skipped for the literal curve (the other curves go on).
+# The literal C's compile time grows fastest of all (about x2 per joint); once the next n's is
+# predicted above this, larger n are skipped for the literal curve (the other curves go on).
 LITERAL_COMPILE_BUDGET_S = 90.0
 BUILD_REPEATS = 3
 
@@ -60,6 +63,14 @@ def fit_exponent(ns, ys) -> float | None:
         return None
     x, y = np.array(pts).T
     return float(np.polyfit(x, y, 1)[0])
+
+
+def _index_entry(f, builder, src: str) -> tuple:
+    """One entry of gen.emit.index_header's list: (f, builder, work sizes) where the generator
+    reads the work sizes from the emitted C (gen.emit.work_sizes), else (f, builder)."""
+    from gen import emit
+
+    return (f, builder, emit.work_sizes(src)) if hasattr(emit, "work_sizes") else (f, builder)
 
 
 def _generate(robot, log) -> tuple[dict, dict, list]:
@@ -86,7 +97,7 @@ def _generate(robot, log) -> tuple[dict, dict, list]:
                         "sx_instructions": int(f.n_instructions())}
         if studied:
             files[f"{f.name()}.c"] = src
-            selected.append((f, builder))
+            selected.append(_index_entry(f, builder, src))
     files[f"{robot.name}.h"] = index_header(robot, selected)
     return figs, files, selected
 
@@ -149,7 +160,7 @@ def run_scaling(ns=None, quick: bool = False, *, seed: int = DEFAULT_SEED, cflag
                 raise BenchError(f"Pinocchio: {exc}") from None
             log(f"note: no Pinocchio curves: {exc}")
     rows: dict[int, dict] = {}
-    literal = True
+    literal, lit_compile = True, []
     for n in ns:
         t_n = time.perf_counter()
         robot = chain_robot(n, seed)
@@ -182,16 +193,22 @@ def run_scaling(ns=None, quick: bool = False, *, seed: int = DEFAULT_SEED, cflag
             # the literal beyond its compile budget: size and build time only (not compiled, not run)
             ours = figs["ours"].get(suffix, {})
             entry = {**gen_figs[suffix], "compile_s": compile_s.get(suffix), "ns": ours.get("ns"),
-                     "instructions": ours.get("instructions")}
+                     "ns_min": (ours.get("ns_spread") or {}).get("min"), "instructions": ours.get("instructions")}
             pin = figs.get("pinocchio", {}).get(suffix)
             if pin:
-                entry.update(pinocchio_ns=pin["ns"], pinocchio_instructions=pin.get("instructions"))
+                entry.update(pinocchio_ns=pin["ns"], pinocchio_ns_min=pin["ns_spread"]["min"],
+                             pinocchio_instructions=pin.get("instructions"))
             row["functions"][suffix] = entry
         rows[n] = row
         lit = row["functions"].get(LITERAL)
-        if literal and lit and lit["compile_s"] is not None and lit["compile_s"] > LITERAL_COMPILE_BUDGET_S:
-            literal = False
-            log(f"[scaling] the literal C took {lit['compile_s']:.0f} s to compile at n = {n}: no literal curve beyond")
+        if literal and lit and lit["compile_s"] is not None:
+            lit_compile.append(lit["compile_s"])
+            # its compile time about doubles from one n to the next: extrapolate from the last two
+            nxt = lit_compile[-1] ** 2 / lit_compile[-2] if len(lit_compile) > 1 else lit_compile[-1]
+            if nxt > LITERAL_COMPILE_BUDGET_S:
+                literal = False
+                log(f"[scaling] the literal C took {lit['compile_s']:.0f} s to compile at n = {n} (next: ~{nxt:.0f} s, "
+                    f"over the {LITERAL_COMPILE_BUDGET_S:.0f} s budget): no literal curve beyond")
         log(f"[scaling] n = {n} done in {time.perf_counter() - t_n:.0f} s (generation {row['generation_s']:.2f} s)")
     results = {"ns": list(rows), "rows": {str(n): r for n, r in rows.items()}, "seed": seed,
                "fits": fits(rows), "fit_tail_from": FIT_TAIL_FROM,
@@ -203,7 +220,7 @@ def run_scaling(ns=None, quick: bool = False, *, seed: int = DEFAULT_SEED, cflag
     return results
 
 
-METRICS = ("instructions", "ns", "c_bytes", "build_s", "compile_s", "pinocchio_instructions", "pinocchio_ns")
+METRICS = ("instructions", "ns_min", "c_bytes", "build_s", "compile_s", "pinocchio_instructions", "pinocchio_ns_min")
 
 
 def fits(rows: dict[int, dict]) -> dict:
@@ -241,8 +258,8 @@ def markdown(results: dict) -> str:
     out = [f"Seeded synthetic standard-DH chains (bench/synthetic.py, seed {results['seed']}), n = {ns[0]} ... {ns[-1]}; "
            f"`{results['flags']}`. Growth exponent k of y ∝ n^k: least squares on (log n, log y) over all n, and "
            f"over n >= {tail} (in brackets).", ""]
-    head = ["function", "instr/call", "ns/call", "C size", "symbolic build", "compile", "Pinocchio instr/call",
-            "Pinocchio ns/call"]
+    head = ["function", "instr/call", "ns/call (fastest repeat)", "C size", "symbolic build", "compile",
+            "Pinocchio instr/call", "Pinocchio ns/call"]
     out += ["| " + " | ".join(head) + " |", "|:---|" + "---:|" * (len(head) - 1)]
     for suffix in (*FUNCTIONS, LITERAL):
         f = fit.get(suffix, {})
@@ -286,7 +303,8 @@ def figure(results: dict, path: Path) -> Path:
     colors = {"fk_jac": "tab:blue", "mass": "tab:orange", "coriolis": "tab:green", "inverse_dynamics": "tab:red",
               "ik_step": "tab:purple", LITERAL: "tab:gray"}
     fig, axes = plt.subplots(2, 2, figsize=(11, 8.2))
-    panels = [("instructions", "instructions per call (callgrind)", True), ("ns", "ns per call (median)", True),
+    panels = [("instructions", "instructions per call (callgrind)", True),
+              ("ns_min", "ns per call (fastest of the timed repeats: this VM is shared)", True),
               ("c_bytes", "generated C size (bytes)", False), ("build_s", "symbolic build + emit, and compile (s)", False)]
     for ax, (metric, title, with_pin) in zip(axes.flat, panels):
         for suffix in (*FUNCTIONS, LITERAL):
