@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .kinematics import Chain, _function, chain, point_jacobian
+from .kinematics import Chain, _function, chain, cos_sin_const, cos_sin_joint, frame_transform, point_jacobian
 from .robot import Robot
 
 
@@ -173,42 +173,88 @@ def coriolis_matrix_literal(M: ca.SX, q: ca.SX, qd: ca.SX) -> ca.SX:
     return C
 
 
-def inverse_dynamics(robot: Robot, ch: Chain, lk: Links, qd: ca.SX, qdd: ca.SX) -> ca.SX:
-    """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (eq. 20), by recursive Newton-Euler in world axes.
+def _rz_t(c, s, v):  # Rz(θ)ᵀ v
+    return ca.vertcat(c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2])
 
-    Outward: angular velocity/acceleration of each link and the acceleration of the point p_i on
-    its joint axis (the base accelerates at −g⁽⁰⁾, which adds gravity); inward: the force and the
-    moment about p_i that link i needs, whose component along z_i is τ_i.
+
+def _rz(c, s, v):  # Rz(θ) v
+    return ca.vertcat(c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
+
+
+def _rx_t(c, s, v):  # Rx(α)ᵀ v
+    return ca.vertcat(v[0], c * v[1] + s * v[2], -s * v[1] + c * v[2])
+
+
+def _rx(c, s, v):  # Rx(α) v
+    return ca.vertcat(v[0], c * v[1] - s * v[2], s * v[1] + c * v[2])
+
+
+def inverse_dynamics(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:
+    """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (eq. 20), by recursive Newton-Euler in the DH link frames.
+
+    Each link's inertia, CoM and joint-to-joint vector are constants in its own frame, and each
+    frame change is one rotation by θ_i and the constant Rx(α_i) (a signed permutation at right
+    angles), so the recursion needs no world rotations (standard DH: Siciliano et al., eqs.
+    7.107-7.114; modified DH: Craig, eqs. 6.45-6.53). Gravity enters as the base accelerating at
+    −g⁽⁰⁾ (rotated into DH frame 0). Outward: ω_i, ω̇_i and the acceleration of the origin o_i;
+    inward: the force and moment link i needs, whose component along its joint axis is τ_i.
     """
     n = robot.n
-    g0 = ca.SX(list(robot.gravity))
-    w = ca.SX.zeros(3, 1)
-    dw = ca.SX.zeros(3, 1)
-    a_p = -g0
-    p_prev = ch.axis_points[0]
-    forces, moments = [], []
-    for i in range(n):
-        z, p = ch.axes[i], ch.axis_points[i]
-        r = p - p_prev  # both points fixed to link i-1
-        a_p = a_p + ca.cross(dw, r) + ca.cross(w, ca.cross(w, r))
-        dw = dw + z * qdd[i] + ca.cross(w, z * qd[i])
-        w = w + z * qd[i]
-        rc = lk.com[i] - p
-        a_c = a_p + ca.cross(dw, rc) + ca.cross(w, ca.cross(w, rc))
-        I = lk.inertia_world[i]
-        forces.append(lk.mass[i] * a_c)
-        moments.append(I @ dw + ca.cross(w, I @ w))
-        p_prev = p
+    R_base = np.array(ca.evalf(frame_transform(robot.base)[:3, :3]))
+    a = ca.SX(list(-(R_base.T @ np.array(robot.gravity))))  # acceleration of o_0 in frame 0
+    w, dw, Z = ca.SX.zeros(3), ca.SX.zeros(3), ca.SX([0.0, 0.0, 1.0])
+    per_link = []
+    for i, j in enumerate(robot.joints):
+        ct, st = cos_sin_joint(q[i], j.offset)
+        cal, sal = cos_sin_const(j.alpha)
+        c, I = ca.SX(list(j.com)), ca.SX(j.inertia_matrix)
+        if robot.dh == "standard":  # R^{i-1}_i = Rz(θ) Rx(α); joint axis z_{i-1}
+
+            def to_i(v, ct=ct, st=st, cal=cal, sal=sal):
+                return _rx_t(cal, sal, _rz_t(ct, st, v))
+
+            dw = to_i(dw + Z * qdd[i] + ca.cross(w, Z) * qd[i])
+            w = to_i(w + Z * qd[i])
+            r = ca.SX([j.a, j.d * sal, j.d * cal])  # o_{i-1} -> o_i in frame i
+            a = to_i(a) + ca.cross(dw, r) + ca.cross(w, ca.cross(w, r))
+            axis = ca.SX([0.0, sal, cal])  # z_{i-1} in frame i
+        else:  # R^{i-1}_i = Rx(α) Rz(θ); joint axis z_i
+
+            def to_i(v, ct=ct, st=st, cal=cal, sal=sal):
+                return _rz_t(ct, st, _rx_t(cal, sal, v))
+
+            r = ca.SX([j.a, -sal * j.d, cal * j.d])  # origin of frame i in frame i-1
+            a = to_i(ca.cross(dw, r) + ca.cross(w, ca.cross(w, r)) + a)
+            wi = to_i(w)
+            w = wi + Z * qd[i]
+            dw = to_i(dw) + ca.cross(wi, Z) * qd[i] + Z * qdd[i]
+            axis = Z
+        a_c = a + ca.cross(dw, c) + ca.cross(w, ca.cross(w, c))
+        per_link.append({"rot": (ct, st, cal, sal), "r": r, "c": c, "axis": axis, "F": j.mass * a_c,
+                         "N": I @ dw + ca.cross(w, I @ w)})
     tau = [None] * n
-    f_next, n_next, p_next = ca.SX.zeros(3, 1), ca.SX.zeros(3, 1), None
+    f_next = mu_next = None
     for i in reversed(range(n)):
-        p = ch.axis_points[i]
-        f = forces[i] + f_next
-        m = moments[i] + ca.cross(lk.com[i] - p, forces[i]) + n_next
-        if p_next is not None:
-            m = m + ca.cross(p_next - p, f_next)
-        tau[i] = ca.dot(ch.axes[i], m)
-        f_next, n_next, p_next = f, m, p
+        lk = per_link[i]
+        f = lk["F"]
+        if robot.dh == "standard":  # moments about o_{i-1}
+            fr = mr = None
+            if f_next is not None:
+                ct, st, cal, sal = per_link[i + 1]["rot"]
+                fr, mr = _rz(ct, st, _rx(cal, sal, f_next)), _rz(ct, st, _rx(cal, sal, mu_next))
+                f = f + fr
+            mu = -ca.cross(f, lk["r"] + lk["c"]) + lk["N"]
+            if fr is not None:
+                mu = mu + mr + ca.cross(fr, lk["c"])
+        else:  # moments about o_i
+            mu = lk["N"] + ca.cross(lk["c"], lk["F"])
+            if f_next is not None:
+                ct, st, cal, sal = per_link[i + 1]["rot"]
+                fr, mr = _rx(cal, sal, _rz(ct, st, f_next)), _rx(cal, sal, _rz(ct, st, mu_next))
+                f = f + fr
+                mu = mu + mr + ca.cross(per_link[i + 1]["r"], fr)
+        tau[i] = ca.dot(mu, lk["axis"])
+        f_next, mu_next = f, mu
     return ca.vertcat(*tau)
 
 
@@ -236,8 +282,7 @@ def build_coriolis(robot: Robot) -> ca.Function:
 def build_inverse_dynamics(robot: Robot) -> ca.Function:
     """``<robot>_inverse_dynamics``: q, qd, qdd -> tau (n) = M q̈ + C q̇ + g (eq. 20)."""
     q, qd, qdd = (ca.SX.sym(s, robot.n) for s in ("q", "qd", "qdd"))
-    ch = chain(robot, q)
-    tau = inverse_dynamics(robot, ch, links(robot, ch), qd, qdd)
+    tau = inverse_dynamics(robot, q, qd, qdd)
     return _function(f"{robot.name}_inverse_dynamics", {"q": q, "qd": qd, "qdd": qdd}, {"tau": tau})
 
 
@@ -275,7 +320,7 @@ def build_forward_dynamics(robot: Robot) -> ca.Function:
     q, qd, u = (ca.SX.sym(s, robot.n) for s in ("q", "qd", "u"))
     ch = chain(robot, q)
     lk = links(robot, ch)
-    bias = inverse_dynamics(robot, ch, lk, qd, ca.SX.zeros(robot.n))
+    bias = inverse_dynamics(robot, q, qd, ca.SX.zeros(robot.n))
     qdd = cholesky_solve(mass_matrix(robot, ch, lk), u - bias)
     return _function(f"{robot.name}_forward_dynamics", {"q": q, "qd": qd, "u": u}, {"qdd": qdd})
 
@@ -289,8 +334,7 @@ def build_computed_torque(robot: Robot) -> ca.Function:
     """
     q, qd, q_d, qd_d, qdd_d, Kp, Kd = (ca.SX.sym(s, robot.n) for s in ("q", "qd", "q_d", "qd_d", "qdd_d", "Kp", "Kd"))
     y = qdd_d + Kd * (qd_d - qd) + Kp * (q_d - q)
-    ch = chain(robot, q)
-    u = inverse_dynamics(robot, ch, links(robot, ch), qd, y)
+    u = inverse_dynamics(robot, q, qd, y)
     inputs = {"q": q, "qd": qd, "q_d": q_d, "qd_d": qd_d, "qdd_d": qdd_d, "Kp": Kp, "Kd": Kd}
     return _function(f"{robot.name}_computed_torque", inputs, {"u": u})
 
