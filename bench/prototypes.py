@@ -1,28 +1,17 @@
-"""``python -m bench.prototypes``: two measured formulation changes that would close target gaps.
+"""``python -m bench.prototypes``: a measured change that would close the trig part of the target gaps.
 
-Not used by the generator; they back the figures quoted in BENCHMARKS.md ("Why the misses") and
-are here for the owners of ``cobot_casadi/`` and ``gen/`` to lift:
+Not used by the generator; it backs the figures quoted in BENCHMARKS.md ("Why the misses") and is
+here for the owners of ``gen/`` to lift: :data:`INLINE_SINCOS`, a ``static inline`` sin/cos for
+the generated C instead of glibc's ``sincos`` (Cody–Waite reduction by π/2 with fdlibm's two-part
+constant, quadrant from ``nearbyint``, fdlibm's kernel polynomials on |r| <= π/4; ~1 ulp for
+|x| < 2^20), applied here by post-processing the emitted C. Each function is generated, compiled
+and counted with the bench's own harness and callgrind, with libm and with the helper, and the
+outputs of both builds are compared.
 
-* :func:`rnea_link_frames`: Newton–Euler in the DH link frames (each link's inertia, CoM and
-  joint-to-joint vector constant; each frame change one rotation by θ_i and the constant
-  Rx(α_i)), instead of world axes. Standard DH: Siciliano et al., *Robotics*, eqs. 7.107–7.114;
-  modified DH: Craig, eqs. 6.45–6.53.
-* :data:`INLINE_SINCOS`: a ``static inline`` sin/cos for the generated C instead of glibc's
-  ``sincos`` (Cody–Waite reduction by π/2 with fdlibm's two-part constant, quadrant from
-  ``nearbyint``, fdlibm's kernel polynomials on |r| <= π/4; ~1 ulp for |x| < 2^20), applied here by
-  post-processing the emitted C.
+(A link-frame Newton–Euler prototype measured here first is now ``cobot_casadi.dynamics``'s own
+inverse dynamics, commit fc3eda8.)
 
-Each variant is generated, compiled and counted with the bench's own harness and callgrind, and
-checked against the current functions (max relative difference of the outputs).
-
->>> from cobot_casadi.robot import load_robot, ROBOTS_DIR
->>> import numpy as np
->>> robot = load_robot(ROBOTS_DIR / "panda.toml")
->>> f = build_rnea_link_frames(robot)
->>> from cobot_casadi.dynamics import build_inverse_dynamics
->>> q, qd, qdd = np.full(7, 0.3), np.full(7, -0.2), np.full(7, 0.5)
->>> tau_link, tau_world = (np.array(g(q, qd, qdd)).ravel() for g in (f, build_inverse_dynamics(robot)))
->>> bool(np.allclose(tau_link, tau_world, rtol=0, atol=1e-12))
+>>> "a1=cobot_sin(a0)" in with_inline_sincos("a1=sin(a0);")
 True
 """
 from __future__ import annotations
@@ -33,96 +22,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
-from cobot_casadi.kinematics import _function, cos_sin_const, cos_sin_joint, frame_transform
 from cobot_casadi.robot import Robot
 
 from .harness import parse_header
 from .measure import DEFAULT_BUILD_DIR, Config, RobotContext, Settings, count_harness, ours_harness, resolve_robot
-
-
-def _rz_t(c, s, v):  # Rz(θ)ᵀ v
-    return ca.vertcat(c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2])
-
-
-def _rz(c, s, v):  # Rz(θ) v
-    return ca.vertcat(c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
-
-
-def _rx_t(c, s, v):  # Rx(α)ᵀ v
-    return ca.vertcat(v[0], c * v[1] + s * v[2], -s * v[1] + c * v[2])
-
-
-def _rx(c, s, v):  # Rx(α) v
-    return ca.vertcat(v[0], c * v[1] - s * v[2], s * v[1] + c * v[2])
-
-
-def rnea_link_frames(robot: Robot, q, qd, qdd) -> ca.SX:
-    """τ = M q̈ + C q̇ + g by Newton–Euler in the DH link frames (gravity as a base acceleration)."""
-    n = robot.n
-    R_base = np.array(ca.evalf(frame_transform(robot.base)[:3, :3]))
-    a = ca.SX(list(-(R_base.T @ np.array(robot.gravity))))  # p̈ of frame 0 in frame 0
-    w, dw, Z = ca.SX.zeros(3), ca.SX.zeros(3), ca.SX([0.0, 0.0, 1.0])
-    links = []
-    for i, j in enumerate(robot.joints):
-        ct, st = cos_sin_joint(q[i], j.offset)
-        cal, sal = cos_sin_const(j.alpha)
-        c, I = ca.SX(list(j.com)), ca.SX(j.inertia_matrix)
-        if robot.dh == "standard":  # R^{i-1}_i = Rz(θ) Rx(α); joint axis z_{i-1}
-            def to_i(v, ct=ct, st=st, cal=cal, sal=sal):
-                return _rx_t(cal, sal, _rz_t(ct, st, v))
-
-            dw = to_i(dw + Z * qdd[i] + ca.cross(w, Z) * qd[i])
-            w = to_i(w + Z * qd[i])
-            r = ca.SX([j.a, j.d * sal, j.d * cal])  # o_{i-1} -> o_i in frame i
-            a = to_i(a) + ca.cross(dw, r) + ca.cross(w, ca.cross(w, r))
-            axis = ca.SX([0.0, sal, cal])  # z_{i-1} in frame i
-        else:  # R^{i-1}_i = Rx(α) Rz(θ); joint axis z_i
-            def to_i(v, ct=ct, st=st, cal=cal, sal=sal):
-                return _rz_t(ct, st, _rx_t(cal, sal, v))
-
-            r = ca.SX([j.a, -sal * j.d, cal * j.d])  # origin of frame i in frame i-1
-            a = to_i(ca.cross(dw, r) + ca.cross(w, ca.cross(w, r)) + a)
-            wi = to_i(w)
-            w = wi + Z * qd[i]
-            dw = to_i(dw) + ca.cross(wi, Z) * qd[i] + Z * qdd[i]
-            axis = Z
-        a_c = a + ca.cross(dw, c) + ca.cross(w, ca.cross(w, c))
-        links.append({"rot": (ct, st, cal, sal), "r": r, "c": c, "axis": axis, "F": j.mass * a_c,
-                      "N": I @ dw + ca.cross(w, I @ w)})
-    tau = [None] * n
-    f_next = mu_next = None
-    for i in reversed(range(n)):
-        lk = links[i]
-        f, mu = lk["F"], None
-        if robot.dh == "standard":  # moments about o_{i-1}
-            fr = mr = None
-            if f_next is not None:
-                ct, st, cal, sal = links[i + 1]["rot"]
-                fr, mr = _rz(ct, st, _rx(cal, sal, f_next)), _rz(ct, st, _rx(cal, sal, mu_next))
-                f = f + fr
-            mu = -ca.cross(f, lk["r"] + lk["c"]) + lk["N"]
-            if fr is not None:
-                mu = mu + mr + ca.cross(fr, lk["c"])
-        else:  # moments about o_i
-            mu = lk["N"] + ca.cross(lk["c"], lk["F"])
-            if f_next is not None:
-                ct, st, cal, sal = links[i + 1]["rot"]
-                fr, mr = _rx(cal, sal, _rz(ct, st, f_next)), _rx(cal, sal, _rz(ct, st, mu_next))
-                f = f + fr
-                mu = mu + mr + ca.cross(links[i + 1]["r"], fr)
-        tau[i] = ca.dot(mu, lk["axis"])
-        f_next, mu_next = f, mu
-    return ca.vertcat(*tau)
-
-
-def build_rnea_link_frames(robot: Robot) -> ca.Function:
-    """``<robot>_rnea_link_frames``: q, qd, qdd -> tau, Newton–Euler in the DH link frames (prototype)."""
-    q, qd, qdd = (ca.SX.sym(s, robot.n) for s in ("q", "qd", "qdd"))
-    return _function(f"{robot.name}_rnea_link_frames", {"q": q, "qd": qd, "qdd": qdd},
-                     {"tau": rnea_link_frames(robot, q, qd, qdd)})
 
 
 INLINE_SINCOS = r"""
@@ -193,18 +98,13 @@ def main(argv=None) -> int:
     ap.add_argument("--robot", action="append", help="robot (default: cobot7 and panda)")
     ap.add_argument("--cflags", default="-O2")
     args = ap.parse_args(argv)
-    builders = [build_fk_jac, build_mass_matrix, build_gravity, build_inverse_dynamics, build_rnea_link_frames]
+    builders = [build_fk_jac, build_mass_matrix, build_gravity, build_inverse_dynamics]
     for name in args.robot or ["cobot7", "panda"]:
         robot = resolve_robot(name)
         base = DEFAULT_BUILD_DIR / "prototypes" / robot.name
         libm, outs = count_variant(robot, builders, base / "libm", False, args.cflags.split())
         inline, outs_i = count_variant(robot, builders, base / "inline", True, args.cflags.split())
-        # the link-frame τ against today's τ at the same inputs
-        q, qd, qdd = (np.random.default_rng(k).uniform(-1.5, 1.5, robot.n) for k in range(3))
-        want = np.array(build_inverse_dynamics(robot)(q, qd, qdd)).ravel()
-        have = np.array(build_rnea_link_frames(robot)(q, qd, qdd)).ravel()
-        print(f"{robot.name}: link-frame τ vs world-axes τ: max rel diff "
-              f"{np.max(np.abs(have - want)) / max(1.0, np.max(np.abs(want))):.1e}")
+        print(f"{robot.name}:")
         for suffix in libm:
             d = np.max(np.abs(outs_i[suffix] - outs[suffix])) / max(1.0, np.max(np.abs(outs[suffix])))
             print(f"  {suffix:18s} instructions: libm {libm[suffix]:7,.0f}   inline sincos {inline[suffix]:7,.0f}"
