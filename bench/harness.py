@@ -31,6 +31,8 @@ from typing import Callable
 
 import numpy as np
 
+from cobot_casadi.validation import rpy_matrix
+
 TEMPLATE = Path(__file__).resolve().parent / "harness_template.c"
 
 _PROTO = re.compile(
@@ -131,16 +133,6 @@ def _rpy(rng: np.random.Generator) -> np.ndarray:
     return np.array([rng.uniform(-math.pi, math.pi), rng.uniform(-PITCH_MAX, PITCH_MAX), rng.uniform(-math.pi, math.pi)])
 
 
-def _rot(eta2: np.ndarray) -> np.ndarray:
-    """R = Rz(ψ) Ry(θ) Rx(φ)."""
-    psi, th, ph = eta2
-    cz, sz, cy, sy, cx, sx = math.cos(psi), math.sin(psi), math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
-    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    return rz @ ry @ rx
-
-
 def _flat(a: np.ndarray) -> np.ndarray:
     return np.asarray(a, dtype=float).reshape(-1, order="F")
 
@@ -186,12 +178,12 @@ def _eta(robot, io: IOSpec, rng, drawn=None):
 
 
 def _R(robot, io: IOSpec, rng, drawn=None):
-    return _flat(_rot(_rpy(rng))), np.ones(9)
+    return _flat(rpy_matrix(_rpy(rng))), np.ones(9)
 
 
 def _T(robot, io: IOSpec, rng, drawn=None):
     T = np.eye(4)
-    T[:3, :3] = _rot(_rpy(rng))
+    T[:3, :3] = rpy_matrix(_rpy(rng))
     T[:3, 3] = rng.uniform(-0.5, 0.5, 3)
     scale = np.ones((4, 4))
     scale[3, :] = 0.0  # keep the homogeneous row [0 0 0 1]
