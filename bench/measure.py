@@ -161,6 +161,22 @@ def time_generation(robot: Robot) -> float:
     return time.perf_counter() - t0
 
 
+
+def link_harness(ctx, cfg, objects, log) -> Path:
+    """Write the timing harness of ctx.specs, compile it with the empty reference function and
+    link it with the generated objects; records binary and inputs in ctx.extra, returns the binary."""
+    src, inputs, generic = harness_source(ctx.robot, ctx.header, ctx.specs, cfg.seed)
+    harness_c, harness_o = ctx.build_dir / "harness.c", ctx.build_dir / "harness.o"
+    harness_c.write_text(src, encoding="utf-8")
+    empty_c, empty_o = ctx.build_dir / f"{EMPTY}.c", ctx.build_dir / f"{EMPTY}.o"
+    empty_c.write_text(EMPTY_SOURCE, encoding="utf-8")
+    binary = ctx.build_dir / "harness"
+    _run([cfg.cc, *cfg.cflags, *HARNESS_CFLAGS, f"-I{ctx.src_dir}", "-c", str(harness_c), "-o", str(harness_o)], log)
+    _run([cfg.cc, *cfg.cflags, "-c", str(empty_c), "-o", str(empty_o)], log)
+    _run([cfg.cc, *cfg.cflags, "-o", str(binary), str(harness_o), str(empty_o), *map(str, objects), *HARNESS_LDFLAGS], log)
+    ctx.extra.update(binary=binary, inputs=inputs, generic_inputs=generic)
+    return binary
+
 def build_ours(ctx: RobotContext) -> dict:
     """Compile the generated C (timed) and the harness; returns the build figures."""
     cfg, log = ctx.config, ctx.log
@@ -182,18 +198,8 @@ def build_ours(ctx: RobotContext) -> dict:
     compile_s = time.perf_counter() - t0
     objects = sorted(obj_dir.glob("*.o"))
 
-    src, inputs, generic = harness_source(ctx.robot, ctx.header, ctx.specs, cfg.seed)
-    harness_c = ctx.build_dir / "harness.c"
-    harness_c.write_text(src, encoding="utf-8")
-    harness_o = ctx.build_dir / "harness.o"
-    empty_c, empty_o = ctx.build_dir / f"{EMPTY}.c", ctx.build_dir / f"{EMPTY}.o"
-    empty_c.write_text(EMPTY_SOURCE, encoding="utf-8")
-    binary = ctx.build_dir / "harness"
-    _run([cfg.cc, *cfg.cflags, *HARNESS_CFLAGS, f"-I{ctx.src_dir}", "-c", str(harness_c), "-o", str(harness_o)], log)
-    _run([cfg.cc, *cfg.cflags, "-c", str(empty_c), "-o", str(empty_o)], log)
-    _run([cfg.cc, *cfg.cflags, "-o", str(binary), str(harness_o), str(empty_o), *map(str, objects), *HARNESS_LDFLAGS], log)
-    listing = _run([str(binary), "list"], log).stdout.split("\n")
-    ctx.extra.update(binary=binary, inputs=inputs, generic_inputs=generic, listing=listing)
+    binary = link_harness(ctx, cfg, objects, log)
+    ctx.extra["listing"] = _run([str(binary), "list"], log).stdout.split("\n")
     return {"compile_s": compile_s, "compile_command": " ".join([cfg.cc, *cfg.cflags, "-c"]) + f" <{len(sources)} .c files>",
             "n_files": len(sources), "partial": partial}
 

@@ -27,10 +27,10 @@ from typing import Callable
 
 import numpy as np
 
-from .harness import EMPTY, EMPTY_SOURCE, harness_source, parse_header
+from .harness import parse_header
 from .machine import machine_info
-from .measure import (DEFAULT_BUILD_DIR, DEFAULT_CFLAGS, HARNESS_CFLAGS, HARNESS_LDFLAGS, REPO, BenchError, Config,
-                      RobotContext, Settings, _default_cpu, _log, _run, measure, ours_harness, prepare_pinocchio)
+from .measure import (DEFAULT_BUILD_DIR, DEFAULT_CFLAGS, REPO, BenchError, Config, RobotContext, Settings, _default_cpu,
+                      _log, _run, link_harness, measure, ours_harness, prepare_pinocchio)
 from .synthetic import DEFAULT_SEED, N_RANGE, chain_robot
 
 FUNCTIONS = ("fk_jac", "mass", "coriolis", "inverse_dynamics", "ik_step")
@@ -124,16 +124,7 @@ def _build(ctx: RobotContext, files: dict, literal: bool) -> dict[str, float]:
         objects.append(obj)
     if not literal:
         ctx.specs = [s for s in ctx.specs if ctx.suffix(s.name) != LITERAL]
-    src, inputs, generic = harness_source(ctx.robot, ctx.header, ctx.specs, cfg.seed)
-    harness_c, harness_o = ctx.build_dir / "harness.c", ctx.build_dir / "harness.o"
-    harness_c.write_text(src, encoding="utf-8")
-    empty_c, empty_o = ctx.build_dir / f"{EMPTY}.c", ctx.build_dir / f"{EMPTY}.o"
-    empty_c.write_text(EMPTY_SOURCE, encoding="utf-8")
-    binary = ctx.build_dir / "harness"
-    _run([cfg.cc, *cfg.cflags, *HARNESS_CFLAGS, f"-I{ctx.src_dir}", "-c", str(harness_c), "-o", str(harness_o)], log)
-    _run([cfg.cc, *cfg.cflags, "-c", str(empty_c), "-o", str(empty_o)], log)
-    _run([cfg.cc, *cfg.cflags, "-o", str(binary), str(harness_o), str(empty_o), *map(str, objects), *HARNESS_LDFLAGS], log)
-    ctx.extra.update(binary=binary, inputs=inputs, generic_inputs=generic)
+    link_harness(ctx, cfg, objects, log)
     return compile_s
 
 
