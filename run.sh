@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One entry point for a fresh Debian machine (Python 3.11, gcc): installs what the project needs,
 # then runs the main job (default) or the tests.
-#   bash run.sh        install, regenerate generated/, evaluate and validate the paper's robot
+#   bash run.sh        install, regenerate generated/, evaluate and validate the paper's robot,
+#                      then its IK on the circle (Fig. 4) and computed-torque tracking on the line (Fig. 5)
 #   bash run.sh test   install, then the whole test suite (what CI runs)
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -49,6 +50,9 @@ case "$what" in
     "$PY" -m gen
     .venv/bin/cobot-casadi eval robots/cobot7.toml --q 0.3,2.2,-0.4,2.0,0.5,1.9,-0.6 --qd 0.2,-0.1,0.3,0.1,-0.2,0.4,0.1 --qdd 0.5,0.1,-0.2,0.3,0.1,-0.4,0.2
     .venv/bin/cobot-casadi validate robots/cobot7.toml
+    .venv/bin/cobot-casadi ik robots/cobot7.toml --path circle --out out/ik-circle          # Fig. 4
+    .venv/bin/cobot-casadi control robots/cobot7.toml --path line --out out/control-line   # Fig. 5
+    echo "figures and data in out/ik-circle and out/control-line" >&2
     ;;
   test)
     "$PY" -m gen --check
