@@ -74,14 +74,15 @@ def compile_shared(sources: list[Path], include_dirs: list[Path] = (), defines: 
 
 
 def generated_sources(robot: Robot) -> Path:
-    """Folder holding the robot's generated C: the committed one when in sync, else the cache's."""
+    """Folder holding the robot's generated C: the committed one when it was generated from the
+    same model (content hash in the index header), else one generated into the cache."""
     committed = GENERATED_DIR / robot.name
     header = committed / f"{robot.name}.h"
-    if header.exists() and robot.source_sha256 in header.read_text(encoding="utf-8"):
+    if header.exists() and f'_MODEL_SHA256 "{robot.model_sha256}"' in header.read_text(encoding="utf-8"):
         return committed
     from gen.emit import write_robot  # generator only needed for robot files without committed C
 
-    target = cache_dir() / "src" / f"{robot.name}-{robot.source_sha256[:16]}-casadi{ca.__version__}"
+    target = cache_dir() / "src" / f"{robot.name}-{robot.model_sha256[:16]}-casadi{ca.__version__}"
     if not (target / robot.name / f"{robot.name}.h").exists():
         if header.exists():
             print(f"note: {committed} does not match {robot.source}; generating into the cache", file=sys.stderr)

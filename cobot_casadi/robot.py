@@ -100,6 +100,13 @@ class Robot:
         return len(self.joints)
 
     @property
+    def model_sha256(self) -> str:
+        """Hash of the model's content (every field but the file path and the file hash): what the
+        generated C depends on. A robot changed in memory (``dataclasses.replace``) gets a new one."""
+        content = (self.name, self.dh, self.gravity, self.joints, self.base, self.tool)
+        return hashlib.sha256(repr(content).encode()).hexdigest()
+
+    @property
     def q_min(self) -> np.ndarray:
         return np.array([j.q_min for j in self.joints])
 

@@ -37,7 +37,7 @@ _models: dict = {}
 
 
 def model_of(robot, backend: str) -> Model:
-    key = (robot.name, robot.source_sha256, backend)
+    key = (robot.name, robot.model_sha256, backend)
     if key not in _models:
         _models[key] = Model(robot, backend)
     return _models[key]

@@ -125,3 +125,19 @@ def test_readme_c_example_compiles_and_matches(tmp_path, cobot7, sx_model):
     xyz = [float(v) for v in out.splitlines()[0].split(":")[1].split()]
     T = sx_model.fk(np.array([0.3, 2.2, -0.4, 2.0, 0.5, 1.9, -0.6]))
     assert np.allclose(xyz, T[:3, 3], atol=1e-6, rtol=0)  # printed with 6 decimals
+
+
+def test_robot_changed_in_memory_gets_its_own_c(cobot7):
+    """A Robot edited with dataclasses.replace keeps the file's hash but not its model: the loader
+    must not reuse the committed C (it keys on the model's content hash in the index header)."""
+    import dataclasses
+
+    from cobot_casadi.model import Model
+
+    j0 = dataclasses.replace(cobot7.joints[1], mass=2.0 * cobot7.joints[1].mass)
+    edited = dataclasses.replace(cobot7, joints=(cobot7.joints[0], j0, *cobot7.joints[2:]))
+    assert edited.source_sha256 == cobot7.source_sha256 and edited.model_sha256 != cobot7.model_sha256
+    q = cobot7.random_q(np.random.default_rng(31))
+    m_edited = Model(edited, "c").mass(q)
+    assert np.allclose(m_edited, Model(edited, "casadi").mass(q), atol=TOL_SAME_GRAPH, rtol=0)
+    assert not np.allclose(m_edited, Model(cobot7, "c").mass(q), atol=1e-6, rtol=0)

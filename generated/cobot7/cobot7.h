@@ -20,7 +20,8 @@ extern "C" {
 
 #define COBOT7_N 7
 #define COBOT7_CASADI_VERSION "3.8.2"
-#define COBOT7_ROBOT_SHA256 "f5d04cca3dfc20c2e5a8cd6b75648831600b24a422b9a160724f0a25f51c9af5"
+#define COBOT7_ROBOT_SHA256 "f5d04cca3dfc20c2e5a8cd6b75648831600b24a422b9a160724f0a25f51c9af5"  /* the robot file's bytes */
+#define COBOT7_MODEL_SHA256 "68345fa1c5a53ee5aa16c5f01491726f2308c2f0d6704aee307ba7326a08fd07"  /* the model it describes */
 
 /* Calling convention (CasADi): f(arg, res, iw, w, 0) with arg[i] -> input i, res[i] -> output i,
  * iw and w work arrays of at least <F>_SZ_IW ints and <F>_SZ_W reals (the figures <F>_work()

@@ -20,7 +20,8 @@ extern "C" {
 
 #define COBOT7_HEAVY_N 7
 #define COBOT7_HEAVY_CASADI_VERSION "3.8.2"
-#define COBOT7_HEAVY_ROBOT_SHA256 "0b5fc3b522fafa437ef20dbebc759dd4490fc2da2cf74770a60ac05b094fca57"
+#define COBOT7_HEAVY_ROBOT_SHA256 "0b5fc3b522fafa437ef20dbebc759dd4490fc2da2cf74770a60ac05b094fca57"  /* the robot file's bytes */
+#define COBOT7_HEAVY_MODEL_SHA256 "369605e76759bc26552b2f2e087249ee28355a25a219e14e8a7f2ecf56cce321"  /* the model it describes */
 
 /* Calling convention (CasADi): f(arg, res, iw, w, 0) with arg[i] -> input i, res[i] -> output i,
  * iw and w work arrays of at least <F>_SZ_IW ints and <F>_SZ_W reals (the figures <F>_work()

@@ -20,7 +20,8 @@ extern "C" {
 
 #define PANDA_N 7
 #define PANDA_CASADI_VERSION "3.8.2"
-#define PANDA_ROBOT_SHA256 "6d888a4529c950203baeca5db69a59534f5c80ff7807cb3008726316de8be628"
+#define PANDA_ROBOT_SHA256 "6d888a4529c950203baeca5db69a59534f5c80ff7807cb3008726316de8be628"  /* the robot file's bytes */
+#define PANDA_MODEL_SHA256 "511f45ba0d44a2917dc390fc3bef4b4292983f06b9504174f95aecd0bf221335"  /* the model it describes */
 
 /* Calling convention (CasADi): f(arg, res, iw, w, 0) with arg[i] -> input i, res[i] -> output i,
  * iw and w work arrays of at least <F>_SZ_IW ints and <F>_SZ_W reals (the figures <F>_work()
