@@ -31,7 +31,7 @@ from typing import Callable
 
 import numpy as np
 
-from cobot_casadi.validation import rpy_matrix
+from cobot_casadi.ik import matrix_from_rpy
 
 TEMPLATE = Path(__file__).resolve().parent / "harness_template.c"
 
@@ -178,12 +178,12 @@ def _eta(robot, io: IOSpec, rng, drawn=None):
 
 
 def _R(robot, io: IOSpec, rng, drawn=None):
-    return _flat(rpy_matrix(_rpy(rng))), np.ones(9)
+    return _flat(matrix_from_rpy(_rpy(rng))), np.ones(9)
 
 
 def _T(robot, io: IOSpec, rng, drawn=None):
     T = np.eye(4)
-    T[:3, :3] = rpy_matrix(_rpy(rng))
+    T[:3, :3] = matrix_from_rpy(_rpy(rng))
     T[:3, 3] = rng.uniform(-0.5, 0.5, 3)
     scale = np.ones((4, 4))
     scale[3, :] = 0.0  # keep the homogeneous row [0 0 0 1]

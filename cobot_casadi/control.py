@@ -19,7 +19,6 @@ Per control tick k (period dt, fixed):
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import casadi as ca
@@ -50,19 +49,6 @@ def build_ik_step_rate(robot: Robot) -> ca.Function:
     qddot = ca.jtimes(qdot, x, xdot)
     inputs = {"q": q, "eta_d": eta_d, "eta_d_dot": eta_d_dot, "eta_d_ddot": eta_d_ddot, "p": p}
     return _function(f"{robot.name}_ik_step_rate", inputs, {"qdot": qdot, "qddot": qddot})
-
-
-def rotation_angle(R_d: np.ndarray, R: np.ndarray) -> float:
-    """Angle (rad) of the rotation R_d Rᵀ: the orientation error, free of RPY singularities."""
-    c = 0.5 * (np.trace(R_d @ R.T) - 1.0)
-    s = 0.5 * np.linalg.norm(np.array([*(R_d @ R.T - R @ R_d.T)[[2, 0, 1], [1, 2, 0]]]))
-    return math.atan2(s, c)
-
-
-def rpy_matrix(eta2) -> np.ndarray:
-    from .validation import rpy_matrix as _r
-
-    return _r(eta2)
 
 
 @dataclass
@@ -125,6 +111,7 @@ def run_control(robot: Robot, path, plant: Robot | None = None, dt: float = DT_D
                 saturate: bool = False, ik_params=None, progress: bool = False) -> ControlRun:
     """Track `path` with the computed-torque law of `robot` on the plant `plant` (default: the same
     robot file, i.e. the exact model); everything runs through the compiled generated C."""
+    from .ik import pose_errors, rpy_from_matrix
     from .ik_loop import run_path
     from .model import FastCall
     from .model import Model
@@ -163,11 +150,8 @@ def run_control(robot: Robot, path, plant: Robot | None = None, dt: float = DT_D
     for k in range(steps + 1):
         Q[k], QD[k] = q, qd
         T = fk(q)[0].reshape(4, 4, order="F")
-        R_d = rpy_matrix(eta_d[k, 3:])
-        E_POS[k] = float(np.linalg.norm(eta_d[k, :3] - T[:3, 3]))
-        E_ROT[k] = rotation_angle(R_d, T[:3, :3])
-        ETA[k, :3] = T[:3, 3]
-        ETA[k, 3:] = (math.atan2(T[1, 0], T[0, 0]), math.atan2(-T[2, 0], math.hypot(T[2, 1], T[2, 2])), math.atan2(T[2, 1], T[2, 2]))
+        E_POS[k], E_ROT[k] = pose_errors(T, eta_d[k])  # |p_d − p|, rotation angle of R_d Rᵀ
+        ETA[k, :3], ETA[k, 3:] = T[:3, 3], rpy_from_matrix(T[:3, :3])
         if k == steps:
             break
         u = law(q, qd, ik_run.q[k], ik_run.qdot[k], qdd_d[k], Kp, Kd)[0].copy()

@@ -14,6 +14,7 @@ from typing import Callable
 import numpy as np
 
 from . import reference_numpy as ref
+from .ik import matrix_from_rpy
 from .model import Model
 from .robot import Robot
 
@@ -62,16 +63,6 @@ def random_eta2(rng: np.random.Generator) -> np.ndarray:
     return np.array([rng.uniform(-3.0, 3.0), rng.uniform(-PITCH_LIMIT, PITCH_LIMIT), rng.uniform(-3.0, 3.0)])
 
 
-def rpy_matrix(eta2) -> np.ndarray:
-    """R = Rz(ψ) Ry(θ) Rx(φ), written out in NumPy independently of the builders."""
-    psi, theta, phi = eta2
-    cz, sz, cy, sy, cx, sx = np.cos(psi), np.sin(psi), np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
-    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1.0]])
-    Ry = np.array([[cy, 0, sy], [0, 1.0, 0], [-sy, 0, cy]])
-    Rx = np.array([[1.0, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    return Rz @ Ry @ Rx
-
-
 def _worst(pairs) -> float:
     return max(float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) for a, b in pairs)
 
@@ -105,7 +96,7 @@ def _input_for(name: str, shape, st: State, rng: np.random.Generator) -> np.ndar
     if name == "eta2":
         return random_eta2(rng)
     if name == "R":
-        return rpy_matrix(random_eta2(rng))
+        return matrix_from_rpy(random_eta2(rng))
     return rng.uniform(-1.0, 1.0, shape[0] * shape[1])
 
 
@@ -179,7 +170,7 @@ def properties(robot: Robot, m: Model, states: list[State], seed: int = 0) -> li
             jac_rpy.append(np.max(np.abs(J_rpy - J_rpy_fd)))
         eta2 = random_eta2(rng)
         qq.append(np.max(np.abs(m.rpy_qinv(eta2) @ m.rpy_q(eta2) - np.eye(3))))
-        rt.append(np.max(np.abs(m.rpy_from_rot(rpy_matrix(eta2)) - eta2)))
+        rt.append(np.max(np.abs(m.rpy_from_rot(matrix_from_rpy(eta2)) - eta2)))
     return [
         Check("M symmetric", max(sym), TOL_SAME_GRAPH),
         Check("M not positive definite (states)", sum(pd), 0.0),
