@@ -201,7 +201,7 @@ def model_file_text(robot) -> str:
              f"dh {robot.dh}", f"gravity {_nums(robot.gravity)}",
              f"base {_nums((*robot.base.xyz, *robot.base.rpy))}", f"tool {_nums((*robot.tool.xyz, *robot.tool.rpy))}"]
     for j in robot.joints:
-        lines.append(f"joint {_nums((j.a, j.alpha, j.d, j.offset, j.mass, *j.com, *j.inertia))}")
+        lines.append(f"joint {_nums((j.a, j.alpha, j.d, j.offset, j.mass, *j.com, *j.inertia, j.armature))}")
     return "\n".join(lines) + "\n"
 
 

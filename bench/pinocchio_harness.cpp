@@ -106,7 +106,7 @@ static Bench B;
  *   gravity gx gy gz
  *   base x y z roll pitch yaw
  *   tool x y z roll pitch yaw
- *   joint a alpha d offset mass cx cy cz Ixx Iyy Izz Ixy Ixz Iyz      (one line per joint) */
+ *   joint a alpha d offset mass cx cy cz Ixx Iyy Izz Ixy Ixz Iyz armature   (one line per joint) */
 static void load_model(const char *path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(std::string("cannot read model file ") + path);
@@ -122,7 +122,7 @@ static void load_model(const char *path) {
     else if (key == "base") for (double &x : base) ls >> x;
     else if (key == "tool") for (double &x : tool) ls >> x;
     else if (key == "joint") {
-      std::vector<double> j(14);
+      std::vector<double> j(15);
       for (double &x : j) ls >> x;
       joints.push_back(j);
     }
@@ -151,6 +151,7 @@ static void load_model(const char *path) {
     parent = id;
     after_parent = after_joint;
   }
+  for (size_t i = 0; i < joints.size(); ++i) model.armature[(Eigen::Index)i] = joints[i][14]; /* crba, rnea, aba add it */
   B.tool = model.addFrame(pin::Frame("tool", parent, after_parent * frame_se3(tool), pin::FrameType::OP_FRAME));
   model.gravity = pin::Motion(Eigen::Vector3d(g[0], g[1], g[2]), Eigen::Vector3d::Zero());
   B.data = new pin::Data(model);

@@ -86,7 +86,7 @@ static cobot_status check_layout(void)
         CC_FN(ik_step_n_in)() != 4 || CC_FN(ik_step_n_out)() != 9 ||
         !dense_input(CC_FN(ik_step_sparsity_in)(0), NJ, 1) ||
         !dense_input(CC_FN(ik_step_sparsity_in)(3), COBOT_N_P, 1) ||
-        CC_FN(ik_step_rate_n_in)() != 5 || CC_FN(ik_step_rate_n_out)() != 2 ||
+        CC_FN(ik_step_rate_n_in)() != 5 || CC_FN(ik_step_rate_n_out)() != 10 ||
         !dense_input(CC_FN(ik_step_rate_sparsity_in)(4), COBOT_N_P, 1) ||
         CC_FN(computed_torque_n_in)() != 7 || CC_FN(computed_torque_n_out)() != 1) {
         return COBOT_BAD_PARAMS;
@@ -130,9 +130,9 @@ static void pack_ik_params(const cobot_params *p, casadi_real *v)
     v[k++] = p->cos_theta_min;
 }
 
-/* IK step at (q, eta_d, eta_d_dot): qdot and, if `diag` != 0, the diagnostics and the status bits */
+/* IK step at (q, eta_d, eta_d_dot): qdot and, if `status` != 0, the status output */
 static int ik_step(cobot_ctrl *c, const casadi_real *q, const casadi_real *eta_d, const casadi_real *eta_d_dot,
-                   casadi_real *qdot, cobot_tick *diag, casadi_real *status)
+                   casadi_real *qdot, casadi_real *status)
 {
     cobot_work *w = &c->work;
     w->arg[0] = q;
@@ -140,13 +140,13 @@ static int ik_step(cobot_ctrl *c, const casadi_real *q, const casadi_real *eta_d
     w->arg[2] = eta_d_dot;
     w->arg[3] = c->p_ik;
     w->res[0] = qdot;
-    w->res[1] = diag ? diag->eta : 0;
-    w->res[2] = 0; /* the task error vector e is not needed */
-    w->res[3] = diag ? &diag->e_pos : 0;
-    w->res[4] = diag ? &diag->e_rot : 0;
-    w->res[5] = diag ? &diag->w : 0;
-    w->res[6] = diag ? &diag->lambda2 : 0;
-    w->res[7] = diag ? &diag->cos_theta : 0;
+    w->res[1] = 0; /* eta, e, e_pos, e_rot, w, lambda2, cos_theta: not needed here */
+    w->res[2] = 0;
+    w->res[3] = 0;
+    w->res[4] = 0;
+    w->res[5] = 0;
+    w->res[6] = 0;
+    w->res[7] = 0;
     w->res[8] = status;
     return IK_STEP(w->arg, w->res, w->iw, w->w, 0);
 }
@@ -265,7 +265,7 @@ cobot_status cobot_ctrl_desired_rate(cobot_ctrl *c, casadi_real qd_d[NJ])
         return COBOT_NOT_INITIALISED;
     }
     cobot_path_eval(&c->path, (casadi_real)c->k * c->prm.dt, eta_d, eta_d_dot, 0);
-    if (ik_step(c, c->q_d, eta_d, eta_d_dot, qd_d, 0, &ik_status) != 0 || !all_finite(qd_d, NJ)) {
+    if (ik_step(c, c->q_d, eta_d, eta_d_dot, qd_d, &ik_status) != 0 || !all_finite(qd_d, NJ)) {
         for (i = 0; i < NJ; ++i) qd_d[i] = 0;
         return COBOT_NOT_FINITE;
     }
@@ -273,9 +273,11 @@ cobot_status cobot_ctrl_desired_rate(cobot_ctrl *c, casadi_real qd_d[NJ])
     return st;
 }
 
-/* q̈_d = d/dt q̇(q_d, eta_d, eta_d_dot) along the motion (<robot>_ik_step_rate, output 1) */
+/* one call at q_d (<robot>_ik_step_rate): qdot (bit for bit the IK step's, the k1 of RK4), its
+ * time derivative q̈_d along the motion, and the IK step's diagnostics and status bits */
 static int ik_rate(cobot_ctrl *c, const casadi_real *q, const casadi_real *eta_d, const casadi_real *eta_d_dot,
-                   const casadi_real *eta_d_ddot, casadi_real *qddot)
+                   const casadi_real *eta_d_ddot, casadi_real *qdot, casadi_real *qddot, cobot_tick *diag,
+                   casadi_real *status)
 {
     cobot_work *w = &c->work;
     w->arg[0] = q;
@@ -283,8 +285,16 @@ static int ik_rate(cobot_ctrl *c, const casadi_real *q, const casadi_real *eta_d
     w->arg[2] = eta_d_dot;
     w->arg[3] = eta_d_ddot;
     w->arg[4] = c->p_ik;
-    w->res[0] = 0;
+    w->res[0] = qdot;
     w->res[1] = qddot;
+    w->res[2] = diag->eta;
+    w->res[3] = 0; /* the task error vector e is not needed */
+    w->res[4] = &diag->e_pos;
+    w->res[5] = &diag->e_rot;
+    w->res[6] = &diag->w;
+    w->res[7] = &diag->lambda2;
+    w->res[8] = &diag->cos_theta;
+    w->res[9] = status;
     return IK_RATE(w->arg, w->res, w->iw, w->w, 0);
 }
 
@@ -336,9 +346,8 @@ cobot_status cobot_ctrl_step(cobot_ctrl *c, const casadi_real q[NJ], const casad
     /* 2. the path at t_k; 3. IK at q_d: qd_d = q̇(q_d, t_k) and qdd_d */
     cobot_path_eval(&c->path, t, tk->eta_d, tk->eta_d_dot, eta_d_ddot);
     copy(tk->q_d, c->q_d, NJ);
-    fail |= ik_step(c, c->q_d, tk->eta_d, tk->eta_d_dot, tk->qd_d, tk, &ik_status);
+    fail |= ik_rate(c, c->q_d, tk->eta_d, tk->eta_d_dot, eta_d_ddot, tk->qd_d, tk->qdd_d, tk, &ik_status);
     st |= ik_bits(ik_status);
-    fail |= ik_rate(c, c->q_d, tk->eta_d, tk->eta_d_dot, eta_d_ddot, tk->qdd_d);
 
     /* 4. the command of eq. (25) */
     for (i = 0; i < NJ; ++i) u_new[i] = 0;
@@ -363,11 +372,11 @@ cobot_status cobot_ctrl_step(cobot_ctrl *c, const casadi_real q[NJ], const casad
         cobot_path_eval(&c->path, t_next, eta_n, eta_n_dot, 0);
         h = (casadi_real)0.5 * dt;
         for (i = 0; i < NJ; ++i) qs[i] = c->q_d[i] + h * tk->qd_d[i];
-        fail |= ik_step(c, qs, eta_m, eta_m_dot, k2, 0, 0);
+        fail |= ik_step(c, qs, eta_m, eta_m_dot, k2, 0);
         for (i = 0; i < NJ; ++i) qs[i] = c->q_d[i] + h * k2[i];
-        fail |= ik_step(c, qs, eta_m, eta_m_dot, k3, 0, 0);
+        fail |= ik_step(c, qs, eta_m, eta_m_dot, k3, 0);
         for (i = 0; i < NJ; ++i) qs[i] = c->q_d[i] + dt * k3[i];
-        fail |= ik_step(c, qs, eta_n, eta_n_dot, k4, 0, 0);
+        fail |= ik_step(c, qs, eta_n, eta_n_dot, k4, 0);
         h = dt / (casadi_real)6;
         for (i = 0; i < NJ; ++i) {
             q_next[i] = c->q_d[i] + h * (tk->qd_d[i] + (casadi_real)2 * k2[i] + (casadi_real)2 * k3[i] + k4[i]);

@@ -2,8 +2,9 @@
  *
  * One tick k (period dt, time t_k = k dt) of cobot_ctrl_step:
  *   1. the desired pose eta_d, eta_d_dot, eta_d_ddot from the path (eq. 26; cobot_path.h);
- *   2. the IK step of eq. (19) at the desired joints q_d (<robot>_ik_step): qd_d, and its time
- *      derivative qdd_d (<robot>_ik_step_rate);
+ *   2. one call of <robot>_ik_step_rate at the desired joints q_d: qd_d of eq. (19) (bit for bit
+ *      the output of <robot>_ik_step, and the first RK4 stage of 4.), its time derivative qdd_d
+ *      and the IK diagnostics and status;
  *   3. the computed-torque command of eq. (25) (<robot>_computed_torque) from the measured q, qd;
  *      optionally clipped to +-tau_max;
  *   4. q_d integrated to t_{k+1} (eq. 18) by RK4 (stages at t, t + dt/2, t + dt/2, t + dt) or

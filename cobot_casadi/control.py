@@ -14,8 +14,8 @@ Per control tick k (period dt, fixed):
 
 >>> from cobot_casadi.robot import load_robot, ROBOTS_DIR
 >>> f = build_ik_step_rate(load_robot(ROBOTS_DIR / "cobot7.toml"))
->>> f.name(), f.name_out()
-('cobot7_ik_step_rate', ['qdot', 'qddot'])
+>>> f.name(), f.name_out()[:3]
+('cobot7_ik_step_rate', ['qdot', 'qddot', 'eta'])
 """
 from __future__ import annotations
 
@@ -35,20 +35,25 @@ DT_DEFAULT = 1e-3  # s, the control period
 
 
 def build_ik_step_rate(robot: Robot) -> ca.Function:
-    """``<robot>_ik_step_rate``: q, eta_d, eta_d_dot, eta_d_ddot, p -> qdot (eq. 19) and its time
-    derivative qddot along q̇ = qdot: the q̈_d feed-forward of eq. (25)."""
+    """``<robot>_ik_step_rate``: q, eta_d, eta_d_dot, eta_d_ddot, p -> qdot (eq. 19), its time
+    derivative qddot along q̇ = qdot (the q̈_d feed-forward of eq. 25), then the other outputs of
+    ``<robot>_ik_step`` (eta, e, e_pos, e_rot, w, lambda2, cos_theta, status), so that a control
+    tick needs one call at q_d, not an IK step and a rate. qdot is the same expression graph as
+    ``<robot>_ik_step``'s and equal to it bit for bit (tested)."""
     from .ik import build_ik_step
 
     step = build_ik_step(robot)
     q = ca.SX.sym("q", robot.n)
     eta_d, eta_d_dot, eta_d_ddot = (ca.SX.sym(s, 6) for s in ("eta_d", "eta_d_dot", "eta_d_ddot"))
     p = ca.SX.sym("p", step.size_in(3)[0])
-    qdot = step(q=q, eta_d=eta_d, eta_d_dot=eta_d_dot, p=p)["qdot"]
+    out = step(q=q, eta_d=eta_d, eta_d_dot=eta_d_dot, p=p)
+    qdot = out["qdot"]
     x = ca.vertcat(q, eta_d, eta_d_dot)
     xdot = ca.vertcat(qdot, eta_d_dot, eta_d_ddot)
     qddot = ca.jtimes(qdot, x, xdot)
     inputs = {"q": q, "eta_d": eta_d, "eta_d_dot": eta_d_dot, "eta_d_ddot": eta_d_ddot, "p": p}
-    return _function(f"{robot.name}_ik_step_rate", inputs, {"qdot": qdot, "qddot": qddot})
+    outputs = {"qdot": qdot, "qddot": qddot} | {k: out[k] for k in step.name_out()[1:]}
+    return _function(f"{robot.name}_ik_step_rate", inputs, outputs)
 
 
 @dataclass

@@ -63,6 +63,7 @@ def mass_matrix(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
     angular acceleration about axis j: with that subtree's mass m̂_j, first moment ĥ_j = Σ m_k c_k
     and inertia K̂_j about the world origin, M_ij = z_i · (I_pj z_j + (p_j − p_i) × (z_j × (ĥ_j − m̂_j p_j))),
     where I_pj is K̂_j moved to the axis point p_j. Each term of eq. (21) is a term of this sum.
+    The joints' armature (reflected rotor inertia, not in the paper) adds to the diagonal.
     """
     n = robot.n
     m_hat = [0.0] * (n + 1)
@@ -86,6 +87,14 @@ def mass_matrix(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
             val = ca.dot(zi, moment_p + ca.cross(p - pi, force))
             M[i, j] = val
             M[j, i] = val
+    return _with_armature(robot, M)
+
+
+def _with_armature(robot: Robot, M: ca.SX) -> ca.SX:
+    """M + diag(armature): each rotor spins with its joint at N q̇_i (reflected inertia N² J)."""
+    for i, j in enumerate(robot.joints):
+        if j.armature != 0.0:
+            M[i, i] = M[i, i] + j.armature
     return M
 
 
@@ -95,7 +104,7 @@ def mass_matrix_literal(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
     for i in range(robot.n):
         JT, JR = point_jacobian(ch, lk.com[i], i + 1)
         M += lk.mass[i] * JT.T @ JT + JR.T @ lk.inertia_world[i] @ JR
-    return M
+    return _with_armature(robot, M)
 
 
 def gravity_vector(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
@@ -198,6 +207,7 @@ def inverse_dynamics(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:
     7.107-7.114; modified DH: Craig, eqs. 6.45-6.53). Gravity enters as the base accelerating at
     −g⁽⁰⁾ (rotated into DH frame 0). Outward: ω_i, ω̇_i and the acceleration of the origin o_i;
     inward: the force and moment link i needs, whose component along its joint axis is τ_i.
+    A joint's armature adds armature_i q̈_i to τ_i (the rotor's own inertia torque).
     """
     n = robot.n
     R_base = np.array(ca.evalf(frame_transform(robot.base)[:3, :3]))
@@ -254,6 +264,8 @@ def inverse_dynamics(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:
                 f = f + fr
                 mu = mu + mr + ca.cross(per_link[i + 1]["r"], fr)
         tau[i] = ca.dot(mu, lk["axis"])
+        if robot.joints[i].armature != 0.0:
+            tau[i] = tau[i] + robot.joints[i].armature * qdd[i]
         f_next, mu_next = f, mu
     return ca.vertcat(*tau)
 

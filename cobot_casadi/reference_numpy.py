@@ -227,7 +227,8 @@ def rnea(robot: Robot, q, qd, qdd, gravity=None) -> np.ndarray:
     acceleration ω̇_i, linear acceleration of the origin o_i and of the CoM.  Gravity enters as
     an upward acceleration -g of the base.  Inward pass: force f_i and moment n_i (about o_i)
     exerted on link i by link i-1; τ_i is the component of the moment about joint i's axis
-    (standard DH: axis z_{i-1} through o_{i-1}; modified DH: axis z_i through o_i).
+    (standard DH: axis z_{i-1} through o_{i-1}; modified DH: axis z_i through o_i), plus the
+    joint's armature times q̈_i.
 
     Args:
         robot: the robot model.
@@ -292,7 +293,7 @@ def rnea(robot: Robot, q, qd, qdd, gravity=None) -> np.ndarray:
             tau[i] = _EZ @ n
         f_child, n_child = f, n
         rot_child, pos_child = link.rot, link.pos
-    return tau
+    return tau + robot.armature * qdd  # the rotors' own inertia torques (armature, kg m²)
 
 
 def mass_matrix(robot: Robot, q) -> np.ndarray:

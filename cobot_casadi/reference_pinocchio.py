@@ -145,6 +145,7 @@ def model_from_robot(robot: Robot) -> tuple["pinocchio.Model", int]:
 
     tool_id = model.addFrame(pin.Frame("tool", parent, after_parent * tool, pin.FrameType.OP_FRAME))
     model.gravity = pin.Motion(np.array(robot.gravity, dtype=float), np.zeros(3))
+    model.armature = robot.armature.copy()  # CRBA and RNEA add it on the diagonal / as armature q̈
     return model, tool_id
 
 

@@ -10,6 +10,9 @@ the z axis of DH frame i-1.
 a_{i-1}, α_{i-1} printed on it, and joint i turns about the z axis of DH frame i.
 In both, θ_i = q_i + offset_i, link i is rigidly attached to DH frame i, and its centre of mass and
 inertia (about the CoM, tensor entries as in URDF) are expressed in the axes of DH frame i.
+The optional ``armature`` of a joint (kg·m², default 0) is the rotor inertia reflected through the
+gearing, N² J_rotor: it adds to the diagonal M_ii and to τ_i as armature_i q̈_i (as Pinocchio's
+``model.armature``); the paper's model has none.
 ``base`` maps world -> DH frame 0, ``tool`` maps DH frame n -> tool frame; each is
 ``{xyz = [x, y, z], rpy = [roll, pitch, yaw]}`` with R = Rz(yaw) Ry(pitch) Rx(roll).
 
@@ -37,7 +40,7 @@ DH_CONVENTIONS = ("standard", "modified")
 TOP_KEYS_REQUIRED = ("name", "dh", "gravity", "joint")
 TOP_KEYS_OPTIONAL = ("base", "tool", "description", "assumptions", "home")
 JOINT_KEYS_REQUIRED = ("a", "alpha", "d", "offset", "q_min", "q_max", "mass", "com", "inertia")
-JOINT_KEYS_OPTIONAL = ("qd_max", "tau_max", "name")
+JOINT_KEYS_OPTIONAL = ("qd_max", "tau_max", "armature", "name")
 FRAME_KEYS = ("xyz", "rpy")
 
 # Tolerance of the triangle-inequality and positive-definiteness checks on inertia: relative to
@@ -65,6 +68,7 @@ class Joint:
     qd_max: float | None = None
     tau_max: float | None = None
     name: str = ""
+    armature: float = 0.0  # kg·m², reflected rotor inertia N² J_rotor, added to M_ii (0: links only)
 
     @property
     def inertia_matrix(self) -> np.ndarray:
@@ -130,6 +134,11 @@ class Robot:
         """Joint torque limits, or None unless every joint states one."""
         v = [j.tau_max for j in self.joints]
         return None if any(x is None for x in v) else np.array(v)
+
+    @property
+    def armature(self) -> np.ndarray:
+        """Reflected rotor inertias (kg·m²), one per joint; zeros where the file gives none."""
+        return np.array([j.armature for j in self.joints])
 
     @property
     def total_mass(self) -> float:
@@ -243,6 +252,10 @@ def _joint(ctx: _Ctx, k: int, table) -> Joint:
             opt[f] = _number(ctx, where, f, table[f])
             if opt[f] <= 0.0:
                 raise ctx.fail(where, f"field '{f}': must be > 0, got {table[f]!r}")
+    if "armature" in table:
+        opt["armature"] = _number(ctx, where, "armature", table["armature"])
+        if opt["armature"] < 0.0:
+            raise ctx.fail(where, f"field 'armature': must be >= 0 (kg m^2), got {table['armature']!r}")
     name = table.get("name", f"joint{k + 1}")
     if not isinstance(name, str):
         raise ctx.fail(where, f"field 'name': expected a string, got {name!r}")

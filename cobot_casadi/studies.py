@@ -3,7 +3,8 @@
   control-periods   computed-torque line tracking on cobot7: max errors vs control period
                     (4, 2, 1, 0.5 ms), exact model and +10 % plant masses
   energy            plant energy drift over 2 s (u = 0 from rest; u = g cancelling gravity)
-                    for RK4 at 1 ms and 0.5 ms, on seeded starts
+                    for RK4 at 1 ms and 0.5 ms, on seeded starts; cobot7 with and without its
+                    assumed armature, panda
 """
 from __future__ import annotations
 
@@ -37,9 +38,13 @@ def energy(n_starts: int = 10, seed: int = 7) -> str:
     from .model import FastCall
     from .model import Model
 
+    import dataclasses
+
     rows = ["| robot | start | u | drift 1 ms | drift 0.5 ms | ratio |", "|---|---|---|---|---|---|"]
-    for name in ("cobot7", "panda"):
-        robot = load_robot(ROBOTS_DIR / f"{name}.toml")
+    cobot7 = load_robot(ROBOTS_DIR / "cobot7.toml")
+    links_only = dataclasses.replace(cobot7, joints=tuple(dataclasses.replace(j, armature=0.0) for j in cobot7.joints))
+    for name, robot in (("cobot7", cobot7), ("cobot7 links only (armature 0)", links_only),
+                        ("panda", load_robot(ROBOTS_DIR / "panda.toml"))):
         m = Model(robot, "c")
         step, en = FastCall(m, "plant_rk4"), FastCall(m, "energy")
         rng = np.random.default_rng(seed)

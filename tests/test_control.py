@@ -69,19 +69,23 @@ def test_plant_energy_drift_is_fourth_order(name):
         assert d1 / d2 >= MIN_ORDER_RATIO
 
 
-def test_plant_energy_drift_panda_below_1e_6():
+@pytest.mark.parametrize("name", ["cobot7", "panda"])
+def test_plant_energy_drift_below_1e_6(name):
     """u = 0 from rest: kinetic + potential energy drifts < 1e-6 relative over 2 s at 1 ms (10 seeded starts)."""
-    robot = load_robot(ROBOTS_DIR / "panda.toml")
+    robot = load_robot(ROBOTS_DIR / f"{name}.toml")
     drifts = [simulate_energy(robot, q0, np.zeros(robot.n), 1e-3, 2.0, gcomp=False) for q0 in seeded_starts(robot, 10)]
-    print("panda drifts:", " ".join(f"{d:.2e}" for d in drifts))
+    print(f"{name} drifts:", " ".join(f"{d:.2e}" for d in drifts))
     assert max(drifts) < ENERGY_DRIFT_REL
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: cobot7's light wrist (Table 3 inertias) whips to ~80 rad/s in a 2 s "
-                   "free fall; RK4 at 1 ms then drifts 2e-6..1e-4 relative (fourth order still holds, see above)")
-def test_plant_energy_drift_cobot7_free_fall_below_1e_6(cobot7):
-    drifts = [simulate_energy(cobot7, q0, np.zeros(cobot7.n), 1e-3, 2.0, gcomp=False) for q0 in seeded_starts(cobot7, 10)]
-    print("cobot7 drifts:", " ".join(f"{d:.2e}" for d in drifts))
+@pytest.mark.xfail(strict=True, reason="known: without armature (the paper's links-only model) cobot7's light wrist "
+                   "whips to ~140 rad/s in a 2 s free fall and RK4 at 1 ms drifts up to ~4e-6 (fourth order still holds)")
+def test_plant_energy_drift_cobot7_links_only_below_1e_6(cobot7):
+    import dataclasses
+
+    bare = dataclasses.replace(cobot7, joints=tuple(dataclasses.replace(j, armature=0.0) for j in cobot7.joints))
+    drifts = [simulate_energy(bare, q0, np.zeros(bare.n), 1e-3, 2.0, gcomp=False) for q0 in seeded_starts(bare, 10)]
+    print("cobot7 links only, drifts:", " ".join(f"{d:.2e}" for d in drifts))
     assert max(drifts) < ENERGY_DRIFT_REL
 
 
@@ -118,9 +122,9 @@ def test_heavier_plant_keeps_error_bounded(cobot7):
     print(f"mismatch: max position error {s['max_position_error_m']:.3e} m")
     assert np.all(np.isfinite(run.q))
     assert s["max_position_error_m"] < 1e-3  # bounded: well under a millimetre
-    # the error at the end is not growing: last 10 % of the run no larger than the overall max
-    tail = run.e_pos[int(0.9 * len(run.e_pos)):]
-    assert tail.max() <= s["max_position_error_m"]
+    # the error is not growing: the last 10 % of the run stays below the maximum of the rest
+    cut = int(0.9 * len(run.e_pos))
+    assert run.e_pos[cut:].max() <= run.e_pos[:cut].max()
 
 
 def test_heavy_file_is_cobot7_with_masses_plus_10_percent(cobot7):
@@ -129,6 +133,7 @@ def test_heavy_file_is_cobot7_with_masses_plus_10_percent(cobot7):
     for a, b in zip(cobot7.joints, heavy.joints):
         assert (a.a, a.alpha, a.d, a.offset, a.q_min, a.q_max, a.com) == (b.a, b.alpha, b.d, b.offset, b.q_min, b.q_max, b.com)
         assert np.isclose(b.mass, 1.1 * a.mass) and np.allclose(b.inertia, 1.1 * np.array(a.inertia))
+        assert b.armature == a.armature  # the motors are the same; only the links are heavier
 
 
 def test_saturation_reported(cobot7, tmp_path):
@@ -140,3 +145,24 @@ def test_saturation_reported(cobot7, tmp_path):
     s = run.summary()
     assert s["saturated_steps"] > 0
     assert np.all(np.abs(run.u) <= weak.tau_max + 1e-12)
+
+
+@pytest.mark.parametrize("name", ["cobot7", "panda"])
+def test_ik_step_rate_qdot_and_diagnostics_equal_ik_step_bit_for_bit(name):
+    """The C tick takes q̇_d (= the RK4 k1) and the IK diagnostics from one ik_step_rate call; the
+    Python loop takes them from ik_step: the two generated functions must agree exactly."""
+    from cobot_casadi.ik import IKParams
+
+    robot = load_robot(ROBOTS_DIR / f"{name}.toml")
+    m = model_of(robot, "c")
+    step, rate = FastCall(m, "ik_step"), FastCall(m, "ik_step_rate")
+    path, p = paper_path("line"), IKParams().vector(robot.n)
+    rng = np.random.default_rng(17)
+    for _ in range(200):
+        q = robot.random_q(rng, margin=0.1)
+        eta_d, eta_d_dot, eta_d_ddot = (x[0] for x in path.evaluate(np.array([rng.uniform(0.0, path.tf)])))
+        a = step(q, eta_d, eta_d_dot, p)
+        b = rate(q, eta_d, eta_d_dot, eta_d_ddot, p)
+        assert np.array_equal(a[0], b[0])  # qdot
+        for k in range(1, len(a)):  # eta, e, e_pos, e_rot, w, lambda2, cos_theta, status
+            assert np.array_equal(a[k], b[k + 1])

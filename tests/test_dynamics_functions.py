@@ -40,3 +40,21 @@ def test_energy_matches_mass_and_gravity(robot, c_model, states):
         grad = np.array([(c_model.energy(st.q + h * e, st.qd)[1] - c_model.energy(st.q - h * e, st.qd)[1]) / (2 * h) for e in np.eye(robot.n)])
         assert np.allclose(grad, c_model.gravity(st.q), atol=1e-6, rtol=0)  # FD of O(10 J) values, h = 1e-6
     assert TOL_INDEPENDENT > 0
+
+
+def test_armature_adds_to_the_diagonal_and_to_tau(cobot7):
+    """cobot7's assumed armature: M = M_links + diag(armature), τ = τ_links + armature ∘ q̈; C, g unchanged."""
+    import dataclasses
+
+    from conftest import model_of
+    from cobot_casadi.validation import random_states
+
+    assert np.all(cobot7.armature > 0)
+    bare = dataclasses.replace(cobot7, joints=tuple(dataclasses.replace(j, armature=0.0) for j in cobot7.joints))
+    with_arm, without = model_of(cobot7, "casadi"), model_of(bare, "casadi")
+    for st in random_states(cobot7, 10, seed=31):
+        assert np.allclose(with_arm.mass(st.q) - without.mass(st.q), np.diag(cobot7.armature), atol=TOL_SAME_GRAPH, rtol=0)
+        tau_diff = with_arm.inverse_dynamics(st.q, st.qd, st.qdd) - without.inverse_dynamics(st.q, st.qd, st.qdd)
+        assert np.allclose(tau_diff, cobot7.armature * st.qdd, atol=TOL_SAME_GRAPH * 100, rtol=0)
+        assert np.array_equal(with_arm.coriolis(st.q, st.qd), without.coriolis(st.q, st.qd))
+        assert np.array_equal(with_arm.gravity(st.q), without.gravity(st.q))

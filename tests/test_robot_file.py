@@ -52,6 +52,12 @@ def test_good_file_loads(tmp_path):
     assert len(r.source_sha256) == 64
 
 
+def test_armature_optional_default_zero(tmp_path):
+    r = load_robot(write(tmp_path, GOOD.replace("mass = 1.0", "mass = 1.0\narmature = 0.05", 1)))
+    assert r.joints[0].armature == 0.0 and r.joints[1].armature == 0.05
+    assert list(r.armature) == [0.0, 0.05]
+
+
 def test_shipped_robots_load():
     names = {load_robot(p).name for p in ROBOTS_DIR.glob("*.toml")}
     assert {"cobot7", "panda"} <= names
@@ -80,6 +86,8 @@ BAD = [
     ("bad tool key", lambda s: s.replace('dh = "standard"', 'dh = "standard"\ntool = { xzy = [0, 0, 0] }', 1), ["tool", "unknown key 'xzy'", "did you mean 'xyz'"]),
     ("name not an identifier", lambda s: s.replace('name = "arm2"', 'name = "my arm"', 1), ["top level", "field 'name'"]),
     ("not TOML", lambda s: s + "\n[[joint\n", ["not valid TOML"]),
+    ("armature negative", lambda s: s.replace("mass = 1.0", "mass = 1.0\narmature = -0.1", 1), ["joint 2", "field 'armature'", ">= 0"]),
+    ("armature not a number", lambda s: s.replace("mass = 2.0", "mass = 2.0\narmature = [0.1]", 1), ["joint 1", "field 'armature'", "expected a number"]),
 ]
 
 

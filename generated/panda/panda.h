@@ -21,7 +21,7 @@ extern "C" {
 #define PANDA_N 7
 #define PANDA_CASADI_VERSION "3.8.2"
 #define PANDA_ROBOT_SHA256 "6d888a4529c950203baeca5db69a59534f5c80ff7807cb3008726316de8be628"  /* the robot file's bytes */
-#define PANDA_MODEL_SHA256 "511f45ba0d44a2917dc390fc3bef4b4292983f06b9504174f95aecd0bf221335"  /* the model it describes */
+#define PANDA_MODEL_SHA256 "047512a10812db40f89a2ed45b2b729fdeb14ccc438b975f79caa269a2429773"  /* the model it describes */
 
 /* Calling convention (CasADi): f(arg, res, iw, w, 0) with arg[i] -> input i, res[i] -> output i,
  * iw and w work arrays of at least <F>_SZ_IW ints and <F>_SZ_W reals (the figures <F>_work()
@@ -344,16 +344,24 @@ int panda_ik_step_obstacle_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_i
 int panda_ik_solve(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_ik_solve_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_ik_step_rate: ``<robot>_ik_step_rate``: q, eta_d, eta_d_dot, eta_d_ddot, p -> qdot (eq. 19) and its time derivative qddot along q̇ = qdot: the q̈_d feed-forward of eq. (25).
+/* panda_ik_step_rate: ``<robot>_ik_step_rate``: q, eta_d, eta_d_dot, eta_d_ddot, p -> qdot (eq. 19), its time derivative qddot along q̇ = qdot (the q̈_d feed-forward of eq. 25), then the other outputs of ``<robot>_ik_step`` (eta, e, e_pos, e_rot, w, lambda2, cos_theta, status), so that a control tick needs one call at q_d, not an IK step and a rate. qdot is the same expression graph as ``<robot>_ik_step``'s and equal to it bit for bit (tested).
  *   in  0: q             7x1  dense, column-major
  *   in  1: eta_d         6x1  dense, column-major
  *   in  2: eta_d_dot     6x1  dense, column-major
  *   in  3: eta_d_ddot    6x1  dense, column-major
  *   in  4: p            25x1  dense, column-major
  *   out 0: qdot          7x1  dense, column-major
- *   out 1: qddot         7x1  dense, column-major */
+ *   out 1: qddot         7x1  dense, column-major
+ *   out 2: eta           6x1  dense, column-major
+ *   out 3: e             6x1  dense, column-major
+ *   out 4: e_pos         1x1  dense, column-major
+ *   out 5: e_rot         1x1  dense, column-major
+ *   out 6: w             1x1  dense, column-major
+ *   out 7: lambda2       1x1  dense, column-major
+ *   out 8: cos_theta     1x1  dense, column-major
+ *   out 9: status        1x1  dense, column-major */
 #define PANDA_IK_STEP_RATE_SZ_ARG 5
-#define PANDA_IK_STEP_RATE_SZ_RES 2
+#define PANDA_IK_STEP_RATE_SZ_RES 10
 #define PANDA_IK_STEP_RATE_SZ_IW 0
 #define PANDA_IK_STEP_RATE_SZ_W 0
 #define PANDA_IK_STEP_RATE_IN_Q 0  /* 7x1 */
@@ -363,6 +371,14 @@ int panda_ik_solve_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_i
 #define PANDA_IK_STEP_RATE_IN_P 4  /* 25x1 */
 #define PANDA_IK_STEP_RATE_OUT_QDOT 0  /* 7x1 */
 #define PANDA_IK_STEP_RATE_OUT_QDDOT 1  /* 7x1 */
+#define PANDA_IK_STEP_RATE_OUT_ETA 2  /* 6x1 */
+#define PANDA_IK_STEP_RATE_OUT_E 3  /* 6x1 */
+#define PANDA_IK_STEP_RATE_OUT_E_POS 4  /* 1x1 */
+#define PANDA_IK_STEP_RATE_OUT_E_ROT 5  /* 1x1 */
+#define PANDA_IK_STEP_RATE_OUT_W 6  /* 1x1 */
+#define PANDA_IK_STEP_RATE_OUT_LAMBDA2 7  /* 1x1 */
+#define PANDA_IK_STEP_RATE_OUT_COS_THETA 8  /* 1x1 */
+#define PANDA_IK_STEP_RATE_OUT_STATUS 9  /* 1x1 */
 int panda_ik_step_rate(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_ik_step_rate_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
