@@ -37,7 +37,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .ik import IKParams
+from .ik import IKParams, matrix_from_rpy, rotation_angle
 from .ik_loop import ALPHA_DEFAULT, DT_DEFAULT, K_DEFAULT, path_start, run_path
 from .kinematics import build_fk
 from .robot import Robot
@@ -59,15 +59,8 @@ def pose_errors_many(fk: ca.Function, q: np.ndarray, eta_d: np.ndarray) -> tuple
     T = np.array(fk.map(m)(q.T)).reshape(4, 4, m, order="F")  # T[:, :, k] = fk(q_k)
     R, p = T[:3, :3, :].transpose(2, 0, 1), T[:3, 3, :].T
     e_pos = np.linalg.norm(eta_d[:, :3] - p, axis=1)
-    psi, th, ph = eta_d[:, 3], eta_d[:, 4], eta_d[:, 5]
-    cz, sz, cy, sy, cx, sx = np.cos(psi), np.sin(psi), np.cos(th), np.sin(th), np.cos(ph), np.sin(ph)
-    Rd = np.empty((m, 3, 3))
-    Rd[:, 0] = np.stack([cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx], axis=1)
-    Rd[:, 1] = np.stack([sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx], axis=1)
-    Rd[:, 2] = np.stack([-sy, cy * sx, cy * cx], axis=1)
-    E = Rd @ R.transpose(0, 2, 1)
-    v = 0.5 * np.stack([E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]], axis=1)
-    e_rot = np.arctan2(np.linalg.norm(v, axis=1), 0.5 * (np.trace(E, axis1=1, axis2=2) - 1.0))
+    Rd = np.array([matrix_from_rpy(e) for e in eta_d[:, 3:]])
+    e_rot = rotation_angle(Rd @ R.transpose(0, 2, 1))
     return e_pos, e_rot
 
 

@@ -391,12 +391,18 @@ def matrix_from_rpy(eta2) -> np.ndarray:
                      [-sy, cy * sx, cy * cx]])
 
 
+def rotation_angle(R: np.ndarray) -> np.ndarray:
+    """The angle (rad) of rotation matrices R (..., 3, 3), accurate near 0 and near π: atan2 of
+    the norm of the skew part and of the symmetric part (½(tr R − 1))."""
+    R = np.asarray(R)
+    v = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    return np.arctan2(np.linalg.norm(v, axis=-1), 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0))
+
+
 def pose_errors(T: np.ndarray, eta_d: np.ndarray) -> tuple[float, float]:
     """|p_d − p| (m) and the rotation angle of R_d Rᵀ (rad), from a 4x4 T and η_d (NumPy)."""
     e_pos = float(np.linalg.norm(np.asarray(eta_d[:3]) - T[:3, 3]))
-    Re = matrix_from_rpy(eta_d[3:]) @ T[:3, :3].T
-    v = 0.5 * np.array([Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]])
-    return e_pos, float(math.atan2(np.linalg.norm(v), 0.5 * (np.trace(Re) - 1.0)))
+    return e_pos, float(rotation_angle(matrix_from_rpy(eta_d[3:]) @ T[:3, :3].T))
 
 
 def reach_bound(robot: Robot) -> float:

@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .ik import rotation_angle
 from .robot import Robot
 from .urdf import BASE_LINK, TOOL_LINK, link_in_dh_frame, link_name, urdf_text
 
@@ -370,13 +371,6 @@ def quat_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
     ])
 
 
-def rotation_angle(R: np.ndarray) -> float:
-    """Angle of a rotation matrix, accurate near 0 (atan2 of the skew and symmetric parts)."""
-    s = 0.5 * np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    c = 0.5 * (np.trace(R) - 1.0)
-    return float(math.atan2(s, c))
-
-
 def _transform(row) -> tuple[str, str, np.ndarray]:
     T = np.eye(4)
     T[:3, :3] = quat_matrix(*row[7:11])
@@ -474,7 +468,7 @@ def compare(robot: Robot, label: str, bag: Path, recorded: dict, model=None, pla
         T_fk = F[:, 4 * (robot.n + 1) : 4 * (robot.n + 2)]
         T_ros = chain_to_base(TOOL_LINK, dyn, static)
         worst_p = max(worst_p, float(np.linalg.norm(T_ros[:3, 3] - T_fk[:3, 3])))
-        worst_r = max(worst_r, rotation_angle(T_fk[:3, :3].T @ T_ros[:3, :3]))
+        worst_r = max(worst_r, float(rotation_angle(T_fk[:3, :3].T @ T_ros[:3, :3])))
         for i in range(robot.n + 1):
             Ti = chain_to_base(link_name(i), dyn, static)
             worst_f = max(worst_f, float(np.max(np.abs(Ti - F[:, 4 * i : 4 * i + 4] @ link_in_dh_frame(robot, i)))))
