@@ -140,6 +140,12 @@ class Robot:
         """Reflected rotor inertias (kg·m²), one per joint; zeros where the file gives none."""
         return np.array([j.armature for j in self.joints])
 
+    def links_only(self) -> "Robot":
+        """The same robot with every armature set to 0: the rigid links alone (the paper's model)."""
+        from dataclasses import replace
+
+        return replace(self, joints=tuple(replace(j, armature=0.0) for j in self.joints))
+
     @property
     def total_mass(self) -> float:
         return float(sum(j.mass for j in self.joints))

@@ -38,12 +38,9 @@ def energy(n_starts: int = 10, seed: int = 7) -> str:
     from .model import FastCall
     from .model import Model
 
-    import dataclasses
-
     rows = ["| robot | start | u | drift 1 ms | drift 0.5 ms | ratio |", "|---|---|---|---|---|---|"]
     cobot7 = load_robot(ROBOTS_DIR / "cobot7.toml")
-    links_only = dataclasses.replace(cobot7, joints=tuple(dataclasses.replace(j, armature=0.0) for j in cobot7.joints))
-    for name, robot in (("cobot7", cobot7), ("cobot7 links only (armature 0)", links_only),
+    for name, robot in (("cobot7", cobot7), ("cobot7 links only (armature 0)", cobot7.links_only()),
                         ("panda", load_robot(ROBOTS_DIR / "panda.toml"))):
         m = Model(robot, "c")
         step, en = FastCall(m, "plant_rk4"), FastCall(m, "energy")

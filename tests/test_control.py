@@ -81,9 +81,7 @@ def test_plant_energy_drift_below_1e_6(name):
 @pytest.mark.xfail(strict=True, reason="known: without armature (the paper's links-only model) cobot7's light wrist "
                    "whips to ~140 rad/s in a 2 s free fall and RK4 at 1 ms drifts up to ~4e-6 (fourth order still holds)")
 def test_plant_energy_drift_cobot7_links_only_below_1e_6(cobot7):
-    import dataclasses
-
-    bare = dataclasses.replace(cobot7, joints=tuple(dataclasses.replace(j, armature=0.0) for j in cobot7.joints))
+    bare = cobot7.links_only()
     drifts = [simulate_energy(bare, q0, np.zeros(bare.n), 1e-3, 2.0, gcomp=False) for q0 in seeded_starts(bare, 10)]
     print("cobot7 links only, drifts:", " ".join(f"{d:.2e}" for d in drifts))
     assert max(drifts) < ENERGY_DRIFT_REL

@@ -44,13 +44,11 @@ def test_energy_matches_mass_and_gravity(robot, c_model, states):
 
 def test_armature_adds_to_the_diagonal_and_to_tau(cobot7):
     """cobot7's assumed armature: M = M_links + diag(armature), τ = τ_links + armature ∘ q̈; C, g unchanged."""
-    import dataclasses
-
     from conftest import model_of
     from cobot_casadi.validation import random_states
 
     assert np.all(cobot7.armature > 0)
-    bare = dataclasses.replace(cobot7, joints=tuple(dataclasses.replace(j, armature=0.0) for j in cobot7.joints))
+    bare = cobot7.links_only()
     with_arm, without = model_of(cobot7, "casadi"), model_of(bare, "casadi")
     for st in random_states(cobot7, 10, seed=31):
         assert np.allclose(with_arm.mass(st.q) - without.mass(st.q), np.diag(cobot7.armature), atol=TOL_SAME_GRAPH, rtol=0)
