@@ -4,6 +4,7 @@
 #include <math.h>
 
 #include "cobot_ctrl.h"
+#include "cobot_finite.h"
 
 #define NJ COBOT_N
 
@@ -28,17 +29,6 @@ const char *cobot_status_name(cobot_status bit)
     case COBOT_NOT_INITIALISED: return "not_initialised";
     default: return "unknown";
     }
-}
-
-static int all_finite(const casadi_real *x, int n)
-{
-    int i;
-    for (i = 0; i < n; ++i) {
-        if (!isfinite(x[i])) {
-            return 0;
-        }
-    }
-    return 1;
 }
 
 static void copy(casadi_real *dst, const casadi_real *src, int n)
@@ -398,7 +388,7 @@ cobot_status cobot_ctrl_step(cobot_ctrl *c, const casadi_real q[NJ], const casad
     } else {
         copy(u, u_new, NJ);
         copy(c->u_safe, u_new, NJ);
-                copy(c->q_d, q_next, NJ);
+        copy(c->q_d, q_next, NJ);
         if (c->k < COBOT_TICK_MAX) {
             c->k += 1; /* past COBOT_TICK_MAX (25 days at 1 kHz) the path time stops: it has long ended */
         }

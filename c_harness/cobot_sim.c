@@ -1,21 +1,11 @@
 /* cobot_sim.c - the simulated plant; see cobot_sim.h. */
 #include <math.h>
 
+#include "cobot_finite.h"
 #include "cobot_sim.h"
 
 #define NJ COBOT_N
 #define COUNT(a) ((long)(sizeof(a) / sizeof((a)[0])))
-
-static int all_finite(const casadi_real *x, int n)
-{
-    int i;
-    for (i = 0; i < n; ++i) {
-        if (!isfinite(x[i])) {
-            return 0;
-        }
-    }
-    return 1;
-}
 
 #define CHECK_WORK(s, fn) check_work((s), CC_FN(fn)(&sz[0], &sz[1], &sz[2], &sz[3]), sz)
 
