@@ -19,7 +19,9 @@ GENERATED_DIR = ROBOTS_DIR.parent / "generated"
 MAX_DIFF_LINES = 200
 
 
-def check(robots, out_dir: Path) -> int:
+def check(robots, out_dir: Path, whole_tree: bool = True) -> int:
+    """Compare the C of `robots` with `out_dir`; `whole_tree`: also report folders of no robot
+    (only when every shipped robot is checked: naming some robots checks just theirs)."""
     stale = 0
     expected_dirs = set()
     for robot in robots:
@@ -44,7 +46,7 @@ def check(robots, out_dir: Path) -> int:
             sys.stdout.writelines(diff[:MAX_DIFF_LINES])
             if len(diff) > MAX_DIFF_LINES:
                 print(f"... {len(diff) - MAX_DIFF_LINES} more diff lines for {rel}")
-    if out_dir.is_dir():
+    if whole_tree and out_dir.is_dir():
         for p in sorted(out_dir.iterdir()):
             if p.is_dir() and not p.name.startswith(".") and p.name not in expected_dirs:
                 stale += 1
@@ -70,7 +72,7 @@ def main(argv=None) -> int:
         print(f"error: no robot files in {ROBOTS_DIR}", file=sys.stderr)
         return 2
     if args.check:
-        return check(robots, GENERATED_DIR)
+        return check(robots, GENERATED_DIR, whole_tree=not args.robots)
     for robot in robots:
         t0 = time.perf_counter()
         target = write_robot(robot, GENERATED_DIR)

@@ -141,3 +141,9 @@ def test_robot_changed_in_memory_gets_its_own_c(cobot7):
     m_edited = Model(edited, "c").mass(q)
     assert np.allclose(m_edited, Model(edited, "casadi").mass(q), atol=TOL_SAME_GRAPH, rtol=0)
     assert not np.allclose(m_edited, Model(cobot7, "c").mass(q), atol=1e-6, rtol=0)
+
+
+def test_gen_check_of_one_robot_checks_only_that_robot():
+    """`python -m gen --check robots/cobot7.toml` must not call the other robots' folders extra."""
+    res = subprocess.run([PYTHON, "-m", "gen", "--check", "robots/cobot7.toml"], cwd=REPO, capture_output=True, text=True)
+    assert res.returncode == 0 and "up to date (1 robot(s))" in res.stdout, res.stdout[-3000:]
