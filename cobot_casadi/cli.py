@@ -52,4 +52,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # `python -m cobot_casadi.cli`: run the package's module, not this __main__ copy, so that the
+    # UsageError the commands import (from cobot_casadi.cli) is the one caught in main()
+    from cobot_casadi.cli import main as package_main
+
+    sys.exit(package_main())

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import csv
 import json
+import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -39,13 +41,21 @@ def run_cmd(args) -> int:
     plant = load_robot(args.plant) if args.plant else robot
     if plant.n != robot.n:
         raise UsageError(f"--plant {args.plant}: {plant.n} joints, but {args.robot} has {robot.n}")
-    if not (args.dt > 0):
-        raise UsageError(f"--dt must be > 0, got {args.dt}")
+    if not (math.isfinite(args.dt) and args.dt > 0):
+        raise UsageError(f"--dt must be a finite number > 0 (s), got {args.dt}")
+    for flag, value in (("--kp", args.kp), ("--kd", args.kd), ("--tf", args.tf)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise UsageError(f"{flag} must be a finite number > 0, got {value}")
     if args.saturate and robot.tau_max is None:
         raise UsageError(f"--saturate: {args.robot} does not give tau_max for every joint")
     try:
         path = paper_path(args.path, **({"tf": args.tf} if args.tf else {}))
         run = run_control(robot, path, plant=plant, dt=args.dt, Kp=args.kp, Kd=args.kd, saturate=args.saturate, progress=True)
+    except FloatingPointError as exc:  # numerical trouble: reported, nothing written
+        print(f"error: {robot.name} controller on the {plant.name} plant: {exc}; nothing written to {args.out} "
+              f"(an unstable loop: the plant too far from the controller's model, or the period too long for the gains)",
+              file=sys.stderr)
+        return 1
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     out = Path(args.out)

@@ -164,3 +164,57 @@ def test_ik_step_rate_qdot_and_diagnostics_equal_ik_step_bit_for_bit(name):
         assert np.array_equal(a[0], b[0])  # qdot
         for k in range(1, len(a)):  # eta, e, e_pos, e_rot, w, lambda2, cos_theta, status
             assert np.array_equal(a[k], b[k + 1])
+
+
+SUMMARY_KEYS = ("max_position_error_m", "max_orientation_error_rad", "max_joint_error_rad", "limit_violations",
+                "saturated_steps", "steps")  # the issue's summary.json keys
+
+
+def _control_cli(*args):
+    import subprocess
+
+    from conftest import PYTHON, REPO
+
+    return subprocess.run([PYTHON, "-m", "cobot_casadi.cli", "control", *args], cwd=REPO, capture_output=True, text=True)
+
+
+def test_cli_control_writes_csv_figures_and_summary(tmp_path):
+    import csv
+    import json
+
+    out = tmp_path / "run"
+    res = _control_cli("robots/cobot7.toml", "--path", "line", "--tf", "2", "--out", str(out))
+    assert res.returncode == 0, res.stderr[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert all(k in summary for k in SUMMARY_KEYS)
+    assert summary["steps"] == 2000 and summary["limit_violations"] == 0 and summary["saturated_steps"] == 0
+    assert summary["max_position_error_m"] <= MAX_POSITION_ERROR_EXACT
+    with open(out / "control.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert len(rows) == 1 + 2001  # header + samples k = 0..steps
+    for name in ("fig5.png", "torques.png", "control.bag", "control.yaml"):
+        assert (out / name).stat().st_size > 0, name
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--kp", "nan"], ["--kp", "finite"]),
+    (["--kd", "-200"], ["--kd", "> 0"]),
+    (["--dt", "0"], ["--dt"]),
+    (["--plant", "robots/missing.toml"], ["missing.toml", "cannot read"]),
+])
+def test_cli_control_bad_input_one_line_exit_2(tmp_path, args, words):
+    out = tmp_path / "run"
+    res = _control_cli("robots/cobot7.toml", "--path", "line", *args, "--out", str(out))
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
+    assert all(w in lines[0] for w in words), lines[0]
+    assert not out.exists()
+
+
+def test_cli_control_unstable_loop_is_reported_not_written(tmp_path):
+    """cobot7's controller on the Panda plant (same joint count, another robot) diverges: one line, exit 1."""
+    out = tmp_path / "run"
+    res = _control_cli("robots/cobot7.toml", "--path", "line", "--tf", "1", "--plant", "robots/panda.toml", "--out", str(out))
+    assert res.returncode == 1 and "Traceback" not in res.stderr, res.stderr
+    assert "non-finite" in res.stderr and "nothing written" in res.stderr
+    assert not out.exists()
