@@ -1,9 +1,10 @@
 """Symbolic rigid-body dynamics in CasADi SX: M(q) (eq. 21), g(q) (eq. 22), the Christoffel
 Coriolis matrix C(q, q̇) (eq. 23) and the inverse dynamics τ = M q̈ + C q̇ + g (eq. 20).
 
-All quantities are formed in world axes from the chain of :mod:`cobot_casadi.kinematics`; the
-formulations are rearrangements of the paper's sums chosen for few operations (each docstring
-says which), and the tests prove them equal to the literal forms.
+g(q) and C are formed in world axes from the chain of :mod:`cobot_casadi.kinematics`, M and τ by
+recursions in the DH link frames (no world rotations); the formulations are rearrangements of the
+paper's sums chosen for few operations (each docstring says which), and the tests prove them
+equal to the literal forms.
 
 >>> from cobot_casadi.robot import load_robot, ROBOTS_DIR
 >>> robot = load_robot(ROBOTS_DIR / "cobot7.toml")
@@ -56,37 +57,94 @@ def _skew_outer(v: ca.SX) -> ca.SX:
     return ca.dot(v, v) * ca.SX.eye(3) - v @ v.T
 
 
-def mass_matrix(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
-    """M(q) of eq. (21), formed with composite bodies instead of the sum over links.
+Body = tuple  # (m, h, I): mass, first moment m·c and inertia about the frame origin, one frame's axes
 
-    M_ij (i <= j) is the torque about axis i needed to give the subtree of links j..n a unit
-    angular acceleration about axis j: with that subtree's mass m̂_j, first moment ĥ_j = Σ m_k c_k
-    and inertia K̂_j about the world origin, M_ij = z_i · (I_pj z_j + (p_j − p_i) × (z_j × (ĥ_j − m̂_j p_j))),
-    where I_pj is K̂_j moved to the axis point p_j. Each term of eq. (21) is a term of this sum.
-    The joints' armature (reflected rotor inertia, not in the paper) adds to the diagonal.
+
+def _sym3_of(A: ca.SX) -> ca.SX:
+    """A's upper triangle mirrored: a symmetric SX matrix with 6 distinct entries."""
+    out = ca.SX.zeros(3, 3)
+    for r in range(3):
+        for c in range(r, 3):
+            out[r, c] = A[r, c]
+            out[c, r] = A[r, c]
+    return out
+
+
+def _link_body(joint) -> Body:
+    """Link i in DH frame i: (m, m c, I_C + m(|c|²E − c cᵀ)), its inertia moved to the frame origin."""
+    c = ca.SX(list(joint.com))
+    return (joint.mass, joint.mass * c, ca.SX(joint.inertia_matrix) + joint.mass * _skew_outer(c))
+
+
+def _move_body(R: ca.SX, p: ca.SX, body: Body) -> Body:
+    """A body given in frame B into frame A, with R = R_AB and p = o_B in A: h' = R h + m p and
+    I' = R I Rᵀ + m(|p|²E − p pᵀ) + 2(p·Rh)E − (Rh)pᵀ − p(Rh)ᵀ (parallel axes, about o_A)."""
+    m, h, I = body
+    Rh = R @ h
+    E = ca.SX.eye(3)
+    I_A = R @ I @ R.T + m * _skew_outer(p) + 2 * ca.dot(p, Rh) * E - Rh @ p.T - p @ Rh.T
+    return (m, Rh + m * p, _sym3_of(I_A))
+
+
+def _axis_frames(robot: Robot, q: ca.SX) -> tuple[list, list]:
+    """The axis frames A_k of the joints: A_k turns with link k, its z axis is joint k's axis and
+    its origin is on it. Standard DH: A_k = DH frame k-1 · Rz(θ_k) (origin o_(k-1)), and DH frame k
+    = A_k · Tz(d_k) Tx(a_k) Rx(α_k), a constant step; modified DH: A_k = DH frame k.
+
+    Returns the links as bodies in their A_k (constants) and, per k < n, the step (R, p) of
+    A_(k+1) in A_k: standard R = Rx(α_k) Rz(θ_(k+1)), p = [a_k, 0, d_k]; modified
+    R = Rx(α_(k+1)) Rz(θ_(k+1)), p = [a_(k+1), −d_(k+1) sin α_(k+1), d_(k+1) cos α_(k+1)].
+    Only the joint angles θ_2..θ_n enter (M does not depend on θ_1)."""
+    from .kinematics import rot_x, rot_z
+
+    n, joints = robot.n, robot.joints
+    bodies, steps = [], []
+    for k, j in enumerate(joints):
+        cal, sal = cos_sin_const(j.alpha)
+        body = _link_body(j)
+        if robot.dh == "standard":
+            body = _move_body(rot_x(cal, sal), ca.SX([j.a, 0.0, j.d]), body)
+        bodies.append(body)
+        if k + 1 < n:
+            nxt = joints[k + 1]
+            ct, st = cos_sin_joint(q[k + 1], nxt.offset)
+            if robot.dh == "standard":
+                steps.append((rot_x(cal, sal) @ rot_z(ct, st), ca.SX([j.a, 0.0, j.d])))
+            else:
+                cn, sn = cos_sin_const(nxt.alpha)
+                steps.append((rot_x(cn, sn) @ rot_z(ct, st), ca.SX([nxt.a, -sn * nxt.d, cn * nxt.d])))
+    return bodies, steps
+
+
+def mass_matrix(robot: Robot, q: ca.SX) -> ca.SX:
+    """M(q) of eq. (21) by the composite-rigid-body recursion in frames fixed to the links.
+
+    Joint k turns about the z axis of its axis frame A_k (see :func:`_axis_frames`). Inward, the
+    composite of links k..n is formed in A_k as (mass, first moment, inertia about the origin):
+    link k's constant body plus the composite of k+1..n moved by one step (R, p) of eq. (1) with
+    the parallel-axis theorem; no world rotation is formed. Its momentum rate at unit q̈_k is the
+    force f = z × ĥ_k and the moment n = Î_k z about the axis, so M_kk = Î_k[2, 2], and M_ik
+    (i < k) is the z component of that wrench carried down to A_i (f ← R f, n ← R n + p × f per
+    step). Each term of eq. (21) is a term of these sums (the tests compare with the literal
+    form); the joints' armature (not in the paper) adds to the diagonal.
     """
     n = robot.n
-    m_hat = [0.0] * (n + 1)
-    h_hat = [ca.SX.zeros(3, 1)] * (n + 1)
-    K_hat = [ca.SX.zeros(3, 3)] * (n + 1)
-    for k in reversed(range(n)):
-        c, m = lk.com[k], lk.mass[k]
-        m_hat[k] = m_hat[k + 1] + m
-        h_hat[k] = h_hat[k + 1] + m * c
-        K_hat[k] = K_hat[k + 1] + lk.inertia_world[k] + m * _skew_outer(c)
+    bodies, steps = _axis_frames(robot, q)
+    composite: list = [None] * n  # composite of links k..n in A_k
+    composite[n - 1] = bodies[n - 1]
+    for k in reversed(range(n - 1)):
+        composite[k] = tuple(a + b for a, b in zip(bodies[k], _move_body(*steps[k], composite[k + 1])))
     M = ca.SX.zeros(n, n)
-    for j in range(n):
-        z, p = ch.axes[j], ch.axis_points[j]
-        h, m = h_hat[j], m_hat[j]
-        # inertia about p_j: K − (2(h·p)E − h pᵀ − p hᵀ) + m(|p|²E − p pᵀ)
-        I_p = K_hat[j] - (2 * ca.dot(h, p) * ca.SX.eye(3) - h @ p.T - p @ h.T) + m * _skew_outer(p)
-        force = ca.cross(z, h - m * p)  # linear momentum rate of the subtree
-        moment_p = I_p @ z  # moment about p_j
-        for i in range(j + 1):
-            zi, pi = ch.axes[i], ch.axis_points[i]
-            val = ca.dot(zi, moment_p + ca.cross(p - pi, force))
-            M[i, j] = val
-            M[j, i] = val
+    for k in range(n):
+        _, h, I = composite[k]
+        f, moment = ca.vertcat(-h[1], h[0], 0.0), I[:, 2]
+        M[k, k] = I[2, 2]
+        for i in reversed(range(k)):
+            R, p = steps[i]
+            f = R @ f
+            moment = R @ moment + ca.cross(p, f)
+            M[i, k] = moment[2]
+            M[k, i] = moment[2]
     return _with_armature(robot, M)
 
 
@@ -273,8 +331,7 @@ def inverse_dynamics(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:
 def build_mass_matrix(robot: Robot) -> ca.Function:
     """``<robot>_mass``: q -> M (n x n), the joint-space mass matrix of eq. (21)."""
     q = ca.SX.sym("q", robot.n)
-    ch = chain(robot, q)
-    return _function(f"{robot.name}_mass", {"q": q}, {"M": mass_matrix(robot, ch, links(robot, ch))})
+    return _function(f"{robot.name}_mass", {"q": q}, {"M": mass_matrix(robot, q)})
 
 
 def build_gravity(robot: Robot) -> ca.Function:
@@ -317,7 +374,7 @@ def build_energy(robot: Robot) -> ca.Function:
     q, qd = ca.SX.sym("q", robot.n), ca.SX.sym("qd", robot.n)
     ch = chain(robot, q)
     lk = links(robot, ch)
-    kinetic = 0.5 * ca.dot(qd, mass_matrix(robot, ch, lk) @ qd)
+    kinetic = 0.5 * ca.dot(qd, mass_matrix(robot, q) @ qd)
     return _function(f"{robot.name}_energy", {"q": q, "qd": qd}, {"kinetic": kinetic, "potential": potential_energy(robot, lk)})
 
 
@@ -330,10 +387,8 @@ def build_forward_dynamics(robot: Robot) -> ca.Function:
     from .linalg import cholesky_solve
 
     q, qd, u = (ca.SX.sym(s, robot.n) for s in ("q", "qd", "u"))
-    ch = chain(robot, q)
-    lk = links(robot, ch)
     bias = inverse_dynamics(robot, q, qd, ca.SX.zeros(robot.n))
-    qdd = cholesky_solve(mass_matrix(robot, ch, lk), u - bias)
+    qdd = cholesky_solve(mass_matrix(robot, q), u - bias)
     return _function(f"{robot.name}_forward_dynamics", {"q": q, "qd": qd, "u": u}, {"qdd": qdd})
 
 

@@ -56,3 +56,22 @@ def test_armature_adds_to_the_diagonal_and_to_tau(cobot7):
         assert np.allclose(tau_diff, cobot7.armature * st.qdd, atol=TOL_SAME_GRAPH * 100, rtol=0)
         assert np.array_equal(with_arm.coriolis(st.q, st.qd), without.coriolis(st.q, st.qd))
         assert np.array_equal(with_arm.gravity(st.q), without.gravity(st.q))
+
+
+def test_fast_forms_equal_the_papers_literal_sums(robot, c_model, states):
+    """M by the link-frame composite recursion = eq. (21) as printed (Σ J_Tᵀ m J_T + J_Rᵀ R I Rᵀ J_R);
+    C from per-link closed forms = eq. (23) from the n³ Christoffel symbols of that literal M."""
+    import casadi as ca
+
+    from cobot_casadi.dynamics import build_christoffel_literal, links, mass_matrix_literal
+    from cobot_casadi.kinematics import chain
+
+    q = ca.SX.sym("q", robot.n)
+    ch = chain(robot, q)
+    m_literal = ca.Function("m_literal", [q], [mass_matrix_literal(robot, ch, links(robot, ch))])
+    c_literal = build_christoffel_literal(robot)
+    for st in states[:20]:
+        M_lit = np.array(m_literal(st.q))
+        assert np.allclose(c_model.mass(st.q), M_lit, atol=TOL_REFORMULATION, rtol=0), np.abs(c_model.mass(st.q) - M_lit).max()
+        C_lit = np.array(c_literal(st.q, st.qd))
+        assert np.allclose(c_model.coriolis(st.q, st.qd), C_lit, atol=TOL_REFORMULATION, rtol=0)
