@@ -184,47 +184,57 @@ def _skew(v: ca.SX) -> ca.SX:
     return ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0))
 
 
+def _blocks(a: ca.SX, b: ca.SX, c: ca.SX, d: ca.SX) -> ca.SX:
+    return ca.vertcat(ca.horzcat(a, b), ca.horzcat(c, d))
+
+
+def _motion_cross(v: ca.SX) -> ca.SX:
+    """v× on 6-D motion vectors (angular part first): [[ω×, 0], [v_O×, ω×]]."""
+    w, vo = _skew(v[:3]), _skew(v[3:])
+    return _blocks(w, ca.SX.zeros(3, 3), vo, w)
+
+
 def coriolis_matrix(robot: Robot, ch: Chain, lk: Links, qd: ca.SX) -> ca.SX:
-    """C(q, q̇) of eq. (23) without forming the n³ Christoffel symbols.
+    """C(q, q̇) of eq. (23), the Christoffel-symbol matrix, by an O(n²) recursion instead of the
+    n³ symbols (Echeandia and Wensing, 2021; the form Pinocchio's computeCoriolisMatrix uses).
 
-    The symbols c_ijk are linear in M, so C is the sum over links of the Christoffel matrix of
-    each link's term of eq. (21); for link k with CoM Jacobian J_vk, angular Jacobian J_ωk,
-    angular velocity ω_k and world inertia I_k about the CoM that matrix is, exactly,
-
-        C_k = m_k J_vkᵀ J̇_vk + J_ωkᵀ I_k J̇_ωk + ½ J_ωkᵀ ([ω_k]× I_k − I_k [ω_k]× − [I_k ω_k]×) J_ωk
-
-    (the translational part because ∂J_v/∂q is symmetric, the rotational part from the
-    structure equation ∂_j J_ωi − ∂_i J_ωj = J_ωi × J_ωj of body angular velocity). The time
-    derivatives need only ż_j = ω_(j-1) × z_j and velocities of points, no differentiation.
-    The tests compare it with the literal n³ construction of eq. (23).
+    In 6-D world vectors about the world origin (angular part first): joint j's motion vector
+    S_j = (z_j, p_j × z_j), link velocities v_k = Σ_(j<=k) S_j q̇_j, Ṡ_j = v_j × S_j, the spatial
+    inertia Y_k of link k and B_k = ½ (v_k×* Y_k − Y_k v_k× + (Y_k v_k)×̄*), the 6-D form of
+    ½ ([ω]× I − I [ω]× − [I ω]×). The symbols c_ijk are linear in M, so C = Σ_k J_kᵀ (Y_k J̇_k +
+    B_k J_k); with the subtree sums Yc_j = Σ_(k>=j) Y_k and Bc_j = Σ_(k>=j) B_k this is
+    C_ij = S_iᵀ (Yc_j Ṡ_j + Bc_j S_j) for i <= j and C_ij = (Yc_i S_i)·Ṡ_j + (Bc_iᵀ S_i)·S_j for
+    i > j: one or two 6-vector products per entry. The tests compare it with the literal n³
+    construction of eq. (23).
     """
     n = robot.n
-    w = ca.SX.zeros(3, 1)
-    omegas, z_dot = [], []
+    S, Sd, velocities, v = [], [], [], ca.SX.zeros(6)
     for j in range(n):
-        z_dot.append(ca.cross(w, ch.axes[j]))  # the axis of joint j turns with link j-1
-        w = w + ch.axes[j] * qd[j]
-        omegas.append(w)
-
-    def velocity(x: ca.SX, k: int) -> ca.SX:  # velocity of a point x fixed to link k (joints 1..k move it)
-        v = ca.SX.zeros(3, 1)
-        for j in range(k):
-            v = v + ca.cross(ch.axes[j], x - ch.axis_points[j]) * qd[j]
-        return v
-
-    p_dot = [velocity(ch.axis_points[j], j) for j in range(n)]
+        S.append(ca.vertcat(ch.axes[j], ca.cross(ch.axis_points[j], ch.axes[j])))
+        v = v + S[j] * qd[j]
+        velocities.append(v)
+        Sd.append(_motion_cross(v) @ S[j])
+    Yc = Bc = None
+    rows_low: list = [None] * n  # (Yc_i S_i, Bc_iᵀ S_i) for the entries below the diagonal
     C = ca.SX.zeros(n, n)
-    for k in range(n):
-        c, I, wk = lk.com[k], lk.inertia_world[k], omegas[k]
-        v_c = velocity(c, k + 1)
-        J_v = ca.horzcat(*[ca.cross(ch.axes[j], c - ch.axis_points[j]) for j in range(k + 1)])
-        J_v_dot = ca.horzcat(
-            *[ca.cross(z_dot[j], c - ch.axis_points[j]) + ca.cross(ch.axes[j], v_c - p_dot[j]) for j in range(k + 1)]
-        )
-        J_w = ca.horzcat(*ch.axes[: k + 1])
-        J_w_dot = ca.horzcat(*z_dot[: k + 1])
-        B = 0.5 * (_skew(wk) @ I - I @ _skew(wk) - _skew(I @ wk))
-        C[: k + 1, : k + 1] += lk.mass[k] * J_v.T @ J_v_dot + J_w.T @ (I @ J_w_dot) + J_w.T @ B @ J_w
+    for k in reversed(range(n)):
+        m, c, I = lk.mass[k], lk.com[k], lk.inertia_world[k]
+        cx = _skew(c)
+        Y = _blocks(I - m * cx @ cx, m * cx, -m * cx, m * ca.SX.eye(3))  # about the world origin
+        vk = velocities[k]
+        h = Y @ vk  # the link's momentum
+        h_bar = _blocks(-_skew(h[:3]), -_skew(h[3:]), -_skew(h[3:]), ca.SX.zeros(3, 3))  # (h ×̄*) w = w ×* h
+        B = 0.5 * (-_motion_cross(vk).T @ Y - Y @ _motion_cross(vk) + h_bar)
+        Yc = Y if Yc is None else Yc + Y
+        Bc = B if Bc is None else Bc + B
+        F = Yc @ Sd[k] + Bc @ S[k]
+        for i in range(k + 1):
+            C[i, k] = ca.dot(S[i], F)
+        rows_low[k] = (Yc @ S[k], Bc.T @ S[k])
+    for i in range(n):
+        a, b = rows_low[i]
+        for j in range(i):
+            C[i, j] = ca.dot(a, Sd[j]) + ca.dot(b, S[j])
     return C
 
 
