@@ -31,15 +31,19 @@ class Links:
     mass: tuple
 
 
-def _sym3(I: np.ndarray, R: ca.SX) -> ca.SX:
-    """R I Rᵀ as an SX matrix, symmetric by construction (upper triangle mirrored)."""
-    A = R @ ca.SX(I) @ R.T
+def _sym3_of(A: ca.SX) -> ca.SX:
+    """A's upper triangle mirrored: a symmetric SX matrix with 6 distinct entries."""
     out = ca.SX.zeros(3, 3)
     for r in range(3):
         for c in range(r, 3):
             out[r, c] = A[r, c]
             out[c, r] = A[r, c]
     return out
+
+
+def _sym3(I: np.ndarray, R: ca.SX) -> ca.SX:
+    """R I Rᵀ as an SX matrix, symmetric by construction (upper triangle mirrored)."""
+    return _sym3_of(R @ ca.SX(I) @ R.T)
 
 
 def links(robot: Robot, ch: Chain) -> Links:
@@ -58,16 +62,6 @@ def _skew_outer(v: ca.SX) -> ca.SX:
 
 
 Body = tuple  # (m, h, I): mass, first moment m·c and inertia about the frame origin, one frame's axes
-
-
-def _sym3_of(A: ca.SX) -> ca.SX:
-    """A's upper triangle mirrored: a symmetric SX matrix with 6 distinct entries."""
-    out = ca.SX.zeros(3, 3)
-    for r in range(3):
-        for c in range(r, 3):
-            out[r, c] = A[r, c]
-            out[c, r] = A[r, c]
-    return out
 
 
 def _link_body(joint) -> Body:
