@@ -42,6 +42,9 @@ TOP_KEYS_OPTIONAL = ("base", "tool", "description", "assumptions", "home")
 JOINT_KEYS_REQUIRED = ("a", "alpha", "d", "offset", "q_min", "q_max", "mass", "com", "inertia")
 JOINT_KEYS_OPTIONAL = ("qd_max", "tau_max", "armature", "name")
 FRAME_KEYS = ("xyz", "rpy")
+# The Python API returns n-vectors as 1-D arrays and 1x1 outputs as floats: with one joint the two
+# cannot be told apart (M would be a float, J a 6-vector), so a robot has at least two joints.
+MIN_JOINTS = 2
 
 # Tolerance of the triangle-inequality and positive-definiteness checks on inertia: relative to
 # the largest principal moment, so that tensors printed to 6 digits are not rejected for rounding.
@@ -282,8 +285,8 @@ def parse_robot(data: dict, source: str = "<robot>", sha256: str = "") -> Robot:
     joints_raw = data["joint"]
     if not isinstance(joints_raw, list):
         raise ctx.fail("top level", f"field 'joint': expected [[joint]] tables, got {joints_raw!r}")
-    if len(joints_raw) == 0:
-        raise ctx.fail("top level", "field 'joint': a robot needs at least one [[joint]] table, got 0")
+    if len(joints_raw) < MIN_JOINTS:
+        raise ctx.fail("top level", f"field 'joint': a robot needs at least {MIN_JOINTS} [[joint]] tables, got {len(joints_raw)}")
     joints = tuple(_joint(ctx, k, t) for k, t in enumerate(joints_raw))
     return Robot(
         name=name,

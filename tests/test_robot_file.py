@@ -80,7 +80,8 @@ BAD = [
     ("inertia triangle inequality", lambda s: s.replace("inertia = [0.01, 0.02, 0.02", "inertia = [0.05, 0.02, 0.02", 1), ["joint 1", "field 'inertia'", "triangle inequality"]),
     ("q_min >= q_max", lambda s: s.replace("q_min = -2.5", "q_min = 2.5", 1), ["joint 2", "field 'q_min'", "q_max"]),
     ("unknown dh", lambda s: s.replace('dh = "standard"', 'dh = "standrd"', 1), ["top level", "field 'dh'", "did you mean 'standard'"]),
-    ("zero joints", lambda s: s.split("[[joint]]")[0] + "joint = []\n", ["top level", "field 'joint'", "at least one"]),
+    ("zero joints", lambda s: s.split("[[joint]]")[0] + "joint = []\n", ["top level", "field 'joint'", "at least 2", "got 0"]),
+    ("one joint", lambda s: "[[joint]]".join(s.split("[[joint]]")[:2]), ["top level", "field 'joint'", "at least 2", "got 1"]),
     ("no joints at all", lambda s: s.split("[[joint]]")[0], ["top level", "missing key 'joint'"]),
     ("bad base", lambda s: s.replace('dh = "standard"', 'dh = "standard"\nbase = { xyz = [0, 0], rpy = [0, 0, 0] }', 1), ["base", "field 'xyz'", "expected 3"]),
     ("bad tool key", lambda s: s.replace('dh = "standard"', 'dh = "standard"\ntool = { xzy = [0, 0, 0] }', 1), ["tool", "unknown key 'xzy'", "did you mean 'xyz'"]),
@@ -143,4 +144,4 @@ def test_cobot7_encodes_the_paper_tables(cobot7):
 
 def test_parse_robot_rejects_non_table():
     with pytest.raises(RobotFileError, match="joint 1"):
-        parse_robot({"name": "x", "dh": "standard", "gravity": [0, 0, -9.81], "joint": [3]}, source="t.toml")
+        parse_robot({"name": "x", "dh": "standard", "gravity": [0, 0, -9.81], "joint": [3, 4]}, source="t.toml")
