@@ -124,7 +124,7 @@ def scenario_source(robot: Robot) -> str:
         "    int i;",
     ]
     for name in PATH_NAMES:
-        path = paper_path(name)
+        path = paper_path(name, robot.name)
         q0, _ = ik_loop.path_start(robot, path, params, model)
         kind = "COBOT_PATH_LINE" if name == "line" else "COBOT_PATH_HALF_CIRCLE"
         bulge = getattr(path, "bulge", CIRCLE_BULGE)

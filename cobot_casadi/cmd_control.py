@@ -49,7 +49,7 @@ def run_cmd(args) -> int:
     if args.saturate and robot.tau_max is None:
         raise UsageError(f"--saturate: {args.robot} does not give tau_max for every joint")
     try:
-        path = paper_path(args.path, **({"tf": args.tf} if args.tf else {}))
+        path = paper_path(args.path, robot.name, **({"tf": args.tf} if args.tf else {}))
         run = run_control(robot, path, plant=plant, dt=args.dt, Kp=args.kp, Kd=args.kd, saturate=args.saturate, progress=True)
     except FloatingPointError as exc:  # numerical trouble: reported, nothing written
         print(f"error: {robot.name} controller on the {plant.name} plant: {exc}; nothing written to {args.out} "

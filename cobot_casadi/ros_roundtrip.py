@@ -753,7 +753,7 @@ def path_trajectory(robot: Robot, path: str, **run_kw):
     from .ik_loop import run_path
     from .paths import paper_path
 
-    return run_path(robot, paper_path(path), **run_kw)
+    return run_path(robot, paper_path(path, robot.name), **run_kw)
 
 
 def export_path_bags(robot: Robot, paths, out_dir: Path, max_rate_hz: float | None = ROUND_TRIP_RATE_HZ) -> dict:

@@ -315,3 +315,31 @@ def test_cmake_build_gives_the_same_loop(build, python_runs, tmp_path):
     a, _ = ch.run_program(b / "cobot_loop", args)
     m, _ = ch.run_program(build.dir / "host/loop", args)
     assert max(max_diff(a[k], m[k]) for k in a) == 0.0
+
+
+# ---------------------------------------------------------------------------------------------
+# other robots: the committed scenarios, and the Panda (modified DH) through the same harness
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["cobot7", "panda"])
+def test_committed_scenario_is_up_to_date(name):
+    """c_harness/scenario_<robot>.c is what `python -m cobot_casadi.c_harness_run scenario` writes."""
+    robot = load_robot(ROBOTS_DIR / f"{name}.toml")
+    assert ch.scenario_path(robot).read_text() == ch.scenario_source(robot), "run python -m cobot_casadi.c_harness_run scenario"
+
+
+def test_panda_host_loop_equals_python_loop(tmp_path):
+    """The harness is not cobot7-specific: `make host ROBOT=panda` = run_control on the Panda, line path."""
+    from cobot_casadi.control import run_control
+
+    panda = load_robot(ROBOTS_DIR / "panda.toml")
+    build_dir = tmp_path / "build"
+    r = subprocess.run(["make", "-C", str(ch.C_HARNESS_DIR), "--no-print-directory", "-j2", "host", "ROBOT=panda",
+                        f"BUILD={build_dir}", f"PYTHON={sys.executable}"], capture_output=True, text=True, timeout=1200)
+    assert r.returncode == 0, r.stderr[-3000:]
+    run = run_control(panda, paper_path("line", panda.name))
+    cols, err = ch.run_program(build_dir / "host/loop", ch.loop_args("line", q0=run.q_d[0]))
+    assert "faulted ticks 0" in err
+    for key, ref in (("q_d", run.q_d), ("qd_d", run.qd_d), ("q", run.q), ("qd", run.qd)):
+        assert max_diff(ch.stack(cols, key, panda.n), ref) <= TOL_HOST_VS_PYTHON, key

@@ -218,3 +218,19 @@ def test_cli_control_unstable_loop_is_reported_not_written(tmp_path):
     assert res.returncode == 1 and "Traceback" not in res.stderr, res.stderr
     assert "non-finite" in res.stderr and "nothing written" in res.stderr
     assert not out.exists()
+
+
+def test_cli_control_uses_the_robots_own_path_orientations(tmp_path):
+    """`control robots/panda.toml` tracks the Panda's stated η2(0) -> η2(t_f) (paths.ORIENTATIONS), as `ik` does."""
+    import csv
+
+    from cobot_casadi.paths import default_orientations
+
+    out = tmp_path / "run"
+    res = _control_cli("robots/panda.toml", "--path", "line", "--tf", "1", "--out", str(out))
+    assert res.returncode == 0, res.stderr[-2000:]
+    with open(out / "control.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    first = [float(rows[0][f"eta_d_{c}"]) for c in ("psi", "theta", "phi")]
+    assert np.allclose(first, default_orientations("panda")[0], atol=1e-12)
+    assert not np.allclose(first, default_orientations("cobot7")[0])
