@@ -97,6 +97,10 @@ def _input_for(name: str, shape, st: State, rng: np.random.Generator) -> np.ndar
         return random_eta2(rng)
     if name == "R":
         return matrix_from_rpy(random_eta2(rng))
+    if name == "dt":  # a plant step: a control period, not a random second (forwards or backwards)
+        return np.array([1e-3])
+    if name == "gcomp":
+        return np.array([float(rng.integers(0, 2))])
     return rng.uniform(-1.0, 1.0, shape[0] * shape[1])
 
 

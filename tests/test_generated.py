@@ -147,3 +147,63 @@ def test_gen_check_of_one_robot_checks_only_that_robot():
     """`python -m gen --check robots/cobot7.toml` must not call the other robots' folders extra."""
     res = subprocess.run([PYTHON, "-m", "gen", "--check", "robots/cobot7.toml"], cwd=REPO, capture_output=True, text=True)
     assert res.returncode == 0 and "up to date (1 robot(s))" in res.stdout, res.stdout[-3000:]
+
+
+# The generated sin/cos (gen/emit.py) against libm. Away from the zeros of sin/cos (|value| >= 1e-3)
+# the error is counted in ulp of the value; everywhere in absolute terms (near a zero of sin(kπ)
+# the finite precision of the π/2 split leaves ~1e-23 absolute, many ulp of a ~1e-16 value).
+MAX_ULP_DOUBLE_JOINTS = 1.0  # |x| <= 7 rad: fdlibm's kernel polynomials are within 1 ulp
+MAX_ULP_DOUBLE_LARGE = 2.0  # |x| up to 1e5 rad: plus the rounding of k·(π/2 tail) in the reduction
+MAX_ABS_DOUBLE = 2.3e-16  # one double epsilon
+MAX_ULP_FLOAT_JOINTS = 2.0  # |x| <= 7 rad: reduction and polynomial rounding in float
+MAX_ABS_FLOAT_LARGE = 2.0e-6  # |x| up to 1e5 rad in float: k up to 6e4 times the split's residue
+
+
+def _trig_program(tmp_path, real):
+    src = GENERATED / "cobot7" / "cobot7_fk.c"
+    assert "=sin(" not in src.read_text() and "=cos(" not in src.read_text()
+    prog = tmp_path / "trig.c"
+    prog.write_text(f'#include "{src}"\n#include <stdio.h>\n'
+                    "int main(void) { double x; while (scanf(\"%lf\", &x) == 1) { casadi_real c, s = cobot7_fk_sincos((casadi_real)x, &c);"
+                    " printf(\"%.17g %.17g\\n\", (double)s, (double)c); }\n"
+                    "  { volatile double zero = 0.0; casadi_real c, s = cobot7_fk_sincos((casadi_real)(zero / zero), &c);"
+                    " printf(\"nan: %d %d\\n\", s != s, c != c); }\n  return 0; }\n")
+    flags = ["-Dcasadi_real=float"] if real == "float" else []
+    exe = tmp_path / "trig"
+    subprocess.run(["gcc", "-std=c99", "-O2", "-ffp-contract=off", *flags, str(prog), "-o", str(exe), "-lm"], check=True)
+
+    def run(xs):
+        out = subprocess.run([str(exe)], input="\n".join(repr(float(x)) for x in xs) + "\n", capture_output=True,
+                             text=True, check=True).stdout.splitlines()
+        assert out[-1] == "nan: 1 1"  # NaN in, NaN out
+        return np.array([[float(v) for v in line.split()] for line in out[:-1]])
+
+    return run
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_inline_sincos_matches_libm(tmp_path, real):
+    """Every generated sin/cos call goes to the file's own helper; compare it with libm over joint
+    ranges, large angles, multiples of π/4 and tiny values; NaN for NaN, ±inf and |x| >= 1e6 rad."""
+    run = _trig_program(tmp_path, real)
+    rng = np.random.default_rng(8)
+    joints = np.concatenate([rng.uniform(-7, 7, 4000), np.arange(-8, 9) * np.pi / 4,
+                             10.0 ** rng.uniform(-300, 0, 500) * rng.choice([-1, 1], 500), [0.0, -0.0]])
+    large = np.concatenate([rng.uniform(-1e5, 1e5, 2000), np.arange(-400, 401) * np.pi / 4, [1e5, -1e5]])
+    fdt = np.float32 if real == "float" else np.float64
+    worst = {}
+    for name, xs in (("joint ranges", joints), ("large", large)):
+        x = xs.astype(fdt).astype(np.float64)  # the float build sees x rounded to float
+        ref, got = np.column_stack([np.sin(x), np.cos(x)]), run(xs)
+        err = np.abs(got - ref)
+        away = np.abs(ref) >= 1e-3
+        worst[name] = (float(err.max()), float(np.max(err[away] / np.spacing(np.abs(ref[away]).astype(fdt)))))
+    outside = run([1e6, -1e6, 3e7, -1e12, float("inf"), float("-inf")])  # outside |x| < 1e6: NaN, not a wrong number
+    assert np.all(np.isnan(outside))
+    print(f"{real}: " + "; ".join(f"{k}: abs {a:.2e}, {u:.2f} ulp away from zeros" for k, (a, u) in worst.items()))
+    if real == "double":
+        assert worst["joint ranges"][1] <= MAX_ULP_DOUBLE_JOINTS and worst["large"][1] <= MAX_ULP_DOUBLE_LARGE
+        assert max(a for a, _ in worst.values()) <= MAX_ABS_DOUBLE
+    else:
+        assert worst["joint ranges"][1] <= MAX_ULP_FLOAT_JOINTS
+        assert worst["large"][0] <= MAX_ABS_FLOAT_LARGE

@@ -14,6 +14,10 @@ from cobot_casadi import reference_numpy as ref
 from cobot_casadi.validation import TOL_SAME_GRAPH, random_states
 from conftest import model_of
 
+# Generated C vs CasADi's own evaluation of the same IK graph: the C's sin/cos differ from libm's
+# by <= 1 ulp (tests/test_generated.py), and the damped pseudoinverse at these near-singular random
+# states (manipulability ~2e-3, |q̇| up to ~3e2 rad/s) amplifies that ~1e6-fold; relative to max(1, |value|).
+TOL_C_VS_CASADI_IK = 1e-11
 # An independent formulation of eq. (19) (NumPy, analytic Jacobian, explicit inverses): rounding of
 # a 6x6 solve with condition numbers up to ~1e3 on O(1) values.
 TOL_INDEPENDENT = 1e-9
@@ -207,9 +211,10 @@ def test_c_step_equals_casadi_step(robot, c_model, sx_model):
             }
             for suffix, args in calls.items():
                 a, b = getattr(c_model, suffix)(*args), getattr(sx_model, suffix)(*args)
-                d = max(float(np.max(np.abs(np.asarray(x) - np.asarray(y)))) for x, y in zip(a, b))
+                d = max(float(np.max(np.abs(np.asarray(x) - np.asarray(y)) / np.maximum(1.0, np.abs(np.asarray(y)))))
+                        for x, y in zip(a, b))
                 worst[suffix] = max(worst.get(suffix, 0.0), d)
-    assert all(v <= TOL_SAME_GRAPH for v in worst.values()), worst
+    assert all(v <= TOL_C_VS_CASADI_IK for v in worst.values()), worst
 
 
 def test_ik_step_is_lean(robot):

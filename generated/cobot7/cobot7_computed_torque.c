@@ -26,6 +26,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real cobot7_computed_torque_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real cobot7_computed_torque_sin(casadi_real x) { casadi_real c; return cobot7_computed_torque_sincos(x, &c); }
+static inline casadi_real cobot7_computed_torque_cos(casadi_real x) { casadi_real c; cobot7_computed_torque_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -90,10 +123,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=(a002+a003);
   a001=(a001*a002);
   a003=arg[0]? arg[0][1] : 0;
-  a004=cos(a003);
+  a004=cobot7_computed_torque_cos(a003);
   a006=4.1399999999999997e+00;
   a007=9.8100000000000005e+00;
-  a008=sin(a003);
+  a008=cobot7_computed_torque_sin(a003);
   a009=(a007*a008);
   a010=1.2000000000000000e-01;
   a011=(a004*a002);
@@ -127,10 +160,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a019=(a019-a020);
   a019=(a006*a019);
   a020=arg[0]? arg[0][2] : 0;
-  a021=cos(a020);
+  a021=cobot7_computed_torque_cos(a020);
   a022=4.1200000000000001e+00;
   a023=(a021*a009);
-  a024=sin(a020);
+  a024=cobot7_computed_torque_sin(a020);
   a025=(a010*a005);
   a026=(a005*a025);
   a015=(a014*a015);
@@ -181,10 +214,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a037=(a037-a038);
   a037=(a022*a037);
   a038=arg[0]? arg[0][3] : 0;
-  a039=cos(a038);
+  a039=cobot7_computed_torque_cos(a038);
   a040=2.4199999999999999e+00;
   a041=(a039*a023);
-  a042=sin(a038);
+  a042=cobot7_computed_torque_sin(a038);
   a043=(a010*a013);
   a007=(a007*a004);
   a043=(a043-a007);
@@ -241,10 +274,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a053=(a053-a054);
   a053=(a040*a053);
   a054=arg[0]? arg[0][4] : 0;
-  a055=cos(a054);
+  a055=cobot7_computed_torque_cos(a054);
   a056=2.7400000000000002e+00;
   a057=(a055*a041);
-  a058=sin(a054);
+  a058=cobot7_computed_torque_sin(a054);
   a009=(a024*a009);
   a059=(a021*a026);
   a009=(a009+a059);
@@ -303,10 +336,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a069=(a069-a070);
   a069=(a056*a069);
   a070=arg[0]? arg[0][5] : 0;
-  a071=cos(a070);
+  a071=cobot7_computed_torque_cos(a070);
   a072=1.7400000000000000e+00;
   a073=(a071*a057);
-  a074=sin(a070);
+  a074=cobot7_computed_torque_sin(a070);
   a075=(a033*a028);
   a076=(a039*a007);
   a023=(a042*a023);
@@ -375,10 +408,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a070=(a070-a089);
   a070=(a072*a070);
   a089=arg[0]? arg[0][6] : 0;
-  a091=cos(a089);
+  a091=cobot7_computed_torque_cos(a089);
   a092=3.3000000000000002e-01;
   a093=(a091*a073);
-  a094=sin(a089);
+  a094=cobot7_computed_torque_sin(a089);
   a095=(a049*a045);
   a096=(a055*a059);
   a041=(a058*a041);

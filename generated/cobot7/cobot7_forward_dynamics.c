@@ -22,6 +22,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real cobot7_forward_dynamics_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real cobot7_forward_dynamics_sin(casadi_real x) { casadi_real c; return cobot7_forward_dynamics_sincos(x, &c); }
+static inline casadi_real cobot7_forward_dynamics_cos(casadi_real x) { casadi_real c; cobot7_forward_dynamics_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -73,9 +106,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a096, a097, a098, a099, a100;
   a000=arg[2]? arg[2][0] : 0;
   a001=arg[0]? arg[0][1] : 0;
-  a002=sin(a001);
+  a002=cobot7_forward_dynamics_sin(a001);
   a003=1.0165000000000000e-01;
-  a001=cos(a001);
+  a001=cobot7_forward_dynamics_cos(a001);
   a004=arg[1]? arg[1][0] : 0;
   a005=arg[1]? arg[1][1] : 0;
   a006=(a004*a005);
@@ -92,9 +125,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a008=(a008+a012);
   a012=2.0000000000000001e-01;
   a015=arg[0]? arg[0][2] : 0;
-  a016=sin(a015);
+  a016=cobot7_forward_dynamics_sin(a015);
   a017=4.1200000000000001e+00;
-  a015=cos(a015);
+  a015=cobot7_forward_dynamics_cos(a015);
   a018=9.8100000000000005e+00;
   a019=(a018*a002);
   a020=1.2000000000000000e-01;
@@ -140,10 +173,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a032=(a032-a035);
   a032=(a017*a032);
   a035=arg[0]? arg[0][3] : 0;
-  a036=cos(a035);
+  a036=cobot7_forward_dynamics_cos(a035);
   a037=2.4199999999999999e+00;
   a038=(a036*a022);
-  a035=sin(a035);
+  a035=cobot7_forward_dynamics_sin(a035);
   a039=(a020*a007);
   a018=(a018*a001);
   a039=(a039-a018);
@@ -187,10 +220,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a045=(a045-a048);
   a045=(a037*a045);
   a048=arg[0]? arg[0][4] : 0;
-  a049=cos(a048);
+  a049=cobot7_forward_dynamics_cos(a048);
   a050=2.7400000000000002e+00;
   a051=(a049*a038);
-  a048=sin(a048);
+  a048=cobot7_forward_dynamics_sin(a048);
   a052=(a016*a019);
   a053=(a015*a024);
   a052=(a052+a053);
@@ -237,10 +270,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a060=(a060-a063);
   a060=(a050*a060);
   a063=arg[0]? arg[0][5] : 0;
-  a064=cos(a063);
+  a064=cobot7_forward_dynamics_cos(a063);
   a065=1.7400000000000000e+00;
   a066=(a064*a051);
-  a063=sin(a063);
+  a063=cobot7_forward_dynamics_sin(a063);
   a067=(a010*a028);
   a068=(a036*a018);
   a022=(a035*a022);
@@ -298,10 +331,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a078=(a078-a081);
   a078=(a065*a078);
   a081=arg[0]? arg[0][6] : 0;
-  a083=cos(a081);
+  a083=cobot7_forward_dynamics_cos(a081);
   a084=3.3000000000000002e-01;
   a085=(a083*a066);
-  a081=sin(a081);
+  a081=cobot7_forward_dynamics_sin(a081);
   a086=(a043*a040);
   a087=(a049*a053);
   a038=(a048*a038);

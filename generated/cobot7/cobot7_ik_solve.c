@@ -28,6 +28,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real cobot7_ik_solve_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real cobot7_ik_solve_sin(casadi_real x) { casadi_real c; return cobot7_ik_solve_sincos(x, &c); }
+static inline casadi_real cobot7_ik_solve_cos(casadi_real x) { casadi_real c; cobot7_ik_solve_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -107,41 +140,41 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a000=arg[1]? arg[1][0] : 0;
   a001=1.2000000000000000e-01;
   a002=arg[0]? arg[0][0] : 0;
-  a003=cos(a002);
+  a003=cobot7_ik_solve_cos(a002);
   a004=arg[0]? arg[0][1] : 0;
-  a005=cos(a004);
+  a005=cobot7_ik_solve_cos(a004);
   a006=(a003*a005);
   a007=arg[0]? arg[0][2] : 0;
-  a008=cos(a007);
+  a008=cobot7_ik_solve_cos(a007);
   a009=(a006*a008);
-  a010=sin(a002);
-  a011=sin(a007);
+  a010=cobot7_ik_solve_sin(a002);
+  a011=cobot7_ik_solve_sin(a007);
   a012=(a010*a011);
   a009=(a009+a012);
   a012=arg[0]? arg[0][3] : 0;
-  a013=cos(a012);
+  a013=cobot7_ik_solve_cos(a012);
   a014=(a009*a013);
-  a015=sin(a004);
+  a015=cobot7_ik_solve_sin(a004);
   a016=(a003*a015);
-  a017=sin(a012);
+  a017=cobot7_ik_solve_sin(a012);
   a018=(a016*a017);
   a014=(a014+a018);
   a018=arg[0]? arg[0][4] : 0;
-  a019=cos(a018);
+  a019=cobot7_ik_solve_cos(a018);
   a020=(a014*a019);
   a006=(a006*a011);
   a021=(a010*a008);
   a006=(a006-a021);
-  a021=sin(a018);
+  a021=cobot7_ik_solve_sin(a018);
   a022=(a006*a021);
   a020=(a020+a022);
   a022=arg[0]? arg[0][5] : 0;
-  a023=sin(a022);
+  a023=cobot7_ik_solve_sin(a022);
   a024=(a020*a023);
   a009=(a009*a017);
   a025=(a016*a013);
   a009=(a009-a025);
-  a025=cos(a022);
+  a025=cobot7_ik_solve_cos(a022);
   a026=(a009*a025);
   a024=(a024-a026);
   a026=(a001*a024);
@@ -254,32 +287,32 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a060=(a040<=a059);
   a061=5.0000000000000000e-01;
   a062=arg[1]? arg[1][4] : 0;
-  a063=cos(a062);
+  a063=cobot7_ik_solve_cos(a062);
   a064=arg[1]? arg[1][5] : 0;
-  a065=sin(a064);
+  a065=cobot7_ik_solve_sin(a064);
   a066=(a063*a065);
   a067=arg[0]? arg[0][6] : 0;
-  a068=cos(a067);
+  a068=cobot7_ik_solve_cos(a067);
   a069=(a044*a068);
   a046=(a046*a025);
   a070=(a043*a023);
   a046=(a046+a070);
-  a070=sin(a067);
+  a070=cobot7_ik_solve_sin(a067);
   a071=(a046*a070);
   a069=(a069-a071);
   a071=(a066*a069);
-  a072=sin(a062);
+  a072=cobot7_ik_solve_sin(a062);
   a046=(a046*a068);
   a073=(a044*a070);
   a046=(a046+a073);
   a073=(a072*a046);
   a071=(a071-a073);
-  a073=cos(a064);
+  a073=cobot7_ik_solve_cos(a064);
   a074=(a063*a073);
   a075=(a074*a047);
   a071=(a071+a075);
   a075=arg[1]? arg[1][3] : 0;
-  a076=sin(a075);
+  a076=cobot7_ik_solve_sin(a075);
   a077=(a076*a063);
   a057=(a057*a025);
   a078=(a008*a023);
@@ -288,7 +321,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a079=(a056*a070);
   a078=(a078+a079);
   a079=(a077*a078);
-  a080=cos(a075);
+  a080=cobot7_ik_solve_cos(a075);
   a081=(a080*a073);
   a082=(a076*a072);
   a083=(a082*a065);
@@ -1032,14 +1065,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a071=(a049?a071:0);
   a051=(!a049);
   a046=atan2(a046,a020);
-  a020=cos(a046);
+  a020=cobot7_ik_solve_cos(a046);
   a078=(-a078);
   a069=casadi_sq(a083);
   a079=casadi_sq(a011);
   a069=(a069+a079);
   a069=sqrt(a069);
   a078=atan2(a078,a069);
-  a069=cos(a078);
+  a069=cobot7_ik_solve_cos(a078);
   a079=(a020*a069);
   a053=arg[2]? arg[2][5] : 0;
   a083=atan2(a083,a011);
@@ -1054,7 +1087,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a137=(a137+a083);
   a137=(a053*a137);
   a079=(a079*a137);
-  a083=sin(a046);
+  a083=cobot7_ik_solve_sin(a046);
   a135=arg[2]? arg[2][4] : 0;
   a134=(a062-a078);
   a029=(a109<a134);
@@ -1187,7 +1220,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a046=(a138*a046);
   a023=(a023+a046);
   a023=(a048*a023);
-  a078=sin(a078);
+  a078=cobot7_ik_solve_sin(a078);
   a078=(a078*a137);
   a023=(a023-a078);
   a023=(a051?a023:0);
@@ -1410,7 +1443,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a129=(a129+a070);
   a129=(a073?a129:0);
   a025=(a025+a129);
-  a129=cos(a025);
+  a129=cobot7_ik_solve_cos(a025);
   a070=(a060?a004:0);
   a101=8.7266462599716474e-02;
   a143=(a103*a143);
@@ -1437,7 +1470,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a143=(a143+a121);
   a143=(a073?a143:0);
   a070=(a070+a143);
-  a143=cos(a070);
+  a143=cobot7_ik_solve_cos(a070);
   a121=(a129*a143);
   a119=(a060?a007:0);
   a125=(a103*a125);
@@ -1461,10 +1494,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a125=(a125+a007);
   a125=(a073?a125:0);
   a119=(a119+a125);
-  a125=cos(a119);
+  a125=cobot7_ik_solve_cos(a119);
   a007=(a121*a125);
-  a116=sin(a025);
-  a113=sin(a119);
+  a116=cobot7_ik_solve_sin(a025);
+  a113=cobot7_ik_solve_sin(a119);
   a110=(a116*a113);
   a007=(a007+a110);
   a110=(a060?a012:0);
@@ -1491,11 +1524,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a126=(a126+a012);
   a126=(a073?a126:0);
   a110=(a110+a126);
-  a126=cos(a110);
+  a126=cobot7_ik_solve_cos(a110);
   a012=(a007*a126);
-  a105=sin(a070);
+  a105=cobot7_ik_solve_sin(a070);
   a039=(a129*a105);
-  a054=sin(a110);
+  a054=cobot7_ik_solve_sin(a110);
   a164=(a039*a054);
   a012=(a012+a164);
   a164=(a060?a018:0);
@@ -1520,12 +1553,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a127=(a127+a018);
   a127=(a073?a127:0);
   a164=(a164+a127);
-  a127=cos(a164);
+  a127=cobot7_ik_solve_cos(a164);
   a018=(a012*a127);
   a121=(a121*a113);
   a057=(a116*a125);
   a121=(a121-a057);
-  a057=sin(a164);
+  a057=cobot7_ik_solve_sin(a164);
   a150=(a121*a057);
   a018=(a018+a150);
   a150=(a060?a022:0);
@@ -1552,12 +1585,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a096=(a096+a022);
   a096=(a073?a096:0);
   a150=(a150+a096);
-  a096=sin(a150);
+  a096=cobot7_ik_solve_sin(a150);
   a022=(a018*a096);
   a007=(a007*a054);
   a071=(a039*a126);
   a007=(a007-a071);
-  a071=cos(a150);
+  a071=cobot7_ik_solve_cos(a150);
   a124=(a007*a071);
   a022=(a022-a124);
   a124=(a001*a022);
@@ -1681,12 +1714,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a103=(a103+a067);
   a073=(a073?a103:0);
   a026=(a026+a073);
-  a073=cos(a026);
+  a073=cobot7_ik_solve_cos(a026);
   a103=(a017*a073);
   a168=(a168*a071);
   a067=(a037*a096);
   a168=(a168+a067);
-  a067=sin(a026);
+  a067=cobot7_ik_solve_sin(a026);
   a097=(a168*a067);
   a103=(a103-a097);
   a097=(a066*a103);
@@ -2366,14 +2399,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a097=(a048*a097);
   a097=(a049?a097:0);
   a168=atan2(a168,a018);
-  a018=cos(a168);
+  a018=cobot7_ik_solve_cos(a168);
   a013=(-a013);
   a021=casadi_sq(a114);
   a107=casadi_sq(a113);
   a021=(a021+a107);
   a021=sqrt(a021);
   a013=atan2(a013,a021);
-  a021=cos(a013);
+  a021=cobot7_ik_solve_cos(a013);
   a107=(a018*a021);
   a114=atan2(a114,a113);
   a114=(a064-a114);
@@ -2385,7 +2418,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a123=(a123+a114);
   a123=(a053*a123);
   a107=(a107*a123);
-  a114=sin(a168);
+  a114=cobot7_ik_solve_sin(a168);
   a035=(a062-a013);
   a184=(a109<a035);
   a184=(a138*a184);
@@ -2517,7 +2550,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a168=(a138*a168);
   a096=(a096+a168);
   a096=(a048*a096);
-  a013=sin(a013);
+  a013=cobot7_ik_solve_sin(a013);
   a013=(a013*a123);
   a096=(a096-a013);
   a096=(a051?a096:0);
@@ -2739,7 +2772,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a011=(a011+a025);
   a011=(a073?a011:0);
   a103=(a103+a011);
-  a011=cos(a103);
+  a011=cobot7_ik_solve_cos(a103);
   a025=(a156?a070:0);
   a020=(a167*a020);
   a020=(a087?a020:0);
@@ -2764,7 +2797,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a020=(a020+a070);
   a020=(a073?a020:0);
   a025=(a025+a020);
-  a020=cos(a025);
+  a020=cobot7_ik_solve_cos(a025);
   a070=(a011*a020);
   a067=(a156?a119:0);
   a159=(a167*a159);
@@ -2788,10 +2821,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a159=(a159+a119);
   a159=(a073?a159:0);
   a067=(a067+a159);
-  a159=cos(a067);
+  a159=cobot7_ik_solve_cos(a067);
   a119=(a070*a159);
-  a145=sin(a103);
-  a147=sin(a067);
+  a145=cobot7_ik_solve_sin(a103);
+  a147=cobot7_ik_solve_sin(a067);
   a151=(a145*a147);
   a119=(a119+a151);
   a151=(a156?a110:0);
@@ -2818,11 +2851,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a181=(a181+a110);
   a181=(a073?a181:0);
   a151=(a151+a181);
-  a181=cos(a151);
+  a181=cobot7_ik_solve_cos(a151);
   a110=(a119*a181);
-  a175=sin(a025);
+  a175=cobot7_ik_solve_sin(a025);
   a144=(a011*a175);
-  a160=sin(a151);
+  a160=cobot7_ik_solve_sin(a151);
   a131=(a144*a160);
   a110=(a110+a131);
   a131=(a156?a164:0);
@@ -2847,12 +2880,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a130=(a130+a164);
   a130=(a073?a130:0);
   a131=(a131+a130);
-  a130=cos(a131);
+  a130=cobot7_ik_solve_cos(a131);
   a164=(a110*a130);
   a070=(a070*a147);
   a182=(a145*a159);
   a070=(a070-a182);
-  a182=sin(a131);
+  a182=cobot7_ik_solve_sin(a131);
   a028=(a070*a182);
   a164=(a164+a028);
   a028=(a156?a150:0);
@@ -2879,12 +2912,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a005=(a005+a150);
   a005=(a073?a005:0);
   a028=(a028+a005);
-  a005=sin(a028);
+  a005=cobot7_ik_solve_sin(a028);
   a150=(a164*a005);
   a119=(a119*a160);
   a161=(a144*a181);
   a119=(a119-a161);
-  a161=cos(a028);
+  a161=cobot7_ik_solve_cos(a028);
   a170=(a119*a161);
   a150=(a150-a170);
   a170=(a001*a150);
@@ -3008,12 +3041,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a167=(a167+a026);
   a073=(a073?a167:0);
   a202=(a202+a073);
-  a073=cos(a202);
+  a073=cobot7_ik_solve_cos(a202);
   a167=(a111*a073);
   a038=(a038*a161);
   a026=(a199*a005);
   a038=(a038+a026);
-  a026=sin(a202);
+  a026=cobot7_ik_solve_sin(a202);
   a157=(a038*a026);
   a167=(a167-a157);
   a157=(a066*a167);
@@ -3693,14 +3726,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a157=(a048*a157);
   a157=(a049?a157:0);
   a038=atan2(a038,a164);
-  a164=cos(a038);
+  a164=cobot7_ik_solve_cos(a038);
   a188=(-a188);
   a186=casadi_sq(a124);
   a126=casadi_sq(a147);
   a186=(a186+a126);
   a186=sqrt(a186);
   a188=atan2(a188,a186);
-  a186=cos(a188);
+  a186=cobot7_ik_solve_cos(a188);
   a126=(a164*a186);
   a124=atan2(a124,a147);
   a124=(a064-a124);
@@ -3712,7 +3745,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a158=(a158+a124);
   a158=(a053*a158);
   a126=(a126*a158);
-  a124=sin(a038);
+  a124=cobot7_ik_solve_sin(a038);
   a200=(a062-a188);
   a134=(a109<a200);
   a134=(a138*a134);
@@ -3844,7 +3877,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a038=(a138*a038);
   a005=(a005+a038);
   a005=(a048*a005);
-  a188=sin(a188);
+  a188=cobot7_ik_solve_sin(a188);
   a188=(a188*a158);
   a005=(a005-a188);
   a005=(a051?a005:0);
@@ -4066,7 +4099,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a198=(a198+a103);
   a198=(a073?a198:0);
   a167=(a167+a198);
-  a198=cos(a167);
+  a198=cobot7_ik_solve_cos(a167);
   a103=(a133?a025:0);
   a037=(a106*a037);
   a037=(a087?a037:0);
@@ -4091,7 +4124,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a037=(a037+a025);
   a037=(a073?a037:0);
   a103=(a103+a037);
-  a037=cos(a103);
+  a037=cobot7_ik_solve_cos(a103);
   a025=(a198*a037);
   a026=(a133?a067:0);
   a010=(a106*a010);
@@ -4115,10 +4148,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a010=(a010+a067);
   a010=(a073?a010:0);
   a026=(a026+a010);
-  a010=cos(a026);
+  a010=cobot7_ik_solve_cos(a026);
   a067=(a025*a010);
-  a141=sin(a167);
-  a193=sin(a026);
+  a141=cobot7_ik_solve_sin(a167);
+  a193=cobot7_ik_solve_sin(a026);
   a042=(a141*a193);
   a067=(a067+a042);
   a042=(a133?a151:0);
@@ -4145,11 +4178,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a195=(a195+a151);
   a195=(a073?a195:0);
   a042=(a042+a195);
-  a195=cos(a042);
+  a195=cobot7_ik_solve_cos(a042);
   a151=(a067*a195);
-  a024=sin(a103);
+  a024=cobot7_ik_solve_sin(a103);
   a191=(a198*a024);
-  a008=sin(a042);
+  a008=cobot7_ik_solve_sin(a042);
   a178=(a191*a008);
   a151=(a151+a178);
   a178=(a133?a131:0);
@@ -4174,12 +4207,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a149=(a149+a131);
   a149=(a073?a149:0);
   a178=(a178+a149);
-  a149=cos(a178);
+  a149=cobot7_ik_solve_cos(a178);
   a131=(a151*a149);
   a025=(a025*a193);
   a016=(a141*a010);
   a025=(a025-a016);
-  a016=sin(a178);
+  a016=cobot7_ik_solve_sin(a178);
   a187=(a025*a016);
   a131=(a131+a187);
   a187=(a133?a028:0);
@@ -4206,12 +4239,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a176=(a176+a028);
   a176=(a073?a176:0);
   a187=(a187+a176);
-  a176=sin(a187);
+  a176=cobot7_ik_solve_sin(a187);
   a028=(a131*a176);
   a067=(a067*a008);
   a046=(a191*a195);
   a067=(a067-a046);
-  a046=cos(a187);
+  a046=cobot7_ik_solve_cos(a187);
   a166=(a067*a046);
   a028=(a028-a166);
   a166=(a001*a028);
@@ -4335,12 +4368,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a106=(a106+a202);
   a073=(a073?a106:0);
   a009=(a009+a073);
-  a073=cos(a009);
+  a073=cobot7_ik_solve_cos(a009);
   a106=(a058*a073);
   a197=(a197*a046);
   a202=(a014*a176);
   a197=(a197+a202);
-  a202=sin(a009);
+  a202=cobot7_ik_solve_sin(a009);
   a177=(a197*a202);
   a106=(a106-a177);
   a177=(a066*a106);
@@ -5020,14 +5053,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a177=(a048*a177);
   a177=(a049?a177:0);
   a197=atan2(a197,a131);
-  a131=cos(a197);
+  a131=cobot7_ik_solve_cos(a197);
   a203=(-a203);
   a050=casadi_sq(a107);
   a170=casadi_sq(a193);
   a050=(a050+a170);
   a050=sqrt(a050);
   a203=atan2(a203,a050);
-  a050=cos(a203);
+  a050=cobot7_ik_solve_cos(a203);
   a170=(a131*a050);
   a107=atan2(a107,a193);
   a064=(a064-a107);
@@ -5039,7 +5072,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a107=(a107+a064);
   a107=(a053*a107);
   a170=(a170*a107);
-  a064=sin(a197);
+  a064=cobot7_ik_solve_sin(a197);
   a062=(a062-a203);
   a056=(a109<a062);
   a056=(a138*a056);
@@ -5171,7 +5204,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a075=(a138*a075);
   a197=(a197+a075);
   a048=(a048*a197);
-  a203=sin(a203);
+  a203=cobot7_ik_solve_sin(a203);
   a203=(a203*a107);
   a048=(a048-a203);
   a051=(a051?a048:0);
@@ -5546,36 +5579,36 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a060=(a060+a080);
   a060=(a060-a059);
   if (res[1]!=0) res[1][0]=a060;
-  a060=cos(a068);
-  a059=cos(a130);
+  a060=cobot7_ik_solve_cos(a068);
+  a059=cobot7_ik_solve_cos(a130);
   a133=(a060*a059);
-  a156=cos(a161);
+  a156=cobot7_ik_solve_cos(a161);
   a106=(a133*a156);
-  a068=sin(a068);
-  a161=sin(a161);
+  a068=cobot7_ik_solve_sin(a068);
+  a161=cobot7_ik_solve_sin(a161);
   a109=(a068*a161);
   a106=(a106+a109);
-  a109=cos(a035);
+  a109=cobot7_ik_solve_cos(a035);
   a138=(a106*a109);
-  a130=sin(a130);
+  a130=cobot7_ik_solve_sin(a130);
   a065=(a060*a130);
-  a035=sin(a035);
+  a035=cobot7_ik_solve_sin(a035);
   a002=(a065*a035);
   a138=(a138+a002);
-  a002=cos(a183);
+  a002=cobot7_ik_solve_cos(a183);
   a009=(a138*a002);
   a133=(a133*a161);
   a136=(a068*a156);
   a133=(a133-a136);
-  a183=sin(a183);
+  a183=cobot7_ik_solve_sin(a183);
   a136=(a133*a183);
   a009=(a009+a136);
-  a136=sin(a168);
+  a136=cobot7_ik_solve_sin(a168);
   a094=(a009*a136);
   a106=(a106*a035);
   a046=(a065*a109);
   a106=(a106-a046);
-  a168=cos(a168);
+  a168=cobot7_ik_solve_cos(a168);
   a046=(a106*a168);
   a094=(a094-a046);
   a046=(a001*a094);
@@ -5677,12 +5710,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a000=(a000+a055);
   a000=sqrt(a000);
   if (res[2]!=0) res[2][0]=a000;
-  a000=cos(a143);
+  a000=cobot7_ik_solve_cos(a143);
   a055=(a053*a000);
   a099=(a099*a168);
   a031=(a167*a136);
   a099=(a099+a031);
-  a143=sin(a143);
+  a143=cobot7_ik_solve_sin(a143);
   a031=(a099*a143);
   a055=(a055-a031);
   a031=(a066*a055);

@@ -31,6 +31,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real cobot7_ik_step_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real cobot7_ik_step_sin(casadi_real x) { casadi_real c; return cobot7_ik_step_sincos(x, &c); }
+static inline casadi_real cobot7_ik_step_cos(casadi_real x) { casadi_real c; cobot7_ik_step_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -112,41 +145,41 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=(a002*a009);
   a009=1.2000000000000000e-01;
   a010=arg[0]? arg[0][0] : 0;
-  a011=cos(a010);
+  a011=cobot7_ik_step_cos(a010);
   a012=arg[0]? arg[0][1] : 0;
-  a013=cos(a012);
+  a013=cobot7_ik_step_cos(a012);
   a014=(a011*a013);
   a015=arg[0]? arg[0][2] : 0;
-  a016=cos(a015);
+  a016=cobot7_ik_step_cos(a015);
   a017=(a014*a016);
-  a018=sin(a010);
-  a019=sin(a015);
+  a018=cobot7_ik_step_sin(a010);
+  a019=cobot7_ik_step_sin(a015);
   a020=(a018*a019);
   a017=(a017+a020);
   a020=arg[0]? arg[0][3] : 0;
-  a021=cos(a020);
+  a021=cobot7_ik_step_cos(a020);
   a022=(a017*a021);
-  a023=sin(a012);
+  a023=cobot7_ik_step_sin(a012);
   a024=(a011*a023);
-  a025=sin(a020);
+  a025=cobot7_ik_step_sin(a020);
   a026=(a024*a025);
   a022=(a022+a026);
   a026=arg[0]? arg[0][4] : 0;
-  a027=cos(a026);
+  a027=cobot7_ik_step_cos(a026);
   a028=(a022*a027);
   a014=(a014*a019);
   a029=(a018*a016);
   a014=(a014-a029);
-  a029=sin(a026);
+  a029=cobot7_ik_step_sin(a026);
   a030=(a014*a029);
   a028=(a028+a030);
   a030=arg[0]? arg[0][5] : 0;
-  a031=sin(a030);
+  a031=cobot7_ik_step_sin(a030);
   a032=(a028*a031);
   a017=(a017*a025);
   a033=(a024*a021);
   a017=(a017-a033);
-  a033=cos(a030);
+  a033=cobot7_ik_step_cos(a030);
   a034=(a017*a033);
   a032=(a032-a034);
   a034=(a009*a032);
@@ -857,36 +890,36 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a058=arg[3]? arg[3][23] : 0;
   a058=(a090<a058);
   a060=arg[1]? arg[1][3] : 0;
-  a061=cos(a060);
+  a061=cobot7_ik_step_cos(a060);
   a062=arg[1]? arg[1][4] : 0;
-  a063=cos(a062);
+  a063=cobot7_ik_step_cos(a062);
   a009=(a061*a063);
   a041=arg[2]? arg[2][5] : 0;
   a043=(a009*a041);
-  a038=sin(a060);
+  a038=cobot7_ik_step_sin(a060);
   a070=arg[2]? arg[2][4] : 0;
   a125=(a038*a070);
   a043=(a043-a125);
   a125=arg[3]? arg[3][3] : 0;
   a094=arg[1]? arg[1][5] : 0;
-  a123=sin(a094);
+  a123=cobot7_ik_step_sin(a094);
   a087=(a063*a123);
-  a121=cos(a071);
+  a121=cobot7_ik_step_cos(a071);
   a119=(a054*a121);
   a056=(a056*a033);
   a111=(a053*a031);
   a056=(a056+a111);
-  a071=sin(a071);
+  a071=cobot7_ik_step_sin(a071);
   a111=(a056*a071);
   a119=(a119-a111);
   a111=(a087*a119);
-  a109=sin(a062);
+  a109=cobot7_ik_step_sin(a062);
   a056=(a056*a121);
   a097=(a054*a071);
   a056=(a056+a097);
   a097=(a109*a056);
   a111=(a111-a097);
-  a097=cos(a094);
+  a097=cobot7_ik_step_cos(a094);
   a030=(a063*a097);
   a026=(a030*a057);
   a111=(a111+a026);
@@ -1004,14 +1037,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a043=(a058?a043:0);
   a071=(!a058);
   a056=atan2(a056,a028);
-  a028=cos(a056);
+  a028=cobot7_ik_step_cos(a056);
   a026=(-a026);
   a020=casadi_sq(a130);
   a087=casadi_sq(a019);
   a020=(a020+a087);
   a020=sqrt(a020);
   a026=atan2(a026,a020);
-  a087=cos(a026);
+  a087=cobot7_ik_step_cos(a026);
   a084=(a028*a087);
   a030=arg[3]? arg[3][5] : 0;
   a130=atan2(a130,a019);
@@ -1027,7 +1060,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a094=(a030*a129);
   a094=(a041+a094);
   a084=(a084*a094);
-  a119=sin(a056);
+  a119=cobot7_ik_step_sin(a056);
   a132=arg[3]? arg[3][4] : 0;
   a062=(a062-a026);
   a131=(a021<a062);
@@ -1170,7 +1203,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a021=(a021+a038);
   a125=(a125*a021);
   a011=(a011+a125);
-  a125=sin(a026);
+  a125=cobot7_ik_step_sin(a026);
   a125=(a125*a094);
   a011=(a011-a125);
   a011=(a071?a011:0);

@@ -31,6 +31,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real cobot7_ik_step_obstacle_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real cobot7_ik_step_obstacle_sin(casadi_real x) { casadi_real c; return cobot7_ik_step_obstacle_sincos(x, &c); }
+static inline casadi_real cobot7_ik_step_obstacle_cos(casadi_real x) { casadi_real c; cobot7_ik_step_obstacle_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -116,13 +149,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=(a002*a009);
   a009=arg[3]? arg[3][28] : 0;
   a010=arg[0]? arg[0][0] : 0;
-  a011=cos(a010);
+  a011=cobot7_ik_step_obstacle_cos(a010);
   a012=arg[0]? arg[0][2] : 0;
-  a013=sin(a012);
+  a013=cobot7_ik_step_obstacle_sin(a012);
   a014=arg[0]? arg[0][3] : 0;
-  a015=cos(a014);
+  a015=cobot7_ik_step_obstacle_cos(a014);
   a016=arg[0]? arg[0][4] : 0;
-  a017=sin(a016);
+  a017=cobot7_ik_step_obstacle_sin(a016);
   a018=8.9999999999999997e-02;
   a019=arg[3]? arg[3][25] : 0;
   a020=casadi_sq(a019);
@@ -150,7 +183,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a020=(a020+a026);
   a020=sqrt(a020);
   a024=1.2000000000000000e-01;
-  a027=sin(a010);
+  a027=cobot7_ik_step_obstacle_sin(a010);
   a028=(a024*a027);
   a029=(a019*a028);
   a030=(a024*a011);
@@ -189,7 +222,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a039=(a019-a028);
   a040=4.0000000000000002e-01;
   a041=arg[0]? arg[0][1] : 0;
-  a042=sin(a041);
+  a042=cobot7_ik_step_obstacle_sin(a041);
   a043=(a011*a042);
   a044=(a040*a043);
   a045=(a039*a044);
@@ -199,7 +232,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a049=(a046*a048);
   a045=(a045+a049);
   a049=(a023-a022);
-  a050=cos(a041);
+  a050=cobot7_ik_step_obstacle_cos(a041);
   a051=(a040*a050);
   a051=(a022-a051);
   a052=(a051-a022);
@@ -246,7 +279,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a065=1.0000000000000001e-01;
   a066=(a011*a050);
   a067=(a066*a013);
-  a068=cos(a012);
+  a068=cobot7_ik_step_obstacle_cos(a012);
   a069=(a027*a068);
   a067=(a067-a069);
   a069=(a065*a067);
@@ -307,7 +340,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a092=(a066*a068);
   a093=(a027*a013);
   a092=(a092+a093);
-  a093=sin(a014);
+  a093=cobot7_ik_step_obstacle_sin(a014);
   a094=(a092*a093);
   a095=(a043*a015);
   a094=(a094-a095);
@@ -374,16 +407,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a119=(a092*a015);
   a120=(a043*a093);
   a119=(a119+a120);
-  a120=cos(a016);
+  a120=cobot7_ik_step_obstacle_cos(a016);
   a121=(a119*a120);
   a122=(a067*a017);
   a121=(a121+a122);
   a122=5.9999999999999998e-02;
   a123=arg[0]? arg[0][5] : 0;
-  a124=cos(a123);
+  a124=cobot7_ik_step_obstacle_cos(a123);
   a125=(a122*a124);
   a126=(a121*a125);
-  a127=sin(a123);
+  a127=cobot7_ik_step_obstacle_sin(a123);
   a128=(a122*a127);
   a129=(a094*a128);
   a126=(a126+a129);
@@ -1983,36 +2016,36 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a161=arg[3]? arg[3][23] : 0;
   a161=(a175<a161);
   a131=arg[1]? arg[1][3] : 0;
-  a097=cos(a131);
+  a097=cobot7_ik_step_obstacle_cos(a131);
   a071=arg[1]? arg[1][4] : 0;
-  a030=cos(a071);
+  a030=cobot7_ik_step_obstacle_cos(a071);
   a165=(a097*a030);
   a102=arg[2]? arg[2][5] : 0;
   a051=(a165*a102);
-  a086=sin(a131);
+  a086=cobot7_ik_step_obstacle_sin(a131);
   a123=arg[2]? arg[2][4] : 0;
   a088=(a086*a123);
   a051=(a051-a088);
   a088=arg[3]? arg[3][3] : 0;
   a143=arg[1]? arg[1][5] : 0;
-  a080=sin(a143);
+  a080=cobot7_ik_step_obstacle_sin(a143);
   a168=(a030*a080);
-  a045=cos(a122);
+  a045=cobot7_ik_step_obstacle_cos(a122);
   a111=(a136*a045);
   a134=(a134*a124);
   a054=(a100*a127);
   a134=(a134+a054);
-  a122=sin(a122);
+  a122=cobot7_ik_step_obstacle_sin(a122);
   a054=(a134*a122);
   a111=(a111-a054);
   a054=(a168*a111);
-  a035=sin(a071);
+  a035=cobot7_ik_step_obstacle_sin(a071);
   a134=(a134*a045);
   a138=(a136*a122);
   a134=(a134+a138);
   a138=(a035*a134);
   a054=(a054-a138);
-  a138=cos(a143);
+  a138=cobot7_ik_step_obstacle_cos(a143);
   a016=(a030*a138);
   a017=(a016*a160);
   a054=(a054+a017);
@@ -2130,14 +2163,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a051=(a161?a051:0);
   a122=(!a161);
   a134=atan2(a134,a121);
-  a121=cos(a134);
+  a121=cobot7_ik_step_obstacle_cos(a134);
   a017=(-a017);
   a093=casadi_sq(a135);
   a168=casadi_sq(a164);
   a093=(a093+a168);
   a093=sqrt(a093);
   a017=atan2(a017,a093);
-  a168=cos(a017);
+  a168=cobot7_ik_step_obstacle_cos(a017);
   a026=(a121*a168);
   a016=arg[3]? arg[3][5] : 0;
   a135=atan2(a135,a164);
@@ -2153,7 +2186,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a143=(a016*a019);
   a143=(a102+a143);
   a026=(a026*a143);
-  a111=sin(a134);
+  a111=cobot7_ik_step_obstacle_sin(a134);
   a065=arg[3]? arg[3][4] : 0;
   a071=(a071-a017);
   a095=(a040<a071);
@@ -2296,7 +2329,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a040+a086);
   a088=(a088*a040);
   a047=(a047+a088);
-  a088=sin(a017);
+  a088=cobot7_ik_step_obstacle_sin(a017);
   a088=(a088*a143);
   a047=(a047-a088);
   a047=(a122?a047:0);

@@ -33,6 +33,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real cobot7_ik_step_rate_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real cobot7_ik_step_rate_sin(casadi_real x) { casadi_real c; return cobot7_ik_step_rate_sincos(x, &c); }
+static inline casadi_real cobot7_ik_step_rate_cos(casadi_real x) { casadi_real c; cobot7_ik_step_rate_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -132,41 +165,41 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=(a002*a009);
   a009=1.2000000000000000e-01;
   a010=arg[0]? arg[0][0] : 0;
-  a011=cos(a010);
+  a011=cobot7_ik_step_rate_cos(a010);
   a012=arg[0]? arg[0][1] : 0;
-  a013=cos(a012);
+  a013=cobot7_ik_step_rate_cos(a012);
   a014=(a011*a013);
   a015=arg[0]? arg[0][2] : 0;
-  a016=cos(a015);
+  a016=cobot7_ik_step_rate_cos(a015);
   a017=(a014*a016);
-  a018=sin(a010);
-  a019=sin(a015);
+  a018=cobot7_ik_step_rate_sin(a010);
+  a019=cobot7_ik_step_rate_sin(a015);
   a020=(a018*a019);
   a017=(a017+a020);
   a020=arg[0]? arg[0][3] : 0;
-  a021=cos(a020);
+  a021=cobot7_ik_step_rate_cos(a020);
   a022=(a017*a021);
-  a023=sin(a012);
+  a023=cobot7_ik_step_rate_sin(a012);
   a024=(a011*a023);
-  a025=sin(a020);
+  a025=cobot7_ik_step_rate_sin(a020);
   a026=(a024*a025);
   a022=(a022+a026);
   a026=arg[0]? arg[0][4] : 0;
-  a027=cos(a026);
+  a027=cobot7_ik_step_rate_cos(a026);
   a028=(a022*a027);
   a029=(a014*a019);
   a030=(a018*a016);
   a029=(a029-a030);
-  a030=sin(a026);
+  a030=cobot7_ik_step_rate_sin(a026);
   a031=(a029*a030);
   a028=(a028+a031);
   a031=arg[0]? arg[0][5] : 0;
-  a032=sin(a031);
+  a032=cobot7_ik_step_rate_sin(a031);
   a033=(a028*a032);
   a034=(a017*a025);
   a035=(a024*a021);
   a034=(a034-a035);
-  a035=cos(a031);
+  a035=cobot7_ik_step_rate_cos(a031);
   a036=(a034*a035);
   a033=(a033-a036);
   a036=(a009*a033);
@@ -877,36 +910,36 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a217=arg[4]? arg[4][23] : 0;
   a217=(a216<a217);
   a218=arg[1]? arg[1][3] : 0;
-  a219=cos(a218);
+  a219=cobot7_ik_step_rate_cos(a218);
   a220=arg[1]? arg[1][4] : 0;
-  a221=cos(a220);
+  a221=cobot7_ik_step_rate_cos(a220);
   a222=(a219*a221);
   a223=arg[2]? arg[2][5] : 0;
   a224=(a222*a223);
-  a225=sin(a218);
+  a225=cobot7_ik_step_rate_sin(a218);
   a226=arg[2]? arg[2][4] : 0;
   a227=(a225*a226);
   a224=(a224-a227);
   a227=arg[4]? arg[4][3] : 0;
   a228=arg[1]? arg[1][5] : 0;
-  a229=sin(a228);
+  a229=cobot7_ik_step_rate_sin(a228);
   a230=(a221*a229);
-  a231=cos(a102);
+  a231=cobot7_ik_step_rate_cos(a102);
   a232=(a066*a231);
   a233=(a060*a035);
   a234=(a063*a032);
   a233=(a233+a234);
-  a102=sin(a102);
+  a102=cobot7_ik_step_rate_sin(a102);
   a234=(a233*a102);
   a232=(a232-a234);
   a234=(a230*a232);
-  a235=sin(a220);
+  a235=cobot7_ik_step_rate_sin(a220);
   a236=(a233*a231);
   a237=(a066*a102);
   a236=(a236+a237);
   a237=(a235*a236);
   a234=(a234-a237);
-  a237=cos(a228);
+  a237=cobot7_ik_step_rate_cos(a228);
   a238=(a221*a237);
   a239=(a238*a062);
   a234=(a234+a239);
@@ -1024,14 +1057,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a224=(a217?a224:0);
   a267=(!a217);
   a268=atan2(a236,a255);
-  a269=cos(a268);
+  a269=cobot7_ik_step_rate_cos(a268);
   a270=(-a241);
   a271=casadi_sq(a245);
   a272=casadi_sq(a076);
   a271=(a271+a272);
   a272=sqrt(a271);
   a270=atan2(a270,a272);
-  a273=cos(a270);
+  a273=cobot7_ik_step_rate_cos(a270);
   a274=(a269*a273);
   a275=arg[4]? arg[4][5] : 0;
   a276=atan2(a245,a076);
@@ -1047,7 +1080,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a228=(a275*a278);
   a228=(a223+a228);
   a280=(a274*a228);
-  a281=sin(a268);
+  a281=cobot7_ik_step_rate_sin(a268);
   a282=arg[4]? arg[4][4] : 0;
   a220=(a220-a270);
   a283=(a088<a220);
@@ -1190,7 +1223,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a088=(a088+a277);
   a277=(a227*a088);
   a277=(a285+a277);
-  a218=sin(a270);
+  a218=cobot7_ik_step_rate_sin(a270);
   a279=(a218*a228);
   a277=(a277-a279);
   a277=(a267?a277:0);

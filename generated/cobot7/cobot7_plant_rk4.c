@@ -25,6 +25,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real cobot7_plant_rk4_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real cobot7_plant_rk4_sin(casadi_real x) { casadi_real c; return cobot7_plant_rk4_sincos(x, &c); }
+static inline casadi_real cobot7_plant_rk4_cos(casadi_real x) { casadi_real c; cobot7_plant_rk4_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -96,9 +129,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=(a004*a001);
   a005=arg[2]? arg[2][0] : 0;
   a006=arg[0]? arg[0][1] : 0;
-  a007=sin(a006);
+  a007=cobot7_plant_rk4_sin(a006);
   a008=1.0165000000000000e-01;
-  a009=cos(a006);
+  a009=cobot7_plant_rk4_cos(a006);
   a010=arg[1]? arg[1][1] : 0;
   a011=(a003*a010);
   a012=(a009*a011);
@@ -114,9 +147,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a013=(a013+a017);
   a017=2.0000000000000001e-01;
   a020=arg[0]? arg[0][2] : 0;
-  a021=sin(a020);
+  a021=cobot7_plant_rk4_sin(a020);
   a022=4.1200000000000001e+00;
-  a023=cos(a020);
+  a023=cobot7_plant_rk4_cos(a020);
   a024=9.8100000000000005e+00;
   a025=(a024*a007);
   a026=1.2000000000000000e-01;
@@ -162,10 +195,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a040-a043);
   a040=(a022*a040);
   a043=arg[0]? arg[0][3] : 0;
-  a044=cos(a043);
+  a044=cobot7_plant_rk4_cos(a043);
   a045=2.4199999999999999e+00;
   a046=(a044*a029);
-  a047=sin(a043);
+  a047=cobot7_plant_rk4_sin(a043);
   a048=(a026*a012);
   a049=(a024*a009);
   a048=(a048-a049);
@@ -209,10 +242,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a056=(a056-a059);
   a056=(a045*a056);
   a059=arg[0]? arg[0][4] : 0;
-  a060=cos(a059);
+  a060=cobot7_plant_rk4_cos(a059);
   a061=2.7400000000000002e+00;
   a062=(a060*a046);
-  a063=sin(a059);
+  a063=cobot7_plant_rk4_sin(a059);
   a064=(a021*a025);
   a065=(a023*a031);
   a064=(a064+a065);
@@ -259,10 +292,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a073=(a073-a076);
   a073=(a061*a073);
   a076=arg[0]? arg[0][5] : 0;
-  a077=cos(a076);
+  a077=cobot7_plant_rk4_cos(a076);
   a078=1.7400000000000000e+00;
   a079=(a077*a062);
-  a080=sin(a076);
+  a080=cobot7_plant_rk4_sin(a076);
   a081=(a015*a035);
   a082=(a044*a049);
   a029=(a047*a029);
@@ -320,10 +353,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a093=(a093-a096);
   a093=(a078*a093);
   a096=arg[0]? arg[0][6] : 0;
-  a098=cos(a096);
+  a098=cobot7_plant_rk4_cos(a096);
   a099=3.3000000000000002e-01;
   a100=(a098*a079);
-  a101=sin(a096);
+  a101=cobot7_plant_rk4_sin(a096);
   a102=(a054*a050);
   a103=(a060*a065);
   a046=(a063*a046);
@@ -1014,11 +1047,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a138=(a138/a141);
   a136=arg[2]? arg[2][1] : 0;
   a093=arg[4]? arg[4][0] : 0;
-  a149=sin(a000);
+  a149=cobot7_plant_rk4_sin(a000);
   a160=-9.8100000000000005e+00;
   a161=(a149*a009);
   a162=(a161*a023);
-  a163=cos(a000);
+  a163=cobot7_plant_rk4_cos(a000);
   a164=(a163*a021);
   a162=(a162-a164);
   a164=(a162*a044);
@@ -1632,8 +1665,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a003+a007);
   a173=(a004*a010);
   a173=(a006+a173);
-  a118=sin(a173);
-  a173=cos(a173);
+  a118=cobot7_plant_rk4_sin(a173);
+  a173=cobot7_plant_rk4_cos(a173);
   a068=(a004*a179);
   a068=(a010+a068);
   a053=(a141*a068);
@@ -1648,8 +1681,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a125=(a125+a048);
   a048=(a004*a032);
   a048=(a020+a048);
-  a123=sin(a048);
-  a048=cos(a048);
+  a123=cobot7_plant_rk4_sin(a048);
+  a048=cobot7_plant_rk4_cos(a048);
   a111=(a024*a118);
   a053=(a118*a053);
   a164=(a026*a053);
@@ -1693,9 +1726,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a089=(a022*a089);
   a185=(a004*a038);
   a185=(a043+a185);
-  a169=cos(a185);
+  a169=cobot7_plant_rk4_cos(a185);
   a168=(a169*a124);
-  a185=sin(a185);
+  a185=cobot7_plant_rk4_sin(a185);
   a170=(a026*a138);
   a009=(a024*a173);
   a170=(a170-a009);
@@ -1740,9 +1773,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a166=(a045*a166);
   a162=(a004*a066);
   a162=(a059+a162);
-  a186=cos(a162);
+  a186=cobot7_plant_rk4_cos(a162);
   a189=(a186*a168);
-  a162=sin(a162);
+  a162=cobot7_plant_rk4_sin(a162);
   a070=(a123*a111);
   a056=(a048*a057);
   a070=(a070+a056);
@@ -1789,9 +1822,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a165=(a061*a165);
   a178=(a004*a067);
   a178=(a076+a178);
-  a163=cos(a178);
+  a163=cobot7_plant_rk4_cos(a178);
   a106=(a163*a189);
-  a178=sin(a178);
+  a178=cobot7_plant_rk4_sin(a178);
   a151=(a015*a081);
   a152=(a169*a009);
   a124=(a185*a124);
@@ -1848,9 +1881,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a188=(a078*a188);
   a193=(a004*a084);
   a193=(a096+a193);
-  a195=cos(a193);
+  a195=cobot7_plant_rk4_cos(a193);
   a196=(a195*a106);
-  a193=sin(a193);
+  a193=cobot7_plant_rk4_sin(a193);
   a197=(a054*a044);
   a198=(a186*a056);
   a168=(a162*a168);
@@ -2479,10 +2512,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a210=(a210/a168);
   a170=(a004*a003);
   a170=(a000+a170);
-  a060=sin(a170);
+  a060=cobot7_plant_rk4_sin(a170);
   a208=(a060*a173);
   a196=(a208*a048);
-  a170=cos(a170);
+  a170=cobot7_plant_rk4_cos(a170);
   a044=(a170*a123);
   a196=(a196-a044);
   a044=(a196*a169);
@@ -3082,8 +3115,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a007+a118);
   a118=(a004*a068);
   a118=(a006+a118);
-  a075=sin(a118);
-  a118=cos(a118);
+  a075=cobot7_plant_rk4_sin(a118);
+  a118=cobot7_plant_rk4_cos(a118);
   a172=(a004*a198);
   a172=(a010+a172);
   a116=(a168*a172);
@@ -3098,8 +3131,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a210=(a210+a183);
   a183=(a004*a098);
   a183=(a020+a183);
-  a205=sin(a183);
-  a183=cos(a183);
+  a205=cobot7_plant_rk4_sin(a183);
+  a183=cobot7_plant_rk4_cos(a183);
   a109=(a024*a075);
   a116=(a075*a116);
   a193=(a026*a116);
@@ -3143,9 +3176,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a087=(a022*a087);
   a124=(a004*a115);
   a124=(a043+a124);
-  a151=cos(a124);
+  a151=cobot7_plant_rk4_cos(a124);
   a214=(a151*a081);
-  a124=sin(a124);
+  a124=cobot7_plant_rk4_sin(a124);
   a204=(a026*a023);
   a129=(a024*a118);
   a204=(a204-a129);
@@ -3190,9 +3223,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a186=(a045*a186);
   a199=(a004*a171);
   a199=(a059+a199);
-  a095=cos(a199);
+  a095=cobot7_plant_rk4_cos(a199);
   a202=(a095*a214);
-  a199=sin(a199);
+  a199=cobot7_plant_rk4_sin(a199);
   a219=(a205*a109);
   a106=(a183*a056);
   a219=(a219+a106);
@@ -3239,9 +3272,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a208=(a061*a208);
   a040=(a004*a177);
   a040=(a076+a040);
-  a216=cos(a040);
+  a216=cobot7_plant_rk4_cos(a040);
   a197=(a216*a202);
-  a040=sin(a040);
+  a040=cobot7_plant_rk4_sin(a040);
   a152=(a015*a195);
   a080=(a151*a129);
   a081=(a124*a081);
@@ -3298,9 +3331,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a170=(a078*a170);
   a191=(a004*a104);
   a191=(a096+a191);
-  a188=cos(a191);
+  a188=cobot7_plant_rk4_cos(a191);
   a174=(a188*a197);
-  a191=sin(a191);
+  a191=cobot7_plant_rk4_sin(a191);
   a057=(a054*a201);
   a111=(a095*a106);
   a214=(a199*a214);
@@ -3929,10 +3962,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a224=(a224/a214);
   a004=(a004*a141);
   a004=(a000+a004);
-  a141=sin(a004);
+  a141=cobot7_plant_rk4_sin(a004);
   a204=(a141*a118);
   a173=(a204*a183);
-  a004=cos(a004);
+  a004=cobot7_plant_rk4_cos(a004);
   a222=(a004*a205);
   a173=(a173-a222);
   a222=(a173*a151);
@@ -4598,8 +4631,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a013=(a013+a210);
   a172=(a001*a172);
   a006=(a006+a172);
-  a172=sin(a006);
-  a006=cos(a006);
+  a172=cobot7_plant_rk4_sin(a006);
+  a006=cobot7_plant_rk4_cos(a006);
   a210=(a214*a007);
   a125=(a006*a210);
   a104=(a008*a125);
@@ -4612,8 +4645,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a104=(a104+a044);
   a033=(a001*a033);
   a020=(a020+a033);
-  a033=sin(a020);
-  a020=cos(a020);
+  a033=cobot7_plant_rk4_sin(a020);
+  a020=cobot7_plant_rk4_cos(a020);
   a044=(a024*a172);
   a210=(a172*a210);
   a009=(a026*a210);
@@ -4655,9 +4688,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a191=(a022*a191);
   a163=(a001*a163);
   a043=(a043+a163);
-  a163=cos(a043);
+  a163=cobot7_plant_rk4_cos(a043);
   a047=(a163*a224);
-  a043=sin(a043);
+  a043=cobot7_plant_rk4_sin(a043);
   a106=(a026*a125);
   a024=(a024*a006);
   a106=(a106-a024);
@@ -4700,9 +4733,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a053=(a045*a053);
   a178=(a001*a178);
   a059=(a059+a178);
-  a178=cos(a059);
+  a178=cobot7_plant_rk4_cos(a059);
   a123=(a178*a047);
-  a059=sin(a059);
+  a059=cobot7_plant_rk4_sin(a059);
   a129=(a033*a044);
   a183=(a020*a205);
   a129=(a129+a183);
@@ -4747,9 +4780,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a152=(a061*a152);
   a215=(a001*a215);
   a076=(a076+a215);
-  a215=cos(a076);
+  a215=cobot7_plant_rk4_cos(a076);
   a199=(a215*a123);
-  a076=sin(a076);
+  a076=cobot7_plant_rk4_sin(a076);
   a118=(a015*a219);
   a151=(a163*a024);
   a224=(a043*a224);
@@ -4804,9 +4837,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a192=(a078*a192);
   a206=(a001*a206);
   a096=(a096+a206);
-  a206=cos(a096);
+  a206=cobot7_plant_rk4_cos(a096);
   a167=(a206*a199);
-  a096=sin(a096);
+  a096=cobot7_plant_rk4_sin(a096);
   a208=(a054*a077);
   a230=(a178*a183);
   a047=(a059*a047);
@@ -5433,10 +5466,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a120=(a120/a016);
   a001=(a001*a168);
   a000=(a000+a001);
-  a001=sin(a000);
+  a001=cobot7_plant_rk4_sin(a000);
   a168=(a001*a006);
   a112=(a168*a020);
-  a000=cos(a000);
+  a000=cobot7_plant_rk4_cos(a000);
   a157=(a000*a033);
   a112=(a112-a157);
   a157=(a112*a163);

@@ -21,6 +21,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real cobot7_heavy_coriolis_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real cobot7_heavy_coriolis_sin(casadi_real x) { casadi_real c; return cobot7_heavy_coriolis_sincos(x, &c); }
+static inline casadi_real cobot7_heavy_coriolis_cos(casadi_real x) { casadi_real c; cobot7_heavy_coriolis_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -97,22 +130,22 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a408, a409, a410;
   a000=5.0000000000000000e-01;
   a001=arg[0]? arg[0][0] : 0;
-  a002=sin(a001);
+  a002=cobot7_heavy_coriolis_sin(a001);
   a003=arg[1]? arg[1][1] : 0;
   a004=(a002*a003);
-  a001=cos(a001);
+  a001=cobot7_heavy_coriolis_cos(a001);
   a005=arg[0]? arg[0][1] : 0;
-  a006=sin(a005);
+  a006=cobot7_heavy_coriolis_sin(a005);
   a007=(a001*a006);
   a008=arg[1]? arg[1][2] : 0;
   a009=(a007*a008);
   a009=(a004+a009);
-  a005=cos(a005);
+  a005=cobot7_heavy_coriolis_cos(a005);
   a010=(a001*a005);
   a011=arg[0]? arg[0][2] : 0;
-  a012=sin(a011);
+  a012=cobot7_heavy_coriolis_sin(a011);
   a013=(a010*a012);
-  a011=cos(a011);
+  a011=cobot7_heavy_coriolis_cos(a011);
   a014=(a002*a011);
   a013=(a013-a014);
   a014=arg[1]? arg[1][3] : 0;
@@ -122,9 +155,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a017=(a002*a012);
   a016=(a016+a017);
   a017=arg[0]? arg[0][3] : 0;
-  a018=sin(a017);
+  a018=cobot7_heavy_coriolis_sin(a017);
   a019=(a016*a018);
-  a017=cos(a017);
+  a017=cobot7_heavy_coriolis_cos(a017);
   a020=(a007*a017);
   a019=(a019-a020);
   a020=arg[1]? arg[1][4] : 0;
@@ -134,9 +167,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a023=(a007*a018);
   a022=(a022+a023);
   a023=arg[0]? arg[0][4] : 0;
-  a024=sin(a023);
+  a024=cobot7_heavy_coriolis_sin(a023);
   a025=(a022*a024);
-  a023=cos(a023);
+  a023=cobot7_heavy_coriolis_cos(a023);
   a026=(a013*a023);
   a025=(a025-a026);
   a026=arg[1]? arg[1][5] : 0;
@@ -146,9 +179,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a029=(a013*a024);
   a028=(a028+a029);
   a029=arg[0]? arg[0][5] : 0;
-  a030=sin(a029);
+  a030=cobot7_heavy_coriolis_sin(a029);
   a031=(a028*a030);
-  a029=cos(a029);
+  a029=cobot7_heavy_coriolis_cos(a029);
   a032=(a019*a029);
   a031=(a031-a032);
   a032=arg[1]? arg[1][6] : 0;
@@ -176,12 +209,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a043=(a042*a030);
   a041=(a041+a043);
   a043=arg[0]? arg[0][6] : 0;
-  a044=cos(a043);
+  a044=cobot7_heavy_coriolis_cos(a043);
   a045=(a041*a044);
   a046=(a037*a024);
   a047=(a040*a023);
   a046=(a046-a047);
-  a043=sin(a043);
+  a043=cobot7_heavy_coriolis_sin(a043);
   a047=(a046*a043);
   a045=(a045+a047);
   a047=(a034*a045);

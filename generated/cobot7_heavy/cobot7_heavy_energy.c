@@ -22,6 +22,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real cobot7_heavy_energy_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real cobot7_heavy_energy_sin(casadi_real x) { casadi_real c; return cobot7_heavy_energy_sincos(x, &c); }
+static inline casadi_real cobot7_heavy_energy_cos(casadi_real x) { casadi_real c; cobot7_heavy_energy_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -70,26 +103,26 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=arg[1]? arg[1][0] : 0;
   a02=3.0364399999999996e-02;
   a03=arg[0]? arg[0][1] : 0;
-  a04=sin(a03);
+  a04=cobot7_heavy_energy_sin(a03);
   a05=3.5955260000000006e-01;
   a06=arg[0]? arg[0][2] : 0;
-  a07=cos(a06);
+  a07=cobot7_heavy_energy_cos(a06);
   a08=7.5212500000000015e-01;
   a09=arg[0]? arg[0][3] : 0;
-  a10=cos(a09);
+  a10=cobot7_heavy_energy_cos(a09);
   a11=1.5686880000000000e-01;
   a12=arg[0]? arg[0][4] : 0;
-  a13=cos(a12);
+  a13=cobot7_heavy_energy_cos(a12);
   a14=4.7041774999999997e-01;
   a15=arg[0]? arg[0][5] : 0;
-  a16=cos(a15);
+  a16=cobot7_heavy_energy_cos(a15);
   a17=2.4461799999999999e-02;
   a18=2.6960999999999999e-03;
   a19=arg[0]? arg[0][6] : 0;
-  a20=cos(a19);
+  a20=cobot7_heavy_energy_cos(a19);
   a21=(a18*a20);
   a22=(a21*a20);
-  a19=sin(a19);
+  a19=cobot7_heavy_energy_sin(a19);
   a18=(a18*a19);
   a23=(a18*a19);
   a24=(a22+a23);
@@ -98,7 +131,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=(a17+a24);
   a24=(a16*a17);
   a25=5.1875999999999997e-03;
-  a15=sin(a15);
+  a15=cobot7_heavy_energy_sin(a15);
   a26=(a25*a15);
   a24=(a24-a26);
   a27=(a24*a16);
@@ -120,7 +153,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a27=(a27+a31);
   a14=(a14+a27);
   a27=(a13*a14);
-  a12=sin(a12);
+  a12=cobot7_heavy_energy_sin(a12);
   a36=-5.1677999999999993e-03;
   a21=(a21*a19);
   a18=(a18*a20);
@@ -163,7 +196,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a19=(a19+a42);
   a11=(a11+a19);
   a19=(a10*a11);
-  a09=sin(a09);
+  a09=cobot7_heavy_energy_sin(a09);
   a24=(a24*a15);
   a29=(a29*a16);
   a24=(a24+a29);
@@ -225,7 +258,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a46=(a46+a31);
   a08=(a08+a46);
   a46=(a07*a08);
-  a06=sin(a06);
+  a06=cobot7_heavy_energy_sin(a06);
   a27=(a27*a12);
   a30=(a30*a13);
   a27=(a27-a30);
@@ -286,7 +319,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a52=(a52+a42);
   a05=(a05+a52);
   a05=(a04*a05);
-  a03=cos(a03);
+  a03=cobot7_heavy_energy_cos(a03);
   a19=(a19*a09);
   a23=(a23*a10);
   a19=(a19-a23);

@@ -20,6 +20,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real cobot7_heavy_fk_frames_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real cobot7_heavy_fk_frames_sin(casadi_real x) { casadi_real c; return cobot7_heavy_fk_frames_sincos(x, &c); }
+static inline casadi_real cobot7_heavy_fk_frames_cos(casadi_real x) { casadi_real c; cobot7_heavy_fk_frames_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -80,9 +113,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][14]=a01;
   if (res[0]!=0) res[0][15]=a00;
   a02=arg[0]? arg[0][0] : 0;
-  a03=cos(a02);
+  a03=cobot7_heavy_fk_frames_cos(a02);
   if (res[0]!=0) res[0][16]=a03;
-  a02=sin(a02);
+  a02=cobot7_heavy_fk_frames_sin(a02);
   if (res[0]!=0) res[0][17]=a02;
   if (res[0]!=0) res[0][18]=a01;
   if (res[0]!=0) res[0][19]=a01;
@@ -101,12 +134,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][30]=a05;
   if (res[0]!=0) res[0][31]=a00;
   a06=arg[0]? arg[0][1] : 0;
-  a07=cos(a06);
+  a07=cobot7_heavy_fk_frames_cos(a06);
   a08=(a03*a07);
   if (res[0]!=0) res[0][32]=a08;
   a09=(a02*a07);
   if (res[0]!=0) res[0][33]=a09;
-  a06=sin(a06);
+  a06=cobot7_heavy_fk_frames_sin(a06);
   if (res[0]!=0) res[0][34]=a06;
   if (res[0]!=0) res[0][35]=a01;
   if (res[0]!=0) res[0][36]=a02;
@@ -129,9 +162,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][46]=a05;
   if (res[0]!=0) res[0][47]=a00;
   a15=arg[0]? arg[0][2] : 0;
-  a16=cos(a15);
+  a16=cobot7_heavy_fk_frames_cos(a15);
   a17=(a08*a16);
-  a15=sin(a15);
+  a15=cobot7_heavy_fk_frames_sin(a15);
   a18=(a02*a15);
   a17=(a17+a18);
   if (res[0]!=0) res[0][48]=a17;
@@ -169,9 +202,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][62]=a05;
   if (res[0]!=0) res[0][63]=a00;
   a15=arg[0]? arg[0][3] : 0;
-  a14=cos(a15);
+  a14=cobot7_heavy_fk_frames_cos(a15);
   a16=(a17*a14);
-  a15=sin(a15);
+  a15=cobot7_heavy_fk_frames_sin(a15);
   a02=(a04*a15);
   a16=(a16+a02);
   if (res[0]!=0) res[0][64]=a16;
@@ -213,9 +246,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][78]=a07;
   if (res[0]!=0) res[0][79]=a00;
   a05=arg[0]? arg[0][4] : 0;
-  a13=cos(a05);
+  a13=cobot7_heavy_fk_frames_cos(a05);
   a15=(a16*a13);
-  a05=sin(a05);
+  a05=cobot7_heavy_fk_frames_sin(a05);
   a10=(a08*a05);
   a15=(a15+a10);
   if (res[0]!=0) res[0][80]=a15;
@@ -257,9 +290,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][94]=a06;
   if (res[0]!=0) res[0][95]=a00;
   a07=arg[0]? arg[0][5] : 0;
-  a03=cos(a07);
+  a03=cobot7_heavy_fk_frames_cos(a07);
   a05=(a15*a03);
-  a07=sin(a07);
+  a07=cobot7_heavy_fk_frames_sin(a07);
   a09=(a17*a07);
   a05=(a05+a09);
   if (res[0]!=0) res[0][96]=a05;
@@ -316,9 +349,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][110]=a04;
   if (res[0]!=0) res[0][111]=a00;
   a06=arg[0]? arg[0][6] : 0;
-  a17=cos(a06);
+  a17=cobot7_heavy_fk_frames_cos(a06);
   a19=(a05*a17);
-  a06=sin(a06);
+  a06=cobot7_heavy_fk_frames_sin(a06);
   a23=(a16*a06);
   a19=(a19+a23);
   if (res[0]!=0) res[0][112]=a19;

@@ -20,6 +20,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real cobot7_heavy_mass_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real cobot7_heavy_mass_sin(casadi_real x) { casadi_real c; return cobot7_heavy_mass_sincos(x, &c); }
+static inline casadi_real cobot7_heavy_mass_cos(casadi_real x) { casadi_real c; cobot7_heavy_mass_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -66,26 +99,26 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57;
   a00=3.0364399999999996e-02;
   a01=arg[0]? arg[0][1] : 0;
-  a02=sin(a01);
+  a02=cobot7_heavy_mass_sin(a01);
   a03=3.5955260000000006e-01;
   a04=arg[0]? arg[0][2] : 0;
-  a05=cos(a04);
+  a05=cobot7_heavy_mass_cos(a04);
   a06=7.5212500000000015e-01;
   a07=arg[0]? arg[0][3] : 0;
-  a08=cos(a07);
+  a08=cobot7_heavy_mass_cos(a07);
   a09=1.5686880000000000e-01;
   a10=arg[0]? arg[0][4] : 0;
-  a11=cos(a10);
+  a11=cobot7_heavy_mass_cos(a10);
   a12=4.7041774999999997e-01;
   a13=arg[0]? arg[0][5] : 0;
-  a14=cos(a13);
+  a14=cobot7_heavy_mass_cos(a13);
   a15=2.4461799999999999e-02;
   a16=2.6960999999999999e-03;
   a17=arg[0]? arg[0][6] : 0;
-  a18=cos(a17);
+  a18=cobot7_heavy_mass_cos(a17);
   a19=(a16*a18);
   a20=(a19*a18);
-  a17=sin(a17);
+  a17=cobot7_heavy_mass_sin(a17);
   a16=(a16*a17);
   a21=(a16*a17);
   a22=(a20+a21);
@@ -94,7 +127,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=(a15+a22);
   a22=(a14*a15);
   a23=5.1875999999999997e-03;
-  a13=sin(a13);
+  a13=cobot7_heavy_mass_sin(a13);
   a24=(a23*a13);
   a22=(a22-a24);
   a25=(a22*a14);
@@ -116,7 +149,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a25=(a25+a29);
   a12=(a12+a25);
   a25=(a11*a12);
-  a10=sin(a10);
+  a10=cobot7_heavy_mass_sin(a10);
   a34=-5.1677999999999993e-03;
   a19=(a19*a17);
   a16=(a16*a18);
@@ -159,7 +192,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=(a17+a40);
   a09=(a09+a17);
   a17=(a08*a09);
-  a07=sin(a07);
+  a07=cobot7_heavy_mass_sin(a07);
   a22=(a22*a13);
   a27=(a27*a14);
   a22=(a22+a27);
@@ -221,7 +254,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a44=(a44+a29);
   a06=(a06+a44);
   a44=(a05*a06);
-  a04=sin(a04);
+  a04=cobot7_heavy_mass_sin(a04);
   a25=(a25*a10);
   a28=(a28*a11);
   a25=(a25-a28);
@@ -282,7 +315,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a50=(a50+a40);
   a03=(a03+a50);
   a03=(a02*a03);
-  a01=cos(a01);
+  a01=cobot7_heavy_mass_cos(a01);
   a17=(a17*a07);
   a21=(a21*a08);
   a17=(a17-a21);

@@ -25,6 +25,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real cobot7_heavy_plant_rk4_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real cobot7_heavy_plant_rk4_sin(casadi_real x) { casadi_real c; return cobot7_heavy_plant_rk4_sincos(x, &c); }
+static inline casadi_real cobot7_heavy_plant_rk4_cos(casadi_real x) { casadi_real c; cobot7_heavy_plant_rk4_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -96,9 +129,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=(a004*a001);
   a005=arg[2]? arg[2][0] : 0;
   a006=arg[0]? arg[0][1] : 0;
-  a007=sin(a006);
+  a007=cobot7_heavy_plant_rk4_sin(a006);
   a008=1.1181500000000000e-01;
-  a009=cos(a006);
+  a009=cobot7_heavy_plant_rk4_cos(a006);
   a010=arg[1]? arg[1][1] : 0;
   a011=(a003*a010);
   a012=(a009*a011);
@@ -114,9 +147,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a013=(a013+a017);
   a017=2.0000000000000001e-01;
   a020=arg[0]? arg[0][2] : 0;
-  a021=sin(a020);
+  a021=cobot7_heavy_plant_rk4_sin(a020);
   a022=4.5320000000000000e+00;
-  a023=cos(a020);
+  a023=cobot7_heavy_plant_rk4_cos(a020);
   a024=9.8100000000000005e+00;
   a025=(a024*a007);
   a026=1.2000000000000000e-01;
@@ -162,10 +195,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a040-a043);
   a040=(a022*a040);
   a043=arg[0]? arg[0][3] : 0;
-  a044=cos(a043);
+  a044=cobot7_heavy_plant_rk4_cos(a043);
   a045=2.6619999999999999e+00;
   a046=(a044*a029);
-  a047=sin(a043);
+  a047=cobot7_heavy_plant_rk4_sin(a043);
   a048=(a026*a012);
   a049=(a024*a009);
   a048=(a048-a049);
@@ -210,10 +243,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a057=(a057-a060);
   a057=(a045*a057);
   a060=arg[0]? arg[0][4] : 0;
-  a061=cos(a060);
+  a061=cobot7_heavy_plant_rk4_cos(a060);
   a062=3.0139999999999998e+00;
   a063=(a061*a046);
-  a064=sin(a060);
+  a064=cobot7_heavy_plant_rk4_sin(a060);
   a065=(a021*a025);
   a066=(a023*a031);
   a065=(a065+a066);
@@ -260,10 +293,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a074=(a074-a077);
   a074=(a062*a074);
   a077=arg[0]? arg[0][5] : 0;
-  a078=cos(a077);
+  a078=cobot7_heavy_plant_rk4_cos(a077);
   a079=1.9139999999999999e+00;
   a080=(a078*a063);
-  a081=sin(a077);
+  a081=cobot7_heavy_plant_rk4_sin(a077);
   a082=(a038*a035);
   a083=(a044*a049);
   a029=(a047*a029);
@@ -321,10 +354,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a094=(a094-a097);
   a094=(a079*a094);
   a097=arg[0]? arg[0][6] : 0;
-  a099=cos(a097);
+  a099=cobot7_heavy_plant_rk4_cos(a097);
   a100=3.6299999999999999e-01;
   a101=(a099*a080);
-  a102=sin(a097);
+  a102=cobot7_heavy_plant_rk4_sin(a097);
   a103=(a055*a051);
   a104=(a061*a066);
   a046=(a064*a046);
@@ -1015,11 +1048,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a139=(a139/a142);
   a137=arg[2]? arg[2][1] : 0;
   a094=arg[4]? arg[4][0] : 0;
-  a150=sin(a000);
+  a150=cobot7_heavy_plant_rk4_sin(a000);
   a161=-9.8100000000000005e+00;
   a162=(a150*a009);
   a163=(a162*a023);
-  a164=cos(a000);
+  a164=cobot7_heavy_plant_rk4_cos(a000);
   a165=(a164*a021);
   a163=(a163-a165);
   a165=(a163*a044);
@@ -1633,8 +1666,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a003+a007);
   a174=(a004*a010);
   a174=(a006+a174);
-  a119=sin(a174);
-  a174=cos(a174);
+  a119=cobot7_heavy_plant_rk4_sin(a174);
+  a174=cobot7_heavy_plant_rk4_cos(a174);
   a069=(a004*a180);
   a069=(a010+a069);
   a054=(a142*a069);
@@ -1649,8 +1682,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a126=(a126+a048);
   a048=(a004*a032);
   a048=(a020+a048);
-  a124=sin(a048);
-  a048=cos(a048);
+  a124=cobot7_heavy_plant_rk4_sin(a048);
+  a048=cobot7_heavy_plant_rk4_cos(a048);
   a112=(a024*a119);
   a054=(a119*a054);
   a165=(a026*a054);
@@ -1694,9 +1727,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a090=(a022*a090);
   a186=(a004*a050);
   a186=(a043+a186);
-  a170=cos(a186);
+  a170=cobot7_heavy_plant_rk4_cos(a186);
   a169=(a170*a125);
-  a186=sin(a186);
+  a186=cobot7_heavy_plant_rk4_sin(a186);
   a171=(a026*a139);
   a009=(a024*a174);
   a171=(a171-a009);
@@ -1741,9 +1774,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a167=(a045*a167);
   a163=(a004*a067);
   a163=(a060+a163);
-  a187=cos(a163);
+  a187=cobot7_heavy_plant_rk4_cos(a163);
   a190=(a187*a169);
-  a163=sin(a163);
+  a163=cobot7_heavy_plant_rk4_sin(a163);
   a071=(a124*a112);
   a057=(a048*a058);
   a071=(a071+a057);
@@ -1790,9 +1823,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a166=(a062*a166);
   a179=(a004*a068);
   a179=(a077+a179);
-  a164=cos(a179);
+  a164=cobot7_heavy_plant_rk4_cos(a179);
   a107=(a164*a190);
-  a179=sin(a179);
+  a179=cobot7_heavy_plant_rk4_sin(a179);
   a152=(a038*a082);
   a153=(a170*a009);
   a125=(a186*a125);
@@ -1849,9 +1882,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a189=(a079*a189);
   a194=(a004*a085);
   a194=(a097+a194);
-  a196=cos(a194);
+  a196=cobot7_heavy_plant_rk4_cos(a194);
   a197=(a196*a107);
-  a194=sin(a194);
+  a194=cobot7_heavy_plant_rk4_sin(a194);
   a198=(a055*a044);
   a199=(a187*a057);
   a169=(a163*a169);
@@ -2480,10 +2513,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a211=(a211/a169);
   a171=(a004*a003);
   a171=(a000+a171);
-  a061=sin(a171);
+  a061=cobot7_heavy_plant_rk4_sin(a171);
   a209=(a061*a174);
   a197=(a209*a048);
-  a171=cos(a171);
+  a171=cobot7_heavy_plant_rk4_cos(a171);
   a044=(a171*a124);
   a197=(a197-a044);
   a044=(a197*a170);
@@ -3083,8 +3116,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a007+a119);
   a119=(a004*a069);
   a119=(a006+a119);
-  a076=sin(a119);
-  a119=cos(a119);
+  a076=cobot7_heavy_plant_rk4_sin(a119);
+  a119=cobot7_heavy_plant_rk4_cos(a119);
   a173=(a004*a199);
   a173=(a010+a173);
   a117=(a169*a173);
@@ -3099,8 +3132,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a211=(a211+a184);
   a184=(a004*a099);
   a184=(a020+a184);
-  a206=sin(a184);
-  a184=cos(a184);
+  a206=cobot7_heavy_plant_rk4_sin(a184);
+  a184=cobot7_heavy_plant_rk4_cos(a184);
   a110=(a024*a076);
   a117=(a076*a117);
   a194=(a026*a117);
@@ -3144,9 +3177,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a088=(a022*a088);
   a125=(a004*a116);
   a125=(a043+a125);
-  a152=cos(a125);
+  a152=cobot7_heavy_plant_rk4_cos(a125);
   a215=(a152*a082);
-  a125=sin(a125);
+  a125=cobot7_heavy_plant_rk4_sin(a125);
   a205=(a026*a023);
   a130=(a024*a119);
   a205=(a205-a130);
@@ -3191,9 +3224,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a187=(a045*a187);
   a200=(a004*a172);
   a200=(a060+a200);
-  a096=cos(a200);
+  a096=cobot7_heavy_plant_rk4_cos(a200);
   a203=(a096*a215);
-  a200=sin(a200);
+  a200=cobot7_heavy_plant_rk4_sin(a200);
   a220=(a206*a110);
   a107=(a184*a057);
   a220=(a220+a107);
@@ -3240,9 +3273,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a209=(a062*a209);
   a040=(a004*a178);
   a040=(a077+a040);
-  a217=cos(a040);
+  a217=cobot7_heavy_plant_rk4_cos(a040);
   a198=(a217*a203);
-  a040=sin(a040);
+  a040=cobot7_heavy_plant_rk4_sin(a040);
   a153=(a038*a196);
   a081=(a152*a130);
   a082=(a125*a082);
@@ -3299,9 +3332,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a171=(a079*a171);
   a192=(a004*a105);
   a192=(a097+a192);
-  a189=cos(a192);
+  a189=cobot7_heavy_plant_rk4_cos(a192);
   a175=(a189*a198);
-  a192=sin(a192);
+  a192=cobot7_heavy_plant_rk4_sin(a192);
   a058=(a055*a202);
   a112=(a096*a107);
   a215=(a200*a215);
@@ -3930,10 +3963,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a225=(a225/a215);
   a004=(a004*a142);
   a004=(a000+a004);
-  a142=sin(a004);
+  a142=cobot7_heavy_plant_rk4_sin(a004);
   a205=(a142*a119);
   a174=(a205*a184);
-  a004=cos(a004);
+  a004=cobot7_heavy_plant_rk4_cos(a004);
   a223=(a004*a206);
   a174=(a174-a223);
   a223=(a174*a152);
@@ -4599,8 +4632,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a013=(a013+a211);
   a173=(a001*a173);
   a006=(a006+a173);
-  a173=sin(a006);
-  a006=cos(a006);
+  a173=cobot7_heavy_plant_rk4_sin(a006);
+  a006=cobot7_heavy_plant_rk4_cos(a006);
   a211=(a215*a007);
   a126=(a006*a211);
   a105=(a008*a126);
@@ -4613,8 +4646,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a105=(a105+a081);
   a033=(a001*a033);
   a020=(a020+a033);
-  a033=sin(a020);
-  a020=cos(a020);
+  a033=cobot7_heavy_plant_rk4_sin(a020);
+  a020=cobot7_heavy_plant_rk4_cos(a020);
   a081=(a024*a173);
   a211=(a173*a211);
   a186=(a026*a211);
@@ -4656,9 +4689,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a078=(a022*a078);
   a164=(a001*a164);
   a043=(a043+a164);
-  a164=cos(a043);
+  a164=cobot7_heavy_plant_rk4_cos(a043);
   a196=(a164*a009);
-  a043=sin(a043);
+  a043=cobot7_heavy_plant_rk4_sin(a043);
   a047=(a026*a126);
   a024=(a024*a006);
   a047=(a047-a024);
@@ -4701,9 +4734,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a189=(a045*a189);
   a179=(a001*a179);
   a060=(a060+a179);
-  a179=cos(a060);
+  a179=cobot7_heavy_plant_rk4_cos(a060);
   a217=(a179*a196);
-  a060=sin(a060);
+  a060=cobot7_heavy_plant_rk4_sin(a060);
   a124=(a033*a081);
   a130=(a020*a197);
   a124=(a124+a130);
@@ -4748,9 +4781,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a227=(a062*a227);
   a216=(a001*a216);
   a077=(a077+a216);
-  a216=cos(a077);
+  a216=cobot7_heavy_plant_rk4_cos(a077);
   a219=(a216*a217);
-  a077=sin(a077);
+  a077=cobot7_heavy_plant_rk4_sin(a077);
   a200=(a038*a170);
   a119=(a164*a024);
   a009=(a043*a009);
@@ -4805,9 +4838,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a202=(a079*a202);
   a207=(a001*a207);
   a097=(a097+a207);
-  a207=cos(a097);
+  a207=cobot7_heavy_plant_rk4_cos(a097);
   a232=(a207*a219);
-  a097=sin(a097);
+  a097=cobot7_heavy_plant_rk4_sin(a097);
   a228=(a055*a141);
   a209=(a179*a130);
   a196=(a060*a196);
@@ -5434,10 +5467,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a121=(a121/a016);
   a001=(a001*a169);
   a000=(a000+a001);
-  a001=sin(a000);
+  a001=cobot7_heavy_plant_rk4_sin(a000);
   a169=(a001*a006);
   a113=(a169*a020);
-  a000=cos(a000);
+  a000=cobot7_heavy_plant_rk4_cos(a000);
   a158=(a000*a033);
   a113=(a113-a158);
   a158=(a113*a164);

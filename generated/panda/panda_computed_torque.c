@@ -26,6 +26,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real panda_computed_torque_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real panda_computed_torque_sin(casadi_real x) { casadi_real c; return panda_computed_torque_sincos(x, &c); }
+static inline casadi_real panda_computed_torque_cos(casadi_real x) { casadi_real c; panda_computed_torque_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -109,12 +142,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=(a002+a005);
   a000=(a000+a002);
   a002=arg[0]? arg[0][1] : 0;
-  a005=sin(a002);
+  a005=panda_computed_torque_sin(a002);
   a006=-3.9249999999999997e-03;
   a003=(a005*a004);
   a007=arg[1]? arg[1][1] : 0;
   a008=(a003*a007);
-  a009=cos(a002);
+  a009=panda_computed_torque_cos(a002);
   a010=(a009*a001);
   a008=(a008-a010);
   a010=(a006*a008);
@@ -192,9 +225,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a024=(a024+a030);
   a010=(a010-a024);
   a024=arg[0]? arg[0][2] : 0;
-  a030=cos(a024);
+  a030=panda_computed_torque_cos(a024);
   a025=3.7241999999999997e-02;
-  a031=sin(a024);
+  a031=panda_computed_torque_sin(a024);
   a032=(a031*a013);
   a033=(a030*a001);
   a032=(a032-a033);
@@ -302,10 +335,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a054=(a054-a055);
   a035=(a035+a054);
   a054=arg[0]? arg[0][3] : 0;
-  a055=cos(a054);
+  a055=panda_computed_torque_cos(a054);
   a048=2.5853000000000001e-02;
   a060=(a055*a032);
-  a061=sin(a054);
+  a061=panda_computed_torque_sin(a054);
   a062=(a061*a040);
   a060=(a060+a062);
   a062=(a055*a034);
@@ -415,10 +448,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a082=(a082-a083);
   a064=(a064+a082);
   a082=arg[0]? arg[0][4] : 0;
-  a083=cos(a082);
+  a083=panda_computed_torque_cos(a082);
   a077=3.5548999999999997e-02;
   a087=(a083*a060);
-  a088=sin(a082);
+  a088=panda_computed_torque_sin(a082);
   a089=(a088*a069);
   a087=(a087-a089);
   a089=(a088*a067);
@@ -540,10 +573,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a111=(a111-a112);
   a091=(a091+a111);
   a111=arg[0]? arg[0][5] : 0;
-  a112=cos(a111);
+  a112=panda_computed_torque_cos(a111);
   a108=1.9640000000000000e-03;
   a115=(a112*a087);
-  a105=sin(a111);
+  a105=panda_computed_torque_sin(a111);
   a117=(a105*a096);
   a115=(a115+a117);
   a117=(a112*a090);
@@ -638,10 +671,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a135=(a135-a136);
   a119=(a119+a135);
   a135=arg[0]? arg[0][6] : 0;
-  a136=cos(a135);
+  a136=panda_computed_torque_cos(a135);
   a132=1.2515999999999999e-02;
   a140=(a136*a115);
-  a141=sin(a135);
+  a141=panda_computed_torque_sin(a135);
   a142=(a141*a124);
   a140=(a140+a142);
   a142=(a136*a118);

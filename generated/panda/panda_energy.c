@@ -22,6 +22,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real panda_energy_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real panda_energy_sin(casadi_real x) { casadi_real c; return panda_energy_sincos(x, &c); }
+static inline casadi_real panda_energy_cos(casadi_real x) { casadi_real c; panda_energy_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -72,26 +105,26 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=arg[1]? arg[1][0] : 0;
   a02=9.2131637772112241e-03;
   a03=arg[0]? arg[0][1] : 0;
-  a04=sin(a03);
+  a04=panda_energy_sin(a03);
   a05=8.5035116240215498e-03;
   a06=arg[0]? arg[0][2] : 0;
-  a07=cos(a06);
+  a07=panda_energy_cos(a06);
   a08=5.6494926014070829e-02;
   a09=arg[0]? arg[0][3] : 0;
-  a10=cos(a09);
+  a10=panda_energy_cos(a09);
   a11=6.7677270250859914e-02;
   a12=arg[0]? arg[0][4] : 0;
-  a13=cos(a12);
+  a13=panda_energy_cos(a12);
   a14=3.9427570958035521e-02;
   a15=arg[0]? arg[0][5] : 0;
-  a16=cos(a15);
+  a16=panda_energy_cos(a15);
   a17=2.4804603581707893e-03;
   a18=1.5320008390949585e-02;
   a19=arg[0]? arg[0][6] : 0;
-  a20=cos(a19);
+  a20=panda_energy_cos(a19);
   a21=(a18*a20);
   a22=-3.9510871831575201e-04;
-  a19=sin(a19);
+  a19=panda_energy_sin(a19);
   a23=(a22*a19);
   a21=(a21-a23);
   a24=(a21*a20);
@@ -115,7 +148,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a24=(a24-a33);
   a17=(a17+a24);
   a24=(a16*a17);
-  a15=sin(a15);
+  a15=panda_energy_sin(a15);
   a33=1.5241109028833149e-03;
   a34=-1.6724826617837780e-03;
   a35=(a34*a20);
@@ -139,7 +172,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a38=(a38-a41);
   a14=(a14+a38);
   a38=(a13*a14);
-  a12=sin(a12);
+  a12=panda_energy_sin(a12);
   a41=-1.5152444733270301e-03;
   a42=-1.0375891721868492e-04;
   a21=(a21*a19);
@@ -219,7 +252,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a44=(a44-a50);
   a11=(a11+a44);
   a44=(a10*a11);
-  a09=sin(a09);
+  a09=panda_energy_sin(a09);
   a50=2.7715843173625850e-02;
   a54=-4.6002455175631054e-03;
   a24=(a24*a15);
@@ -285,7 +318,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a56=(a56-a33);
   a08=(a08+a56);
   a56=(a07*a08);
-  a06=sin(a06);
+  a06=panda_energy_sin(a06);
   a59=-8.2483331406757437e-03;
   a60=9.8502069329999997e-02;
   a23=(a12*a23);
@@ -351,7 +384,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a61=(a61+a67);
   a05=(a05+a61);
   a05=(a04*a05);
-  a03=cos(a03);
+  a03=panda_energy_cos(a03);
   a61=-3.9833588839355196e-03;
   a68=-5.4876481065622559e-03;
   a44=(a44*a09);

@@ -22,6 +22,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real panda_forward_dynamics_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real panda_forward_dynamics_sin(casadi_real x) { casadi_real c; return panda_forward_dynamics_sincos(x, &c); }
+static inline casadi_real panda_forward_dynamics_cos(casadi_real x) { casadi_real c; panda_forward_dynamics_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -90,14 +123,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a003=(a003*a004);
   a001=(a001-a003);
   a003=arg[0]? arg[0][1] : 0;
-  a004=sin(a003);
+  a004=panda_forward_dynamics_sin(a003);
   a005=-3.9249999999999997e-03;
   a006=(a004*a002);
   a007=arg[1]? arg[1][1] : 0;
   a008=(a006*a007);
   a009=(a005*a008);
   a010=7.9620000000000003e-03;
-  a003=cos(a003);
+  a003=panda_forward_dynamics_cos(a003);
   a002=(a003*a002);
   a011=(a002*a007);
   a012=(a010*a011);
@@ -154,9 +187,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a023=(a023+a017);
   a009=(a009-a023);
   a023=arg[0]? arg[0][2] : 0;
-  a017=cos(a023);
+  a017=panda_forward_dynamics_cos(a023);
   a024=3.7241999999999997e-02;
-  a023=sin(a023);
+  a023=panda_forward_dynamics_sin(a023);
   a029=(a023*a006);
   a030=(a017*a007);
   a029=(a029+a030);
@@ -246,10 +279,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a051=(a051-a045);
   a032=(a032+a051);
   a051=arg[0]? arg[0][3] : 0;
-  a045=cos(a051);
+  a045=panda_forward_dynamics_cos(a051);
   a047=2.5853000000000001e-02;
   a057=(a045*a031);
-  a051=sin(a051);
+  a051=panda_forward_dynamics_sin(a051);
   a058=(a051*a008);
   a057=(a057-a058);
   a058=(a045*a030);
@@ -347,10 +380,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a078=(a078-a079);
   a060=(a060+a078);
   a078=arg[0]? arg[0][4] : 0;
-  a079=cos(a078);
+  a079=panda_forward_dynamics_cos(a078);
   a073=3.5548999999999997e-02;
   a083=(a079*a057);
-  a078=sin(a078);
+  a078=panda_forward_dynamics_sin(a078);
   a084=(a078*a034);
   a083=(a083+a084);
   a084=(a078*a063);
@@ -460,10 +493,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a106=(a106+a107);
   a086=(a086+a106);
   a106=arg[0]? arg[0][5] : 0;
-  a107=cos(a106);
+  a107=panda_forward_dynamics_cos(a106);
   a103=1.9640000000000000e-03;
   a100=(a107*a083);
-  a106=sin(a106);
+  a106=panda_forward_dynamics_sin(a106);
   a111=(a106*a062);
   a100=(a100-a111);
   a111=(a107*a085);
@@ -546,10 +579,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a129=(a129-a130);
   a113=(a113+a129);
   a129=arg[0]? arg[0][6] : 0;
-  a130=cos(a129);
+  a130=panda_forward_dynamics_cos(a129);
   a126=1.2515999999999999e-02;
   a134=(a130*a100);
-  a129=sin(a129);
+  a129=panda_forward_dynamics_sin(a129);
   a135=(a129*a088);
   a134=(a134-a135);
   a135=(a130*a112);

@@ -28,6 +28,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real panda_ik_solve_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real panda_ik_solve_sin(casadi_real x) { casadi_real c; return panda_ik_solve_sincos(x, &c); }
+static inline casadi_real panda_ik_solve_cos(casadi_real x) { casadi_real c; panda_ik_solve_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -107,41 +140,41 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a000=arg[1]? arg[1][0] : 0;
   a001=8.7999999999999995e-02;
   a002=arg[0]? arg[0][0] : 0;
-  a003=cos(a002);
+  a003=panda_ik_solve_cos(a002);
   a004=arg[0]? arg[0][1] : 0;
-  a005=cos(a004);
+  a005=panda_ik_solve_cos(a004);
   a006=(a003*a005);
   a007=arg[0]? arg[0][2] : 0;
-  a008=cos(a007);
+  a008=panda_ik_solve_cos(a007);
   a009=(a006*a008);
-  a010=sin(a002);
-  a011=sin(a007);
+  a010=panda_ik_solve_sin(a002);
+  a011=panda_ik_solve_sin(a007);
   a012=(a010*a011);
   a009=(a009-a012);
   a012=arg[0]? arg[0][3] : 0;
-  a013=cos(a012);
+  a013=panda_ik_solve_cos(a012);
   a014=(a009*a013);
-  a015=sin(a004);
+  a015=panda_ik_solve_sin(a004);
   a016=(a003*a015);
-  a017=sin(a012);
+  a017=panda_ik_solve_sin(a012);
   a018=(a016*a017);
   a014=(a014+a018);
   a018=arg[0]? arg[0][4] : 0;
-  a019=cos(a018);
+  a019=panda_ik_solve_cos(a018);
   a020=(a014*a019);
   a006=(a006*a011);
   a021=(a010*a008);
   a006=(a006+a021);
-  a021=sin(a018);
+  a021=panda_ik_solve_sin(a018);
   a022=(a006*a021);
   a020=(a020-a022);
   a022=arg[0]? arg[0][5] : 0;
-  a023=cos(a022);
+  a023=panda_ik_solve_cos(a022);
   a024=(a020*a023);
   a025=(a016*a013);
   a026=(a009*a017);
   a025=(a025-a026);
-  a026=sin(a022);
+  a026=panda_ik_solve_sin(a022);
   a027=(a025*a026);
   a024=(a024+a027);
   a027=(a001*a024);
@@ -242,32 +275,32 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a058=(a037<=a057);
   a059=5.0000000000000000e-01;
   a060=arg[1]? arg[1][4] : 0;
-  a061=sin(a060);
+  a061=panda_ik_solve_sin(a060);
   a062=arg[0]? arg[0][6] : 0;
-  a063=cos(a062);
+  a063=panda_ik_solve_cos(a062);
   a064=(a039*a063);
   a065=(a044*a019);
   a041=(a041*a021);
   a065=(a065-a041);
-  a041=sin(a062);
+  a041=panda_ik_solve_sin(a062);
   a066=(a065*a041);
   a064=(a064-a066);
   a066=(a061*a064);
-  a067=cos(a060);
+  a067=panda_ik_solve_cos(a060);
   a068=arg[1]? arg[1][5] : 0;
-  a069=sin(a068);
+  a069=panda_ik_solve_sin(a068);
   a070=(a067*a069);
   a039=(a039*a041);
   a071=(a065*a063);
   a039=(a039+a071);
   a071=(a070*a039);
   a066=(a066+a071);
-  a071=cos(a068);
+  a071=panda_ik_solve_cos(a068);
   a072=(a067*a071);
   a073=(a072*a049);
   a066=(a066+a073);
   a073=arg[1]? arg[1][3] : 0;
-  a074=sin(a073);
+  a074=panda_ik_solve_sin(a073);
   a075=(a074*a067);
   a076=(a011*a063);
   a077=(a015*a019);
@@ -276,7 +309,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a052=(a077*a041);
   a076=(a076-a052);
   a052=(a075*a076);
-  a078=cos(a073);
+  a078=panda_ik_solve_cos(a073);
   a079=(a078*a071);
   a080=(a074*a061);
   a081=(a080*a069);
@@ -1025,14 +1058,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a066=(a043?a066:0);
   a147=(!a043);
   a064=atan2(a064,a024);
-  a024=cos(a064);
+  a024=panda_ik_solve_cos(a064);
   a076=(-a076);
   a039=casadi_sq(a011);
   a052=casadi_sq(a023);
   a039=(a039+a052);
   a039=sqrt(a039);
   a076=atan2(a076,a039);
-  a039=cos(a076);
+  a039=panda_ik_solve_cos(a076);
   a052=(a024*a039);
   a048=arg[2]? arg[2][5] : 0;
   a011=(-a011);
@@ -1050,7 +1083,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a137=(a137+a011);
   a137=(a048*a137);
   a052=(a052*a137);
-  a011=sin(a064);
+  a011=panda_ik_solve_sin(a064);
   a135=arg[2]? arg[2][4] : 0;
   a104=(a060-a076);
   a100=(a139<a104);
@@ -1183,7 +1216,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a064=(a013*a064);
   a021=(a021+a064);
   a021=(a027*a021);
-  a076=sin(a076);
+  a076=panda_ik_solve_sin(a076);
   a076=(a076*a137);
   a021=(a021-a076);
   a021=(a147?a021:0);
@@ -1406,7 +1439,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a131=(a131+a041);
   a131=(a071?a131:0);
   a078=(a078+a131);
-  a131=cos(a078);
+  a131=panda_ik_solve_cos(a078);
   a041=(a058?a004:0);
   a099=-1.7627999999999999e+00;
   a126=(a101*a126);
@@ -1431,7 +1464,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a126=(a126+a122);
   a126=(a071?a126:0);
   a041=(a041+a126);
-  a126=cos(a041);
+  a126=panda_ik_solve_cos(a041);
   a122=(a131*a126);
   a118=(a058?a007:0);
   a127=(a101*a127);
@@ -1455,10 +1488,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a127=(a127+a007);
   a127=(a071?a127:0);
   a118=(a118+a127);
-  a127=cos(a118);
+  a127=panda_ik_solve_cos(a118);
   a007=(a122*a127);
-  a115=sin(a078);
-  a111=sin(a118);
+  a115=panda_ik_solve_sin(a078);
+  a111=panda_ik_solve_sin(a118);
   a107=(a115*a111);
   a007=(a007-a107);
   a107=(a058?a012:0);
@@ -1487,11 +1520,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a128=(a128+a036);
   a128=(a071?a128:0);
   a107=(a107+a128);
-  a128=cos(a107);
+  a128=panda_ik_solve_cos(a107);
   a036=(a007*a128);
-  a050=sin(a041);
+  a050=panda_ik_solve_sin(a041);
   a168=(a131*a050);
-  a081=sin(a107);
+  a081=panda_ik_solve_sin(a107);
   a154=(a168*a081);
   a036=(a036+a154);
   a154=(a058?a018:0);
@@ -1516,12 +1549,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a129=(a129+a018);
   a129=(a071?a129:0);
   a154=(a154+a129);
-  a129=cos(a154);
+  a129=panda_ik_solve_cos(a154);
   a018=(a036*a129);
   a122=(a122*a111);
   a066=(a115*a127);
   a122=(a122+a066);
-  a066=sin(a154);
+  a066=panda_ik_solve_sin(a154);
   a145=(a122*a066);
   a018=(a018-a145);
   a145=(a058?a022:0);
@@ -1550,12 +1583,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a094=(a094+a134);
   a094=(a071?a094:0);
   a145=(a145+a094);
-  a094=cos(a145);
+  a094=panda_ik_solve_cos(a145);
   a134=(a018*a094);
   a184=(a168*a128);
   a170=(a007*a081);
   a184=(a184-a170);
-  a170=sin(a145);
+  a170=panda_ik_solve_sin(a145);
   a156=(a184*a170);
   a134=(a134+a156);
   a156=(a001*a134);
@@ -1667,12 +1700,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a101=(a101+a062);
   a071=(a071?a101:0);
   a125=(a125+a071);
-  a071=cos(a125);
+  a071=panda_ik_solve_cos(a125);
   a101=(a009*a071);
   a062=(a148*a129);
   a187=(a187*a066);
   a062=(a062-a187);
-  a187=sin(a125);
+  a187=panda_ik_solve_sin(a125);
   a095=(a062*a187);
   a101=(a101-a095);
   a095=(a061*a101);
@@ -2353,14 +2386,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a095=(-a095);
   a095=(a043?a095:0);
   a101=atan2(a101,a134);
-  a134=cos(a101);
+  a134=panda_ik_solve_cos(a101);
   a109=(-a109);
   a158=casadi_sq(a111);
   a129=casadi_sq(a094);
   a158=(a158+a129);
   a158=sqrt(a158);
   a109=atan2(a109,a158);
-  a158=cos(a109);
+  a158=panda_ik_solve_cos(a109);
   a129=(a134*a158);
   a111=(-a111);
   a189=(-a094);
@@ -2374,7 +2407,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a189=(a189+a111);
   a189=(a048*a189);
   a129=(a129*a189);
-  a111=sin(a101);
+  a111=panda_ik_solve_sin(a101);
   a156=(a060-a109);
   a173=(a139<a156);
   a173=(a013*a173);
@@ -2506,7 +2539,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a101=(a013*a101);
   a066=(a066+a101);
   a066=(a027*a066);
-  a109=sin(a109);
+  a109=panda_ik_solve_sin(a109);
   a109=(a109*a189);
   a066=(a066-a109);
   a066=(a147?a066:0);
@@ -2728,7 +2761,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a017=(a017+a078);
   a017=(a071?a017:0);
   a009=(a009+a017);
-  a017=cos(a009);
+  a017=panda_ik_solve_cos(a009);
   a078=(a140?a041:0);
   a185=(a157*a185);
   a185=(a085?a185:0);
@@ -2751,7 +2784,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a185=(a185+a041);
   a185=(a071?a185:0);
   a078=(a078+a185);
-  a185=cos(a078);
+  a185=panda_ik_solve_cos(a078);
   a041=(a017*a185);
   a187=(a140?a118:0);
   a132=(a157*a132);
@@ -2775,10 +2808,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a132=(a132+a118);
   a132=(a071?a132:0);
   a187=(a187+a132);
-  a132=cos(a187);
+  a132=panda_ik_solve_cos(a187);
   a118=(a041*a132);
-  a133=sin(a009);
-  a169=sin(a187);
+  a133=panda_ik_solve_sin(a009);
+  a169=panda_ik_solve_sin(a187);
   a151=(a133*a169);
   a118=(a118-a151);
   a151=(a140?a107:0);
@@ -2805,11 +2838,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a015=(a015+a107);
   a015=(a071?a015:0);
   a151=(a151+a015);
-  a015=cos(a151);
+  a015=panda_ik_solve_cos(a151);
   a107=(a118*a015);
-  a155=sin(a078);
+  a155=panda_ik_solve_sin(a078);
   a179=(a017*a155);
-  a146=sin(a151);
+  a146=panda_ik_solve_sin(a151);
   a177=(a179*a146);
   a107=(a107+a177);
   a177=(a140?a154:0);
@@ -2834,12 +2867,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a023=(a023+a154);
   a023=(a071?a023:0);
   a177=(a177+a023);
-  a023=cos(a177);
+  a023=panda_ik_solve_cos(a177);
   a154=(a107*a023);
   a041=(a041*a169);
   a171=(a133*a132);
   a041=(a041+a171);
-  a171=sin(a177);
+  a171=panda_ik_solve_sin(a177);
   a053=(a041*a171);
   a154=(a154-a053);
   a053=(a140?a145:0);
@@ -2866,12 +2899,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a077=(a077+a145);
   a077=(a071?a077:0);
   a053=(a053+a077);
-  a077=cos(a053);
+  a077=panda_ik_solve_cos(a053);
   a145=(a154*a077);
   a191=(a179*a015);
   a161=(a118*a146);
   a191=(a191-a161);
-  a161=sin(a053);
+  a161=panda_ik_solve_sin(a053);
   a104=(a191*a161);
   a145=(a145+a104);
   a104=(a001*a145);
@@ -2983,12 +3016,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a157=(a157+a125);
   a071=(a071?a157:0);
   a033=(a033+a071);
-  a071=cos(a033);
+  a071=panda_ik_solve_cos(a033);
   a157=(a193*a071);
   a125=(a194*a023);
   a056=(a056*a171);
   a125=(a125-a056);
-  a056=sin(a033);
+  a056=panda_ik_solve_sin(a033);
   a141=(a125*a056);
   a157=(a157-a141);
   a141=(a061*a157);
@@ -3669,14 +3702,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a141=(-a141);
   a141=(a043?a141:0);
   a157=atan2(a157,a145);
-  a145=cos(a157);
+  a145=panda_ik_solve_cos(a157);
   a174=(-a174);
   a208=casadi_sq(a169);
   a023=casadi_sq(a077);
   a208=(a208+a023);
   a208=sqrt(a208);
   a174=atan2(a174,a208);
-  a208=cos(a174);
+  a208=panda_ik_solve_cos(a174);
   a023=(a145*a208);
   a169=(-a169);
   a035=(-a077);
@@ -3690,7 +3723,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a035=(a035+a169);
   a035=(a048*a035);
   a023=(a023*a035);
-  a169=sin(a157);
+  a169=panda_ik_solve_sin(a157);
   a104=(a060-a174);
   a127=(a139<a104);
   a127=(a013*a127);
@@ -3822,7 +3855,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a157=(a013*a157);
   a171=(a171+a157);
   a171=(a027*a171);
-  a174=sin(a174);
+  a174=panda_ik_solve_sin(a174);
   a174=(a174*a035);
   a171=(a171-a174);
   a171=(a147?a171:0);
@@ -4044,7 +4077,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a192=(a192+a009);
   a192=(a071?a192:0);
   a193=(a193+a192);
-  a192=cos(a193);
+  a192=panda_ik_solve_cos(a193);
   a009=(a142?a078:0);
   a202=(a206*a202);
   a202=(a085?a202:0);
@@ -4067,7 +4100,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a202=(a202+a078);
   a202=(a071?a202:0);
   a009=(a009+a202);
-  a202=cos(a009);
+  a202=panda_ik_solve_cos(a009);
   a078=(a192*a202);
   a056=(a142?a187:0);
   a112=(a206*a112);
@@ -4091,10 +4124,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a112=(a112+a187);
   a112=(a071?a112:0);
   a056=(a056+a112);
-  a112=cos(a056);
+  a112=panda_ik_solve_cos(a056);
   a187=(a078*a112);
-  a045=sin(a193);
-  a100=sin(a056);
+  a045=panda_ik_solve_sin(a193);
+  a100=panda_ik_solve_sin(a056);
   a153=(a045*a100);
   a187=(a187-a153);
   a153=(a142?a151:0);
@@ -4121,11 +4154,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a162=(a162+a151);
   a162=(a071?a162:0);
   a153=(a153+a162);
-  a162=cos(a153);
+  a162=panda_ik_solve_cos(a153);
   a151=(a187*a162);
-  a200=sin(a009);
+  a200=panda_ik_solve_sin(a009);
   a021=(a192*a200);
-  a014=sin(a153);
+  a014=panda_ik_solve_sin(a153);
   a143=(a021*a014);
   a151=(a151+a143);
   a143=(a142?a177:0);
@@ -4150,12 +4183,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a006=(a006+a177);
   a006=(a071?a006:0);
   a143=(a143+a006);
-  a006=cos(a143);
+  a006=panda_ik_solve_cos(a143);
   a177=(a151*a006);
   a078=(a078*a100);
   a076=(a045*a112);
   a078=(a078+a076);
-  a076=sin(a143);
+  a076=panda_ik_solve_sin(a143);
   a180=(a078*a076);
   a177=(a177-a180);
   a180=(a142?a053:0);
@@ -4182,12 +4215,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a204=(a204+a053);
   a204=(a071?a204:0);
   a180=(a180+a204);
-  a204=cos(a180);
+  a204=panda_ik_solve_cos(a180);
   a053=(a177*a204);
   a044=(a021*a162);
   a197=(a187*a014);
   a044=(a044-a197);
-  a197=sin(a180);
+  a197=panda_ik_solve_sin(a180);
   a115=(a044*a197);
   a053=(a053+a115);
   a115=(a001*a053);
@@ -4299,12 +4332,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a206=(a206+a033);
   a071=(a071?a206:0);
   a168=(a168+a071);
-  a071=cos(a168);
+  a071=panda_ik_solve_cos(a168);
   a206=(a137*a071);
   a033=(a164*a006);
   a039=(a039*a076);
   a033=(a033-a039);
-  a039=sin(a168);
+  a039=panda_ik_solve_sin(a168);
   a188=(a033*a039);
   a206=(a206-a188);
   a188=(a061*a206);
@@ -4985,14 +5018,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a188=(-a188);
   a188=(a043?a188:0);
   a206=atan2(a206,a053);
-  a053=cos(a206);
+  a053=panda_ik_solve_cos(a206);
   a095=(-a095);
   a047=casadi_sq(a100);
   a006=casadi_sq(a204);
   a047=(a047+a006);
   a047=sqrt(a047);
   a095=atan2(a095,a047);
-  a047=cos(a095);
+  a047=panda_ik_solve_cos(a095);
   a006=(a053*a047);
   a100=(-a100);
   a131=(-a204);
@@ -5006,7 +5039,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a100=(a100+a068);
   a100=(a048*a100);
   a006=(a006*a100);
-  a068=sin(a206);
+  a068=panda_ik_solve_sin(a206);
   a060=(a060-a095);
   a131=(a139<a060);
   a131=(a013*a131);
@@ -5138,7 +5171,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a073=(a013*a073);
   a206=(a206+a073);
   a027=(a027*a206);
-  a095=sin(a095);
+  a095=panda_ik_solve_sin(a095);
   a095=(a095*a100);
   a027=(a027-a095);
   a147=(a147?a027:0);
@@ -5511,36 +5544,36 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a058=(a058+a019);
   a058=(a058-a057);
   if (res[1]!=0) res[1][0]=a058;
-  a058=cos(a063);
-  a057=cos(a175);
+  a058=panda_ik_solve_cos(a063);
+  a057=panda_ik_solve_cos(a175);
   a142=(a058*a057);
-  a140=cos(a102);
+  a140=panda_ik_solve_cos(a102);
   a137=(a142*a140);
-  a063=sin(a063);
-  a102=sin(a102);
+  a063=panda_ik_solve_sin(a063);
+  a102=panda_ik_solve_sin(a102);
   a139=(a063*a102);
   a137=(a137-a139);
-  a139=cos(a123);
+  a139=panda_ik_solve_cos(a123);
   a013=(a137*a139);
-  a175=sin(a175);
+  a175=panda_ik_solve_sin(a175);
   a069=(a058*a175);
-  a123=sin(a123);
+  a123=panda_ik_solve_sin(a123);
   a002=(a069*a123);
   a013=(a013+a002);
-  a002=cos(a114);
+  a002=panda_ik_solve_cos(a114);
   a168=(a013*a002);
   a142=(a142*a102);
   a020=(a063*a140);
   a142=(a142+a020);
-  a114=sin(a114);
+  a114=panda_ik_solve_sin(a114);
   a020=(a142*a114);
   a168=(a168-a020);
-  a020=cos(a024);
+  a020=panda_ik_solve_cos(a024);
   a092=(a168*a020);
   a005=(a069*a139);
   a003=(a137*a123);
   a005=(a005-a003);
-  a024=sin(a024);
+  a024=panda_ik_solve_sin(a024);
   a003=(a005*a024);
   a092=(a092+a003);
   a003=(a001*a092);
@@ -5630,12 +5663,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a000=(a000+a051);
   a000=sqrt(a000);
   if (res[2]!=0) res[2][0]=a000;
-  a000=cos(a121);
+  a000=panda_ik_solve_cos(a121);
   a051=(a143*a000);
   a037=(a056*a002);
   a103=(a103*a114);
   a037=(a037-a103);
-  a121=sin(a121);
+  a121=panda_ik_solve_sin(a121);
   a103=(a037*a121);
   a051=(a051-a103);
   a103=(a061*a051);

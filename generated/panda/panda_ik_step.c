@@ -31,6 +31,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real panda_ik_step_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real panda_ik_step_sin(casadi_real x) { casadi_real c; return panda_ik_step_sincos(x, &c); }
+static inline casadi_real panda_ik_step_cos(casadi_real x) { casadi_real c; panda_ik_step_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -111,41 +144,41 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=(a002*a009);
   a009=8.7999999999999995e-02;
   a010=arg[0]? arg[0][0] : 0;
-  a011=cos(a010);
+  a011=panda_ik_step_cos(a010);
   a012=arg[0]? arg[0][1] : 0;
-  a013=cos(a012);
+  a013=panda_ik_step_cos(a012);
   a014=(a011*a013);
   a015=arg[0]? arg[0][2] : 0;
-  a016=cos(a015);
+  a016=panda_ik_step_cos(a015);
   a017=(a014*a016);
-  a018=sin(a010);
-  a019=sin(a015);
+  a018=panda_ik_step_sin(a010);
+  a019=panda_ik_step_sin(a015);
   a020=(a018*a019);
   a017=(a017-a020);
   a020=arg[0]? arg[0][3] : 0;
-  a021=cos(a020);
+  a021=panda_ik_step_cos(a020);
   a022=(a017*a021);
-  a023=sin(a012);
+  a023=panda_ik_step_sin(a012);
   a024=(a011*a023);
-  a025=sin(a020);
+  a025=panda_ik_step_sin(a020);
   a026=(a024*a025);
   a022=(a022+a026);
   a026=arg[0]? arg[0][4] : 0;
-  a027=cos(a026);
+  a027=panda_ik_step_cos(a026);
   a028=(a022*a027);
   a014=(a014*a019);
   a029=(a018*a016);
   a014=(a014+a029);
-  a029=sin(a026);
+  a029=panda_ik_step_sin(a026);
   a030=(a014*a029);
   a028=(a028-a030);
   a030=arg[0]? arg[0][5] : 0;
-  a031=cos(a030);
+  a031=panda_ik_step_cos(a030);
   a032=(a028*a031);
   a033=(a024*a021);
   a034=(a017*a025);
   a033=(a033-a034);
-  a034=sin(a030);
+  a034=panda_ik_step_sin(a030);
   a035=(a033*a034);
   a032=(a032+a035);
   a035=(a009*a032);
@@ -857,33 +890,33 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a035=arg[3]? arg[3][23] : 0;
   a035=(a085<a035);
   a058=arg[1]? arg[1][3] : 0;
-  a088=cos(a058);
+  a088=panda_ik_step_cos(a058);
   a051=arg[1]? arg[1][4] : 0;
-  a059=cos(a051);
+  a059=panda_ik_step_cos(a051);
   a036=(a088*a059);
   a071=arg[2]? arg[2][5] : 0;
   a070=(a036*a071);
-  a040=sin(a058);
+  a040=panda_ik_step_sin(a058);
   a038=arg[2]? arg[2][4] : 0;
   a122=(a040*a038);
   a070=(a070-a122);
   a122=arg[3]? arg[3][3] : 0;
-  a091=sin(a051);
-  a120=cos(a068);
+  a091=panda_ik_step_sin(a051);
+  a120=panda_ik_step_cos(a068);
   a082=(a050*a120);
-  a068=sin(a068);
+  a068=panda_ik_step_sin(a068);
   a118=(a027*a068);
   a082=(a082-a118);
   a118=(a091*a082);
   a116=arg[1]? arg[1][5] : 0;
-  a108=sin(a116);
+  a108=panda_ik_step_sin(a116);
   a106=(a059*a108);
   a050=(a050*a068);
   a094=(a027*a120);
   a050=(a050+a094);
   a094=(a106*a050);
   a118=(a118+a094);
-  a094=cos(a116);
+  a094=panda_ik_step_cos(a116);
   a030=(a059*a094);
   a061=(a030*a060);
   a118=(a118+a061);
@@ -995,14 +1028,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a070=(a035?a070:0);
   a068=(!a035);
   a082=atan2(a082,a032);
-  a032=cos(a082);
+  a032=panda_ik_step_cos(a082);
   a061=(-a061);
   a021=casadi_sq(a062);
   a040=casadi_sq(a031);
   a021=(a021+a040);
   a021=sqrt(a021);
   a061=atan2(a061,a021);
-  a040=cos(a061);
+  a040=panda_ik_step_cos(a061);
   a079=(a032*a040);
   a030=arg[3]? arg[3][5] : 0;
   a062=(-a062);
@@ -1021,7 +1054,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a116=(a030*a048);
   a116=(a071+a116);
   a079=(a079*a116);
-  a129=sin(a082);
+  a129=panda_ik_step_sin(a082);
   a128=arg[3]? arg[3][4] : 0;
   a051=(a051-a061);
   a120=(a126<a051);
@@ -1164,7 +1197,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a126=(a126+a106);
   a122=(a122*a126);
   a055=(a055+a122);
-  a122=sin(a061);
+  a122=panda_ik_step_sin(a061);
   a122=(a122*a116);
   a055=(a055-a122);
   a055=(a068?a055:0);

@@ -31,6 +31,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real panda_ik_step_obstacle_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real panda_ik_step_obstacle_sin(casadi_real x) { casadi_real c; return panda_ik_step_obstacle_sincos(x, &c); }
+static inline casadi_real panda_ik_step_obstacle_cos(casadi_real x) { casadi_real c; panda_ik_step_obstacle_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -114,40 +147,40 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=(a002*a009);
   a009=arg[3]? arg[3][28] : 0;
   a010=arg[0]? arg[0][0] : 0;
-  a011=cos(a010);
+  a011=panda_ik_step_obstacle_cos(a010);
   a012=arg[0]? arg[0][1] : 0;
-  a013=cos(a012);
+  a013=panda_ik_step_obstacle_cos(a012);
   a014=arg[0]? arg[0][2] : 0;
-  a015=cos(a014);
+  a015=panda_ik_step_obstacle_cos(a014);
   a016=arg[0]? arg[0][3] : 0;
-  a017=cos(a016);
+  a017=panda_ik_step_obstacle_cos(a016);
   a018=arg[0]? arg[0][4] : 0;
-  a019=cos(a018);
+  a019=panda_ik_step_obstacle_cos(a018);
   a020=arg[0]? arg[0][5] : 0;
-  a021=sin(a020);
+  a021=panda_ik_step_obstacle_sin(a020);
   a022=1.0700000000000000e-01;
   a023=arg[3]? arg[3][25] : 0;
   a024=8.7999999999999995e-02;
   a025=(a011*a013);
   a026=(a025*a015);
-  a027=sin(a010);
-  a028=sin(a014);
+  a027=panda_ik_step_obstacle_sin(a010);
+  a028=panda_ik_step_obstacle_sin(a014);
   a029=(a027*a028);
   a026=(a026-a029);
   a029=(a026*a017);
-  a030=sin(a012);
+  a030=panda_ik_step_obstacle_sin(a012);
   a031=(a011*a030);
-  a032=sin(a016);
+  a032=panda_ik_step_obstacle_sin(a016);
   a033=(a031*a032);
   a029=(a029+a033);
   a033=(a029*a019);
   a034=(a025*a028);
   a035=(a027*a015);
   a034=(a034+a035);
-  a035=sin(a018);
+  a035=panda_ik_step_obstacle_sin(a018);
   a036=(a034*a035);
   a033=(a033-a036);
-  a036=cos(a020);
+  a036=panda_ik_step_obstacle_cos(a020);
   a037=(a033*a036);
   a038=(a031*a017);
   a039=(a026*a032);
@@ -1824,33 +1857,33 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a053=arg[3]? arg[3][23] : 0;
   a053=(a067<a053);
   a069=arg[1]? arg[1][3] : 0;
-  a131=cos(a069);
+  a131=panda_ik_step_obstacle_cos(a069);
   a068=arg[1]? arg[1][4] : 0;
-  a149=cos(a068);
+  a149=panda_ik_step_obstacle_cos(a068);
   a087=(a131*a149);
   a122=arg[2]? arg[2][5] : 0;
   a033=(a087*a122);
-  a085=sin(a069);
+  a085=panda_ik_step_obstacle_sin(a069);
   a065=arg[2]? arg[2][4] : 0;
   a088=(a085*a065);
   a033=(a033-a088);
   a088=arg[3]? arg[3][3] : 0;
-  a014=sin(a068);
-  a116=cos(a021);
+  a014=panda_ik_step_obstacle_sin(a068);
+  a116=panda_ik_step_obstacle_cos(a021);
   a157=(a062*a116);
-  a021=sin(a021);
+  a021=panda_ik_step_obstacle_sin(a021);
   a120=(a019*a021);
   a157=(a157-a120);
   a120=(a014*a157);
   a110=arg[1]? arg[1][5] : 0;
-  a125=sin(a110);
+  a125=panda_ik_step_obstacle_sin(a110);
   a106=(a149*a125);
   a062=(a062*a021);
   a127=(a019*a116);
   a062=(a062+a127);
   a127=(a106*a062);
   a120=(a120+a127);
-  a127=cos(a110);
+  a127=panda_ik_step_obstacle_cos(a110);
   a036=(a149*a127);
   a076=(a036*a072);
   a120=(a120+a076);
@@ -1962,14 +1995,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a033=(a053?a033:0);
   a021=(!a053);
   a157=atan2(a157,a037);
-  a037=cos(a157);
+  a037=panda_ik_step_obstacle_cos(a157);
   a076=(-a076);
   a032=casadi_sq(a080);
   a085=casadi_sq(a090);
   a032=(a032+a085);
   a032=sqrt(a032);
   a076=atan2(a076,a032);
-  a085=cos(a076);
+  a085=panda_ik_step_obstacle_cos(a076);
   a100=(a037*a085);
   a036=arg[3]? arg[3][5] : 0;
   a080=(-a080);
@@ -1988,7 +2021,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a110=(a036*a028);
   a110=(a122+a110);
   a100=(a100*a110);
-  a132=sin(a157);
+  a132=panda_ik_step_obstacle_sin(a157);
   a115=arg[3]? arg[3][4] : 0;
   a068=(a068-a076);
   a116=(a041<a068);
@@ -2131,7 +2164,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a041=(a041+a106);
   a088=(a088*a041);
   a011=(a011+a088);
-  a088=sin(a076);
+  a088=panda_ik_step_obstacle_sin(a076);
   a088=(a088*a110);
   a011=(a011-a088);
   a011=(a021?a011:0);

@@ -33,6 +33,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real panda_ik_step_rate_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real panda_ik_step_rate_sin(casadi_real x) { casadi_real c; return panda_ik_step_rate_sincos(x, &c); }
+static inline casadi_real panda_ik_step_rate_cos(casadi_real x) { casadi_real c; panda_ik_step_rate_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -132,41 +165,41 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=(a002*a009);
   a009=8.7999999999999995e-02;
   a010=arg[0]? arg[0][0] : 0;
-  a011=cos(a010);
+  a011=panda_ik_step_rate_cos(a010);
   a012=arg[0]? arg[0][1] : 0;
-  a013=cos(a012);
+  a013=panda_ik_step_rate_cos(a012);
   a014=(a011*a013);
   a015=arg[0]? arg[0][2] : 0;
-  a016=cos(a015);
+  a016=panda_ik_step_rate_cos(a015);
   a017=(a014*a016);
-  a018=sin(a010);
-  a019=sin(a015);
+  a018=panda_ik_step_rate_sin(a010);
+  a019=panda_ik_step_rate_sin(a015);
   a020=(a018*a019);
   a017=(a017-a020);
   a020=arg[0]? arg[0][3] : 0;
-  a021=cos(a020);
+  a021=panda_ik_step_rate_cos(a020);
   a022=(a017*a021);
-  a023=sin(a012);
+  a023=panda_ik_step_rate_sin(a012);
   a024=(a011*a023);
-  a025=sin(a020);
+  a025=panda_ik_step_rate_sin(a020);
   a026=(a024*a025);
   a022=(a022+a026);
   a026=arg[0]? arg[0][4] : 0;
-  a027=cos(a026);
+  a027=panda_ik_step_rate_cos(a026);
   a028=(a022*a027);
   a029=(a014*a019);
   a030=(a018*a016);
   a029=(a029+a030);
-  a030=sin(a026);
+  a030=panda_ik_step_rate_sin(a026);
   a031=(a029*a030);
   a028=(a028-a031);
   a031=arg[0]? arg[0][5] : 0;
-  a032=cos(a031);
+  a032=panda_ik_step_rate_cos(a031);
   a033=(a028*a032);
   a034=(a024*a021);
   a035=(a017*a025);
   a034=(a034-a035);
-  a035=sin(a031);
+  a035=panda_ik_step_rate_sin(a031);
   a036=(a034*a035);
   a033=(a033+a036);
   a036=(a009*a033);
@@ -878,33 +911,33 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a215=arg[4]? arg[4][23] : 0;
   a215=(a214<a215);
   a216=arg[1]? arg[1][3] : 0;
-  a217=cos(a216);
+  a217=panda_ik_step_rate_cos(a216);
   a218=arg[1]? arg[1][4] : 0;
-  a219=cos(a218);
+  a219=panda_ik_step_rate_cos(a218);
   a220=(a217*a219);
   a221=arg[2]? arg[2][5] : 0;
   a222=(a220*a221);
-  a223=sin(a216);
+  a223=panda_ik_step_rate_sin(a216);
   a224=arg[2]? arg[2][4] : 0;
   a225=(a223*a224);
   a222=(a222-a225);
   a225=arg[4]? arg[4][3] : 0;
-  a226=sin(a218);
-  a227=cos(a099);
+  a226=panda_ik_step_rate_sin(a218);
+  a227=panda_ik_step_rate_cos(a099);
   a228=(a059*a227);
-  a099=sin(a099);
+  a099=panda_ik_step_rate_sin(a099);
   a229=(a110*a099);
   a228=(a228-a229);
   a229=(a226*a228);
   a230=arg[1]? arg[1][5] : 0;
-  a231=sin(a230);
+  a231=panda_ik_step_rate_sin(a230);
   a232=(a219*a231);
   a233=(a059*a099);
   a234=(a110*a227);
   a233=(a233+a234);
   a234=(a232*a233);
   a229=(a229+a234);
-  a234=cos(a230);
+  a234=panda_ik_step_rate_cos(a230);
   a235=(a219*a234);
   a236=(a235*a065);
   a229=(a229+a236);
@@ -1016,14 +1049,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a222=(a215?a222:0);
   a262=(!a215);
   a263=atan2(a228,a250);
-  a264=cos(a263);
+  a264=panda_ik_step_rate_cos(a263);
   a265=(-a237);
   a266=casadi_sq(a241);
   a267=casadi_sq(a080);
   a266=(a266+a267);
   a267=sqrt(a266);
   a265=atan2(a265,a267);
-  a268=cos(a265);
+  a268=panda_ik_step_rate_cos(a265);
   a269=(a264*a268);
   a270=arg[4]? arg[4][5] : 0;
   a271=(-a241);
@@ -1042,7 +1075,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a230=(a270*a274);
   a230=(a221+a230);
   a276=(a269*a230);
-  a277=sin(a263);
+  a277=panda_ik_step_rate_sin(a263);
   a278=arg[4]? arg[4][4] : 0;
   a218=(a218-a265);
   a279=(a273<a218);
@@ -1185,7 +1218,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a273=(a273+a272);
   a272=(a225*a273);
   a272=(a281+a272);
-  a216=sin(a265);
+  a216=panda_ik_step_rate_sin(a265);
   a275=(a216*a230);
   a272=(a272-a275);
   a272=(a262?a272:0);

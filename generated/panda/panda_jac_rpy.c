@@ -21,6 +21,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real panda_jac_rpy_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real panda_jac_rpy_sin(casadi_real x) { casadi_real c; return panda_jac_rpy_sincos(x, &c); }
+static inline casadi_real panda_jac_rpy_cos(casadi_real x) { casadi_real c; panda_jac_rpy_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -71,41 +104,41 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a36, a37, a38, a39, a40, a41;
   a00=8.7999999999999995e-02;
   a01=arg[0]? arg[0][0] : 0;
-  a02=cos(a01);
+  a02=panda_jac_rpy_cos(a01);
   a03=arg[0]? arg[0][1] : 0;
-  a04=cos(a03);
+  a04=panda_jac_rpy_cos(a03);
   a05=(a02*a04);
   a06=arg[0]? arg[0][2] : 0;
-  a07=cos(a06);
+  a07=panda_jac_rpy_cos(a06);
   a08=(a05*a07);
-  a01=sin(a01);
-  a06=sin(a06);
+  a01=panda_jac_rpy_sin(a01);
+  a06=panda_jac_rpy_sin(a06);
   a09=(a01*a06);
   a08=(a08-a09);
   a09=arg[0]? arg[0][3] : 0;
-  a10=cos(a09);
+  a10=panda_jac_rpy_cos(a09);
   a11=(a08*a10);
-  a03=sin(a03);
+  a03=panda_jac_rpy_sin(a03);
   a12=(a02*a03);
-  a09=sin(a09);
+  a09=panda_jac_rpy_sin(a09);
   a13=(a12*a09);
   a11=(a11+a13);
   a13=arg[0]? arg[0][4] : 0;
-  a14=cos(a13);
+  a14=panda_jac_rpy_cos(a13);
   a15=(a11*a14);
   a05=(a05*a06);
   a16=(a01*a07);
   a05=(a05+a16);
-  a13=sin(a13);
+  a13=panda_jac_rpy_sin(a13);
   a16=(a05*a13);
   a15=(a15-a16);
   a16=arg[0]? arg[0][5] : 0;
-  a17=cos(a16);
+  a17=panda_jac_rpy_cos(a16);
   a18=(a15*a17);
   a19=(a12*a10);
   a20=(a08*a09);
   a19=(a19-a20);
-  a16=sin(a16);
+  a16=panda_jac_rpy_sin(a16);
   a20=(a19*a16);
   a18=(a18+a20);
   a20=(a00*a18);
@@ -195,12 +228,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a27=(a00-a27);
   if (res[0]!=0) res[0][2]=a27;
   a41=arg[0]? arg[0][6] : 0;
-  a16=cos(a41);
+  a16=panda_jac_rpy_cos(a41);
   a29=(a29*a16);
   a07=(a34*a14);
   a31=(a31*a13);
   a07=(a07-a31);
-  a41=sin(a41);
+  a41=panda_jac_rpy_sin(a41);
   a31=(a07*a41);
   a29=(a29-a31);
   a18=(a18*a16);
@@ -250,11 +283,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a23+a06);
   a23=(-a23);
   if (res[1]!=0) res[1][8]=a23;
-  a23=sin(a29);
+  a23=panda_jac_rpy_sin(a29);
   a06=tan(a18);
   a16=(a23*a06);
   a41=(a16*a02);
-  a29=cos(a29);
+  a29=panda_jac_rpy_cos(a29);
   a06=(a29*a06);
   a40=(a06*a01);
   a41=(a41-a40);
@@ -263,7 +296,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a40=(a29*a02);
   a41=(a41+a40);
   if (res[1]!=0) res[1][10]=a41;
-  a18=cos(a18);
+  a18=panda_jac_rpy_cos(a18);
   a41=(a23/a18);
   a02=(a41*a02);
   a18=(a29/a18);

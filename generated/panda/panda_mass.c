@@ -20,6 +20,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real panda_mass_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real panda_mass_sin(casadi_real x) { casadi_real c; return panda_mass_sincos(x, &c); }
+static inline casadi_real panda_mass_cos(casadi_real x) { casadi_real c; panda_mass_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -67,26 +100,26 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67;
   a00=9.2131637772112241e-03;
   a01=arg[0]? arg[0][1] : 0;
-  a02=sin(a01);
+  a02=panda_mass_sin(a01);
   a03=8.5035116240215498e-03;
   a04=arg[0]? arg[0][2] : 0;
-  a05=cos(a04);
+  a05=panda_mass_cos(a04);
   a06=5.6494926014070829e-02;
   a07=arg[0]? arg[0][3] : 0;
-  a08=cos(a07);
+  a08=panda_mass_cos(a07);
   a09=6.7677270250859914e-02;
   a10=arg[0]? arg[0][4] : 0;
-  a11=cos(a10);
+  a11=panda_mass_cos(a10);
   a12=3.9427570958035521e-02;
   a13=arg[0]? arg[0][5] : 0;
-  a14=cos(a13);
+  a14=panda_mass_cos(a13);
   a15=2.4804603581707893e-03;
   a16=1.5320008390949585e-02;
   a17=arg[0]? arg[0][6] : 0;
-  a18=cos(a17);
+  a18=panda_mass_cos(a17);
   a19=(a16*a18);
   a20=-3.9510871831575201e-04;
-  a17=sin(a17);
+  a17=panda_mass_sin(a17);
   a21=(a20*a17);
   a19=(a19-a21);
   a22=(a19*a18);
@@ -110,7 +143,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=(a22-a31);
   a15=(a15+a22);
   a22=(a14*a15);
-  a13=sin(a13);
+  a13=panda_mass_sin(a13);
   a31=1.5241109028833149e-03;
   a32=-1.6724826617837780e-03;
   a33=(a32*a18);
@@ -134,7 +167,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a36=(a36-a39);
   a12=(a12+a36);
   a36=(a11*a12);
-  a10=sin(a10);
+  a10=panda_mass_sin(a10);
   a39=-1.5152444733270301e-03;
   a40=-1.0375891721868492e-04;
   a19=(a19*a17);
@@ -214,7 +247,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a42=(a42-a48);
   a09=(a09+a42);
   a42=(a08*a09);
-  a07=sin(a07);
+  a07=panda_mass_sin(a07);
   a48=2.7715843173625850e-02;
   a52=-4.6002455175631054e-03;
   a22=(a22*a13);
@@ -280,7 +313,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a54=(a54-a31);
   a06=(a06+a54);
   a54=(a05*a06);
-  a04=sin(a04);
+  a04=panda_mass_sin(a04);
   a57=-8.2483331406757437e-03;
   a58=9.8502069329999997e-02;
   a21=(a10*a21);
@@ -346,7 +379,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a59=(a59+a65);
   a03=(a03+a59);
   a03=(a02*a03);
-  a01=cos(a01);
+  a01=panda_mass_cos(a01);
   a59=-3.9833588839355196e-03;
   a66=-5.4876481065622559e-03;
   a42=(a42*a07);

@@ -25,6 +25,39 @@
 #define casadi_real double
 #endif
 
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
+static inline casadi_real panda_plant_rk4_sincos(casadi_real x, casadi_real *c_out) {
+  {
+  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
+   * a branch, so that gcc still merges the sin and the cos of one angle */
+  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
+   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
+  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
+  const casadi_real r = sizeof(casadi_real) < sizeof(double)
+      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
+      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
+  const casadi_real z = r * r;
+  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
+      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
+      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
+      + z * (casadi_real)-1.13596475577881948265e-11)))));
+  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+    case 0: *c_out = c; return s;
+    case 1: *c_out = -s; return c;
+    case 2: *c_out = -c; return -s;
+    default: *c_out = s; return -c;
+  }
+  }
+}
+static inline casadi_real panda_plant_rk4_sin(casadi_real x) { casadi_real c; return panda_plant_rk4_sincos(x, &c); }
+static inline casadi_real panda_plant_rk4_cos(casadi_real x) { casadi_real c; panda_plant_rk4_sincos(x, &c); return c; }
+
 #ifndef casadi_int
 #define casadi_int int
 #endif
@@ -113,14 +146,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a011=(a009*a011);
   a008=(a008-a011);
   a011=arg[0]? arg[0][1] : 0;
-  a012=sin(a011);
+  a012=panda_plant_rk4_sin(a011);
   a013=-3.9249999999999997e-03;
   a014=(a012*a003);
   a015=arg[1]? arg[1][1] : 0;
   a016=(a014*a015);
   a017=(a013*a016);
   a018=7.9620000000000003e-03;
-  a019=cos(a011);
+  a019=panda_plant_rk4_cos(a011);
   a020=(a019*a003);
   a021=(a020*a015);
   a022=(a018*a021);
@@ -177,9 +210,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a034=(a034+a041);
   a017=(a017-a034);
   a034=arg[0]? arg[0][2] : 0;
-  a041=cos(a034);
+  a041=panda_plant_rk4_cos(a034);
   a035=3.7241999999999997e-02;
-  a042=sin(a034);
+  a042=panda_plant_rk4_sin(a034);
   a043=(a042*a014);
   a044=(a041*a015);
   a043=(a043+a044);
@@ -269,10 +302,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a066=(a066-a062);
   a046=(a046+a066);
   a066=arg[0]? arg[0][3] : 0;
-  a062=cos(a066);
+  a062=panda_plant_rk4_cos(a066);
   a073=2.5853000000000001e-02;
   a074=(a062*a045);
-  a075=sin(a066);
+  a075=panda_plant_rk4_sin(a066);
   a076=(a075*a016);
   a074=(a074-a076);
   a076=(a062*a054);
@@ -370,10 +403,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a097=(a097-a098);
   a078=(a078+a097);
   a097=arg[0]? arg[0][4] : 0;
-  a098=cos(a097);
+  a098=panda_plant_rk4_cos(a097);
   a102=3.5548999999999997e-02;
   a103=(a098*a074);
-  a104=sin(a097);
+  a104=panda_plant_rk4_sin(a097);
   a105=(a104*a048);
   a103=(a103+a105);
   a105=(a104*a081);
@@ -483,10 +516,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a128=(a128+a129);
   a107=(a107+a128);
   a128=arg[0]? arg[0][5] : 0;
-  a129=cos(a128);
+  a129=panda_plant_rk4_cos(a128);
   a122=1.9640000000000000e-03;
   a133=(a129*a103);
-  a134=sin(a128);
+  a134=panda_plant_rk4_sin(a128);
   a135=(a134*a080);
   a133=(a133-a135);
   a135=(a129*a115);
@@ -569,10 +602,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a154=(a154-a155);
   a137=(a137+a154);
   a154=arg[0]? arg[0][6] : 0;
-  a155=cos(a154);
+  a155=panda_plant_rk4_cos(a154);
   a159=1.2515999999999999e-02;
   a160=(a155*a133);
-  a161=sin(a154);
+  a161=panda_plant_rk4_sin(a154);
   a162=(a161*a109);
   a160=(a160-a162);
   a162=(a155*a145);
@@ -1338,10 +1371,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a208=(a208/a216);
   a206=arg[2]? arg[2][1] : 0;
   a221=arg[4]? arg[4][0] : 0;
-  a199=sin(a000);
+  a199=panda_plant_rk4_sin(a000);
   a051=(a199*a019);
   a198=(a051*a041);
-  a230=cos(a000);
+  a230=panda_plant_rk4_cos(a000);
   a231=(a230*a042);
   a198=(a198+a231);
   a231=(a198*a062);
@@ -2076,13 +2109,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a074=(a074-a196);
   a196=(a004*a015);
   a196=(a011+a196);
-  a210=sin(a196);
+  a210=panda_plant_rk4_sin(a196);
   a211=(a210*a216);
   a208=(a004*a051);
   a208=(a015+a208);
   a200=(a211*a208);
   a235=(a013*a200);
-  a196=cos(a196);
+  a196=panda_plant_rk4_cos(a196);
   a135=(a196*a216);
   a131=(a135*a208);
   a110=(a018*a131);
@@ -2130,8 +2163,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a235=(a235-a248);
   a248=(a004*a044);
   a248=(a034+a248);
-  a107=cos(a248);
-  a248=sin(a248);
+  a107=panda_plant_rk4_cos(a248);
+  a248=panda_plant_rk4_sin(a248);
   a142=(a248*a211);
   a185=(a107*a208);
   a142=(a142+a185);
@@ -2212,9 +2245,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a076=(a076+a238);
   a238=(a004*a077);
   a238=(a066+a238);
-  a256=cos(a238);
+  a256=panda_plant_rk4_cos(a238);
   a134=(a256*a056);
-  a238=sin(a238);
+  a238=panda_plant_rk4_sin(a238);
   a098=(a238*a200);
   a134=(a134-a098);
   a098=(a256*a258);
@@ -2303,9 +2336,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a161=(a161+a239);
   a239=(a004*a106);
   a239=(a097+a239);
-  a045=cos(a239);
+  a045=panda_plant_rk4_cos(a239);
   a245=(a045*a134);
-  a239=sin(a239);
+  a239=panda_plant_rk4_sin(a239);
   a247=(a239*a049);
   a245=(a245+a247);
   a247=(a239*a242);
@@ -2405,9 +2438,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a222=(a222+a020);
   a020=(a004*a136);
   a020=(a128+a020);
-  a014=cos(a020);
+  a014=panda_plant_rk4_cos(a020);
   a137=(a014*a245);
-  a020=sin(a020);
+  a020=panda_plant_rk4_sin(a020);
   a021=(a020*a030);
   a137=(a137-a021);
   a021=(a014*a183);
@@ -2482,9 +2515,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a244=(a244+a264);
   a264=(a004*a163);
   a264=(a154+a264);
-  a265=cos(a264);
+  a265=panda_plant_rk4_cos(a264);
   a268=(a265*a137);
-  a264=sin(a264);
+  a264=panda_plant_rk4_sin(a264);
   a269=(a264*a215);
   a268=(a268-a269);
   a269=(a265*a260);
@@ -3176,10 +3209,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a247=(a247/a109);
   a070=(a004*a003);
   a070=(a000+a070);
-  a271=sin(a070);
+  a271=panda_plant_rk4_sin(a070);
   a237=(a271*a196);
   a276=(a237*a107);
-  a070=cos(a070);
+  a070=panda_plant_rk4_cos(a070);
   a133=(a070*a248);
   a276=(a276+a133);
   a133=(a276*a256);
@@ -3899,13 +3932,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a196=(a196-a231);
   a231=(a004*a208);
   a231=(a011+a231);
-  a252=sin(a231);
+  a252=panda_plant_rk4_sin(a231);
   a214=(a252*a109);
   a046=(a004*a237);
   a046=(a015+a046);
   a247=(a214*a046);
   a027=(a013*a247);
-  a231=cos(a231);
+  a231=panda_plant_rk4_cos(a231);
   a263=(a231*a109);
   a283=(a263*a046);
   a158=(a018*a283);
@@ -3953,8 +3986,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a027=(a027-a280);
   a280=(a004*a185);
   a280=(a034+a280);
-  a062=cos(a280);
-  a280=sin(a280);
+  a062=panda_plant_rk4_cos(a280);
+  a280=panda_plant_rk4_sin(a280);
   a255=(a280*a214);
   a232=(a062*a046);
   a255=(a255+a232);
@@ -4035,9 +4068,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a234=(a234+a259);
   a259=(a004*a104);
   a259=(a066+a259);
-  a180=cos(a259);
+  a180=panda_plant_rk4_cos(a259);
   a210=(a180*a242);
-  a259=sin(a259);
+  a259=panda_plant_rk4_sin(a259);
   a014=(a259*a247);
   a210=(a210-a014);
   a014=(a180*a137);
@@ -4126,9 +4159,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a020=(a020+a161);
   a161=(a004*a225);
   a161=(a097+a161);
-  a267=cos(a161);
+  a267=panda_plant_rk4_cos(a161);
   a134=(a267*a210);
-  a161=sin(a161);
+  a161=panda_plant_rk4_sin(a161);
   a142=(a161*a282);
   a134=(a134+a142);
   a142=(a161*a239);
@@ -4228,9 +4261,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a212=(a212+a272);
   a272=(a004*a230);
   a272=(a128+a272);
-  a166=cos(a272);
+  a166=panda_plant_rk4_cos(a272);
   a246=(a166*a134);
-  a272=sin(a272);
+  a272=panda_plant_rk4_sin(a272);
   a129=(a272*a045);
   a246=(a246-a129);
   a129=(a166*a155);
@@ -4305,9 +4338,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a258=(a258+a012);
   a012=(a004*a270);
   a012=(a154+a012);
-  a135=cos(a012);
+  a135=panda_plant_rk4_cos(a012);
   a278=(a135*a246);
-  a012=sin(a012);
+  a012=panda_plant_rk4_sin(a012);
   a131=(a012*a284);
   a278=(a278-a131);
   a131=(a135*a169);
@@ -4999,10 +5032,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a142=(a142/a273);
   a004=(a004*a216);
   a004=(a000+a004);
-  a216=sin(a004);
+  a216=panda_plant_rk4_sin(a004);
   a277=(a216*a231);
   a199=(a277*a062);
-  a004=cos(a004);
+  a004=panda_plant_rk4_cos(a004);
   a287=(a004*a280);
   a199=(a199+a287);
   a287=(a199*a180);
@@ -5788,11 +5821,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a006=(a006-a009);
   a046=(a001*a046);
   a011=(a011+a046);
-  a046=sin(a011);
+  a046=panda_plant_rk4_sin(a011);
   a009=(a046*a273);
   a010=(a009*a019);
   a007=(a013*a010);
-  a011=cos(a011);
+  a011=panda_plant_rk4_cos(a011);
   a273=(a011*a273);
   a196=(a273*a019);
   a074=(a018*a196);
@@ -5840,8 +5873,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a007-a269);
   a232=(a001*a232);
   a034=(a034+a232);
-  a232=cos(a034);
-  a034=sin(a034);
+  a232=panda_plant_rk4_cos(a034);
+  a034=panda_plant_rk4_sin(a034);
   a269=(a034*a009);
   a189=(a232*a019);
   a269=(a269+a189);
@@ -5920,9 +5953,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a021=(a021+a014);
   a238=(a001*a238);
   a066=(a066+a238);
-  a238=cos(a066);
+  a238=panda_plant_rk4_cos(a066);
   a014=(a238*a189);
-  a066=sin(a066);
+  a066=panda_plant_rk4_sin(a066);
   a212=(a066*a010);
   a014=(a014-a212);
   a212=(a238*a208);
@@ -6009,9 +6042,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a183=(a183+a294);
   a233=(a001*a233);
   a097=(a097+a233);
-  a233=cos(a097);
+  a233=panda_plant_rk4_cos(a097);
   a294=(a233*a014);
-  a097=sin(a097);
+  a097=panda_plant_rk4_sin(a097);
   a298=(a097*a139);
   a294=(a294+a298);
   a298=(a097*a027);
@@ -6109,9 +6142,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a280=(a280+a161);
   a254=(a001*a254);
   a128=(a128+a254);
-  a254=cos(a128);
+  a254=panda_plant_rk4_cos(a128);
   a161=(a254*a294);
-  a128=sin(a128);
+  a128=panda_plant_rk4_sin(a128);
   a012=(a128*a296);
   a161=(a161-a012);
   a012=(a254*a104);
@@ -6184,9 +6217,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a259=(a259+a158);
   a070=(a001*a070);
   a154=(a154+a070);
-  a070=cos(a154);
+  a070=panda_plant_rk4_cos(a154);
   a158=(a070*a161);
-  a154=sin(a154);
+  a154=panda_plant_rk4_sin(a154);
   a210=(a154*a293);
   a158=(a158-a210);
   a210=(a070*a225);
@@ -6876,10 +6909,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a227=(a227/a017);
   a001=(a001*a109);
   a000=(a000+a001);
-  a001=sin(a000);
+  a001=panda_plant_rk4_sin(a000);
   a109=(a001*a011);
   a181=(a109*a232);
-  a000=cos(a000);
+  a000=panda_plant_rk4_cos(a000);
   a095=(a000*a034);
   a181=(a181+a095);
   a095=(a181*a238);
