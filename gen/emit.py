@@ -42,8 +42,15 @@ _RELEASE = re.compile(r"(void \w+_release\(int mem\) \{\n)")
 # for |x| < 1e6 rad and 1-2 float ulp in float for |x| < 1e3 (tests/test_generated.py). Outside
 # |x| < 1e6 rad, like for NaN, the result is NaN: the callers' finiteness checks report it.
 _TRIG = r"""
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
-static inline casadi_real {p}_sincos(casadi_real x, casadi_real *c_out) {{
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
+ * always inlined where the compiler allows it, so that the sin and the cos of one angle share
+ * the work also at -Os */
+#if defined(__GNUC__)
+#define {p}_INLINE static inline __attribute__((always_inline))
+#else
+#define {p}_INLINE static inline
+#endif
+{p}_INLINE casadi_real {p}_sincos(casadi_real x, casadi_real *c_out) {{
   {{
   /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
    * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
@@ -72,8 +79,8 @@ static inline casadi_real {p}_sincos(casadi_real x, casadi_real *c_out) {{
   }}
   }}
 }}
-static inline casadi_real {p}_sin(casadi_real x) {{ casadi_real c; return {p}_sincos(x, &c); }}
-static inline casadi_real {p}_cos(casadi_real x) {{ casadi_real c; {p}_sincos(x, &c); return c; }}
+{p}_INLINE casadi_real {p}_sin(casadi_real x) {{ casadi_real c; return {p}_sincos(x, &c); }}
+{p}_INLINE casadi_real {p}_cos(casadi_real x) {{ casadi_real c; {p}_sincos(x, &c); return c; }}
 """
 _CALL = re.compile(r"=(sin|cos)\(")
 

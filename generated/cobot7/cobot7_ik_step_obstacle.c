@@ -31,8 +31,15 @@
 #define casadi_real double
 #endif
 
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r */
-static inline casadi_real cobot7_ik_step_obstacle_sincos(casadi_real x, casadi_real *c_out) {
+/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
+ * always inlined where the compiler allows it, so that the sin and the cos of one angle share
+ * the work also at -Os */
+#if defined(__GNUC__)
+#define cobot7_ik_step_obstacle_INLINE static inline __attribute__((always_inline))
+#else
+#define cobot7_ik_step_obstacle_INLINE static inline
+#endif
+cobot7_ik_step_obstacle_INLINE casadi_real cobot7_ik_step_obstacle_sincos(casadi_real x, casadi_real *c_out) {
   {
   /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
    * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
@@ -61,8 +68,8 @@ static inline casadi_real cobot7_ik_step_obstacle_sincos(casadi_real x, casadi_r
   }
   }
 }
-static inline casadi_real cobot7_ik_step_obstacle_sin(casadi_real x) { casadi_real c; return cobot7_ik_step_obstacle_sincos(x, &c); }
-static inline casadi_real cobot7_ik_step_obstacle_cos(casadi_real x) { casadi_real c; cobot7_ik_step_obstacle_sincos(x, &c); return c; }
+cobot7_ik_step_obstacle_INLINE casadi_real cobot7_ik_step_obstacle_sin(casadi_real x) { casadi_real c; return cobot7_ik_step_obstacle_sincos(x, &c); }
+cobot7_ik_step_obstacle_INLINE casadi_real cobot7_ik_step_obstacle_cos(casadi_real x) { casadi_real c; cobot7_ik_step_obstacle_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
