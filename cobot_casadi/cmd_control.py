@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -32,6 +31,7 @@ def write_csv(run, path: Path) -> None:
 
 def run_cmd(args) -> int:
     from .cli import UsageError
+    from .cmd_core import positive_number
     from .control import run_control
     from .paths import paper_path
     from .plots import control_figures
@@ -41,11 +41,9 @@ def run_cmd(args) -> int:
     plant = load_robot(args.plant) if args.plant else robot
     if plant.n != robot.n:
         raise UsageError(f"--plant {args.plant}: {plant.n} joints, but {args.robot} has {robot.n}")
-    if not (math.isfinite(args.dt) and args.dt > 0):
-        raise UsageError(f"--dt must be a finite number > 0 (s), got {args.dt}")
-    for flag, value in (("--kp", args.kp), ("--kd", args.kd), ("--tf", args.tf)):
-        if value is not None and not (math.isfinite(value) and value > 0):
-            raise UsageError(f"{flag} must be a finite number > 0, got {value}")
+    for flag, value in (("--dt", args.dt), ("--kp", args.kp), ("--kd", args.kd), ("--tf", args.tf)):
+        if value is not None:
+            positive_number(flag, value)
     if args.saturate and robot.tau_max is None:
         raise UsageError(f"--saturate: {args.robot} does not give tau_max for every joint")
     try:

@@ -11,6 +11,15 @@ import numpy as np
 from .robot import load_robot
 
 
+def positive_number(flag: str, value: float) -> float:
+    """`value` if it is a finite number > 0, else a UsageError naming the flag and value."""
+    from .cli import UsageError
+
+    if not (value > 0 and np.isfinite(value)):
+        raise UsageError(f"{flag}: must be a finite number > 0, got {value!r}")
+    return value
+
+
 def parse_vector(text: str, n: int, flag: str) -> np.ndarray:
     """'v1,...,vn' -> array of n finite floats, or UsageError naming the flag and value."""
     from .cli import UsageError

@@ -17,29 +17,23 @@ def _vec(text: str, n: int, flag: str) -> np.ndarray:
     return parse_vector(text, n, flag)
 
 
-def _positive(flag: str, value: float) -> float:
-    from .cli import UsageError
-
-    if not (value > 0 and np.isfinite(value)):
-        raise UsageError(f"{flag}: must be a positive number, got {value!r}")
-    return value
-
-
 def run_ik(args) -> int:
     from . import ik, ik_loop, paths
     from .cli import UsageError
     from .ros_export import export_trajectory
     from .model import Model
 
+    from .cmd_core import positive_number
+
     robot = load_robot(args.robot)
-    dt = _positive("--dt", args.dt)
-    tf = _positive("--tf", args.tf)
+    dt = positive_number("--dt", args.dt)
+    tf = positive_number("--tf", args.tf)
     steps = round(tf / dt)
     if steps < 1 or abs(steps * dt - tf) > 1e-9 * tf:
         raise UsageError(f"--tf {tf:g} is not a whole number of steps --dt {dt:g}")
     if args.alpha < 0 or not np.isfinite(args.alpha):
         raise UsageError(f"--alpha: must be >= 0, got {args.alpha!r}")
-    K = _positive("--K", args.K)
+    K = positive_number("--K", args.K)
     kw = {}
     if args.eta2_start is not None:
         kw["eta2_start"] = _vec(args.eta2_start, 3, "--eta2-start")
