@@ -37,27 +37,26 @@ _RELEASE = re.compile(r"(void \w+_release\(int mem\) \{\n)")
 # joint, and glibc's sincos was most of FK's instructions (BENCHMARKS.md "Why the misses"); inlined,
 # the shared range reduction of sin(x) and cos(x) is computed once. x = k·π/2 + r with
 # k = round(2x/π), |r| <= π/4: Cody–Waite reduction with π/2 split so that k·p1 is exact (double:
-# fdlibm's 33-bit p1 + tail, |k| < 2^20; float: three 8/12-bit parts, |k| < 2^15), then the
-# minimax polynomials of fdlibm's __kernel_sin/__kernel_cos on r: within 1-2 ulp of libm in double
-# for |x| < 1e6 rad and 1-2 float ulp in float for |x| < 1e3 (tests/test_generated.py). Outside
-# |x| < 1e6 rad, like for NaN, the result is NaN: the callers' finiteness checks report it.
+# fdlibm's 33-bit p1 + tail, |k| < 2^20; float: three parts, p1 of 8 bits, |k| < 2^16), then the
+# minimax polynomials of fdlibm's __kernel_sin/__kernel_cos on r: within 1 ulp of libm on joint
+# ranges and 2 ulp up to 1e5 rad in double, 1.4 float ulp on joint ranges in float
+# (tests/test_generated.py). Outside |x| < 1e6 rad, like for NaN, the result is NaN: the callers'
+# finiteness checks report it.
 _TRIG = r"""
 /* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, so that the sin and the cos of one angle share
- * the work also at -Os */
+ * always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define {p}_INLINE static inline __attribute__((always_inline))
 #else
 #define {p}_INLINE static inline
 #endif
 {p}_INLINE casadi_real {p}_sincos(casadi_real x, casadi_real *c_out) {{
-  {{
   /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
-   * a branch, so that gcc still merges the sin and the cos of one angle */
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
+   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
+   * cos of one angle */
   const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
-   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
   const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
   const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
   const casadi_real r = sizeof(casadi_real) < sizeof(double)
@@ -76,7 +75,6 @@ _TRIG = r"""
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
     default: *c_out = s; return -c;
-  }}
   }}
 }}
 {p}_INLINE casadi_real {p}_sin(casadi_real x) {{ casadi_real c; return {p}_sincos(x, &c); }}

@@ -23,21 +23,19 @@
 #endif
 
 /* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, so that the sin and the cos of one angle share
- * the work also at -Os */
+ * always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define cobot7_heavy_forward_dynamics_INLINE static inline __attribute__((always_inline))
 #else
 #define cobot7_heavy_forward_dynamics_INLINE static inline
 #endif
 cobot7_heavy_forward_dynamics_INLINE casadi_real cobot7_heavy_forward_dynamics_sincos(casadi_real x, casadi_real *c_out) {
-  {
   /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf); arithmetic, not
-   * a branch, so that gcc still merges the sin and the cos of one angle */
+   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
+   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
+   * cos of one angle */
   const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer (IEEE
-   * arithmetic, no libm call, so that gcc merges the sin and the cos of one angle) */
+  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
   const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
   const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
   const casadi_real r = sizeof(casadi_real) < sizeof(double)
@@ -56,7 +54,6 @@ cobot7_heavy_forward_dynamics_INLINE casadi_real cobot7_heavy_forward_dynamics_s
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
     default: *c_out = s; return -c;
-  }
   }
 }
 cobot7_heavy_forward_dynamics_INLINE casadi_real cobot7_heavy_forward_dynamics_sin(casadi_real x) { casadi_real c; return cobot7_heavy_forward_dynamics_sincos(x, &c); }
