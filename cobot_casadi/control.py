@@ -56,6 +56,29 @@ def build_ik_step_rate(robot: Robot) -> ca.Function:
     return _function(f"{robot.name}_ik_step_rate", inputs, outputs)
 
 
+def energy_drift(model, q0, qd0, dt: float, seconds: float, gcomp: bool) -> float:
+    """The plant's energy check: RK4 steps of `dt` for `seconds` with u = 0 (gcomp False: largest
+    |E − E0| / |E0| of kinetic + potential energy, potential zero at the base frame) or with
+    gravity cancelled inside the plant (gcomp True: of the kinetic energy alone). `model` is a
+    compiled :class:`cobot_casadi.model.Model` of the plant."""
+    from .model import FastCall
+
+    step, energy = FastCall(model, "plant_rk4"), FastCall(model, "energy")
+    q, qd = np.array(q0, dtype=float), np.array(qd0, dtype=float)
+    u = np.zeros(len(q))
+
+    def total(q, qd):
+        k, p = (x[0] for x in energy(q, qd))
+        return k if gcomp else k + p
+
+    e0, drift = total(q, qd), 0.0
+    for _ in range(int(round(seconds / dt))):
+        out = step(q, qd, u, dt, float(gcomp))
+        q, qd = out[0].copy(), out[1].copy()
+        drift = max(drift, abs(total(q, qd) - e0))
+    return drift / abs(e0)
+
+
 @dataclass
 class ControlRun:
     """Samples k = 0..steps of a tracking run (arrays have steps + 1 rows; u has steps rows)."""

@@ -216,9 +216,10 @@ def coriolis_matrix(robot: Robot, ch: Chain, lk: Links, qd: ca.SX) -> ca.SX:
         cx = _skew(c)
         Y = _blocks(I - m * cx @ cx, m * cx, -m * cx, m * ca.SX.eye(3))  # about the world origin
         vk = velocities[k]
+        vk_cross = _motion_cross(vk)
         h = Y @ vk  # the link's momentum
         h_bar = _blocks(-_skew(h[:3]), -_skew(h[3:]), -_skew(h[3:]), ca.SX.zeros(3, 3))  # (h ×̄*) w = w ×* h
-        B = 0.5 * (-_motion_cross(vk).T @ Y - Y @ _motion_cross(vk) + h_bar)
+        B = 0.5 * (-vk_cross.T @ Y - Y @ vk_cross + h_bar)
         Yc = Y if Yc is None else Yc + Y
         Bc = B if Bc is None else Bc + B
         F = Yc @ Sd[k] + Bc @ S[k]

@@ -35,7 +35,7 @@ def control_periods() -> str:
 
 
 def energy(n_starts: int = 10, seed: int = 7) -> str:
-    from .model import FastCall
+    from .control import energy_drift
     from .model import Model
 
     rows = ["| robot | start | u | drift 1 ms | drift 0.5 ms | ratio |", "|---|---|---|---|---|---|"]
@@ -43,25 +43,13 @@ def energy(n_starts: int = 10, seed: int = 7) -> str:
     for name, robot in (("cobot7", cobot7), ("cobot7 links only (armature 0)", cobot7.links_only()),
                         ("panda", load_robot(ROBOTS_DIR / "panda.toml"))):
         m = Model(robot, "c")
-        step, en = FastCall(m, "plant_rk4"), FastCall(m, "energy")
         rng = np.random.default_rng(seed)
         for s in range(n_starts):
             q0 = robot.random_q(rng, margin=0.1)
-            for gcomp in (0.0, 1.0):
-                qd0 = np.zeros(robot.n) if gcomp == 0.0 else rng.uniform(-1, 1, robot.n)
-                drifts = []
-                for dt in (1e-3, 5e-4):
-                    q, qd = q0.copy(), qd0.copy()
-                    k0, p0 = (x[0] for x in en(q, qd))
-                    e0 = k0 + (p0 if gcomp == 0.0 else 0.0)
-                    worst = 0.0
-                    for _ in range(int(round(2.0 / dt))):
-                        out = step(q, qd, np.zeros(robot.n), dt, gcomp)
-                        q, qd = out[0].copy(), out[1].copy()
-                        k, p = (x[0] for x in en(q, qd))
-                        worst = max(worst, abs(k + (p if gcomp == 0.0 else 0.0) - e0))
-                    drifts.append(worst / abs(e0))
-                u = "0 (free fall from rest)" if gcomp == 0.0 else "g(q) (KE only)"
+            for gcomp in (False, True):
+                qd0 = rng.uniform(-1, 1, robot.n) if gcomp else np.zeros(robot.n)
+                drifts = [energy_drift(m, q0, qd0, dt, 2.0, gcomp) for dt in (1e-3, 5e-4)]
+                u = "g(q) (KE only)" if gcomp else "0 (free fall from rest)"
                 rows.append(f"| {name} | seed {seed}:{s} | {u} | {drifts[0]:.2e} | {drifts[1]:.2e} | {drifts[0] / drifts[1]:.1f} |")
                 print(rows[-1], file=sys.stderr)
     return "\n".join(rows)

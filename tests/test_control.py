@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cobot_casadi.control import run_control
+from cobot_casadi.control import energy_drift, run_control
 from cobot_casadi.model import FastCall
 from cobot_casadi.paths import paper_path
 from cobot_casadi.robot import ROBOTS_DIR, load_robot
@@ -31,18 +31,7 @@ def start_state(robot):
 
 
 def simulate_energy(robot, q0, qd0, dt, seconds, gcomp):
-    m = model_of(robot, "c")
-    step, energy = FastCall(m, "plant_rk4"), FastCall(m, "energy")
-    q, qd = q0.copy(), qd0.copy()
-    k0, p0 = (x[0] for x in energy(q, qd))
-    e0 = k0 if gcomp else k0 + p0
-    drift = 0.0
-    for _ in range(int(round(seconds / dt))):
-        out = step(q, qd, np.zeros(robot.n), dt, float(gcomp))
-        q, qd = out[0].copy(), out[1].copy()
-        k, p = (x[0] for x in energy(q, qd))
-        drift = max(drift, abs((k if gcomp else k + p) - e0))
-    return drift / abs(e0)
+    return energy_drift(model_of(robot, "c"), q0, qd0, dt, seconds, gcomp)
 
 
 def test_plant_conserves_kinetic_energy_with_gravity_cancelled(cobot7):
