@@ -31,7 +31,15 @@ from typing import Callable
 
 import numpy as np
 
-from cobot_casadi.ik import matrix_from_rpy
+from cobot_casadi.numeric.rotations import rotation_from_yaw_pitch_roll as matrix_from_rpy
+from cobot_casadi.ik.solver import SOLVE_PARAMS
+from cobot_casadi.ik.solver import SolveSettings
+from cobot_casadi.loops.ik_loop import ALPHA_DEFAULT, K_DEFAULT
+from cobot_casadi.numeric.reference import frame_transforms
+from cobot_casadi.numeric.reference import tool_transform
+from cobot_casadi.numeric.rotations import yaw_pitch_roll_from_rotation as rpy_from_matrix
+from cobot_casadi.symbolic.ik import IKParams
+from cobot_casadi.symbolic.ik import n_params
 
 TEMPLATE = Path(__file__).resolve().parent / "harness_template.c"
 
@@ -247,8 +255,6 @@ OBSTACLE_OFFSET = 0.15  # m: obstacle point beside the middle DH frame's origin
 
 def _pose_eta(robot, q: np.ndarray) -> np.ndarray:
     """η(q) = [x, y, z, ψ, θ, φ] of the tool (NumPy reference FK)."""
-    from cobot_casadi.ik import rpy_from_matrix
-    from cobot_casadi.reference_numpy import tool_transform
 
     T = tool_transform(robot, q)
     return np.concatenate([T[:3, 3], rpy_from_matrix(T[:3, :3])])
@@ -286,8 +292,6 @@ def _eta_ddot(robot, io: IOSpec, rng, drawn=None):
 
 def _loop_params(robot, io: IOSpec, rng, drawn=None):
     """p of the path loop's defaults: IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT); never perturbed."""
-    from cobot_casadi.ik import IKParams
-    from cobot_casadi.ik_loop import ALPHA_DEFAULT, K_DEFAULT
 
     p = IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT).vector(robot.n)
     return p, np.zeros_like(p)
@@ -296,9 +300,6 @@ def _loop_params(robot, io: IOSpec, rng, drawn=None):
 def _loop_params_obstacle(robot, io: IOSpec, rng, drawn=None):
     """As _loop_params with an obstacle point OBSTACLE_OFFSET beside the middle DH frame's origin
     at the drawn q and α_o = 1 (the ik command's default --alpha-obstacle)."""
-    from cobot_casadi.ik import IKParams
-    from cobot_casadi.ik_loop import ALPHA_DEFAULT, K_DEFAULT
-    from cobot_casadi.reference_numpy import frame_transforms
 
     frames = frame_transforms(robot, _q_of(robot, drawn, rng))
     mid = frames[len(frames) // 2]
@@ -309,7 +310,6 @@ def _loop_params_obstacle(robot, io: IOSpec, rng, drawn=None):
 
 def _solve_params(robot, io: IOSpec, rng, drawn=None):
     """p of the single-pose solve (ik.SOLVE_PARAMS); never perturbed."""
-    from cobot_casadi.ik import SOLVE_PARAMS
 
     p = SOLVE_PARAMS.vector(robot.n)
     return p, np.zeros_like(p)
@@ -317,7 +317,6 @@ def _solve_params(robot, io: IOSpec, rng, drawn=None):
 
 def _solve_settings(robot, io: IOSpec, rng, drawn=None):
     """s = ik.SolveSettings().vector() = [tol_pos, tol_rot, max_step, e_ref]; never perturbed."""
-    from cobot_casadi.ik import SolveSettings
 
     s = SolveSettings().vector()
     return s, np.zeros_like(s)
@@ -325,7 +324,6 @@ def _solve_settings(robot, io: IOSpec, rng, drawn=None):
 
 def _n_params(obstacle: bool = False):
     def shape(r):
-        from cobot_casadi.ik import n_params
 
         return (n_params(r.n, obstacle=obstacle), 1)
 

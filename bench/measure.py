@@ -33,6 +33,10 @@ from typing import Callable
 import numpy as np
 
 from cobot_casadi.robot import ROBOTS_DIR, Robot, load_robot
+from cobot_casadi.codegen.emit import robot_files
+from cobot_casadi.runtime import generated_sources  # the committed C when in sync, else the cache's
+from cobot_casadi.symbolic.registry import SUFFIXES
+from cobot_casadi.symbolic.registry import build_all
 
 from .harness import EMPTY, EMPTY_SOURCE, FunctionSpec, harness_source, parse_header
 from .machine import machine_info
@@ -144,7 +148,6 @@ def resolve_robot(name: str) -> Robot:
 
 
 def _sources_of(robot: Robot) -> Path:
-    from cobot_casadi.model import generated_sources  # the committed C when in sync, else the cache's
 
     return Path(generated_sources(robot))
 
@@ -154,7 +157,6 @@ def _sources_of(robot: Robot) -> Path:
 
 def time_generation(robot: Robot) -> float:
     """Seconds to build the robot's CasADi Functions and emit their C (``gen.emit.robot_files``)."""
-    from gen.emit import robot_files
 
     t0 = time.perf_counter()
     robot_files(robot)
@@ -209,7 +211,6 @@ def verify_ours(ctx: RobotContext) -> bool:
     try:
         import casadi as ca
 
-        from cobot_casadi.functions import build_all
 
         functions = {f.name(): f for f in build_all(ctx.robot).values()}
     except Exception as exc:  # the registry may be mid-edit: a failed check is reported, not fatal
@@ -650,10 +651,6 @@ def _display_path(p: Path) -> str:
 
 
 def _check_registry(robot: Robot, specs: list[FunctionSpec], log) -> None:
-    try:
-        from cobot_casadi.functions import SUFFIXES
-    except Exception:  # pragma: no cover - registry mid-edit
-        return
     have = {s.name for s in specs}
     missing = [s for s in SUFFIXES if f"{robot.name}_{s}" not in have]
     if missing:

@@ -27,6 +27,10 @@ from typing import Callable
 
 import numpy as np
 
+from cobot_casadi.codegen import emit
+from cobot_casadi.codegen.emit import function_source, index_header
+from cobot_casadi.symbolic.dynamics import build_christoffel_literal
+from cobot_casadi.symbolic.registry import FUNCTIONS as REGISTRY
 from .harness import parse_header
 from .machine import machine_info
 from .measure import (DEFAULT_BUILD_DIR, DEFAULT_CFLAGS, REPO, BenchError, Config, RobotContext, Settings, _default_cpu,
@@ -68,7 +72,6 @@ def fit_exponent(ns, ys) -> float | None:
 def _index_entry(f, builder, src: str) -> tuple:
     """One entry of gen.emit.index_header's list: (f, builder, work sizes) where the generator
     reads the work sizes from the emitted C (gen.emit.work_sizes), else (f, builder)."""
-    from gen import emit
 
     return (f, builder, emit.work_sizes(src)) if hasattr(emit, "work_sizes") else (f, builder)
 
@@ -76,9 +79,6 @@ def _index_entry(f, builder, src: str) -> tuple:
 def _generate(robot, log) -> tuple[dict, dict, list]:
     """Build every registered Function and emit its C, timed: ({suffix: figures}, {file: text},
     [(Function, builder)] of the scaling functions and the literal C)."""
-    from cobot_casadi.dynamics import build_christoffel_literal
-    from cobot_casadi.functions import FUNCTIONS as REGISTRY
-    from gen.emit import function_source, index_header
 
     figs, files, selected = {}, {}, []
     for suffix, builder in [*REGISTRY, (LITERAL, build_christoffel_literal)]:

@@ -16,9 +16,10 @@ import sys
 import numpy as np
 import pytest
 
-from cobot_casadi import c_harness_run as ch
-from cobot_casadi.paths import HalfCirclePath, paper_path
+from cobot_casadi.integrations import c_harness as ch
+from cobot_casadi.loops.paths import HalfCirclePath
 from cobot_casadi.robot import ROBOTS_DIR, load_robot
+from conftest import task_path
 
 N = 7
 # Host C vs the Python loop, double: the same generated C, the same operation order, the same libm.
@@ -27,7 +28,7 @@ TOL_HOST_VS_PYTHON = 1e-12
 TOL_QEMU_VS_HOST = 1e-9
 # casadi_real = float vs double: tool position difference along the whole path (issue target).
 TOL_FLOAT_EE = 1e-4
-# C path (eq. 26, line, half circle) vs cobot_casadi/paths.py.
+# C path (eq. 26, line, half circle) vs cobot_casadi/loops/paths.py.
 TOL_PATH = 1e-15
 FUZZ_CASES = 100_000
 # QEMU runs of the loop: the whole path in 1 s (1000 ticks) keeps each run ~15 s on soft double.
@@ -66,9 +67,9 @@ def build(tmp_path_factory, cobot7):
 
 @pytest.fixture(scope="module")
 def python_runs(cobot7):
-    from cobot_casadi.control import run_control
+    from cobot_casadi.loops.control import run_control
 
-    return {name: run_control(cobot7, paper_path(name)) for name in ("line", "circle")}
+    return {name: run_control(cobot7, task_path(cobot7, name)) for name in ("line", "circle")}
 
 
 def max_diff(a: np.ndarray, b: np.ndarray) -> float:
@@ -82,18 +83,17 @@ def max_diff(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def test_csv_columns_are_the_python_ones(build, python_runs, tmp_path):
-    """The host program's header is exactly the header of cmd_control.write_csv and ik_loop.write_csv."""
-    from cobot_casadi import ik_loop
-    from cobot_casadi.cmd_control import write_csv
+    """The host program's header is exactly the header of analysis.files.write_control_csv and write_ik_csv."""
+    from cobot_casadi.analysis.files import csv_header, write_control_csv
 
     build("host")
-    write_csv(python_runs["line"], tmp_path / "py.csv")
+    write_control_csv(python_runs["line"], tmp_path / "py.csv")
     py_header = (tmp_path / "py.csv").read_text().splitlines()[0]
     out = subprocess.run([str(build.dir / "host/loop"), "--steps", "2"], capture_output=True, text=True, check=True)
     assert out.stdout.splitlines()[0] == py_header
     out = subprocess.run([str(build.dir / "host/loop"), "--steps", "2", "--csv", "ik"], capture_output=True, text=True,
                          check=True)
-    assert out.stdout.splitlines()[0] == ",".join(ik_loop.csv_header(N))
+    assert out.stdout.splitlines()[0] == ",".join(csv_header(N))
 
 
 @pytest.mark.parametrize("name", ["line", "circle"])
@@ -119,17 +119,17 @@ def test_host_loop_equals_python_loop(build, python_runs, name):
     # torques and accelerations are ~1e2 larger in magnitude: the same bound relative to their size
     assert diffs["u (eq. 25)"] <= TOL_HOST_VS_PYTHON * max(1.0, float(np.max(np.abs(run.u))))
     assert diffs["qdd_d"] <= TOL_HOST_VS_PYTHON * max(1.0, float(np.max(np.abs(run.qdd_d))))
-    # the path evaluated in C (eq. 26) equals paths.py
+    # the path evaluated in C (eq. 26) equals loops/paths.py
     eta_d = np.column_stack([cols[f"eta_d_{c}"] for c in ("x", "y", "z", "psi", "theta", "phi")])
     assert max_diff(eta_d, run.eta_d) <= TOL_PATH
 
 
 def test_ik_csv_equals_python_ik_loop(build, cobot7):
     """--csv ik: the IK loop columns against ik_loop.run_path (joints and rates <= 1e-12)."""
-    from cobot_casadi.ik_loop import run_path
+    from cobot_casadi.loops.ik_loop import run_path
 
     build("host")
-    run = run_path(cobot7, paper_path("circle"))
+    run = run_path(cobot7, task_path(cobot7, "circle"))
     cols, _ = ch.run_program(build.dir / "host/loop", ch.loop_args("circle", q0=run.q[0]) + ["--csv", "ik"])
     assert max_diff(ch.stack(cols, "q", N), run.q) <= TOL_HOST_VS_PYTHON
     assert max_diff(ch.stack(cols, "qdot", N), run.qdot) <= TOL_HOST_VS_PYTHON
@@ -138,7 +138,7 @@ def test_ik_csv_equals_python_ik_loop(build, cobot7):
 
 
 def test_path_is_data_not_code(build):
-    """A half circle with another bulge and orientation, given on the command line, equals paths.py."""
+    """A half circle with another bulge and orientation, given on the command line, equals loops/paths.py."""
     build("host")
     args = ["--path", "circle", "--A", "0.33,-0.45,0.3", "--B", "0.3,-0.25,0.28", "--bulge", "0,1,0.5",
             "--eta2-start", "-1.0,0.2,2.5", "--eta2-end", "-0.8,0.1,2.3", "--tf", "4", "--steps", "4000",
@@ -324,21 +324,21 @@ def test_cmake_build_gives_the_same_loop(build, python_runs, tmp_path):
 
 @pytest.mark.parametrize("name", ["cobot7", "panda"])
 def test_committed_scenario_is_up_to_date(name):
-    """c_harness/scenario_<robot>.c is what `python -m cobot_casadi.c_harness_run scenario` writes."""
+    """c_harness/scenario_<robot>.c is what `python -m cobot_casadi.integrations.c_harness scenario` writes."""
     robot = load_robot(ROBOTS_DIR / f"{name}.toml")
-    assert ch.scenario_path(robot).read_text() == ch.scenario_source(robot), "run python -m cobot_casadi.c_harness_run scenario"
+    assert ch.scenario_path(robot).read_text() == ch.scenario_source(robot), "run python -m cobot_casadi.integrations.c_harness scenario"
 
 
 def test_panda_host_loop_equals_python_loop(tmp_path):
     """The harness is not cobot7-specific: `make host ROBOT=panda` = run_control on the Panda, line path."""
-    from cobot_casadi.control import run_control
+    from cobot_casadi.loops.control import run_control
 
     panda = load_robot(ROBOTS_DIR / "panda.toml")
     build_dir = tmp_path / "build"
     r = subprocess.run(["make", "-C", str(ch.C_HARNESS_DIR), "--no-print-directory", "-j2", "host", "ROBOT=panda",
                         f"BUILD={build_dir}", f"PYTHON={sys.executable}"], capture_output=True, text=True, timeout=1200)
     assert r.returncode == 0, r.stderr[-3000:]
-    run = run_control(panda, paper_path("line", panda.name))
+    run = run_control(panda, task_path(panda, "line"))
     cols, err = ch.run_program(build_dir / "host/loop", ch.loop_args("line", q0=run.q_d[0]))
     assert "faulted ticks 0" in err
     for key, ref in (("q_d", run.q_d), ("qd_d", run.qd_d), ("q", run.q), ("qd", run.qd)):

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cobot_casadi.control import energy_drift, run_control
-from cobot_casadi.model import FastCall
-from cobot_casadi.paths import paper_path
+from cobot_casadi.loops.control import energy_drift, run_control
+from cobot_casadi.loops.ik_loop import path_start, run_path
 from cobot_casadi.robot import ROBOTS_DIR, load_robot
-from conftest import model_of
+from cobot_casadi.symbolic.ik import IKParams
+from conftest import model_of, task_path
 
 # RK4 energy drift over 2 s at dt = 1 ms, relative to the initial total energy (issue target).
 ENERGY_DRIFT_REL = 1e-6
@@ -23,10 +23,7 @@ MAX_POSITION_ERROR_EXACT = 1e-6
 
 def start_state(robot):
     """A stated start for the energy checks: the line path's start configuration, at rest."""
-    from cobot_casadi.ik_loop import path_start
-    from cobot_casadi.ik import IKParams
-
-    q0, _ = path_start(robot, paper_path("line"), IKParams(K=50.0, alpha=10.0), model_of(robot, "c"))
+    q0, _ = path_start(robot, task_path(robot, "line"), IKParams(K=50.0, alpha=10.0), model_of(robot, "c"))
     return q0
 
 
@@ -77,12 +74,10 @@ def test_plant_energy_drift_cobot7_links_only_below_1e_6(cobot7):
 
 
 def test_qdd_feedforward_equals_derivative_of_ik_velocity(cobot7):
-    from cobot_casadi.ik_loop import run_path
-
-    path = paper_path("line", tf=2.0)
+    path = task_path(cobot7, "line", tf=2.0)
     dt = 1e-3
     run = run_path(cobot7, path, dt=dt, model=model_of(cobot7, "c"))
-    rate = FastCall(model_of(cobot7, "c"), "ik_step_rate")
+    rate = model_of(cobot7, "c").raw("ik_step_rate")
     eta, eta_dot, eta_ddot = path.evaluate(run.t)
     p = run.params.vector(cobot7.n)
     worst = 0.0
@@ -94,7 +89,7 @@ def test_qdd_feedforward_equals_derivative_of_ik_velocity(cobot7):
 
 
 def test_line_exact_model_meets_1e_6(cobot7):
-    run = run_control(cobot7, paper_path("line"), dt=1e-3)
+    run = run_control(cobot7, task_path(cobot7, "line"), dt=1e-3)
     s = run.summary()
     print({k: s[k] for k in ("max_position_error_m", "max_orientation_error_rad", "max_joint_error_rad")})
     assert s["max_position_error_m"] <= MAX_POSITION_ERROR_EXACT
@@ -104,7 +99,7 @@ def test_line_exact_model_meets_1e_6(cobot7):
 def test_heavier_plant_keeps_error_bounded(cobot7):
     """Plant links +10 % mass (robots/cobot7_heavy.toml): the error stays bounded (no divergence)."""
     heavy = load_robot(ROBOTS_DIR / "cobot7_heavy.toml")
-    run = run_control(cobot7, paper_path("line"), plant=heavy, dt=1e-3)
+    run = run_control(cobot7, task_path(cobot7, "line"), plant=heavy, dt=1e-3)
     s = run.summary()
     print(f"mismatch: max position error {s['max_position_error_m']:.3e} m")
     assert np.all(np.isfinite(run.q))
@@ -128,22 +123,30 @@ def test_saturation_reported(cobot7, tmp_path):
     import dataclasses
 
     weak = dataclasses.replace(cobot7, joints=tuple(dataclasses.replace(j, tau_max=j.tau_max * 0.05) for j in cobot7.joints))
-    run = run_control(weak, paper_path("line", tf=2.0), dt=2e-3, saturate=True)
+    run = run_control(weak, task_path(cobot7, "line", tf=2.0), dt=2e-3, saturate=True)
     s = run.summary()
-    assert s["saturated_steps"] > 0
-    assert np.all(np.abs(run.u) <= weak.tau_max + 1e-12)
+    assert 0 < s["saturated_steps"] == int(np.count_nonzero(run.saturated))
+    # the law's own torque at each tick, recomputed: where it exceeds ±tau_max the applied torque is
+    # exactly the limit, elsewhere it is the law's torque unchanged, and the ticks counted are those
+    law = model_of(weak, "c").computed_torque
+    exceeded = np.zeros(len(run.u), dtype=bool)
+    for k in range(len(run.u)):
+        u = law(run.q[k], run.qd[k], run.q_d[k], run.qd_d[k], run.qdd_d[k], run.Kp, run.Kd)
+        over = np.abs(u) > weak.tau_max
+        exceeded[k] = bool(np.any(over))
+        assert np.array_equal(run.u[k][over], np.sign(u[over]) * weak.tau_max[over])
+        assert np.array_equal(run.u[k][~over], u[~over])
+    assert np.array_equal(exceeded, run.saturated)
 
 
 @pytest.mark.parametrize("name", ["cobot7", "panda"])
 def test_ik_step_rate_qdot_and_diagnostics_equal_ik_step_bit_for_bit(name):
     """The C tick takes q̇_d (= the RK4 k1) and the IK diagnostics from one ik_step_rate call; the
     Python loop takes them from ik_step: the two generated functions must agree exactly."""
-    from cobot_casadi.ik import IKParams
-
     robot = load_robot(ROBOTS_DIR / f"{name}.toml")
     m = model_of(robot, "c")
-    step, rate = FastCall(m, "ik_step"), FastCall(m, "ik_step_rate")
-    path, p = paper_path("line"), IKParams().vector(robot.n)
+    step, rate = m.raw("ik_step"), m.raw("ik_step_rate")
+    path, p = task_path(robot, "line"), IKParams().vector(robot.n)
     rng = np.random.default_rng(17)
     for _ in range(200):
         q = robot.random_q(rng, margin=0.1)
@@ -210,10 +213,10 @@ def test_cli_control_unstable_loop_is_reported_not_written(tmp_path):
 
 
 def test_cli_control_uses_the_robots_own_path_orientations(tmp_path):
-    """`control robots/panda.toml` tracks the Panda's stated η2(0) -> η2(t_f) (paths.ORIENTATIONS), as `ik` does."""
+    """`control robots/panda.toml` tracks the Panda's task orientations η2(0) -> η2(t_f) (robots/tasks/panda.toml), as `ik` does."""
     import csv
 
-    from cobot_casadi.paths import default_orientations
+    from cobot_casadi.loops.paths import robot_task
 
     out = tmp_path / "run"
     res = _control_cli("robots/panda.toml", "--path", "line", "--tf", "1", "--out", str(out))
@@ -221,5 +224,5 @@ def test_cli_control_uses_the_robots_own_path_orientations(tmp_path):
     with open(out / "control.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     first = [float(rows[0][f"eta_d_{c}"]) for c in ("psi", "theta", "phi")]
-    assert np.allclose(first, default_orientations("panda")[0], atol=1e-12)
-    assert not np.allclose(first, default_orientations("cobot7")[0])
+    assert np.allclose(first, robot_task(load_robot("panda")).path("line").eta2_start, atol=1e-12)
+    assert not np.allclose(first, robot_task(load_robot("cobot7")).path("line").eta2_start)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cobot_casadi.validation import TOL_INDEPENDENT, TOL_SAME_GRAPH
+from cobot_casadi.analysis.validation import TOL_INDEPENDENT, TOL_SAME_GRAPH
 
 # Same model, different operation order (Newton-Euler vs M y + C q̇ + g; Cholesky vs solve).
 TOL_REFORMULATION = 1e-10
@@ -45,7 +45,7 @@ def test_energy_matches_mass_and_gravity(robot, c_model, states):
 def test_armature_adds_to_the_diagonal_and_to_tau(cobot7):
     """cobot7's assumed armature: M = M_links + diag(armature), τ = τ_links + armature ∘ q̈; C, g unchanged."""
     from conftest import model_of
-    from cobot_casadi.validation import random_states
+    from cobot_casadi.analysis.validation import random_states
 
     assert np.all(cobot7.armature > 0)
     bare = cobot7.links_only()
@@ -63,8 +63,8 @@ def test_fast_forms_equal_the_papers_literal_sums(robot, c_model, states):
     C from per-link closed forms = eq. (23) from the n³ Christoffel symbols of that literal M."""
     import casadi as ca
 
-    from cobot_casadi.dynamics import build_christoffel_literal, links, mass_matrix_literal
-    from cobot_casadi.kinematics import chain
+    from cobot_casadi.symbolic.dynamics import build_christoffel_literal, links, mass_matrix_literal
+    from cobot_casadi.symbolic.kinematics import chain
 
     q = ca.SX.sym("q", robot.n)
     ch = chain(robot, q)

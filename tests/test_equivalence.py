@@ -3,12 +3,11 @@ Panda URDF, sympy for eq. 3) and the properties of the dynamics quantities."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 import sympy as sp
 
-from cobot_casadi import reference_pinocchio as pref
-from cobot_casadi.validation import TOL_INDEPENDENT, properties, vs_numpy_reference, vs_pinocchio
-from conftest import model_of
+from cobot_casadi.analysis import reference_pinocchio as pref
+from cobot_casadi.analysis.validation import TOL_INDEPENDENT, properties, vs_numpy_reference, vs_pinocchio
+from conftest import model_of, needs_pinocchio
 
 
 def _assert(checks):
@@ -24,16 +23,15 @@ def test_properties(robot, c_model, states):
     _assert(properties(robot, c_model, states[:25], seed=3))
 
 
-pin = pytest.importorskip("pinocchio")
-
-
+@needs_pinocchio
 def test_vs_pinocchio_from_robot_file(robot, c_model, states):
     _assert(vs_pinocchio(robot, c_model, states))
 
 
+@needs_pinocchio
 def test_vs_pinocchio_panda_urdf(panda, states):
     """The Panda URDF of example-robot-data (hand stripped), 100 seeded states: FK, J, M, C, g, τ."""
-    from cobot_casadi.validation import random_states
+    from cobot_casadi.analysis.validation import random_states
 
     model, frame = pref.panda_arm_from_urdf()
     assert model.nq == 7
@@ -46,7 +44,7 @@ def test_eq3_closed_forms_by_sympy(cobot7):
     """r_O1..r_O3 of eq. (3) from the symbolic chain, compared by sympy with the printed forms."""
     import casadi as ca
 
-    from cobot_casadi.kinematics import chain
+    from cobot_casadi.symbolic.kinematics import chain
 
     q = ca.SX.sym("q", 7)
     ch = chain(cobot7, q)

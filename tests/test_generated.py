@@ -9,10 +9,10 @@ import subprocess
 import numpy as np
 import pytest
 
-from cobot_casadi.functions import FUNCTIONS, build_all
-from cobot_casadi.validation import TOL_SAME_GRAPH, c_vs_casadi
+from cobot_casadi.symbolic.registry import FUNCTIONS, build_all
+from cobot_casadi.analysis.validation import TOL_SAME_GRAPH, c_vs_casadi
 from conftest import PYTHON, REPO
-from gen.emit import robot_files
+from cobot_casadi.codegen.emit import robot_files
 
 GENERATED = REPO / "generated"
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
@@ -25,7 +25,7 @@ def test_gen_check_passes_on_committed_tree():
 
 def test_gen_check_detects_drift(tmp_path, robot):
     """--check must fail on a stale tree: run it against a copy with one byte changed."""
-    from gen.__main__ import check
+    from cobot_casadi.codegen.main import check
 
     copy = tmp_path / "generated"
     shutil.copytree(GENERATED / robot.name, copy / robot.name)
@@ -90,7 +90,7 @@ def test_right_angles_give_exact_zeros(robot):
     # at q = 0 every rotation entry of every DH frame is exactly 0, +1 or -1 when all angles are right angles
     import casadi as ca
 
-    from cobot_casadi.kinematics import quarter_turns
+    from cobot_casadi.numeric.rotations import quarter_turns
 
     if all(quarter_turns(j.alpha) is not None and quarter_turns(j.offset) is not None for j in robot.joints):
         f = build_all(robot)["fk_frames"]
@@ -132,7 +132,7 @@ def test_robot_changed_in_memory_gets_its_own_c(cobot7):
     must not reuse the committed C (it keys on the model's content hash in the index header)."""
     import dataclasses
 
-    from cobot_casadi.model import Model
+    from cobot_casadi.runtime import Model
 
     j0 = dataclasses.replace(cobot7.joints[1], mass=2.0 * cobot7.joints[1].mass)
     edited = dataclasses.replace(cobot7, joints=(cobot7.joints[0], j0, *cobot7.joints[2:]))

@@ -9,10 +9,14 @@ import math
 import numpy as np
 import pytest
 
-from cobot_casadi import ik, ik_loop, paths
-from cobot_casadi import reference_numpy as ref
-from cobot_casadi.validation import TOL_SAME_GRAPH, random_states
-from conftest import model_of
+from cobot_casadi.analysis import files
+from cobot_casadi.ik import campaign, solver
+from cobot_casadi.loops import ik_loop, paths
+from cobot_casadi.numeric import rotations
+from cobot_casadi.symbolic import ik
+from cobot_casadi.numeric import reference as ref
+from cobot_casadi.analysis.validation import TOL_SAME_GRAPH, random_states
+from conftest import model_of, task_path
 
 # Generated C vs CasADi's own evaluation of the same IK graph: the C's sin/cos differ from libm's
 # by <= 1 ulp (tests/test_generated.py), and the damped pseudoinverse at these near-singular random
@@ -56,7 +60,7 @@ def _wrap(x):
 
 
 def _rpy(R):
-    return ik.rpy_from_matrix(R)
+    return rotations.yaw_pitch_roll_from_rotation(R)
 
 
 def _Q(eta2):
@@ -90,7 +94,7 @@ def qdot_reference(robot, q, eta_d, eta_d_dot, K, W, c, alpha, mode):
         u = eta_d_dot + K * e
     else:
         J = Jg
-        e_R = _log(ik.matrix_from_rpy(eta_d[3:]) @ T[:3, :3].T)
+        e_R = _log(rotations.rotation_from_yaw_pitch_roll(eta_d[3:]) @ T[:3, :3].T)
         u = np.concatenate([eta_d_dot[:3] + K[:3] * (eta_d[:3] - T[:3, 3]), _Q(eta_d[3:]) @ eta_d_dot[3:] + K[3:] * e_R])
     J_pinv = Winv @ J.T @ np.linalg.inv(J @ Winv @ J.T)
     return J_pinv @ u + (np.eye(robot.n) - J_pinv @ J) @ z0
@@ -139,7 +143,7 @@ def test_null_space_term_is_in_the_null_space(robot, c_model):
 
 
 def test_self_motion_leaves_the_pose_unchanged(robot, c_model):
-    step = ik_loop.FastCall(c_model, "ik_step")
+    step = c_model.raw("ik_step")
     p = ik.IKParams(K=0.0, alpha=50.0).vector(robot.n)  # no feedback: any pose change would stay
     dt = 5e-3
     for st in random_states(robot, 3, seed=11):
@@ -156,7 +160,7 @@ def test_self_motion_leaves_the_pose_unchanged(robot, c_model):
             k3 = f(q + dt / 2 * k2)
             k4 = f(q + dt * k3)
             q = q + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        e_pos, e_rot = ik.pose_errors(c_model.fk(q), eta0)
+        e_pos, e_rot = rotations.pose_errors(c_model.fk(q), eta0)
         print(f"{robot.name}: self-motion moved q by {np.max(np.abs(q - st.q)):.3f} rad, pose by {e_pos:.1e} m, {e_rot:.1e} rad")
         assert np.max(np.abs(q - st.q)) > MIN_SELF_MOTION
         assert e_pos < TOL_SELF_MOTION and e_rot < TOL_SELF_MOTION
@@ -182,7 +186,7 @@ def test_rpy_singularity_is_reported_not_nan(c7):
     robot, m = c7
     # a pose with pitch exactly π/2 (tool axis x along -z world): reach it with the singularity-free mode
     target = np.array([0.35, -0.3, 0.35, 0.4, np.pi / 2, 0.1])
-    res = ik.IKSolver(robot, m).solve(target)
+    res = solver.IKSolver(robot, m).solve(target)
     assert res.success
     p = ik.IKParams(K=20.0, mode="rpy").vector(robot.n)
     qdot, eta, e, e_pos, e_rot, w, lambda2, cos_t, status = m.ik_step(res.q, target, np.array([0, 0, 0, 0.1, 0.1, 0.1]), p)
@@ -207,7 +211,7 @@ def test_c_step_equals_casadi_step(robot, c_model, sx_model):
             calls = {
                 "ik_step": (st.q, eta_d, eta_d_dot, prm.vector(robot.n)),
                 "ik_step_obstacle": (st.q, eta_d, eta_d_dot, prm.with_(obstacle=tuple(rng.uniform(-0.5, 0.5, 3)), alpha_obstacle=0.5).vector(robot.n)),
-                "ik_solve": (st.q, eta_d, prm.with_(K=1.0).vector(robot.n), ik.SolveSettings().vector()),
+                "ik_solve": (st.q, eta_d, prm.with_(K=1.0).vector(robot.n), solver.SolveSettings().vector()),
             }
             for suffix, args in calls.items():
                 a, b = getattr(c_model, suffix)(*args), getattr(sx_model, suffix)(*args)
@@ -226,7 +230,7 @@ def test_ik_step_is_lean(robot):
 def circle_runs(c7):
     """The issue's default circle run on cobot7 (RK4, dt = 1e-3, K = 20, α = 10) and α = 0 from the same start."""
     robot, m = c7
-    path = paths.paper_path("circle", robot.name)
+    path = task_path(robot, "circle")
     run = ik_loop.run_path(robot, path, model=m)
     ref_run = ik_loop.run_path(robot, path, ik.IKParams(K=ik_loop.K_DEFAULT, alpha=0.0), q0=run.q_start, model=m)
     return run, ref_run
@@ -265,7 +269,7 @@ def test_c_step_agrees_with_casadi_along_the_circle(circle_runs, c7):
 
 def test_euler_as_in_the_paper_also_tracks(c7):
     robot, m = c7
-    run = ik_loop.run_path(robot, paths.paper_path("line", robot.name), integrator="euler", model=m)
+    run = ik_loop.run_path(robot, task_path(robot, "line"), integrator="euler", model=m)
     assert run.summary()["max_position_error_m"] < TOL_EULER and run.limit_violations() == 0
 
 
@@ -273,7 +277,7 @@ def test_obstacle_objective_climbs_the_distance(c7):
     robot, m = c7
     import casadi as ca
 
-    from cobot_casadi.kinematics import chain
+    from cobot_casadi.symbolic.kinematics import chain
 
     q_sym = ca.SX.sym("q", robot.n)
     o = ca.SX.sym("o", 3)
@@ -295,13 +299,13 @@ def test_single_pose_ik_api(c7, panda):
     rng = np.random.default_rng(8)
     q_true = robot.random_q(rng)
     T = m.fk(q_true)
-    res = ik.IKSolver(robot, m).solve(T)  # a 4x4 target, from the stated start
+    res = solver.IKSolver(robot, m).solve(T)  # a 4x4 target, from the stated start
     assert res.success and res.reason == "converged"
-    tol = ik.SolveSettings().tol_pos  # the solver's own convergence tolerance
+    tol = solver.SolveSettings().tol_pos  # the solver's own convergence tolerance
     assert res.position_error <= tol and res.orientation_error <= tol
     assert np.all(res.q >= robot.q_min) and np.all(res.q <= robot.q_max)
-    assert max(ik.pose_errors(m.fk(res.q), ik.IKSolver(robot, m).target_eta(T))) <= 2 * tol  # re-measured in NumPy
-    assert np.allclose(ik.start_configuration(panda)[:2], [0.0, -0.785398163397])  # panda's home
+    assert max(rotations.pose_errors(m.fk(res.q), solver.IKSolver(robot, m).target_eta(T))) <= 2 * tol  # re-measured in NumPy
+    assert np.allclose(panda.start_configuration()[:2], [0.0, -0.785398163397])  # panda's home
 
 
 @pytest.mark.parametrize("target", [[2.0, 0.0, 0.5, 0.0, 0.0, 0.0], [0.0, 0.0, 1.2, 0.0, 0.0, 0.0], [0.3, math.nan, 0.3, 0.0, 0.0, 0.0]])
@@ -309,39 +313,39 @@ def test_out_of_reach_target_is_a_reported_failure(c7, target):
     """Beyond the reach bound, just beyond the real reach (1.16 m straight up) though inside the
     bound, and a NaN target: a reason, finite q, no exception."""
     robot, m = c7
-    res = ik.IKSolver(robot, m, settings=ik.SolveSettings(max_restarts=3)).solve(target)
-    assert not res.success and res.reason in ik.REASONS and res.reason != "converged"
+    res = solver.IKSolver(robot, m, settings=solver.SolveSettings(max_restarts=3)).solve(target)
+    assert not res.success and res.reason in solver.REASONS and res.reason != "converged"
     assert np.all(np.isfinite(res.q))
     print(target, res.reason, res.iterations, res.position_error)
 
 
 def test_campaign_meets_the_target(robot):
-    res = ik.run_campaign(robot, n=CAMPAIGN_N, seed=1)
+    res = campaign.run_campaign(robot, n=CAMPAIGN_N, seed=1)
     print(json.dumps({k: res[k] for k in ("success_rate", "limit_violations", "median_iterations", "p99_iterations", "failures_by_reason")}))
     assert res["success_rate"] >= CAMPAIGN_SUCCESS and res["limit_violations"] == 0
-    assert res["max_position_error_m"] <= ik.CAMPAIGN_TOL_POS and res["max_orientation_error_rad"] <= ik.CAMPAIGN_TOL_ROT
+    assert res["max_position_error_m"] <= campaign.CAMPAIGN_TOL_POS and res["max_orientation_error_rad"] <= campaign.CAMPAIGN_TOL_ROT
 
 
 def test_ik_command_writes_the_promised_files(tmp_path, capsys):
-    from cobot_casadi.cli import main
+    from cobot_casadi.cli.main import main
 
     out = tmp_path / "run"
     rc = main(["ik", "robots/cobot7.toml", "--path", "line", "--dt", "1e-2", "--tf", "2", "--alpha", "5", "--out", str(out)])
     assert rc == 0
     printed = json.loads(capsys.readouterr().out)
     summary = json.loads((out / "summary.json").read_text())
-    for key in ik_loop.SUMMARY_KEYS:
+    for key in files.SUMMARY_KEYS:
         assert key in summary and key in printed
     assert summary["steps"] == 200 and "alpha0_min_joint_margin" in summary
     header = (out / "ik.csv").read_text().splitlines()[0].split(",")
-    assert header == ik_loop.csv_header(7) and len((out / "ik.csv").read_text().splitlines()) == 202
+    assert header == files.csv_header(7) and len((out / "ik.csv").read_text().splitlines()) == 202
     for name in ("fig4a_motion", "fig4b_joints", "fig4c_desired_position", "fig4d_position_error", "fig4e_desired_rpy",
                  "fig4f_orientation_error", "fig4"):
         assert (out / f"{name}.png").stat().st_size > 10_000
 
 
 def test_ik_campaign_command_prints_the_keys(capsys):
-    from cobot_casadi.cli import main
+    from cobot_casadi.cli.main import main
 
     assert main(["ik-campaign", "robots/panda.toml", "--n", "20", "--seed", "3", "--quiet"]) == 0
     res = json.loads(capsys.readouterr().out)
@@ -350,7 +354,7 @@ def test_ik_campaign_command_prints_the_keys(capsys):
 
 
 def test_bad_values_are_one_line_errors(capsys):
-    from cobot_casadi.cli import main
+    from cobot_casadi.cli.main import main
 
     assert main(["ik", "robots/cobot7.toml", "--path", "line", "--dt", "0.3", "--tf", "1", "--out", "/tmp/x"]) == 2
     assert "whole number" in capsys.readouterr().err
@@ -360,7 +364,7 @@ def test_bad_values_are_one_line_errors(capsys):
 def test_obstacle_run_keeps_farther_from_the_point(c7):
     """Eq. (17) in the loop: a point 8 cm above the elbow at mid-path; α_o = 2 keeps the arm farther."""
     robot, m = c7
-    path = paths.paper_path("circle", robot.name)
+    path = task_path(robot, "circle")
     base = ik_loop.run_path(robot, path, dt=1e-2, model=m)
     o = ik_loop.link_points(robot, m.fk_frames(base.q[len(base.q) // 2]))[4] + [0.0, 0.0, 0.08]
     near = ik_loop.run_path(robot, path, dt=1e-2, q0=base.q_start, model=m, obstacle=(o, 0.0)).summary()

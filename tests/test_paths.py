@@ -6,7 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from cobot_casadi import paths
+from cobot_casadi.loops import paths
+from cobot_casadi.robot import load_robot
+from cobot_casadi.robot.shipped import TASKS_DIR
+from cobot_casadi.robot.task import load_task
+
+COBOT7_TASK = load_task(TASKS_DIR / "cobot7.toml")
 
 # Central differences with step FD_H on O(1) smooth signals: truncation ~h² ~ 1e-10, rounding ~1e-16/h.
 FD_H = 1e-5
@@ -34,8 +39,8 @@ def test_time_law_ends_and_derivatives():
 
 @pytest.mark.parametrize("name", ["line", "circle"])
 def test_path_ends_rest_and_derivatives(name):
-    path = paths.paper_path(name, "cobot7", tf=5.0)
-    A, B = (paths.CIRCLE_A, paths.CIRCLE_B) if name == "circle" else (paths.LINE_A, paths.LINE_B)
+    path = paths.paper_path(name, COBOT7_TASK, tf=5.0)
+    A, B = (paths.PAPER_CIRCLE_A, paths.PAPER_CIRCLE_B) if name == "circle" else (paths.PAPER_LINE_A, paths.PAPER_LINE_B)
     eta0, v0, a0 = path(0.0)
     eta1, v1, _ = path(path.tf)
     assert np.max(np.abs(eta0[:3] - A)) < TOL_EXACT and np.max(np.abs(eta1[:3] - B)) < TOL_EXACT
@@ -48,9 +53,9 @@ def test_path_ends_rest_and_derivatives(name):
 
 
 def test_circle_geometry():
-    c = paths.paper_path("circle")
-    A, B = np.array(paths.CIRCLE_A), np.array(paths.CIRCLE_B)
-    assert round(c.radius, 3) == paths.CIRCLE_R_PAPER  # |AB|/2 = 0.13304: the paper's R to 3 digits
+    c = paths.paper_path("circle", COBOT7_TASK)
+    A, B = np.array(paths.PAPER_CIRCLE_A), np.array(paths.PAPER_CIRCLE_B)
+    assert round(c.radius, 3) == paths.PAPER_CIRCLE_R  # |AB|/2 = 0.13304: the paper's R to 3 digits
     pts = c.sample(101)[:, :3]
     assert np.max(np.abs(np.linalg.norm(pts - c.center, axis=1) - c.radius)) < TOL_EXACT
     normal = np.cross(A - c.center, pts[50] - c.center)
@@ -60,31 +65,37 @@ def test_circle_geometry():
 
 
 def test_bulge_and_shift_parameters():
-    down = paths.paper_path("circle", bulge=(0.0, 0.0, -1.0))
+    down = paths.paper_path("circle", COBOT7_TASK, bulge=(0.0, 0.0, -1.0))
     assert down.sample(3)[1, 2] < down.center[2]
-    moved = paths.paper_path("line", shift=(0.1, 0.0, -0.05))
-    assert np.allclose(moved(0.0)[0][:3], np.array(paths.LINE_A) + [0.1, 0.0, -0.05], atol=TOL_EXACT, rtol=0)
+    moved = paths.paper_path("line", COBOT7_TASK, shift=(0.1, 0.0, -0.05))
+    assert np.allclose(moved(0.0)[0][:3], np.array(paths.PAPER_LINE_A) + [0.1, 0.0, -0.05], atol=TOL_EXACT, rtol=0)
     with pytest.raises(ValueError):
-        paths.HalfCirclePath(A=(0, 0, 0), B=(1, 0, 0), bulge=(1, 0, 0))
+        paths.HalfCirclePath(A=(0, 0, 0), B=(1, 0, 0), bulge=(1, 0, 0), eta2_start=(0, 0, 0), eta2_end=(0, 0, 0), tf=1.0)
     with pytest.raises(ValueError):
-        paths.paper_path("spiral")
+        paths.paper_path("spiral", COBOT7_TASK)
+    with pytest.raises(ValueError):
+        paths.paper_path("line", COBOT7_TASK, bulge=(0.0, 0.0, 1.0))
 
 
-def test_orientation_defaults_per_robot():
-    assert paths.paper_path("line", "panda").eta2_start == paths.ORIENTATIONS["panda"][0]
-    assert paths.paper_path("line", "some_arm").eta2_start == paths.ORIENTATIONS["cobot7"][0]
-    for e0, e1 in paths.ORIENTATIONS.values():
-        assert max(abs(e0[1]), abs(e1[1])) < 1.0  # pitch far from the RPY singularity at ±π/2
+@pytest.mark.parametrize("name", ["cobot7", "panda"])
+def test_shipped_tasks_place_the_papers_points(name):
+    """Both shipped tasks put the paths on the paper's points, with the robot's own orientations."""
+    task = paths.robot_task(load_robot(name))
+    assert task.path("line").A == paths.PAPER_LINE_A and task.path("line").B == paths.PAPER_LINE_B
+    assert task.path("circle").A == paths.PAPER_CIRCLE_A and task.path("circle").B == paths.PAPER_CIRCLE_B
+    for spec in task.paths:
+        assert max(abs(spec.eta2_start[1]), abs(spec.eta2_end[1])) < 1.0  # pitch far from the RPY singularity at ±π/2
+    assert task.path("line").eta2_start == ((2.5, 0.0, -2.0) if name == "cobot7" else (0.0, 0.4, -2.5))
 
 
 def test_user_path_is_a_subclass_with_position_only():
-    class Helix(paths.Path):
+    class Helix(paths.TaskPath):
         def position(self, s):
             a = 2 * math.pi * s
             return (np.stack([0.3 + 0.05 * np.cos(a), -0.4 + 0.05 * np.sin(a), 0.3 + 0.1 * s], axis=1),
                     np.stack([-0.1 * math.pi * np.sin(a), 0.1 * math.pi * np.cos(a), 0.1 + 0 * s], axis=1),
                     np.stack([-0.2 * math.pi ** 2 * np.cos(a), -0.2 * math.pi ** 2 * np.sin(a), 0 * s], axis=1))
 
-    h = Helix(tf=2.0)
+    h = Helix(eta2_start=(0.0, 0.0, 0.0), eta2_end=(0.1, 0.2, 0.3), tf=2.0)
     eta, eta_dot, _ = h(1.0)
     assert np.max(np.abs(fd(lambda x: h(x)[0], 1.0) - eta_dot)) < TOL_FD

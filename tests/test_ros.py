@@ -8,9 +8,12 @@ import subprocess
 import numpy as np
 import pytest
 
-from cobot_casadi.ros_export import START_STAMP, export_trajectory, stamp_ns, thin, yaml_float
-from cobot_casadi.ros_roundtrip import ROS_PYTHON, ROUND_TRIP_PLAY_RATE, RosSession, _clean_env, read_bag, ros_missing, round_trip
-from cobot_casadi.urdf import revolute_joint_names
+from cobot_casadi.integrations.ros_bags import START_STAMP, export_trajectory, stamp_ns, thin, yaml_float
+from cobot_casadi.integrations.ros1.processes import ROS_PYTHON, RosSession, _clean_env, ros_missing
+from cobot_casadi.integrations.ros1.roundtrip import ROUND_TRIP_PLAY_RATE, export_path_bags, round_trip
+from cobot_casadi.integrations.ros1.rviz import MARKER_TOPIC, pose_indices, render_path, rviz_config
+from cobot_casadi.integrations.ros1.tf_check import read_bag
+from cobot_casadi.integrations.urdf_export import revolute_joint_names
 
 # The issue's bound for the pose ROS computes vs ours (both are double-precision chains of the
 # same transforms, so the measured error is ~1e-15).
@@ -137,7 +140,6 @@ def _state(pid: int) -> str:
 def test_round_trip_both_paths_cobot7(tmp_path, cobot7):
     """The IK loop's circle and line (default settings), exported at 50 Hz and played by rosbag:
     the tool pose robot_state_publisher puts on /tf equals our FK on every played sample."""
-    from cobot_casadi.ros_roundtrip import export_path_bags
 
     exported = export_path_bags(cobot7, ("circle", "line"), tmp_path)
     for run, f in exported.values():
@@ -170,7 +172,6 @@ def test_session_stops_what_it_started(tmp_path):
 
 
 def test_pose_indices_are_even_in_arc_length():
-    from cobot_casadi.ros_roundtrip import pose_indices
 
     s = np.linspace(0, 1, 1001) ** 3  # slow start: time-even samples crowd the beginning
     pts = np.c_[s, np.zeros_like(s), np.zeros_like(s)]
@@ -180,7 +181,6 @@ def test_pose_indices_are_even_in_arc_length():
 
 
 def test_rviz_config_names_our_frames_and_topics():
-    from cobot_casadi.ros_roundtrip import MARKER_TOPIC, rviz_config
 
     text = rviz_config("base", (0.1, -0.2, 0.3), 1.8, -0.5, 0.35, 800, 600)
     for needle in ("Fixed Frame: base", "Robot Description: robot_description", f"Marker Topic: {MARKER_TOPIC}",
@@ -196,7 +196,6 @@ RVIZ_MISSING = ros_missing(rviz=True)
 def test_rviz_renders_the_circle(tmp_path, cobot7):
     if RVIZ_MISSING:
         pytest.fail(RVIZ_MISSING)
-    from cobot_casadi.ros_roundtrip import render_path
 
     r = render_path(cobot7, "circle", tmp_path, poses=2, settle=1.0)
     assert len(r.pngs) == 2

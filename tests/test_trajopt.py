@@ -8,15 +8,16 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from cobot_casadi.cli import main
-from cobot_casadi.compare import METHODS, choose_start, compare, pose_errors_many, write_outputs
-from cobot_casadi.ik import IKParams, IKSolver, matrix_from_rpy, rpy_from_matrix
-from cobot_casadi.kinematics import build_fk
-from cobot_casadi.paths import paper_path
+from cobot_casadi.cli.main import main
+from cobot_casadi.analysis.compare import METHODS, choose_start, compare, pose_errors_many, write_outputs
+from cobot_casadi.ik.solver import IKSolver
+from cobot_casadi.numeric.rotations import rotation_from_yaw_pitch_roll, yaw_pitch_roll_from_rotation
+from cobot_casadi.symbolic.kinematics import build_fk
 from cobot_casadi.robot import ROBOTS_DIR
-from cobot_casadi.trajopt import (Limits, StartProblem, TrajOpt, build_pose_residual, orientation_residual,
+from cobot_casadi.symbolic.ik import IKParams
+from cobot_casadi.analysis.trajopt import (Limits, StartProblem, TrajOpt, build_pose_residual, orientation_residual,
                                   robot_limits)
-from conftest import model_of
+from conftest import model_of, task_path
 
 # The issue's pose tolerance at every knot (m and rad); Ipopt is asked for 1e-10.
 POSE_TOL = 1e-8
@@ -27,7 +28,7 @@ TF_SMALL, KNOTS_SMALL = 1.0, 8
 @pytest.fixture(scope="module")
 def small(cobot7):
     """(robot, path, start q, built TrajOpt) for the small case."""
-    path = paper_path("line", "cobot7", tf=TF_SMALL)
+    path = task_path(cobot7, "line", tf=TF_SMALL)
     res = IKSolver(cobot7, model_of(cobot7, "c")).solve(path(0.0)[0])
     assert res.success
     return cobot7, path, res.q, TrajOpt(cobot7, KNOTS_SMALL)
@@ -39,7 +40,7 @@ def knot_errors(robot, opt, path, q):
 
 def test_orientation_residual_is_sin_angle_times_axis():
     rng = np.random.default_rng(6)
-    Rd = matrix_from_rpy(rng.uniform(-1, 1, 3))
+    Rd = rotation_from_yaw_pitch_roll(rng.uniform(-1, 1, 3))
     axis = rng.normal(size=3)
     axis /= np.linalg.norm(axis)
     for angle in (0.0, 1e-6, 0.3, 2.0):
@@ -60,7 +61,7 @@ def test_pose_residual_vanishes_at_fk_and_has_full_rank(robot):
     for _ in range(5):
         qv = robot.random_q(rng, margin=0.1)
         T = np.array(fk(qv))
-        eta_v = np.concatenate([T[:3, 3], rpy_from_matrix(T[:3, :3])])
+        eta_v = np.concatenate([T[:3, 3], yaw_pitch_roll_from_rotation(T[:3, :3])])
         assert np.max(np.abs(np.array(r(qv, eta_v)))) < 1e-14
         assert np.linalg.matrix_rank(np.array(jac(qv, eta_v)), tol=1e-8) == 6
 
@@ -142,7 +143,7 @@ def test_margin_term_moves_joints_towards_mid_range(small):
 
 
 def test_start_problem_finds_a_start_inside_shrunk_limits(cobot7):
-    path = paper_path("line", "cobot7", tf=TF_SMALL)
+    path = task_path(cobot7, "line", tf=TF_SMALL)
     eta0 = path(0.0)[0]
     q_ik = IKSolver(cobot7, model_of(cobot7, "c")).solve(eta0).q
     margins = robot_limits(cobot7).margins(q_ik)
@@ -158,7 +159,7 @@ def test_start_problem_finds_a_start_inside_shrunk_limits(cobot7):
 
 
 def test_no_start_inside_tiny_limits_is_a_clear_error(cobot7):
-    path = paper_path("line", "cobot7", tf=TF_SMALL)
+    path = task_path(cobot7, "line", tf=TF_SMALL)
     lim = robot_limits(cobot7, 0.05)
     with pytest.raises(ValueError, match="choose a larger F"):
         choose_start(cobot7, path, lim, IKParams(K=20.0, alpha=10.0), model_of(cobot7, "c"))
@@ -174,7 +175,7 @@ def test_robot_limits_shrink_about_the_middle(panda):
 
 
 def test_compare_short_path_outputs(cobot7, tmp_path):
-    cmp = compare(cobot7, paper_path("circle", "cobot7", tf=2.0), knots=10, model=model_of(cobot7, "c"))
+    cmp = compare(cobot7, task_path(cobot7, "circle", tf=2.0), knots=10, model=model_of(cobot7, "c"))
     assert set(cmp.results) == set(METHODS)
     for m in METHODS:
         r = cmp.results[m]

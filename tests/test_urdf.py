@@ -10,11 +10,11 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from cobot_casadi.cli import main as cli_main
-from cobot_casadi.model import Model
+from cobot_casadi.cli.main import main as cli_main
+from cobot_casadi.runtime import Model
 from cobot_casadi.robot import ROBOTS_DIR, load_robot, parse_robot, shipped_robots
-from cobot_casadi.urdf import TOL_URDF, check_urdf, compare_with_pinocchio, link_name, urdf_text
-from conftest import model_of
+from cobot_casadi.integrations.urdf_export import TOL_URDF, check_urdf, compare_with_pinocchio, link_name, urdf_text
+from conftest import model_of, needs_pinocchio
 
 CHECK_URDF = shutil.which("check_urdf")
 
@@ -126,25 +126,25 @@ def test_cli_urdf(tmp_path, capsys):
     assert "cannot read" in capsys.readouterr().err
 
 
-pin = pytest.importorskip("pinocchio")
-
-
 def _assert_within(worst, tol):
     bad = {k: v for k, v in worst.items() if not v <= tol}
     assert not bad, ", ".join(f"{k}: {v:.3e} > {tol:.0e}" for k, v in bad.items())
 
 
+@needs_pinocchio
 @pytest.mark.parametrize("backend", ["c", "casadi"])
 def test_pinocchio_on_urdf_matches_robot_file(robot, backend):
     """FK, J, M, g, C, tau and every link frame, 100 seeded states, vs the generated C and CasADi."""
     _assert_within(compare_with_pinocchio(robot, model_of(robot, backend), 100, seed=11), TOL_URDF)
 
 
+@needs_pinocchio
 def test_pinocchio_on_urdf_matches_variants(variant):
     """Offsets, twist angles off π/2, a_n != 0, base and tool transforms, both conventions."""
     _assert_within(compare_with_pinocchio(variant, Model(variant, "casadi"), 50, seed=12), TOL_URDF)
 
 
+@needs_pinocchio
 def test_cli_urdf_check(tmp_path, capsys):
     """`cobot-casadi urdf --check`: check_urdf (if installed) and the Pinocchio comparison, exit 0."""
     out = tmp_path / "panda.urdf"

@@ -1,0 +1,255 @@
+"""Pinocchio as an independent reference for kinematics and dynamics.
+
+Two ways to get a Pinocchio model:
+
+* :func:`model_from_robot` builds a ``pinocchio.Model`` directly from a robot file's DH table and
+  link inertials (one revolute-Z joint per DH row), so that Pinocchio's own algorithms (CRBA,
+  RNEA, Coriolis matrix, frame Jacobians) compute exactly the model of the robot file.
+* :func:`panda_arm_from_urdf` loads the Franka Panda URDF shipped by PyPI ``example-robot-data``
+  (arm only: hand, fingers and TCP removed), which checks that ``robots/panda.toml`` encodes the
+  URDF.
+
+Pinocchio is imported lazily, so this module can be imported where ``pin`` is not installed;
+:func:`available` says whether it is.  Nothing here is shared with the CasADi builders or with
+:mod:`cobot_casadi.reference_numpy`: all transforms are built with Pinocchio's own types.
+
+Conventions: see :mod:`cobot_casadi.robot`.  Jacobians are ``LOCAL_WORLD_ALIGNED``, i.e. rows
+[v; ω] in world axes at the frame origin.
+"""
+from __future__ import annotations
+
+import importlib.metadata
+import importlib.util
+import sysconfig
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..robot import Robot
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pinocchio
+
+__all__ = [
+    "available",
+    "model_from_robot",
+    "panda_urdf_path",
+    "panda_arm_from_urdf",
+    "evaluate",
+    "PANDA_URDF_RELPATH",
+    "PANDA_REMOVED_LINKS",
+    "PANDA_FLANGE_FRAME",
+]
+
+PANDA_URDF_RELPATH = Path(
+    "cmeel.prefix/share/example-robot-data/robots/panda_description/urdf/panda.urdf"
+)
+# Links of the gripper (and the joints attaching them) removed for the 7-DOF arm.
+PANDA_REMOVED_LINKS = ("panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger")
+PANDA_FLANGE_FRAME = "panda_link8"
+
+
+def available() -> bool:
+    """True when Pinocchio (PyPI ``pin``) can be imported."""
+    return importlib.util.find_spec("pinocchio") is not None
+
+
+def _pin():
+    import pinocchio  # optional (PyPI `pin`): imported only when a Pinocchio check runs
+
+    return pinocchio
+
+
+# ---------------------------------------------------------------------------------------------
+# Model from the robot file
+# ---------------------------------------------------------------------------------------------
+
+
+def _rot(pin, axis: str, angle: float) -> "pinocchio.SE3":
+    unit = {"x": np.array([1.0, 0.0, 0.0]), "y": np.array([0.0, 1.0, 0.0]), "z": np.array([0.0, 0.0, 1.0])}
+    return pin.SE3(pin.exp3(unit[axis] * angle), np.zeros(3))
+
+
+def _trans(pin, x: float, y: float, z: float) -> "pinocchio.SE3":
+    return pin.SE3(np.eye(3), np.array([x, y, z], dtype=float))
+
+
+def _frame_se3(pin, frame) -> "pinocchio.SE3":
+    """A robot-file frame (xyz, rpy with R = Rz(yaw) Ry(pitch) Rx(roll)) as a pinocchio.SE3."""
+    roll, pitch, yaw = frame.rpy
+    return pin.SE3(pin.rpy.rpyToMatrix(roll, pitch, yaw), np.array(frame.xyz, dtype=float))
+
+
+def model_from_robot(robot: Robot) -> tuple["pinocchio.Model", int]:
+    """Build a Pinocchio model of the robot file: n revolute-Z joints + a tool frame.
+
+    Each Pinocchio joint frame is chosen so that the joint turns about its z axis by q_i:
+
+    * standard DH, A_i = Rz(θ_i) F_i with F_i = Tz(d_i) Tx(a_i) Rx(α_i):
+      joint frame J_i = T_{i-1} Rz(offset_i) Rz(q_i), so DH frame i = J_i F_i;
+      placement of joint i in joint i-1 = F_{i-1} Rz(offset_i) (base Rz(offset_1) for joint 1);
+      the link inertia, given in DH frame i, is moved into J_i by F_i; the tool frame is
+      F_n · tool in J_n.
+    * modified DH, A_i = Rx(α_i) Tx(a_i) Rz(θ_i) Tz(d_i) = Rx(α_i) Tx(a_i) Tz(d_i) Rz(offset_i) Rz(q_i)
+      (Rz and Tz commute): joint frame J_i = DH frame i;
+      placement of joint i = Rx(α_i) Tx(a_i) Tz(d_i) Rz(offset_i) (pre-multiplied by base for
+      joint 1); inertia unchanged; the tool frame is ``tool`` in J_n.
+
+    Gravity is set from ``robot.gravity``.  An operational frame ``dh<i>`` is added for each
+    DH frame i = 0..n (for checks of the intermediate transforms), plus ``tool``.
+
+    Returns:
+        (model, tool_frame_id)
+    """
+    pin = _pin()
+    model = pin.Model()
+    model.name = robot.name
+    base = _frame_se3(pin, robot.base)
+    tool = _frame_se3(pin, robot.tool)
+
+    model.addFrame(pin.Frame("dh0", 0, base, pin.FrameType.OP_FRAME))
+
+    parent = 0
+    after_parent = base  # transform from the parent joint frame to DH frame i-1
+    for i, j in enumerate(robot.joints, start=1):
+        if robot.dh == "standard":
+            placement = after_parent * _rot(pin, "z", j.offset)
+            after_joint = _trans(pin, 0.0, 0.0, j.d) * _trans(pin, j.a, 0.0, 0.0) * _rot(pin, "x", j.alpha)
+        else:
+            placement = (
+                after_parent
+                * _rot(pin, "x", j.alpha)
+                * _trans(pin, j.a, 0.0, 0.0)
+                * _trans(pin, 0.0, 0.0, j.d)
+                * _rot(pin, "z", j.offset)
+            )
+            after_joint = pin.SE3.Identity()
+        name = j.name or f"joint{i}"
+        joint_id = model.addJoint(
+            parent,
+            pin.JointModelRZ(),
+            placement,
+            name,
+            np.array([j.tau_max if j.tau_max is not None else np.inf]),
+            np.array([j.qd_max if j.qd_max is not None else np.inf]),
+            np.array([j.q_min]),
+            np.array([j.q_max]),
+        )
+        # link inertia, given in DH frame i, expressed in the joint frame J_i
+        inertia_dh = pin.Inertia(j.mass, np.array(j.com, dtype=float), j.inertia_matrix)
+        model.appendBodyToJoint(joint_id, after_joint.act(inertia_dh), pin.SE3.Identity())
+        model.addFrame(pin.Frame(f"dh{i}", joint_id, after_joint, pin.FrameType.OP_FRAME))
+        parent, after_parent = joint_id, after_joint
+
+    tool_id = model.addFrame(pin.Frame("tool", parent, after_parent * tool, pin.FrameType.OP_FRAME))
+    model.gravity = pin.Motion(np.array(robot.gravity, dtype=float), np.zeros(3))
+    model.armature = robot.armature.copy()  # CRBA and RNEA add it on the diagonal / as armature q̈
+    return model, tool_id
+
+
+# ---------------------------------------------------------------------------------------------
+# Panda from the example-robot-data URDF
+# ---------------------------------------------------------------------------------------------
+
+
+def _site_dirs() -> list[Path]:
+    dirs: list[Path] = []
+    try:
+        dirs.append(Path(importlib.metadata.distribution("example-robot-data").locate_file("")))
+    except importlib.metadata.PackageNotFoundError:
+        pass
+    for key in ("purelib", "platlib"):
+        dirs.append(Path(sysconfig.get_paths()[key]))
+    return dirs
+
+
+def panda_urdf_path() -> Path:
+    """Path of ``panda.urdf`` shipped by PyPI example-robot-data (found via the installed packages).
+
+    Raises FileNotFoundError when example-robot-data is not installed.
+    """
+    tried = []
+    for site in _site_dirs():
+        path = site / PANDA_URDF_RELPATH
+        if path.is_file():
+            return path
+        tried.append(str(path))
+    raise FileNotFoundError("panda.urdf of example-robot-data not found; tried " + ", ".join(tried))
+
+
+def _strip_hand(urdf_text: str) -> str:
+    """The URDF text without the gripper links and every joint touching them."""
+    root = ET.fromstring(urdf_text)
+    removed = set(PANDA_REMOVED_LINKS)
+    for link in root.findall("link"):
+        if link.get("name") in removed:
+            root.remove(link)
+    for joint in root.findall("joint"):
+        ends = {joint.find("parent").get("link"), joint.find("child").get("link")}
+        if ends & removed:
+            root.remove(joint)
+    return ET.tostring(root, encoding="unicode")
+
+
+def panda_arm_from_urdf() -> tuple["pinocchio.Model", int]:
+    """The 7-DOF Panda arm from example-robot-data's URDF, hand/fingers/TCP removed.
+
+    The gripper is removed from the XML text before loading, so that no hand or finger inertia
+    is merged into link 7.  Gravity is Pinocchio's default [0, 0, -9.81].
+
+    Returns:
+        (model, flange_frame_id) with the flange = ``panda_link8`` = DH frame 7 · Tz(0.107).
+    """
+    pin = _pin()
+    xml = _strip_hand(panda_urdf_path().read_text(encoding="utf-8"))
+    model = pin.buildModelFromXML(xml)
+    if model.nq != 7 or model.nv != 7:
+        raise RuntimeError(f"panda arm: expected 7 DOF, got nq={model.nq}, nv={model.nv}")
+    if not model.existFrame(PANDA_FLANGE_FRAME):
+        raise RuntimeError(f"panda arm: no frame {PANDA_FLANGE_FRAME!r}")
+    return model, model.getFrameId(PANDA_FLANGE_FRAME)
+
+
+# ---------------------------------------------------------------------------------------------
+# Evaluation
+# ---------------------------------------------------------------------------------------------
+
+
+def evaluate(
+    model: "pinocchio.Model",
+    frame_id: int,
+    q,
+    qd=None,
+    qdd=None,
+) -> dict[str, Any]:
+    """Evaluate the reference quantities with Pinocchio.
+
+    Returns a dict with
+        ``T``   4x4 world -> frame ``frame_id``,
+        ``J``   6 x nv frame Jacobian, LOCAL_WORLD_ALIGNED: rows [v; ω] in world axes,
+        ``M``   joint-space inertia (CRBA, symmetrised from its upper triangle),
+        ``g``   generalised gravity,
+    and, when ``qd`` is given, ``C`` (computeCoriolisMatrix, so that C @ qd is the bias); when
+    ``qdd`` is given as well, ``tau`` (RNEA with gravity).
+    """
+    pin = _pin()
+    data = model.createData()
+    q = np.asarray(q, dtype=float).reshape(-1)
+
+    pin.framesForwardKinematics(model, data, q)
+    out: dict[str, Any] = {"T": data.oMf[frame_id].homogeneous.copy()}
+    out["J"] = pin.computeFrameJacobian(
+        model, data, q, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    ).copy()
+    m_upper = np.triu(pin.crba(model, data, q))
+    out["M"] = m_upper + np.triu(m_upper, 1).T
+    out["g"] = pin.computeGeneralizedGravity(model, data, q).copy()
+    if qd is not None:
+        qd = np.asarray(qd, dtype=float).reshape(-1)
+        out["C"] = pin.computeCoriolisMatrix(model, data, q, qd).copy()
+        if qdd is not None:
+            qdd = np.asarray(qdd, dtype=float).reshape(-1)
+            out["tau"] = pin.rnea(model, data, q, qd, qdd).copy()
+    return out

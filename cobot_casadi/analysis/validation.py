@@ -1,0 +1,208 @@
+"""The equivalence checks behind ``cobot-casadi validate`` and the tests.
+
+Three tiers, each with its own named tolerance:
+  generated C vs CasADi (same expression graph),
+  independent implementations (plain-NumPy reference, Pinocchio),
+  finite differences (J vs FK, Ṁ in the skew-symmetry property).
+States are seeded and kept away from q = 0, where many errors cancel.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..numeric import reference as ref
+from ..numeric.rotations import rotation_from_yaw_pitch_roll
+from ..robot import Robot
+from ..runtime import Model
+from . import reference_pinocchio as pref
+
+# Same expression graph evaluated by CasADi's VM and by compiled C: only rounding differs.
+TOL_SAME_GRAPH = 1e-12
+# A different formulation (NumPy RNEA, Pinocchio) of the same model: rounding of O(100) flops on O(1) values.
+TOL_INDEPENDENT = 1e-9
+# Central differences with step FD_STEP: truncation O(h²) ~ 1e-10 plus cancellation ~ 1e-16/h.
+TOL_FD = 1e-5
+FD_STEP = 1e-6
+# Keep the pitch this far from ±π/2 when testing RPY maps (Q⁻¹ is singular there).
+PITCH_LIMIT = 1.2
+
+
+@dataclass(frozen=True)
+class Check:
+    name: str
+    worst: float
+    tol: float
+
+    @property
+    def passed(self) -> bool:
+        return bool(np.isfinite(self.worst) and self.worst <= self.tol)
+
+
+@dataclass(frozen=True)
+class State:
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+def random_states(robot: Robot, n: int, seed: int = 0) -> list[State]:
+    """Seeded states: q inside the limits (5 % margin) with every |q_i| >= 0.05, random rates."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        q = robot.random_q(rng)
+        if np.min(np.abs(q)) < 0.05:
+            continue
+        out.append(State(q=q, qd=rng.uniform(-1.5, 1.5, robot.n), qdd=rng.uniform(-3.0, 3.0, robot.n)))
+    return out
+
+
+def random_eta2(rng: np.random.Generator) -> np.ndarray:
+    return np.array([rng.uniform(-3.0, 3.0), rng.uniform(-PITCH_LIMIT, PITCH_LIMIT), rng.uniform(-3.0, 3.0)])
+
+
+def _worst(pairs) -> float:
+    return max(float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) for a, b in pairs)
+
+
+def c_vs_casadi(robot: Robot, c: Model, sx: Model, states: list[State], seed: int = 0) -> list[Check]:
+    """Every registered function: generated C vs its CasADi Function on the same inputs."""
+    rng = np.random.default_rng(seed + 1)
+    checks = []
+    for suffix, fc in c.functions.items():
+        fs = sx.functions[suffix]
+        worst = 0.0
+        for st in states:
+            args = []
+            for name, shape in zip(fs.function.name_in(), fs.in_shapes):
+                args.append(_input_for(name, shape, st, rng))
+            oc, os_ = fc(*args), fs(*args)
+            oc, os_ = (oc, os_) if isinstance(oc, tuple) else ((oc,), (os_,))
+            worst = max(worst, _worst(zip(oc, os_)))
+        checks.append(Check(f"C vs CasADi: {robot.name}_{suffix}", worst, TOL_SAME_GRAPH))
+    return checks
+
+
+def _input_for(name: str, shape, st: State, rng: np.random.Generator) -> np.ndarray:
+    """A sensible value for a named function input."""
+    if name == "q":
+        return st.q
+    if name == "qd":
+        return st.qd
+    if name == "qdd":
+        return st.qdd
+    if name == "eta2":
+        return random_eta2(rng)
+    if name == "R":
+        return rotation_from_yaw_pitch_roll(random_eta2(rng))
+    if name == "dt":  # a plant step: a control period, not a random second (forwards or backwards)
+        return np.array([1e-3])
+    if name == "gcomp":
+        return np.array([float(rng.integers(0, 2))])
+    return rng.uniform(-1.0, 1.0, shape[0] * shape[1])
+
+
+def vs_numpy_reference(robot: Robot, m: Model, states: list[State]) -> list[Check]:
+    """Generated C vs the plain-NumPy reference (own DH matrices, body-frame Newton-Euler)."""
+    res: dict[str, list] = {k: [] for k in ("T", "J", "M", "g", "tau", "Cqd")}
+    for st in states:
+        T, J = m.fk_jac(st.q)
+        res["T"].append((T, ref.tool_transform(robot, st.q)))
+        res["J"].append((J, ref.geometric_jacobian(robot, st.q)))
+        res["M"].append((m.mass(st.q), ref.mass_matrix(robot, st.q)))
+        res["g"].append((m.gravity(st.q), ref.gravity_vector(robot, st.q)))
+        res["tau"].append((m.inverse_dynamics(st.q, st.qd, st.qdd), ref.rnea(robot, st.q, st.qd, st.qdd)))
+        res["Cqd"].append((m.coriolis(st.q, st.qd) @ st.qd, ref.bias(robot, st.q, st.qd)))
+    names = {"T": "FK T", "J": "geometric J", "M": "M", "g": "g", "tau": "tau (RNEA)", "Cqd": "C qd vs NE bias"}
+    return [Check(f"vs NumPy reference: {names[k]}", _worst(v), TOL_INDEPENDENT) for k, v in res.items()]
+
+
+def vs_pinocchio(robot: Robot, m: Model, states: list[State], model=None, frame_id=None, label="robot file") -> list[Check]:
+    """Generated C vs Pinocchio (built from the robot file, or a given model such as a URDF's)."""
+    if model is None:
+        model, frame_id = pref.model_from_robot(robot)
+    res: dict[str, list] = {k: [] for k in ("T", "J", "M", "g", "C", "tau")}
+    for st in states:
+        p = pref.evaluate(model, frame_id, st.q, st.qd, st.qdd)
+        T, J = m.fk_jac(st.q)
+        res["T"].append((T, p["T"]))
+        res["J"].append((J, p["J"]))
+        res["M"].append((m.mass(st.q), p["M"]))
+        res["g"].append((m.gravity(st.q), p["g"]))
+        res["C"].append((m.coriolis(st.q, st.qd), p["C"]))
+        res["tau"].append((m.inverse_dynamics(st.q, st.qd, st.qdd), p["tau"]))
+    return [Check(f"vs Pinocchio ({label}): {k}", _worst(v), TOL_INDEPENDENT) for k, v in res.items()]
+
+
+def _fd(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    return (f(x + FD_STEP * direction) - f(x - FD_STEP * direction)) / (2 * FD_STEP)
+
+
+def _vee(S: np.ndarray) -> np.ndarray:
+    return np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]]) / 2
+
+
+def properties(robot: Robot, m: Model, states: list[State], seed: int = 0) -> list[Check]:
+    """Defining properties of the quantities that are not unique or that FD can check."""
+    rng = np.random.default_rng(seed + 2)
+    n = robot.n
+    sym, pd, skew, bias, jac, jac_rpy, qq, rt = ([] for _ in range(8))
+    for st in states:
+        M = m.mass(st.q)
+        sym.append(np.max(np.abs(M - M.T)))
+        pd.append(0.0 if np.linalg.eigvalsh(0.5 * (M + M.T)).min() > 0.0 else 1.0)
+        Mdot = _fd(lambda q: m.mass(q), st.q, st.qd)
+        N = Mdot - 2 * m.coriolis(st.q, st.qd)
+        skew.append(np.max(np.abs(N + N.T)))
+        bias.append(np.max(np.abs(m.coriolis(st.q, st.qd) @ st.qd - (m.inverse_dynamics(st.q, st.qd, np.zeros(n)) - m.gravity(st.q)))))
+        T, J = m.fk_jac(st.q)
+        J_fd = np.zeros((6, n))
+        for j in range(n):
+            e = np.zeros(n)
+            e[j] = 1.0
+            J_fd[:3, j] = _fd(lambda q: m.fk(q)[:3, 3], st.q, e)
+            dR = _fd(lambda q: m.fk(q)[:3, :3], st.q, e)
+            J_fd[3:, j] = _vee(dR @ T[:3, :3].T)
+        jac.append(np.max(np.abs(J - J_fd)))
+        eta, J_rpy = m.jac_rpy(st.q)
+        if abs(eta[4]) < PITCH_LIMIT:
+            J_rpy_fd = np.column_stack([_fd(lambda q: m.jac_rpy(q)[0], st.q, e) for e in np.eye(n)])
+            jac_rpy.append(np.max(np.abs(J_rpy - J_rpy_fd)))
+        eta2 = random_eta2(rng)
+        qq.append(np.max(np.abs(m.rpy_qinv(eta2) @ m.rpy_q(eta2) - np.eye(3))))
+        rt.append(np.max(np.abs(m.rpy_from_rot(rotation_from_yaw_pitch_roll(eta2)) - eta2)))
+    return [
+        Check("M symmetric", max(sym), TOL_SAME_GRAPH),
+        Check("M not positive definite (states)", sum(pd), 0.0),
+        Check("Mdot - 2C skew-symmetric (Mdot by FD)", max(skew), TOL_FD),
+        Check("C qd = NE bias - gravity", max(bias), TOL_INDEPENDENT),
+        Check("J = FD of FK", max(jac), TOL_FD),
+        Check("J_rpy = FD of eta(q)", max(jac_rpy) if jac_rpy else 0.0, TOL_FD),
+        Check("Q_inv Q = I", max(qq), TOL_INDEPENDENT),
+        Check("RPY round trip R(eta2) -> eta2", max(rt), TOL_INDEPENDENT),
+    ]
+
+
+def run_all(robot: Robot, n_states: int = 100, seed: int = 0, pinocchio: bool | None = None) -> list[Check]:
+    """All checks for one robot; Pinocchio ones when it is installed (or when asked)."""
+    states = random_states(robot, n_states, seed)
+    c, sx = Model(robot, "c"), Model(robot, "casadi")
+    checks = c_vs_casadi(robot, c, sx, states[: min(len(states), 20)], seed)
+    checks += vs_numpy_reference(robot, c, states)
+    checks += properties(robot, c, states[: min(len(states), 20)], seed)
+    if pinocchio is None:
+        pinocchio = pref.available()
+    if pinocchio:
+        checks += vs_pinocchio(robot, c, states)
+    return checks
+
+
+def format_table(checks: list[Check]) -> str:
+    w = max(len(c.name) for c in checks)
+    lines = [f"{'check':{w}s}  {'worst error':>11s}  {'tolerance':>9s}  result", "-" * (w + 33)]
+    for c in checks:
+        lines.append(f"{c.name:{w}s}  {c.worst:11.3e}  {c.tol:9.1e}  {'pass' if c.passed else 'FAIL'}")
+    return "\n".join(lines)

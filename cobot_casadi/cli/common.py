@@ -1,0 +1,51 @@
+"""What every command shares: the one-line usage error, argument parsing of vectors and numbers,
+the robot argument (a file or a shipped robot's name) and the task option."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..loops.paths import robot_task
+from ..robot import Robot
+from ..robot.task import Task
+
+ROBOT_HELP = "robot file (TOML), or the name of a shipped robot (`cobot-casadi robots` lists them)"
+TASK_HELP = ("task file (TOML: the paths' end points, orientations, duration, start seed; format in the README); "
+             "default: the shipped task of a shipped robot")
+
+
+class UsageError(ValueError):
+    """A bad command-line value: reported as one line, exit code 2."""
+
+
+def positive_number(flag: str, value: float) -> float:
+    """`value` if it is a finite number > 0, else a UsageError naming the flag and value."""
+    if not (value > 0 and np.isfinite(value)):
+        raise UsageError(f"{flag}: must be a finite number > 0, got {value!r}")
+    return value
+
+
+def parse_vector(text: str, n: int, flag: str) -> np.ndarray:
+    """'v1,...,vn' -> array of n finite floats, or UsageError naming the flag and value."""
+    parts = [p for p in text.replace(" ", "").split(",") if p != ""]
+    if len(parts) != n:
+        raise UsageError(f"{flag}: expected {n} comma-separated numbers, got {len(parts)} in {text!r}")
+    try:
+        v = np.array([float(p) for p in parts])
+    except ValueError:
+        raise UsageError(f"{flag}: not a list of numbers: {text!r}") from None
+    if not np.all(np.isfinite(v)):
+        raise UsageError(f"{flag}: values must be finite, got {text!r}")
+    return v
+
+
+def add_robot_argument(p, help_text: str = ROBOT_HELP) -> None:
+    p.add_argument("robot", metavar="ROBOT", help=help_text)
+
+
+def add_task_option(p) -> None:
+    p.add_argument("--task", metavar="FILE", help=TASK_HELP)
+
+
+def task_of(robot: Robot, args) -> Task:
+    """The task the command runs: ``--task`` when given, else the robot's shipped task."""
+    return robot_task(robot, getattr(args, "task", None))

@@ -1,0 +1,150 @@
+"""The single-pose IK: the generated ``<robot>_ik_solve`` (damped Newton iterations of eq. 19)
+iterated to convergence from a start q, with seeded random restarts and a stated reason when it fails.
+
+>>> from cobot_casadi.robot import load_robot
+>>> solver = IKSolver(load_robot("cobot7"))
+>>> res = solver.solve([0.35, -0.45, 0.30, -1.2, 0.3, 2.6])
+>>> res.success, res.reason, res.position_error < 1e-10
+(True, 'converged', True)
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..numeric.rotations import eta_from_transform
+from ..robot import Robot
+from ..runtime import Model
+from ..symbolic.ik import SOLVE_FIELDS, IKParams
+
+@dataclass(frozen=True)
+class SolveSettings:
+    """Settings of the single-pose IK (:class:`IKSolver`).
+
+    tol_pos, tol_rot: convergence (m, rad); max_step: largest joint step per iteration (rad);
+    e_ref: α and λ² are faded by min(1, (e_pos + e_rot)/e_ref) (undamped Newton at the end, no
+    null-space drift once the target is near); max_iterations: per
+    attempt; max_restarts: extra attempts from seeded random in-limit starts; seed: their seed.
+    """
+
+    tol_pos: float = 1e-12
+    tol_rot: float = 1e-12
+    max_step: float = 1.0
+    e_ref: float = 0.1
+    max_iterations: int = 32
+    max_restarts: int = 20
+    seed: int = 0
+
+    def vector(self) -> np.ndarray:
+        """The ``s`` input of ``<robot>_ik_solve`` (layout :data:`~cobot_casadi.symbolic.ik.SOLVE_FIELDS`)."""
+        values = {"tol_pos": self.tol_pos, "tol_rot": self.tol_rot, "max_step": self.max_step, "e_ref": self.e_ref}
+        return np.array([values[name] for name, _ in SOLVE_FIELDS])
+
+
+# The single-pose IK defaults: Gauss-Newton (K = 1), singularity-free orientation error, a little
+# null-space pull to mid-range while far from the target.
+SOLVE_PARAMS = IKParams(K=1.0, alpha=3.0, mode="rotation")
+
+REASONS = ("converged", "unreachable", "limit", "singular", "max_iterations", "nan")
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Outcome of a single-pose IK. ``reason`` is "converged" on success, else one of
+    "unreachable" (beyond the reach bound), "limit" (stalled with a joint on its limit),
+    "singular" (stalled at a damped, near-singular configuration), "max_iterations" (also an
+    out-of-reach target that is neither provably so nor stalled at a singularity), "nan"."""
+
+    q: np.ndarray
+    success: bool
+    iterations: int
+    restarts: int
+    position_error: float
+    orientation_error: float
+    reason: str
+
+
+class IKSolver:
+    """Single-pose IK: the generated ``<robot>_ik_solve`` (4 damped Newton iterations of eq. (19)
+    per C call) iterated to convergence from a start q, with seeded random restarts.
+
+    >>> from cobot_casadi.robot import load_robot
+    >>> solver = IKSolver(load_robot("cobot7"))
+    >>> solver.solve([2.0, 0.0, 0.5, 0.0, 0.0, 0.0]).reason
+    'unreachable'
+    """
+
+    def __init__(self, robot: Robot, model=None, params: IKParams = SOLVE_PARAMS, settings: SolveSettings = SolveSettings()):
+        self.robot = robot
+        self.model = model if model is not None else Model(robot, "c")
+        self.params = params
+        self.settings = settings
+        self._p = params.vector(robot.n)
+        self._s = settings.vector()
+        self._bound = robot.reach_bound
+        self._o0 = np.asarray(robot.base.xyz, dtype=float)
+        self.rng = np.random.default_rng(settings.seed)
+
+    def _attempt(self, q: np.ndarray, eta_d: np.ndarray):
+        """One attempt from q: (q, iterations, e_pos, e_rot, w, converged)."""
+        st, total = self.settings, 0
+        e_pos = e_rot = w = math.inf
+        while total < st.max_iterations:
+            q, it, e_pos, e_rot, w, _status = self.model.ik_solve(q, eta_d, self._p, self._s)
+            total += int(round(float(it)))
+            if not (np.all(np.isfinite(q)) and math.isfinite(e_pos) and math.isfinite(e_rot)):
+                return q, total, math.nan, math.nan, w, False
+            if e_pos <= st.tol_pos and e_rot <= st.tol_rot:
+                return q, total, float(e_pos), float(e_rot), float(w), True
+        return q, total, float(e_pos), float(e_rot), float(w), False
+
+    def target_eta(self, target) -> np.ndarray:
+        t = np.asarray(target, dtype=float)
+        if t.shape == (4, 4):
+            return eta_from_transform(t)
+        if t.shape != (6,):
+            raise ValueError(f"target must be η = [x, y, z, ψ, θ, φ] or a 4x4 transform, got shape {t.shape}")
+        return t
+
+    def solve(self, target, q0=None) -> IKResult:
+        """IK for one pose: η_d = [x, y, z, ψ, θ, φ] (RPY, R = Rz Ry Rx) or a 4x4 world transform."""
+        eta_d = self.target_eta(target)
+        q0 = self.robot.start_configuration() if q0 is None else np.asarray(q0, dtype=float)
+        if not np.all(np.isfinite(eta_d)):
+            return IKResult(q0.copy(), False, 0, 0, math.nan, math.nan, "nan")
+        if np.linalg.norm(eta_d[:3] - self._o0) > self._bound:
+            return IKResult(q0.copy(), False, 0, 0, math.inf, math.inf, "unreachable")
+        best, total, restarts = None, 0, 0
+        q_start = q0
+        for attempt in range(self.settings.max_restarts + 1):
+            if attempt > 0:
+                restarts += 1
+                q_start = self.robot.random_q(self.rng)
+            q, it, e_pos, e_rot, w, ok = self._attempt(q_start, eta_d)
+            total += it
+            score = e_pos + e_rot if math.isfinite(e_pos + e_rot) else math.inf
+            if best is None or score < best[0]:
+                best = (score, q, e_pos, e_rot, w)
+            if ok:
+                return IKResult(q, True, total, restarts, e_pos, e_rot, "converged")
+        _, q, e_pos, e_rot, w = best
+        return IKResult(q, False, total, restarts, e_pos, e_rot, self._reason(q, e_pos, e_rot, w))
+
+    def _reason(self, q, e_pos, e_rot, w) -> str:
+        if not (np.all(np.isfinite(q)) and math.isfinite(e_pos) and math.isfinite(e_rot)):
+            return "nan"
+        span = self.robot.q_max - self.robot.q_min
+        if np.any(np.minimum(q - self.robot.q_min, self.robot.q_max - q) <= 1e-9 * span):
+            return "limit"
+        if w < self.params.w0:
+            return "singular"
+        return "max_iterations"
+
+
+def solve_ik(robot: Robot, target, q0=None, **kw) -> IKResult:
+    """One-shot :class:`IKSolver` (compiles/loads the generated C on first use)."""
+    return IKSolver(robot, **kw).solve(target, q0)
+
+

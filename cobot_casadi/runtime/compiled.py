@@ -1,0 +1,208 @@
+"""One NumPy API over two backends: the CasADi Functions and the compiled generated C.
+
+``Model(robot, backend="c")`` compiles the robot's generated C (the committed ``generated/<robot>/``
+when it matches the robot file, else freshly generated into the cache) with the system C compiler
+into a shared library in the cache (``$COBOT_CASADI_CACHE``, default ``~/.cache/cobot-casadi``) and
+calls it through ctypes; ``backend="casadi"`` evaluates the CasADi Functions. Both return NumPy
+arrays: vectors 1-D, matrices 2-D, scalars as float.
+
+>>> import numpy as np
+>>> from cobot_casadi.robot import load_robot
+>>> robot = load_robot("cobot7")
+>>> c, sx = Model(robot, "c"), Model(robot, "casadi")
+>>> q = np.full(7, 0.4)
+>>> bool(np.allclose(c.fk(q), sx.fk(q), atol=1e-12, rtol=0))
+True
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ..codegen.emit import write_robot
+from ..robot import Robot
+from ..robot.shipped import GENERATED_DIR
+from ..symbolic.registry import FUNCTIONS, SUFFIXES
+
+CC = os.environ.get("CC", "cc")
+# Flags of the Python-side shared library (benchmarks print their own).
+CFLAGS = ("-O2", "-std=c99", "-fPIC", "-shared")
+
+
+def cache_dir() -> Path:
+    d = Path(os.environ.get("COBOT_CASADI_CACHE", Path.home() / ".cache" / "cobot-casadi"))
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+class CompileError(RuntimeError):
+    """The system C compiler rejected the generated code."""
+
+
+def compile_shared(sources: list[Path], include_dirs: list[Path] = (), defines: tuple[str, ...] = ()) -> Path:
+    """Compile C sources into a shared library in the cache; reused while sources and flags match."""
+    h = hashlib.sha256()
+    for part in (CC, *CFLAGS, *defines, *map(str, include_dirs)):
+        h.update(part.encode() + b"\0")
+    for src in sorted(sources):
+        h.update(src.name.encode() + b"\0" + src.read_bytes())
+    for d in include_dirs:
+        for hdr in sorted(Path(d).glob("*.h")):
+            h.update(hdr.name.encode() + b"\0" + hdr.read_bytes())
+    out = cache_dir() / f"lib-{h.hexdigest()[:24]}.so"
+    if out.exists():
+        return out
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
+    os.close(fd)
+    cmd = [CC, *CFLAGS, *(f"-D{d}" for d in defines), *(f"-I{d}" for d in include_dirs), "-o", tmp, *map(str, sources), "-lm"]
+    try:
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0:
+            raise CompileError(f"{CC} failed ({res.returncode}): {res.stderr.strip()[:2000]}")
+        os.replace(tmp, out)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return out
+
+
+def generated_sources(robot: Robot) -> Path:
+    """Folder holding the robot's generated C: the committed one when it was generated from the
+    same model (content hash in the index header), else one generated into the cache."""
+    committed = GENERATED_DIR / robot.name
+    header = committed / f"{robot.name}.h"
+    if header.exists() and f'_MODEL_SHA256 "{robot.model_sha256}"' in header.read_text(encoding="utf-8"):
+        return committed
+    target = cache_dir() / "src" / f"{robot.name}-{robot.model_sha256[:16]}-casadi{ca.__version__}"
+    if not (target / robot.name / f"{robot.name}.h").exists():
+        if header.exists():
+            print(f"note: {committed} does not match {robot.source}; generating into the cache", file=sys.stderr)
+        write_robot(robot, target)
+    return target / robot.name
+
+
+_DoubleP = ctypes.POINTER(ctypes.c_double)
+_ArgT = ctypes.POINTER(_DoubleP)
+
+
+class CFunction:
+    """A generated C function called through ctypes, with NumPy inputs and outputs.
+
+    Buffers are allocated once: :meth:`raw` copies the inputs in, calls the C and returns the
+    flat (column-major) output buffers themselves, the ~5 µs path for fixed-step loops — copy what
+    must be kept. Calling the object returns shaped copies (vectors 1-D, 1x1 as float).
+    """
+
+    def __init__(self, lib: ctypes.CDLL, name: str):
+        self.name = name
+        self._f = getattr(lib, name)
+        self._f.restype = ctypes.c_int
+        self._f.argtypes = [_ArgT, _ArgT, ctypes.POINTER(ctypes.c_int), _DoubleP, ctypes.c_int]
+        sz = [ctypes.c_int() for _ in range(4)]
+        getattr(lib, f"{name}_work")(*map(ctypes.byref, sz))
+        self.sz_arg, self.sz_res, self.sz_iw, self.sz_w = (s.value for s in sz)
+        self.in_shapes = self._shapes(lib, "in")
+        self.out_shapes = self._shapes(lib, "out")
+        self._ins = [np.zeros(r * c) for r, c in self.in_shapes]
+        self._outs = [np.zeros(r * c) for r, c in self.out_shapes]
+        self._arg = (_DoubleP * max(self.sz_arg, 1))(*[a.ctypes.data_as(_DoubleP) for a in self._ins])
+        self._res = (_DoubleP * max(self.sz_res, 1))(*[o.ctypes.data_as(_DoubleP) for o in self._outs])
+        self._iw = (ctypes.c_int * max(self.sz_iw, 1))()
+        self._w = (ctypes.c_double * max(self.sz_w, 1))()
+
+    def _shapes(self, lib, kind: str) -> list[tuple[int, int]]:
+        n = getattr(lib, f"{self.name}_n_{kind}")()
+        spf = getattr(lib, f"{self.name}_sparsity_{kind}")
+        spf.restype = ctypes.POINTER(ctypes.c_int)
+        shapes = []
+        for i in range(n):
+            sp = spf(i)
+            nrow, ncol = sp[0], sp[1]
+            # CasADi's compressed pattern: [nrow, ncol, 1] marks a dense matrix, else colind, row follow
+            nnz = nrow * ncol if sp[2] == 1 else sp[2 + ncol]
+            if nnz != nrow * ncol:
+                raise RuntimeError(f"{self.name}: {kind}put {i} is not dense ({nnz} of {nrow * ncol})")
+            shapes.append((nrow, ncol))
+        return shapes
+
+    def raw(self, *args) -> list[np.ndarray]:
+        """Evaluate; returns the internal flat output buffers (overwritten by the next call)."""
+        if len(args) != len(self._ins):
+            raise TypeError(f"{self.name} takes {len(self._ins)} inputs, got {len(args)}")
+        for k, (buf, a) in enumerate(zip(self._ins, args)):
+            a = np.asarray(a, dtype=np.float64)
+            if a.size != buf.size:
+                r, c = self.in_shapes[k]
+                raise ValueError(f"{self.name}: input {k} needs {r}x{c} values, got shape {a.shape}")
+            buf[:] = a.reshape(-1, order="F") if a.ndim > 1 else a
+        if self._f(self._arg, self._res, self._iw, self._w, 0) != 0:
+            raise RuntimeError(f"{self.name} returned a non-zero status")
+        return self._outs
+
+    def __call__(self, *args):
+        outs = self.raw(*args)
+        shaped = [_shape_out(o.reshape(s, order="F").copy()) for o, s in zip(outs, self.out_shapes)]
+        return shaped[0] if len(shaped) == 1 else tuple(shaped)
+
+
+def _shape_out(a: np.ndarray):
+    """1x1 -> float, n x 1 -> 1-D array, else the 2-D array."""
+    if a.shape == (1, 1):
+        return float(a[0, 0])
+    return a[:, 0].copy() if a.ndim == 2 and a.shape[1] == 1 else a
+
+
+class SXFunction:
+    """A CasADi Function with the same NumPy-in, NumPy-out interface as CFunction."""
+
+    def __init__(self, f: ca.Function):
+        self.name = f.name()
+        self.function = f
+        self.in_shapes = [f.size_in(i) for i in range(f.n_in())]
+        self.out_shapes = [f.size_out(i) for i in range(f.n_out())]
+
+    def __call__(self, *args):
+        ins = [np.asarray(a, dtype=np.float64).reshape(s, order="F") for a, s in zip(args, self.in_shapes)]
+        res = self.function(*ins)
+        res = res if isinstance(res, tuple) else (res,)
+        shaped = [_shape_out(np.array(r)) for r in res]
+        return shaped[0] if len(shaped) == 1 else tuple(shaped)
+
+
+class Model:
+    """The registered functions of one robot (see :mod:`cobot_casadi.functions`), called by suffix:
+    ``model.fk_jac(q) -> (T, J)``, ``model.mass(q) -> M`` ..."""
+
+    def __init__(self, robot: Robot, backend: str = "c"):
+        if backend not in ("c", "casadi"):
+            raise ValueError(f"backend must be 'c' or 'casadi', got {backend!r}")
+        self.robot = robot
+        self.backend = backend
+        if backend == "c":
+            src = generated_sources(robot)
+            self.library_path = compile_shared(sorted(src.glob("*.c")))
+            self._lib = ctypes.CDLL(str(self.library_path))
+            self.functions = {s: CFunction(self._lib, f"{robot.name}_{s}") for s in SUFFIXES}
+        else:
+            self.functions = {s: SXFunction(b(robot)) for s, b in FUNCTIONS}
+
+    def raw(self, suffix: str):
+        """The raw evaluator of a compiled function (:meth:`CFunction.raw`): the ~5 µs path for
+        fixed-step loops, returning the flat output buffers themselves."""
+        if self.backend != "c":
+            raise ValueError("raw evaluators exist for the compiled C backend only")
+        return self.functions[suffix].raw
+
+    def __getattr__(self, name: str):
+        functions = self.__dict__.get("functions", {})
+        if name in functions:
+            return functions[name]
+        raise AttributeError(f"{type(self).__name__} has no function {name!r}; registered: {', '.join(SUFFIXES)}")

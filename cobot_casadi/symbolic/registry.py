@@ -1,0 +1,57 @@
+"""The registry of generated functions: one pure builder per CasADi Function, in emission order.
+
+The generator (``python -m gen``), the compiled-C loader and the tests all read this list, so a
+function added here is generated, loaded and checked everywhere.
+
+>>> [suffix for suffix, _ in FUNCTIONS][:3]
+['fk', 'fk_frames', 'fk_jac']
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import casadi as ca
+
+from ..robot import Robot
+from . import dynamics, ik, kinematics
+
+Builder = Callable[[Robot], ca.Function]
+
+# (suffix, builder): the C function is named "<robot>_<suffix>".
+FUNCTIONS: list[tuple[str, Builder]] = [
+    ("fk", kinematics.build_fk),
+    ("fk_frames", kinematics.build_fk_frames),
+    ("fk_jac", kinematics.build_fk_jac),
+    ("rpy_from_rot", kinematics.build_rpy_from_rot),
+    ("rpy_q", kinematics.build_rpy_q),
+    ("rpy_qinv", kinematics.build_rpy_qinv),
+    ("jac_rpy", kinematics.build_jac_rpy),
+    ("mass", dynamics.build_mass_matrix),
+    ("gravity", dynamics.build_gravity),
+    ("coriolis", dynamics.build_coriolis),
+    ("inverse_dynamics", dynamics.build_inverse_dynamics),
+    ("forward_dynamics", dynamics.build_forward_dynamics),
+    ("computed_torque", dynamics.build_computed_torque),
+    ("energy", dynamics.build_energy),
+    ("plant_rk4", dynamics.build_plant_rk4),
+]
+
+# Inverse kinematics (eqs. 11-19): the step, its eq. (17) obstacle variant, the single-pose solve.
+FUNCTIONS += [
+    ("ik_step", ik.build_ik_step),
+    ("ik_step_obstacle", ik.build_ik_step_obstacle),
+    ("ik_solve", ik.build_ik_solve),
+    ("ik_step_rate", ik.build_ik_step_rate),
+]
+
+SUFFIXES = tuple(s for s, _ in FUNCTIONS)
+
+
+def build_all(robot: Robot) -> dict[str, ca.Function]:
+    """Every registered Function of `robot`, keyed by suffix."""
+    out = {}
+    for suffix, builder in FUNCTIONS:
+        f = builder(robot)
+        assert f.name() == f"{robot.name}_{suffix}", (f.name(), suffix)
+        out[suffix] = f
+    return out
