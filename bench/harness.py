@@ -31,13 +31,13 @@ from typing import Callable
 
 import numpy as np
 
-from cobot_casadi.numeric.rotations import rotation_from_yaw_pitch_roll as matrix_from_rpy
+from cobot_casadi.spatial.rotations import rotation_from_yaw_pitch_roll as matrix_from_rpy
 from cobot_casadi.ik.solver import SOLVE_PARAMS
 from cobot_casadi.ik.solver import SolveSettings
 from cobot_casadi.loops.ik_loop import ALPHA_DEFAULT, K_DEFAULT
 from cobot_casadi.numeric.reference import frame_transforms
 from cobot_casadi.numeric.reference import tool_transform
-from cobot_casadi.numeric.rotations import yaw_pitch_roll_from_rotation as rpy_from_matrix
+from cobot_casadi.spatial.rotations import yaw_pitch_roll_from_rotation as rpy_from_matrix
 from cobot_casadi.symbolic.ik import IKParams
 from cobot_casadi.symbolic.ik import n_params
 
@@ -146,7 +146,7 @@ def _flat(a: np.ndarray) -> np.ndarray:
 
 
 def _q(robot, io: IOSpec, rng, drawn=None):
-    lo, hi = robot.q_min, robot.q_max
+    lo, hi = robot.q_range  # one turn around 0 for a continuous joint
     span = hi - lo
     lo, hi = lo + Q_MARGIN * span, hi - Q_MARGIN * span
     q = rng.uniform(lo, hi)

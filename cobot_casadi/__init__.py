@@ -4,7 +4,7 @@ dependency-free C.
 The package is layered; each layer imports only the layers below it (an import-linter contract in
 ``pyproject.toml`` and a test enforce it):
 
-``robot`` → ``numeric`` → ``symbolic`` → ``codegen`` → ``runtime`` → ``ik`` → ``loops`` →
+``spatial`` → ``robot`` → ``numeric`` → ``symbolic`` → ``codegen`` → ``runtime`` → ``ik`` → ``loops`` →
 ``analysis`` → ``integrations`` → ``cli``.
 """
 __version__ = "0.2.0"

@@ -90,7 +90,7 @@ def test_right_angles_give_exact_zeros(robot):
     # at q = 0 every rotation entry of every DH frame is exactly 0, +1 or -1 when all angles are right angles
     import casadi as ca
 
-    from cobot_casadi.numeric.rotations import quarter_turns
+    from cobot_casadi.spatial.rotations import quarter_turns
 
     if all(quarter_turns(j.alpha) is not None and quarter_turns(j.offset) is not None for j in robot.joints):
         f = build_all(robot)["fk_frames"]

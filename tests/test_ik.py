@@ -12,7 +12,7 @@ import pytest
 from cobot_casadi.analysis import files
 from cobot_casadi.ik import campaign, solver
 from cobot_casadi.loops import ik_loop, paths
-from cobot_casadi.numeric import rotations
+from cobot_casadi.spatial import rotations
 from cobot_casadi.symbolic import ik
 from cobot_casadi.numeric import reference as ref
 from cobot_casadi.analysis.validation import TOL_SAME_GRAPH, random_states

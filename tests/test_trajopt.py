@@ -11,7 +11,7 @@ import pytest
 from cobot_casadi.cli.main import main
 from cobot_casadi.analysis.compare import METHODS, choose_start, compare, pose_errors_many, write_outputs
 from cobot_casadi.ik.solver import IKSolver
-from cobot_casadi.numeric.rotations import rotation_from_yaw_pitch_roll, yaw_pitch_roll_from_rotation
+from cobot_casadi.spatial.rotations import rotation_from_yaw_pitch_roll, yaw_pitch_roll_from_rotation
 from cobot_casadi.symbolic.kinematics import build_fk
 from cobot_casadi.robot import ROBOTS_DIR
 from cobot_casadi.symbolic.ik import IKParams

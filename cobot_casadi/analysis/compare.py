@@ -38,7 +38,7 @@ import casadi as ca
 import numpy as np
 
 from ..loops.ik_loop import ALPHA_DEFAULT, DT_DEFAULT, K_DEFAULT, path_start, run_path
-from ..numeric.rotations import rotation_angle, rotation_from_yaw_pitch_roll
+from ..spatial.rotations import rotation_angle, rotation_from_yaw_pitch_roll
 from ..robot import Robot
 from ..runtime import Model
 from ..symbolic.ik import IKParams

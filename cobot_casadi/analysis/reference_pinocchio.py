@@ -83,9 +83,15 @@ def _frame_se3(pin, frame) -> "pinocchio.SE3":
 
 
 def model_from_robot(robot: Robot) -> tuple["pinocchio.Model", int]:
-    """Build a Pinocchio model of the robot file: n revolute-Z joints + a tool frame.
+    """Build a Pinocchio model of the robot file with Pinocchio's own joint types + a tool frame.
 
-    Each Pinocchio joint frame is chosen so that the joint turns about its z axis by q_i:
+    A general (URDF-style) robot: one Pinocchio joint per joint, placed at its origin (the first
+    one also by ``base``), ``JointModelRevoluteUnaligned(axis)`` for revolute and continuous joints
+    (one coordinate: the angle), ``JointModelPrismaticUnaligned(axis)`` for prismatic ones, each
+    link's inertial in its joint frame (= the link frame, as URDF's); the named frames and the tool.
+
+    A DH table is built from its rows (not from the package's conversion of them), one revolute-Z
+    joint per row; each Pinocchio joint frame is chosen so that the joint turns about its z axis by q_i:
 
     * standard DH, A_i = Rz(θ_i) F_i with F_i = Tz(d_i) Tx(a_i) Rx(α_i):
       joint frame J_i = T_{i-1} Rz(offset_i) Rz(q_i), so DH frame i = J_i F_i;
@@ -97,8 +103,9 @@ def model_from_robot(robot: Robot) -> tuple["pinocchio.Model", int]:
       placement of joint i = Rx(α_i) Tx(a_i) Tz(d_i) Rz(offset_i) (pre-multiplied by base for
       joint 1); inertia unchanged; the tool frame is ``tool`` in J_n.
 
-    Gravity is set from ``robot.gravity``.  An operational frame ``dh<i>`` is added for each
-    DH frame i = 0..n (for checks of the intermediate transforms), plus ``tool``.
+    Gravity is ``robot.gravity`` (root link frame) rotated into the world by ``base``. An operational
+    frame ``dh<i>`` is added for each DH frame i = 0..n (for checks of the intermediate transforms),
+    plus ``tool``.
 
     Returns:
         (model, tool_frame_id)
@@ -107,46 +114,64 @@ def model_from_robot(robot: Robot) -> tuple["pinocchio.Model", int]:
     model = pin.Model()
     model.name = robot.name
     base = _frame_se3(pin, robot.base)
-    tool = _frame_se3(pin, robot.tool)
+    if robot.dh is not None:
+        tool_id = _add_dh_chain(pin, model, robot, base)
+    else:
+        tool_id = _add_general_chain(pin, model, robot, base)
+    g_world = robot.base.matrix[:3, :3] @ np.asarray(robot.gravity, dtype=float)  # the file's is in the root frame
+    model.gravity = pin.Motion(g_world, np.zeros(3))
+    model.armature = robot.armature.copy()  # CRBA and RNEA add it on the diagonal / as armature q̈
+    return model, tool_id
 
+
+def _limits(j) -> tuple:
+    inf = np.array([np.inf])
+    return (np.array([j.tau_max]) if j.tau_max is not None else inf, np.array([j.qd_max]) if j.qd_max is not None else inf,
+            np.array([-np.inf if j.q_min is None else j.q_min]), np.array([np.inf if j.q_max is None else j.q_max]))
+
+
+def _add_dh_chain(pin, model, robot: Robot, base) -> int:
+    """The DH rows (not the package's conversion of them) as revolute-Z joints; returns the tool frame id."""
     model.addFrame(pin.Frame("dh0", 0, base, pin.FrameType.OP_FRAME))
-
     parent = 0
     after_parent = base  # transform from the parent joint frame to DH frame i-1
-    for i, j in enumerate(robot.joints, start=1):
+    for i, (j, row) in enumerate(zip(robot.joints, robot.dh_rows), start=1):
         if robot.dh == "standard":
-            placement = after_parent * _rot(pin, "z", j.offset)
-            after_joint = _trans(pin, 0.0, 0.0, j.d) * _trans(pin, j.a, 0.0, 0.0) * _rot(pin, "x", j.alpha)
+            placement = after_parent * _rot(pin, "z", row.offset)
+            after_joint = _trans(pin, 0.0, 0.0, row.d) * _trans(pin, row.a, 0.0, 0.0) * _rot(pin, "x", row.alpha)
         else:
-            placement = (
-                after_parent
-                * _rot(pin, "x", j.alpha)
-                * _trans(pin, j.a, 0.0, 0.0)
-                * _trans(pin, 0.0, 0.0, j.d)
-                * _rot(pin, "z", j.offset)
-            )
+            placement = (after_parent * _rot(pin, "x", row.alpha) * _trans(pin, row.a, 0.0, 0.0)
+                         * _trans(pin, 0.0, 0.0, row.d) * _rot(pin, "z", row.offset))
             after_joint = pin.SE3.Identity()
-        name = j.name or f"joint{i}"
-        joint_id = model.addJoint(
-            parent,
-            pin.JointModelRZ(),
-            placement,
-            name,
-            np.array([j.tau_max if j.tau_max is not None else np.inf]),
-            np.array([j.qd_max if j.qd_max is not None else np.inf]),
-            np.array([j.q_min]),
-            np.array([j.q_max]),
-        )
+        joint_id = model.addJoint(parent, pin.JointModelRZ(), placement, j.name, *_limits(j))
         # link inertia, given in DH frame i, expressed in the joint frame J_i
-        inertia_dh = pin.Inertia(j.mass, np.array(j.com, dtype=float), j.inertia_matrix)
+        xx, yy, zz, xy, xz, yz = row.inertia
+        I_dh = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        inertia_dh = pin.Inertia(j.mass, np.array(row.com, dtype=float), I_dh)
         model.appendBodyToJoint(joint_id, after_joint.act(inertia_dh), pin.SE3.Identity())
         model.addFrame(pin.Frame(f"dh{i}", joint_id, after_joint, pin.FrameType.OP_FRAME))
         parent, after_parent = joint_id, after_joint
+    return model.addFrame(pin.Frame("tool", parent, after_parent * _frame_se3(pin, robot.dh_tool), pin.FrameType.OP_FRAME))
 
-    tool_id = model.addFrame(pin.Frame("tool", parent, after_parent * tool, pin.FrameType.OP_FRAME))
-    model.gravity = pin.Motion(np.array(robot.gravity, dtype=float), np.zeros(3))
-    model.armature = robot.armature.copy()  # CRBA and RNEA add it on the diagonal / as armature q̈
-    return model, tool_id
+
+def _add_general_chain(pin, model, robot: Robot, base) -> int:
+    """The URDF-style joints with Pinocchio's own joint types for any axis; returns the tool frame id."""
+    parent = 0
+    for i, j in enumerate(robot.joints, start=1):
+        placement = _frame_se3(pin, j.origin)
+        if i == 1:
+            placement = base * placement
+        axis = np.asarray(j.axis, dtype=float)
+        jm = pin.JointModelPrismaticUnaligned(axis) if j.prismatic else pin.JointModelRevoluteUnaligned(axis)
+        joint_id = model.addJoint(parent, jm, placement, j.name, *_limits(j))
+        inertial = j.inertial
+        model.appendBodyToJoint(joint_id, pin.Inertia(inertial.mass, np.array(inertial.com, dtype=float),
+                                                      inertial.inertia_matrix), pin.SE3.Identity())
+        parent = joint_id
+    for f in robot.frames:
+        at = base if f.link == 0 else pin.SE3.Identity()
+        model.addFrame(pin.Frame(f.name, f.link, at * _frame_se3(pin, f.origin), pin.FrameType.OP_FRAME))
+    return model.addFrame(pin.Frame("tool", parent, _frame_se3(pin, robot.tool), pin.FrameType.OP_FRAME))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -122,8 +122,11 @@ class Limits:
         return self.q_max - self.q_min
 
     def margins(self, q: np.ndarray) -> np.ndarray:
-        """min(q − q_min, q_max − q)/(q_max − q_min) per joint (negative outside)."""
-        return np.minimum(q - self.q_min, self.q_max - q) / self.span
+        """min(q − q_min, q_max − q)/(q_max − q_min) per joint (negative outside; +inf without limits)."""
+        finite = np.isfinite(self.span)
+        span = np.where(finite, self.span, 1.0)
+        margin = np.minimum(q - np.where(finite, self.q_min, 0.0), np.where(finite, self.q_max, 0.0) - q) / span
+        return np.where(finite, margin, np.inf)
 
 
 def robot_limits(robot: Robot, shrink: float = 1.0) -> Limits:

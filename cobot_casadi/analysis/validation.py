@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 
 from ..numeric import reference as ref
-from ..numeric.rotations import rotation_from_yaw_pitch_roll
+from ..spatial.rotations import rotation_from_yaw_pitch_roll
 from ..robot import Robot
 from ..runtime import Model
 from . import reference_pinocchio as pref

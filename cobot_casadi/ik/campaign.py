@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..numeric.rotations import eta_from_transform, pose_errors
+from ..spatial.rotations import eta_from_transform, pose_errors
 from ..robot import Robot
 from ..runtime import Model, Progress
 from ..symbolic.ik import IKParams

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..numeric.rotations import eta_from_transform
+from ..spatial.rotations import eta_from_transform
 from ..robot import Robot
 from ..runtime import Model
 from ..symbolic.ik import SOLVE_FIELDS, IKParams
@@ -135,8 +135,7 @@ class IKSolver:
     def _reason(self, q, e_pos, e_rot, w) -> str:
         if not (np.all(np.isfinite(q)) and math.isfinite(e_pos) and math.isfinite(e_rot)):
             return "nan"
-        span = self.robot.q_max - self.robot.q_min
-        if np.any(np.minimum(q - self.robot.q_min, self.robot.q_max - q) <= 1e-9 * span):
+        if np.any(self.robot.joint_margins(q) <= 1e-9):  # continuous joints: +inf, never at a limit
             return "limit"
         if w < self.params.w0:
             return "singular"

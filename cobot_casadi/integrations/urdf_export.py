@@ -50,7 +50,7 @@ import numpy as np
 
 from ..analysis import reference_pinocchio as pref
 from ..analysis.validation import random_states
-from ..numeric.rotations import (cos_sin_exact, homogeneous, roll_pitch_yaw_from_rotation,
+from ..spatial.rotations import (cos_sin_exact, homogeneous, roll_pitch_yaw_from_rotation,
                                  rotation_from_roll_pitch_yaw)
 from ..robot import Frame, Robot, RobotFileError
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..numeric.rotations import pose_errors, yaw_pitch_roll_from_rotation
+from ..spatial.rotations import pose_errors, yaw_pitch_roll_from_rotation
 from ..robot import Robot
 from ..runtime import Model, Progress
 from .ik_loop import run_path

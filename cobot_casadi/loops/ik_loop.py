@@ -44,8 +44,9 @@ RELAX_MAX_STEPS = 20000
 
 
 def joint_margins(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """min(q − q_min, q_max − q)/(q_max − q_min) per joint (negative outside the limits)."""
-    return np.minimum(q - robot.q_min, robot.q_max - q) / (robot.q_max - robot.q_min)
+    """min(q − q_min, q_max − q)/(q_max − q_min) per joint (negative outside the limits, +inf for
+    continuous joints): :meth:`Robot.joint_margins`."""
+    return robot.joint_margins(q)
 
 
 def wrap(x):

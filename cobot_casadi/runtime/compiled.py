@@ -30,7 +30,7 @@ import numpy as np
 from ..codegen.emit import write_robot
 from ..robot import Robot
 from ..robot.shipped import GENERATED_DIR
-from ..symbolic.registry import FUNCTIONS, SUFFIXES
+from ..symbolic.registry import FUNCTIONS, MATRIX_OUTPUTS, SCALAR_OUTPUTS, SUFFIXES
 
 CC = os.environ.get("CC", "cc")
 # Flags of the Python-side shared library (benchmarks print their own).
@@ -111,6 +111,9 @@ class CFunction:
         self.sz_arg, self.sz_res, self.sz_iw, self.sz_w = (s.value for s in sz)
         self.in_shapes = self._shapes(lib, "in")
         self.out_shapes = self._shapes(lib, "out")
+        name_out = getattr(lib, f"{name}_name_out")
+        name_out.restype = ctypes.c_char_p
+        self.out_names = [name_out(i).decode() for i in range(len(self.out_shapes))]
         self._ins = [np.zeros(r * c) for r, c in self.in_shapes]
         self._outs = [np.zeros(r * c) for r, c in self.out_shapes]
         self._arg = (_DoubleP * max(self.sz_arg, 1))(*[a.ctypes.data_as(_DoubleP) for a in self._ins])
@@ -149,15 +152,22 @@ class CFunction:
 
     def __call__(self, *args):
         outs = self.raw(*args)
-        shaped = [_shape_out(o.reshape(s, order="F").copy()) for o, s in zip(outs, self.out_shapes)]
+        shaped = [_shape_out(o.reshape(s, order="F").copy(), nm) for o, s, nm in zip(outs, self.out_shapes, self.out_names)]
         return shaped[0] if len(shaped) == 1 else tuple(shaped)
 
 
-def _shape_out(a: np.ndarray):
-    """1x1 -> float, n x 1 -> 1-D array, else the 2-D array."""
-    if a.shape == (1, 1):
-        return float(a[0, 0])
-    return a[:, 0].copy() if a.ndim == 2 and a.shape[1] == 1 else a
+def _shape_out(a: np.ndarray, name: str):
+    """An output as the Python API returns it, by its name (registry.MATRIX_OUTPUTS, SCALAR_OUTPUTS):
+    matrices 2-D, scalars float, everything else a 1-D vector, whatever the robot's joint count."""
+    if name in MATRIX_OUTPUTS:
+        return a
+    if name in SCALAR_OUTPUTS:
+        if a.size != 1:
+            raise RuntimeError(f"output {name!r} is registered as a scalar but has shape {a.shape}")
+        return float(a.reshape(-1)[0])
+    if a.ndim == 2 and a.shape[1] != 1:
+        raise RuntimeError(f"output {name!r} is not registered as a matrix but has shape {a.shape}")
+    return a.reshape(-1).copy()
 
 
 class SXFunction:
@@ -168,12 +178,13 @@ class SXFunction:
         self.function = f
         self.in_shapes = [f.size_in(i) for i in range(f.n_in())]
         self.out_shapes = [f.size_out(i) for i in range(f.n_out())]
+        self.out_names = f.name_out()
 
     def __call__(self, *args):
         ins = [np.asarray(a, dtype=np.float64).reshape(s, order="F") for a, s in zip(args, self.in_shapes)]
         res = self.function(*ins)
         res = res if isinstance(res, tuple) else (res,)
-        shaped = [_shape_out(np.array(r)) for r in res]
+        shaped = [_shape_out(np.array(r), nm) for r, nm in zip(res, self.out_names)]
         return shaped[0] if len(shaped) == 1 else tuple(shaped)
 
 

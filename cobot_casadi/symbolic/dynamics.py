@@ -1,10 +1,11 @@
 """Symbolic rigid-body dynamics in CasADi SX: M(q) (eq. 21), g(q) (eq. 22), the Christoffel
-Coriolis matrix C(q, q̇) (eq. 23) and the inverse dynamics τ = M q̈ + C q̇ + g (eq. 20).
+Coriolis matrix C(q, q̇) (eq. 23) and the inverse dynamics τ = M q̈ + C q̇ + g (eq. 20), for any
+serial chain of revolute, continuous and prismatic joints (:attr:`Robot.bodies`).
 
-g(q) and C are formed in world axes from the chain of :mod:`cobot_casadi.kinematics`, M and τ by
-recursions in the DH link frames (no world rotations); the formulations are rearrangements of the
-paper's sums chosen for few operations (each docstring says which), and the tests prove them
-equal to the literal forms.
+g(q) and C are formed in world axes from the chain of :mod:`cobot_casadi.symbolic.kinematics`, M
+and τ by recursions in the joint-aligned link frames (no world rotations); the formulations are
+rearrangements of the paper's sums chosen for few operations (each docstring says which), and the
+tests prove them equal to the literal forms and to Pinocchio.
 
 >>> from cobot_casadi.robot import load_robot
 >>> build_mass_matrix(load_robot("cobot7")).size_out(0)
@@ -17,16 +18,16 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..numeric.rotations import cos_sin_exact
 from ..robot import Robot
-from .kinematics import (Chain, chain, cos_sin_joint, dense_function, frame_transform, point_jacobian, rot_x,
-                         rot_z)
+from .kinematics import Chain, chain, constant, dense_function, joint_step, point_jacobian
 from .linalg import cholesky_solve
+
+Z = ca.SX([0.0, 0.0, 1.0])  # every joint's axis in its own body frame
 
 
 @dataclass(frozen=True)
 class Links:
-    """Per-link world quantities: CoM c_i, rotation R_i, inertia R_i I_Ci R_iᵀ about the CoM."""
+    """Per-link world quantities: CoM c_i, inertia R_i I_Ci R_iᵀ about the CoM, mass."""
 
     com: tuple
     inertia_world: tuple
@@ -43,19 +44,18 @@ def _sym3_of(A: ca.SX) -> ca.SX:
     return out
 
 
-def _sym3(I: np.ndarray, R: ca.SX) -> ca.SX:
-    """R I Rᵀ as an SX matrix, symmetric by construction (upper triangle mirrored)."""
-    return _sym3_of(R @ ca.SX(I) @ R.T)
-
-
 def links(robot: Robot, ch: Chain) -> Links:
     coms, inertias = [], []
-    for i, joint in enumerate(robot.joints):
-        T = ch.frames[i + 1]
+    for body, T in zip(robot.bodies, ch.bodies):
         R, o = T[:3, :3], T[:3, 3]
-        coms.append(o + R @ ca.SX(list(joint.com)))
-        inertias.append(_sym3(joint.inertia_matrix, R))
-    return Links(com=tuple(coms), inertia_world=tuple(inertias), mass=tuple(j.mass for j in robot.joints))
+        coms.append(o + R @ constant(body.com))
+        inertias.append(_sym3_of(R @ constant(body.inertia) @ R.T))
+    return Links(com=tuple(coms), inertia_world=tuple(inertias), mass=tuple(b.mass for b in robot.bodies))
+
+
+def world_gravity(robot: Robot) -> np.ndarray:
+    """g⁽⁰⁾ in world axes: the file's gravity (root link frame) rotated by the base."""
+    return robot.base.matrix[:3, :3] @ np.asarray(robot.gravity, dtype=float)
 
 
 def _skew_outer(v: ca.SX) -> ca.SX:
@@ -63,16 +63,16 @@ def _skew_outer(v: ca.SX) -> ca.SX:
     return ca.dot(v, v) * ca.SX.eye(3) - v @ v.T
 
 
-Body = tuple  # (m, h, I): mass, first moment m·c and inertia about the frame origin, one frame's axes
+RigidBody = tuple  # (m, h, I): mass, first moment m·c and inertia about the frame origin, one frame's axes
 
 
-def _link_body(joint) -> Body:
-    """Link i in DH frame i: (m, m c, I_C + m(|c|²E − c cᵀ)), its inertia moved to the frame origin."""
-    c = ca.SX(list(joint.com))
-    return (joint.mass, joint.mass * c, ca.SX(joint.inertia_matrix) + joint.mass * _skew_outer(c))
+def _body_about_origin(body) -> RigidBody:
+    """A link in its body frame: (m, m c, I_C + m(|c|²E − c cᵀ)), its inertia moved to the frame origin."""
+    c = constant(body.com)
+    return (body.mass, body.mass * c, constant(body.inertia) + body.mass * _skew_outer(c))
 
 
-def _move_body(R: ca.SX, p: ca.SX, body: Body) -> Body:
+def _move_body(R: ca.SX, p: ca.SX, body: RigidBody) -> RigidBody:
     """A body given in frame B into frame A, with R = R_AB and p = o_B in A: h' = R h + m p and
     I' = R I Rᵀ + m(|p|²E − p pᵀ) + 2(p·Rh)E − (Rh)pᵀ − p(Rh)ᵀ (parallel axes, about o_A)."""
     m, h, I = body
@@ -82,63 +82,42 @@ def _move_body(R: ca.SX, p: ca.SX, body: Body) -> Body:
     return (m, Rh + m * p, _sym3_of(I_A))
 
 
-def _axis_frames(robot: Robot, q: ca.SX) -> tuple[list, list]:
-    """The axis frames A_k of the joints: A_k turns with link k, its z axis is joint k's axis and
-    its origin is on it. Standard DH: A_k = DH frame k-1 · Rz(θ_k) (origin o_(k-1)), and DH frame k
-    = A_k · Tz(d_k) Tx(a_k) Rx(α_k), a constant step; modified DH: A_k = DH frame k.
-
-    Returns the links as bodies in their A_k (constants) and, per k < n, the step (R, p) of
-    A_(k+1) in A_k: standard R = Rx(α_k) Rz(θ_(k+1)), p = [a_k, 0, d_k]; modified
-    R = Rx(α_(k+1)) Rz(θ_(k+1)), p = [a_(k+1), −d_(k+1) sin α_(k+1), d_(k+1) cos α_(k+1)].
-    Only the joint angles θ_2..θ_n enter (M does not depend on θ_1)."""
-    n, joints = robot.n, robot.joints
-    bodies, steps = [], []
-    for k, j in enumerate(joints):
-        cal, sal = cos_sin_exact(j.alpha)
-        body = _link_body(j)
-        if robot.dh == "standard":
-            body = _move_body(rot_x(cal, sal), ca.SX([j.a, 0.0, j.d]), body)
-        bodies.append(body)
-        if k + 1 < n:
-            nxt = joints[k + 1]
-            ct, st = cos_sin_joint(q[k + 1], nxt.offset)
-            if robot.dh == "standard":
-                steps.append((rot_x(cal, sal) @ rot_z(ct, st), ca.SX([j.a, 0.0, j.d])))
-            else:
-                cn, sn = cos_sin_exact(nxt.alpha)
-                steps.append((rot_x(cn, sn) @ rot_z(ct, st), ca.SX([nxt.a, -sn * nxt.d, cn * nxt.d])))
-    return bodies, steps
-
-
 def mass_matrix(robot: Robot, q: ca.SX) -> ca.SX:
     """M(q) of eq. (21) by the composite-rigid-body recursion in frames fixed to the links.
 
-    Joint k turns about the z axis of its axis frame A_k (see :func:`_axis_frames`). Inward, the
-    composite of links k..n is formed in A_k as (mass, first moment, inertia about the origin):
-    link k's constant body plus the composite of k+1..n moved by one step (R, p) of eq. (1) with
-    the parallel-axis theorem; no world rotation is formed. Its momentum rate at unit q̈_k is the
-    force f = z × ĥ_k and the moment n = Î_k z about the axis, so M_kk = Î_k[2, 2], and M_ik
-    (i < k) is the z component of that wrench carried down to A_i (f ← R f, n ← R n + p × f per
-    step). Each term of eq. (21) is a term of these sums (the tests compare with the literal
-    form); the joints' armature (not in the paper) adds to the diagonal.
+    Joint k turns about (slides along) the z axis of its body frame B_k (:attr:`Robot.bodies`).
+    Inward, the composite of links k..n is formed in B_k as (mass, first moment, inertia about the
+    origin): link k's constant body plus the composite of k+1..n moved by one joint step (R, p)
+    (:func:`~cobot_casadi.symbolic.kinematics.joint_step`) with the parallel-axis theorem; no world
+    rotation is formed. Its momentum rate at unit q̈_k is the force f = z × ĥ and the moment n = Î z
+    about the origin for a revolute joint, f = m̂ z and n = ĥ × z for a prismatic one; M_kk is its
+    component along the axis (n_z, resp. f_z), and M_ik (i < k) the axis component of that wrench
+    carried down to B_i (f ← R f, n ← R n + p × f per step). Each term of eq. (21) is a term of these
+    sums (the tests compare with the literal form); the joints' armature (not in the paper) adds to
+    the diagonal.
     """
     n = robot.n
-    bodies, steps = _axis_frames(robot, q)
-    composite: list = [None] * n  # composite of links k..n in A_k
+    bodies = [_body_about_origin(b) for b in robot.bodies]
+    steps = [joint_step(robot.bodies[k + 1], q[k + 1]) for k in range(n - 1)]  # B_(k+1) in B_k
+    prismatic = [b.prismatic for b in robot.bodies]
+    composite: list = [None] * n  # composite of links k..n in B_k
     composite[n - 1] = bodies[n - 1]
     for k in reversed(range(n - 1)):
         composite[k] = tuple(a + b for a, b in zip(bodies[k], _move_body(*steps[k], composite[k + 1])))
     M = ca.SX.zeros(n, n)
     for k in range(n):
-        _, h, I = composite[k]
-        f, moment = ca.vertcat(-h[1], h[0], 0.0), I[:, 2]
-        M[k, k] = I[2, 2]
+        m, h, I = composite[k]
+        if prismatic[k]:
+            f, moment = ca.vertcat(0.0, 0.0, m), ca.vertcat(h[1], -h[0], 0.0)
+        else:
+            f, moment = ca.vertcat(-h[1], h[0], 0.0), I[:, 2]
+        M[k, k] = f[2] if prismatic[k] else moment[2]
         for i in reversed(range(k)):
             R, p = steps[i]
             f = R @ f
             moment = R @ moment + ca.cross(p, f)
-            M[i, k] = moment[2]
-            M[k, i] = moment[2]
+            M[i, k] = f[2] if prismatic[i] else moment[2]
+            M[k, i] = M[i, k]
     return _with_armature(robot, M)
 
 
@@ -160,16 +139,19 @@ def mass_matrix_literal(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
 
 
 def gravity_vector(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
-    """g(q) of eq. (22), −Σ_i m_i J_Tiᵀ g⁽⁰⁾, regrouped per joint:
-    g_j = −z_j · ((ĥ_j − m̂_j p_j) × g⁽⁰⁾) with the subtree mass m̂_j and first moment ĥ_j."""
-    g0 = ca.SX(list(robot.gravity))
-    n = robot.n
+    """g(q) of eq. (22), −Σ_i m_i J_Tiᵀ g⁽⁰⁾, regrouped per joint with the subtree mass m̂_j and
+    first moment ĥ_j: g_j = −z_j · ((ĥ_j − m̂_j p_j) × g⁽⁰⁾) for a revolute joint (the weight's
+    moment about its axis), g_j = −z_j · (m̂_j g⁽⁰⁾) for a prismatic one."""
+    g0 = ca.SX(list(world_gravity(robot)))
     out = []
     m_hat, h_hat = 0.0, ca.SX.zeros(3, 1)
-    for j in reversed(range(n)):
+    for j in reversed(range(robot.n)):
         m_hat += lk.mass[j]
         h_hat = h_hat + lk.mass[j] * lk.com[j]
-        out.append(-ca.dot(ch.axes[j], ca.cross(h_hat - m_hat * ch.axis_points[j], g0)))
+        if ch.prismatic[j]:
+            out.append(-m_hat * ca.dot(ch.axes[j], g0))
+        else:
+            out.append(-ca.dot(ch.axes[j], ca.cross(h_hat - m_hat * ch.axis_points[j], g0)))
     return ca.vertcat(*reversed(out))
 
 
@@ -193,18 +175,19 @@ def coriolis_matrix(robot: Robot, ch: Chain, lk: Links, qd: ca.SX) -> ca.SX:
     n³ symbols (Echeandia and Wensing, 2021; the form Pinocchio's computeCoriolisMatrix uses).
 
     In 6-D world vectors about the world origin (angular part first): joint j's motion vector
-    S_j = (z_j, p_j × z_j), link velocities v_k = Σ_(j<=k) S_j q̇_j, Ṡ_j = v_j × S_j, the spatial
-    inertia Y_k of link k and B_k = ½ (v_k×* Y_k − Y_k v_k× + (Y_k v_k)×̄*), the 6-D form of
-    ½ ([ω]× I − I [ω]× − [I ω]×). The symbols c_ijk are linear in M, so C = Σ_k J_kᵀ (Y_k J̇_k +
-    B_k J_k); with the subtree sums Yc_j = Σ_(k>=j) Y_k and Bc_j = Σ_(k>=j) B_k this is
-    C_ij = S_iᵀ (Yc_j Ṡ_j + Bc_j S_j) for i <= j and C_ij = (Yc_i S_i)·Ṡ_j + (Bc_iᵀ S_i)·S_j for
-    i > j: one or two 6-vector products per entry. The tests compare it with the literal n³
+    S_j = (z_j, p_j × z_j) (revolute) or (0, z_j) (prismatic), link velocities v_k = Σ_(j<=k) S_j q̇_j,
+    Ṡ_j = v_j × S_j, the spatial inertia Y_k of link k and B_k = ½ (v_k×* Y_k − Y_k v_k× + (Y_k v_k)×̄*),
+    the 6-D form of ½ ([ω]× I − I [ω]× − [I ω]×). The symbols c_ijk are linear in M, so
+    C = Σ_k J_kᵀ (Y_k J̇_k + B_k J_k); with the subtree sums Yc_j = Σ_(k>=j) Y_k and Bc_j = Σ_(k>=j) B_k
+    this is C_ij = S_iᵀ (Yc_j Ṡ_j + Bc_j S_j) for i <= j and C_ij = (Yc_i S_i)·Ṡ_j + (Bc_iᵀ S_i)·S_j
+    for i > j: one or two 6-vector products per entry. The tests compare it with the literal n³
     construction of eq. (23).
     """
     n = robot.n
     S, Sd, velocities, v = [], [], [], ca.SX.zeros(6)
     for j in range(n):
-        S.append(ca.vertcat(ch.axes[j], ca.cross(ch.axis_points[j], ch.axes[j])))
+        z = ch.axes[j]
+        S.append(ca.vertcat(ca.SX.zeros(3), z) if ch.prismatic[j] else ca.vertcat(z, ca.cross(ch.axis_points[j], z)))
         v = v + S[j] * qd[j]
         velocities.append(v)
         Sd.append(_motion_cross(v) @ S[j])
@@ -245,88 +228,48 @@ def coriolis_matrix_literal(M: ca.SX, q: ca.SX, qd: ca.SX) -> ca.SX:
     return C
 
 
-def _rz_t(c, s, v):  # Rz(θ)ᵀ v
-    return ca.vertcat(c * v[0] + s * v[1], -s * v[0] + c * v[1], v[2])
-
-
-def _rz(c, s, v):  # Rz(θ) v
-    return ca.vertcat(c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
-
-
-def _rx_t(c, s, v):  # Rx(α)ᵀ v
-    return ca.vertcat(v[0], c * v[1] + s * v[2], -s * v[1] + c * v[2])
-
-
-def _rx(c, s, v):  # Rx(α) v
-    return ca.vertcat(v[0], c * v[1] - s * v[2], s * v[1] + c * v[2])
-
-
 def inverse_dynamics(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:
-    """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (eq. 20), by recursive Newton-Euler in the DH link frames.
+    """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (eq. 20), by recursive Newton-Euler in the body frames.
 
-    Each link's inertia, CoM and joint-to-joint vector are constants in its own frame, and each
-    frame change is one rotation by θ_i and the constant Rx(α_i) (a signed permutation at right
-    angles), so the recursion needs no world rotations (standard DH: Siciliano et al., eqs.
-    7.107-7.114; modified DH: Craig, eqs. 6.45-6.53). Gravity enters as the base accelerating at
-    −g⁽⁰⁾ (rotated into DH frame 0). Outward: ω_i, ω̇_i and the acceleration of the origin o_i;
-    inward: the force and moment link i needs, whose component along its joint axis is τ_i.
-    A joint's armature adds armature_i q̈_i to τ_i (the rotor's own inertia torque).
+    Each link's inertia and CoM are constants in its own (joint-aligned) frame and each frame change
+    is one joint step (R, p) (:func:`~cobot_casadi.symbolic.kinematics.joint_step`: a constant
+    placement, exact at right angles, then Rz(q) or Tz(q)), so the recursion needs no world
+    rotations (Craig, eqs. 6.45-6.53, with prismatic joints). Gravity enters as the root link
+    accelerating at −g (the file's gravity is in the root link's frame). Outward: ω_i, ω̇_i and the
+    acceleration of the origin o_i; inward: the force and moment (about o_i) link i needs, whose
+    axis component is τ_i (the moment for a revolute joint, the force for a prismatic one). A
+    joint's armature adds armature_i q̈_i to τ_i (the rotor's own inertia torque).
     """
     n = robot.n
-    R_base = np.array(ca.evalf(frame_transform(robot.base)[:3, :3]))
-    a = ca.SX(list(-(R_base.T @ np.array(robot.gravity))))  # acceleration of o_0 in frame 0
-    w, dw, Z = ca.SX.zeros(3), ca.SX.zeros(3), ca.SX([0.0, 0.0, 1.0])
+    w, dw = ca.SX.zeros(3), ca.SX.zeros(3)
+    a = ca.SX(list(-np.asarray(robot.gravity, dtype=float)))  # acceleration of the root origin
     per_link = []
-    for i, j in enumerate(robot.joints):
-        ct, st = cos_sin_joint(q[i], j.offset)
-        cal, sal = cos_sin_exact(j.alpha)
-        c, I = ca.SX(list(j.com)), ca.SX(j.inertia_matrix)
-        if robot.dh == "standard":  # R^{i-1}_i = Rz(θ) Rx(α); joint axis z_{i-1}
-
-            def to_i(v, ct=ct, st=st, cal=cal, sal=sal):
-                return _rx_t(cal, sal, _rz_t(ct, st, v))
-
-            dw = to_i(dw + Z * qdd[i] + ca.cross(w, Z) * qd[i])
-            w = to_i(w + Z * qd[i])
-            r = ca.SX([j.a, j.d * sal, j.d * cal])  # o_{i-1} -> o_i in frame i
-            a = to_i(a) + ca.cross(dw, r) + ca.cross(w, ca.cross(w, r))
-            axis = ca.SX([0.0, sal, cal])  # z_{i-1} in frame i
-        else:  # R^{i-1}_i = Rx(α) Rz(θ); joint axis z_i
-
-            def to_i(v, ct=ct, st=st, cal=cal, sal=sal):
-                return _rz_t(ct, st, _rx_t(cal, sal, v))
-
-            r = ca.SX([j.a, -sal * j.d, cal * j.d])  # origin of frame i in frame i-1
-            a = to_i(ca.cross(dw, r) + ca.cross(w, ca.cross(w, r)) + a)
-            wi = to_i(w)
+    for i, body in enumerate(robot.bodies):
+        R, p = joint_step(body, q[i])  # body i in its parent
+        Rt = R.T
+        a = Rt @ (a + ca.cross(dw, p) + ca.cross(w, ca.cross(w, p)))
+        wi, dwi = Rt @ w, Rt @ dw
+        if body.prismatic:
+            w, dw = wi, dwi
+            a = a + 2.0 * ca.cross(wi, Z) * qd[i] + Z * qdd[i]
+        else:
             w = wi + Z * qd[i]
-            dw = to_i(dw) + ca.cross(wi, Z) * qd[i] + Z * qdd[i]
-            axis = Z
+            dw = dwi + ca.cross(wi, Z) * qd[i] + Z * qdd[i]
+        c, I = constant(body.com), constant(body.inertia)
         a_c = a + ca.cross(dw, c) + ca.cross(w, ca.cross(w, c))
-        per_link.append({"rot": (ct, st, cal, sal), "r": r, "c": c, "axis": axis, "F": j.mass * a_c,
-                         "N": I @ dw + ca.cross(w, I @ w)})
+        per_link.append({"R": R, "p": p, "c": c, "F": body.mass * a_c, "N": I @ dw + ca.cross(w, I @ w)})
     tau = [None] * n
     f_next = mu_next = None
     for i in reversed(range(n)):
         lk = per_link[i]
         f = lk["F"]
-        if robot.dh == "standard":  # moments about o_{i-1}
-            fr = mr = None
-            if f_next is not None:
-                ct, st, cal, sal = per_link[i + 1]["rot"]
-                fr, mr = _rz(ct, st, _rx(cal, sal, f_next)), _rz(ct, st, _rx(cal, sal, mu_next))
-                f = f + fr
-            mu = -ca.cross(f, lk["r"] + lk["c"]) + lk["N"]
-            if fr is not None:
-                mu = mu + mr + ca.cross(fr, lk["c"])
-        else:  # moments about o_i
-            mu = lk["N"] + ca.cross(lk["c"], lk["F"])
-            if f_next is not None:
-                ct, st, cal, sal = per_link[i + 1]["rot"]
-                fr, mr = _rx(cal, sal, _rz(ct, st, f_next)), _rx(cal, sal, _rz(ct, st, mu_next))
-                f = f + fr
-                mu = mu + mr + ca.cross(per_link[i + 1]["r"], fr)
-        tau[i] = ca.dot(mu, lk["axis"])
+        mu = lk["N"] + ca.cross(lk["c"], lk["F"])  # about o_i
+        if f_next is not None:
+            child = per_link[i + 1]
+            fr, mr = child["R"] @ f_next, child["R"] @ mu_next
+            f = f + fr
+            mu = mu + mr + ca.cross(child["p"], fr)
+        tau[i] = f[2] if robot.bodies[i].prismatic else mu[2]
         if robot.joints[i].armature != 0.0:
             tau[i] = tau[i] + robot.joints[i].armature * qdd[i]
         f_next, mu_next = f, mu
@@ -370,7 +313,7 @@ def build_christoffel_literal(robot: Robot) -> ca.Function:
 
 def potential_energy(robot: Robot, lk: Links) -> ca.SX:
     """V(q) = −Σ m_i g⁽⁰⁾ · c_i, whose gradient is g(q) of eq. (22)."""
-    g0 = ca.SX(list(robot.gravity))
+    g0 = ca.SX(list(world_gravity(robot)))
     return -sum(m * ca.dot(g0, c) for m, c in zip(lk.mass, lk.com))
 
 

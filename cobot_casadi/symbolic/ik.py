@@ -133,23 +133,30 @@ def rotation_error(R_d, R) -> tuple[ca.SX, ca.SX]:
 
 
 def joint_limit_gradient(robot: Robot, q, c) -> ca.SX:
-    """(∂Φ/∂q)ᵀ of eq. (16): −c_i (q_i − q̄_i)/(q_iM − q_im)²."""
-    span2 = (robot.q_max - robot.q_min) ** 2
-    return -c * (q - ca.DM(robot.q_mid)) / ca.DM(span2)
+    """(∂Φ/∂q)ᵀ of eq. (16): −c_i (q_i − q̄_i)/(q_iM − q_im)²; 0 for a continuous joint, which has
+    no limits to stay away from (its term is left out of Φ)."""
+    lo, hi = robot.q_range
+    span2 = (hi - lo) ** 2
+    grad = -c * (q - ca.DM(robot.q_mid)) / ca.DM(span2)
+    return ca.vertcat(*[0.0 if cont else grad[i] for i, cont in enumerate(robot.continuous)])
 
 
-def link_segments(robot: Robot, ch) -> list[tuple[ca.SX, ca.SX]]:
-    """Segments between consecutive DH-frame origins 0..n and the tool (zero-length ones dropped;
-    their lengths √(a² + d²) are constant)."""
-    pts = [T[:3, 3] for T in ch.frames] + [ch.tool[:3, 3]]
-    lengths = [math.hypot(j.a, j.d) for j in robot.joints] + [float(np.linalg.norm(robot.tool.xyz))]
-    return [(pts[i], pts[i + 1]) for i in range(len(lengths)) if lengths[i] > 1e-9]
+def link_segments(robot: Robot, ch, q) -> list[tuple[ca.SX, ca.SX]]:
+    """Segments between consecutive frames of the arm's skeleton (:attr:`Robot.skeleton`: DH frames
+    0..n or the link frames, then the tool), those of zero length dropped (measured at two
+    configurations: a segment between frames on neighbouring links has a constant length unless a
+    prismatic joint lies between them)."""
+    frames = list(ch.frames) + [ch.tool]
+    pts = [frames[k][:3, 3] for k in robot.skeleton]
+    length = ca.Function("lengths", [q], [ca.vertcat(*[ca.norm_2(b - a) for a, b in zip(pts[:-1], pts[1:])])])
+    at = [np.array(length(x)).ravel() for x in (robot.q_mid, robot.q_mid + 0.1)]
+    return [(pts[i], pts[i + 1]) for i in range(len(pts) - 1) if max(at[0][i], at[1][i]) > 1e-9]
 
 
-def obstacle_distance(robot: Robot, ch, o) -> ca.SX:
+def obstacle_distance(robot: Robot, ch, q, o) -> ca.SX:
     """Φ of eq. (17): the smallest distance from the point o to the arm's link segments."""
     d = None
-    for a, b in link_segments(robot, ch):
+    for a, b in link_segments(robot, ch, q):
         ab = b - a
         t = ca.dot(o - a, ab) / ca.dot(ab, ab)
         t = _gt(_lt(t, 1.0), 0.0)
@@ -220,7 +227,7 @@ def step_expressions(robot: Robot, q, eta_d, eta_d_dot, p, obstacle_p=None, fade
     z0 = (alpha if f is None else alpha * f) * joint_limit_gradient(robot, q, c)
     if obstacle_p is not None:
         o, alpha_o = obstacle_p[:3], obstacle_p[3]
-        z0 = z0 + alpha_o * ca.gradient(obstacle_distance(robot, ch, o), q)
+        z0 = z0 + alpha_o * ca.gradient(obstacle_distance(robot, ch, q, o), q)
 
     # damped weighted pseudoinverse, eq. (12), in the one-solve form
     J = geometric_jacobian(ch)
@@ -296,11 +303,15 @@ def _solve_iteration(robot: Robot) -> ca.Function:
         big = _gt(big, ca.fabs(dq[i]))
     scale = ca.if_else(big > max_step, max_step / big, 1.0)
     q_new = q + scale * dq
-    lo, hi, mid = robot.q_min, robot.q_max, robot.q_mid
+    lo, hi = robot.q_range
+    mid = robot.q_mid
     out = []
-    for i in range(n):
+    for i, joint in enumerate(robot.joints):
         qi = q_new[i]
-        if hi[i] - lo[i] <= WRAP_RANGE_MAX:
+        if joint.continuous:  # no limits: the angle wrapped into (−π, π]
+            out.append(wrap_angle(qi))
+            continue
+        if not joint.prismatic and hi[i] - lo[i] <= WRAP_RANGE_MAX:
             qi = mid[i] + wrap_angle(qi - mid[i])
         out.append(_gt(_lt(qi, hi[i]), lo[i]))
     q_next = ca.if_else(done, q, ca.vertcat(*out))

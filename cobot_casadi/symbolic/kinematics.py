@@ -16,17 +16,9 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from ..numeric.rotations import cos_sin_exact, quarter_turns
-from ..robot import Frame, Joint, Robot
+import numpy as np
 
-def cos_sin_joint(q: ca.SX, offset: float) -> tuple[ca.SX, ca.SX]:
-    """cos and sin of θ = q + offset; offsets that are multiples of π/2 are applied exactly."""
-    k = quarter_turns(offset)
-    if k is None:
-        return ca.cos(q + offset), ca.sin(q + offset)
-    c, s = ca.cos(q), ca.sin(q)
-    return [(c, s), (-s, c), (-c, -s), (s, -c)][k % 4]
-
+from ..robot import Body, Frame, Robot
 
 def rot_x(c, s) -> ca.SX:
     return ca.SX(ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c)))
@@ -44,81 +36,77 @@ def homogeneous(R, p) -> ca.SX:
     return ca.SX(ca.vertcat(ca.horzcat(R, p), ca.horzcat(0, 0, 0, 1)))
 
 
+def constant(M) -> ca.SX:
+    """A constant matrix as SX with its exact zeros structural, so that products skip them."""
+    return ca.SX(ca.sparsify(ca.DM(np.asarray(M, dtype=float))))
+
+
 def frame_transform(frame: Frame) -> ca.SX:
-    """4x4 of a fixed frame: Tr(xyz) · Rz(yaw) Ry(pitch) Rx(roll)."""
-    roll, pitch, yaw = frame.rpy
-    R = rot_z(*cos_sin_exact(yaw)) @ rot_y(*cos_sin_exact(pitch)) @ rot_x(*cos_sin_exact(roll))
-    return homogeneous(R, ca.SX(list(frame.xyz)))
+    """4x4 of a fixed frame: Tr(xyz) · Rz(yaw) Ry(pitch) Rx(roll), exact at right angles."""
+    return constant(frame.matrix)
 
 
-def dh_transform(convention: str, joint: Joint, q: ca.SX) -> ca.SX:
-    """A_i^{i-1}(q_i) of one DH row (eq. 1 for "standard"; Craig's form for "modified")."""
-    ct, st = cos_sin_joint(q, joint.offset)
-    ca_, sa = cos_sin_exact(joint.alpha)
-    a, d = joint.a, joint.d
-    if convention == "standard":  # Rz(θ) Tz(d) Tx(a) Rx(α), eq. (1)
-        R = ca.vertcat(
-            ca.horzcat(ct, -st * ca_, st * sa),
-            ca.horzcat(st, ct * ca_, -ct * sa),
-            ca.horzcat(0, sa, ca_),
-        )
-        p = ca.vertcat(a * ct, a * st, d)
-    else:  # Rx(α) Tx(a) Rz(θ) Tz(d)
-        R = ca.vertcat(
-            ca.horzcat(ct, -st, 0),
-            ca.horzcat(st * ca_, ct * ca_, -sa),
-            ca.horzcat(st * sa, ct * sa, ca_),
-        )
-        p = ca.vertcat(a, -sa * d, ca_ * d)
-    return homogeneous(R, p)
+def joint_step(body: Body, q) -> tuple[ca.SX, ca.SX]:
+    """(R, p) of a body's frame in its parent's at joint value q: the constant placement (R0, p0)
+    followed by Rz(q) (revolute: R0 Rz(q), p0) or Tz(q) (prismatic: R0, p0 + q R0 e_z)."""
+    R0, p0 = constant(body.R), constant(body.p)
+    if body.prismatic:
+        return R0, p0 + q * R0[:, 2]
+    return R0 @ rot_z(ca.cos(q), ca.sin(q)), p0
 
 
 @dataclass(frozen=True)
 class Chain:
     """World-frame quantities of the kinematic chain at symbolic q.
 
-    frames[i]: world transform of DH frame i (frames[0] = base, frames[n] = last link);
-    axes[i], axis_points[i]: unit axis and a point on the axis of joint i+1, world frame
-    (z and origin of DH frame i for "standard", of frame i+1 for "modified");
-    tool: world transform of the tool frame.
+    bodies[i]: world transform of body i+1's joint-aligned frame (:attr:`Robot.bodies`), whose z
+    axis is joint i+1's axis and whose origin lies on it; axes[i], axis_points[i]: that axis and
+    origin; prismatic[i]: joint i+1 slides; root: the root link's world transform; frames: the
+    robot's named frames (:attr:`Robot.frames`); tool: world transform of the tool frame.
     """
 
-    frames: tuple
+    root: ca.SX
+    bodies: tuple
     axes: tuple
     axis_points: tuple
+    prismatic: tuple
+    frames: tuple
     tool: ca.SX
 
 
 def chain(robot: Robot, q: ca.SX) -> Chain:
-    """Forward kinematics of every DH frame, T_k^0 = A_1^0 ... A_k^{k-1} (eq. 2), from the base."""
+    """Forward kinematics of every link, T_k = T_(k-1) · A_k(q_k) from the root (eq. 2, with
+    A_k the joint's constant placement and its motion, :func:`joint_step`)."""
     T = frame_transform(robot.base)
-    frames, axes, points = [T], [], []
-    for i, joint in enumerate(robot.joints):
-        if robot.dh == "standard":
-            axes.append(T[:3, 2])
-            points.append(T[:3, 3])
-            T = T @ dh_transform("standard", joint, q[i])
-        else:
-            T = T @ dh_transform("modified", joint, q[i])
-            axes.append(T[:3, 2])
-            points.append(T[:3, 3])
-        frames.append(T)
-    tool = T @ frame_transform(robot.tool)
-    return Chain(frames=tuple(frames), axes=tuple(axes), axis_points=tuple(points), tool=tool)
+    root, bodies = T, []
+    for i, body in enumerate(robot.bodies):
+        R, p = joint_step(body, q[i])
+        T = T @ homogeneous(R, p)
+        bodies.append(T)
+    link_T = [root] + bodies
+    frames = tuple(link_T[f.link] @ constant(robot.in_body_frame(f.link, f.origin)) for f in robot.frames)
+    tool = bodies[-1] @ constant(robot.tool_in_body)
+    return Chain(root=root, bodies=tuple(bodies), axes=tuple(T[:3, 2] for T in bodies),
+                 axis_points=tuple(T[:3, 3] for T in bodies), prismatic=tuple(b.prismatic for b in robot.bodies),
+                 frames=frames, tool=tool)
 
 
 def point_jacobian(ch: Chain, p: ca.SX, upto: int) -> tuple[ca.SX, ca.SX]:
-    """[J_T; J_R] of a point p fixed to link `upto` (joints 1..upto move it), eqs. (6)-(7)."""
+    """[J_T; J_R] of a point p fixed to link `upto` (joints 1..upto move it), eqs. (6)-(7):
+    a revolute joint's column is [z × (p − o); z], a prismatic joint's [z; 0]."""
     n = len(ch.axes)
     cols_t, cols_r = [], []
     for j in range(n):
-        if j < upto:
+        if j >= upto:
+            cols_t.append(ca.SX.zeros(3, 1))
+            cols_r.append(ca.SX.zeros(3, 1))
+        elif ch.prismatic[j]:
+            cols_t.append(ch.axes[j])
+            cols_r.append(ca.SX.zeros(3, 1))
+        else:
             z, pj = ch.axes[j], ch.axis_points[j]
             cols_t.append(ca.cross(z, p - pj))
             cols_r.append(z)
-        else:
-            cols_t.append(ca.SX.zeros(3, 1))
-            cols_r.append(ca.SX.zeros(3, 1))
     return ca.horzcat(*cols_t), ca.horzcat(*cols_r)
 
 

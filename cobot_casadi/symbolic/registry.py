@@ -46,6 +46,12 @@ FUNCTIONS += [
 
 SUFFIXES = tuple(s for s, _ in FUNCTIONS)
 
+# How the Python API returns each output (by its name), whatever its size: a matrix stays 2-D and
+# a vector 1-D also for a 1-joint robot (M is 1x1, J is 6x1 there); the outputs named here as
+# scalars are floats; every other output is a vector.
+MATRIX_OUTPUTS = frozenset({"T", "J", "J_rpy", "T_frames", "Q", "Q_inv", "M", "C"})
+SCALAR_OUTPUTS = frozenset({"e_pos", "e_rot", "w", "lambda2", "cos_theta", "status", "iterations", "kinetic", "potential"})
+
 
 def build_all(robot: Robot) -> dict[str, ca.Function]:
     """Every registered Function of `robot`, keyed by suffix."""

@@ -10,7 +10,7 @@ import numpy as np
 from rosbags.rosbag1 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from ...numeric.rotations import rotation_angle
+from ...spatial.rotations import rotation_angle
 from ...robot import Robot
 from ...runtime import Model
 from ..urdf_export import BASE_LINK, TOOL_LINK, link_in_dh_frame, link_name, revolute_joint_names

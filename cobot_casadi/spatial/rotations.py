@@ -8,8 +8,10 @@ paper's section 2.3); the names say in which order the three angles are listed:
 * URDF's ``rpy="r p y"`` and the robot and task files' ``rpy`` are **roll, pitch, yaw**
   (:func:`rotation_from_roll_pitch_yaw`, :func:`roll_pitch_yaw_from_rotation`).
 
-The symbolic (CasADi SX) counterparts that are generated as C live in
-:mod:`cobot_casadi.symbolic.kinematics`.
+Rigid transforms are 4x4 NumPy arrays; the constant ones of a robot (joint origins, link frames)
+are built exactly at right angles (:func:`cos_sin_exact`, :func:`snap_unit_entries`), so that the
+generated code gets exact zeros and ones. The symbolic (CasADi SX) counterparts that are generated
+as C live in :mod:`cobot_casadi.symbolic.kinematics`.
 
 >>> import numpy as np
 >>> R = rotation_from_yaw_pitch_roll([0.3, -0.2, 1.1])
@@ -101,3 +103,62 @@ def pose_errors(T: np.ndarray, eta_d: np.ndarray) -> tuple[float, float]:
 def eta_from_transform(T: np.ndarray) -> np.ndarray:
     """η = [x, y, z, ψ, θ, φ] of a 4x4 world transform (position, then yaw-pitch-roll)."""
     return np.concatenate([T[:3, 3], yaw_pitch_roll_from_rotation(T[:3, :3])])
+
+
+# An entry of a constant rotation within this of 0 or ±1 is that value exactly: URDF's
+# rpy = ±π/2 leaves 6e-17 residues that would otherwise survive into the generated code.
+UNIT_ENTRY_SNAP = 1e-14
+
+
+def snap_unit_entries(R: np.ndarray) -> np.ndarray:
+    """R with every entry within UNIT_ENTRY_SNAP of 0, 1 or −1 set to it exactly."""
+    R = np.array(R, dtype=float)
+    for target in (0.0, 1.0, -1.0):
+        R[np.abs(R - target) < UNIT_ENTRY_SNAP] = target
+    return R
+
+
+def transform_from_xyz_rpy(xyz, rpy) -> np.ndarray:
+    """The 4x4 transform of a URDF-style origin: translation xyz, then R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    return homogeneous(snap_unit_entries(rotation_from_roll_pitch_yaw(rpy)), np.asarray(xyz, dtype=float))
+
+
+def xyz_rpy_from_transform(T: np.ndarray) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """(xyz, rpy) of a rigid 4x4 transform, rpy in URDF's order (roll, pitch, yaw)."""
+    return tuple(float(x) for x in T[:3, 3]), roll_pitch_yaw_from_rotation(snap_unit_entries(T[:3, :3]))
+
+
+def rotation_about_axis(axis, angle: float) -> np.ndarray:
+    """Rodrigues' rotation by `angle` about the unit vector `axis`."""
+    a = np.asarray(axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    c, s = cos_sin_exact(angle)
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
+def axis_alignment(axis) -> np.ndarray:
+    """A rotation R with R·e_z = `axis` (unit): exact signed permutations for ±x, ±y, ±z, else the
+    smallest rotation taking z to the axis. A joint about `axis` is then a joint about z of the
+    frame rotated by R (what the generated code exploits: one cos, one sin, no general rotation).
+
+    >>> axis_alignment([1.0, 0.0, 0.0]) @ [0.0, 0.0, 1.0]
+    array([1., 0., 0.])
+    """
+    a = np.asarray(axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    exact = {(0, 0, 1): np.eye(3),
+             (0, 0, -1): np.diag([1.0, -1.0, -1.0]),                          # Rx(π)
+             (1, 0, 0): np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]]),      # Ry(π/2)
+             (-1, 0, 0): np.array([[0.0, 0, -1], [0, 1, 0], [1, 0, 0]]),     # Ry(−π/2)
+             (0, 1, 0): np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]]),      # Rx(−π/2)
+             (0, -1, 0): np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])}     # Rx(π/2)
+    key = tuple(int(round(x)) for x in a)
+    if key in exact and np.max(np.abs(a - key)) < UNIT_ENTRY_SNAP:
+        return exact[key].copy()
+    z = np.array([0.0, 0.0, 1.0])
+    v = np.cross(z, a)
+    s, c = np.linalg.norm(v), float(z @ a)
+    if s < 1e-300:  # a = −z (handled above) or numerically so
+        return np.diag([1.0, -1.0, -1.0])
+    return rotation_about_axis(v / s, math.atan2(s, c))
