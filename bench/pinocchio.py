@@ -196,12 +196,19 @@ def _nums(values) -> str:
 
 
 def model_file_text(robot) -> str:
-    """The robot file's model as the harness reads it (see load_model in pinocchio_harness.cpp)."""
-    lines = [f"# robot {robot.name} from {robot.source} (sha256 {robot.source_sha256})",
-             f"dh {robot.dh}", f"gravity {_nums(robot.gravity)}",
-             f"base {_nums((*robot.base.xyz, *robot.base.rpy))}", f"tool {_nums((*robot.tool.xyz, *robot.tool.rpy))}"]
-    for j in robot.joints:
-        lines.append(f"joint {_nums((j.a, j.alpha, j.d, j.offset, j.mass, *j.com, *j.inertia, j.armature))}")
+    """The robot's model as the harness reads it (see load_model in pinocchio_harness.cpp): every
+    joint's placement in its parent joint frame (the base folded into the first), axis, kind and
+    link inertia in its own frame; the tool in the last joint frame; gravity in world axes."""
+    def pose(T) -> str:
+        return _nums((*np.asarray(T)[:3, :3].ravel(), *np.asarray(T)[:3, 3]))
+
+    g_world = robot.base.matrix[:3, :3] @ np.asarray(robot.gravity, dtype=float)
+    lines = [f"# robot {robot.name} from {Path(robot.source).name} (sha256 {robot.source_sha256})",
+             f"gravity {_nums(g_world)}", f"tool {pose(robot.tool.matrix)}"]
+    for i, j in enumerate(robot.joints):
+        placement = j.origin.matrix if i > 0 else robot.base.matrix @ j.origin.matrix
+        kind = 1 if j.prismatic else 0
+        lines.append(f"joint {kind} {_nums(j.axis)} {pose(placement)} {_nums((j.mass, *j.inertial.com, *j.inertial.inertia, j.armature))}")
     return "\n".join(lines) + "\n"
 
 

@@ -2,9 +2,10 @@
  *
  * One binary for every robot: the model is read at run time from a model file written by
  * bench/pinocchio.py from the robot file (not from a URDF), built the way
- * cobot_casadi/reference_pinocchio.py:model_from_robot builds it in Python: one revolute-Z joint
- * per DH row (addJoint(parent, JointModelRZ(), placement)), the link inertia moved into the joint
- * frame (appendBodyToJoint), an operational frame "tool".
+ * the robot's joints with Pinocchio's own joint types (RX/RY/RZ, PX/PY/PZ for aligned axes, unaligned
+ * otherwise, as Pinocchio's URDF parser chooses), each link's inertia in its joint frame
+ * (appendBodyToJoint), an operational frame "tool"; cobot_casadi/analysis/reference_pinocchio.py
+ * builds the same model in Python.
  *
  * Usage:
  *   pinocchio_harness MODEL INPUTS list
@@ -76,22 +77,6 @@ static const double bench_pert[16] = {
 
 /* ---- the model ------------------------------------------------------------------------------ */
 
-static Eigen::Matrix3d rot_axis(int axis, double angle) {
-  return Eigen::AngleAxisd(angle, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
-}
-
-static pin::SE3 rot(int axis, double angle) { return pin::SE3(rot_axis(axis, angle), Eigen::Vector3d::Zero()); }
-
-static pin::SE3 trans(double x, double y, double z) {
-  return pin::SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(x, y, z));
-}
-
-/* xyz, rpy with R = Rz(yaw) Ry(pitch) Rx(roll) */
-static pin::SE3 frame_se3(const double *v) {
-  Eigen::Matrix3d R = rot_axis(2, v[5]) * rot_axis(1, v[4]) * rot_axis(0, v[3]);
-  return pin::SE3(R, Eigen::Vector3d(v[0], v[1], v[2]));
-}
-
 struct Bench {
   pin::Model model;
   pin::Data *data = nullptr;
@@ -101,58 +86,69 @@ struct Bench {
 
 static Bench B;
 
-/* Model file (bench/pinocchio.py: model_file_text):
- *   dh standard|modified
- *   gravity gx gy gz
- *   base x y z roll pitch yaw
- *   tool x y z roll pitch yaw
- *   joint a alpha d offset mass cx cy cz Ixx Iyy Izz Ixy Ixz Iyz armature   (one line per joint) */
+/* Model file (bench/pinocchio.py: model_file_text), every pose as R (9 numbers, row-major) then p (3):
+ *   gravity gx gy gz                                      (world axes)
+ *   tool R p                                              (tool frame in the last joint frame)
+ *   joint kind ax ay az R p mass cx cy cz Ixx Iyy Izz Ixy Ixz Iyz armature
+ *       (one line per joint: kind 0 revolute, 1 prismatic; R p = placement in the parent joint frame,
+ *        the base transform folded into the first; the link inertia in the joint frame) */
+static pin::SE3 pose(const double *v) {
+  Eigen::Matrix3d R;
+  R << v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8];
+  return pin::SE3(R, Eigen::Vector3d(v[9], v[10], v[11]));
+}
+
+/* Pinocchio's own choice for an axis, as its URDF parser makes it: RX/RY/RZ when aligned, else unaligned */
+static pin::JointIndex add_joint(pin::Model &model, pin::JointIndex parent, int kind, const Eigen::Vector3d &axis,
+                                 const pin::SE3 &placement, const std::string &name) {
+  for (int k = 0; k < 3; ++k) {
+    if (axis == Eigen::Vector3d::Unit(k)) {
+      if (kind == 0) {
+        if (k == 0) return model.addJoint(parent, pin::JointModelRX(), placement, name);
+        if (k == 1) return model.addJoint(parent, pin::JointModelRY(), placement, name);
+        return model.addJoint(parent, pin::JointModelRZ(), placement, name);
+      }
+      if (k == 0) return model.addJoint(parent, pin::JointModelPX(), placement, name);
+      if (k == 1) return model.addJoint(parent, pin::JointModelPY(), placement, name);
+      return model.addJoint(parent, pin::JointModelPZ(), placement, name);
+    }
+  }
+  if (kind == 0) return model.addJoint(parent, pin::JointModelRevoluteUnaligned(axis), placement, name);
+  return model.addJoint(parent, pin::JointModelPrismaticUnaligned(axis), placement, name);
+}
+
 static void load_model(const char *path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(std::string("cannot read model file ") + path);
-  std::string dh = "standard", key;
-  double g[3] = {0, 0, -9.81}, base[6] = {0}, tool[6] = {0};
+  std::string key;
+  double g[3] = {0, 0, -9.81}, tool[12] = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};
   std::vector<std::vector<double>> joints;
   std::string line;
   while (std::getline(in, line)) {
     std::istringstream ls(line);
-    if (!(ls >> key)) continue;
-    if (key == "dh") ls >> dh;
-    else if (key == "gravity") ls >> g[0] >> g[1] >> g[2];
-    else if (key == "base") for (double &x : base) ls >> x;
+    if (!(ls >> key) || key[0] == '#') continue;
+    if (key == "gravity") ls >> g[0] >> g[1] >> g[2];
     else if (key == "tool") for (double &x : tool) ls >> x;
     else if (key == "joint") {
-      std::vector<double> j(15);
+      std::vector<double> j(27);
       for (double &x : j) ls >> x;
       joints.push_back(j);
-    }
+    } else throw std::runtime_error("unknown model line: " + line);
     if (ls.fail()) throw std::runtime_error("bad model line: " + line);
   }
-  if (dh != "standard" && dh != "modified") throw std::runtime_error("unknown dh " + dh);
   pin::Model &model = B.model;
-  pin::SE3 after_parent = frame_se3(base); /* parent joint frame -> DH frame i-1 */
   pin::JointIndex parent = 0;
   for (size_t i = 0; i < joints.size(); ++i) {
     const std::vector<double> &j = joints[i];
-    const double a = j[0], alpha = j[1], d = j[2], offset = j[3], mass = j[4];
-    pin::SE3 placement, after_joint;
-    if (dh == "standard") { /* A_i = Rz(θ_i) Tz(d) Tx(a) Rx(α): joint frame J_i = T_{i-1} Rz(offset) Rz(q_i) */
-      placement = after_parent * rot(2, offset);
-      after_joint = trans(0, 0, d) * trans(a, 0, 0) * rot(0, alpha);
-    } else { /* A_i = Rx(α) Tx(a) Rz(θ_i) Tz(d): joint frame J_i = DH frame i */
-      placement = after_parent * rot(0, alpha) * trans(a, 0, 0) * trans(0, 0, d) * rot(2, offset);
-      after_joint = pin::SE3::Identity();
-    }
-    const pin::JointIndex id = model.addJoint(parent, pin::JointModelRZ(), placement, "joint" + std::to_string(i + 1));
+    const pin::JointIndex id = add_joint(model, parent, (int)j[0], Eigen::Vector3d(j[1], j[2], j[3]), pose(&j[4]),
+                                         "joint" + std::to_string(i + 1));
     Eigen::Matrix3d I;
-    I << j[8], j[11], j[12], j[11], j[9], j[13], j[12], j[13], j[10];
-    const pin::Inertia inertia_dh(mass, Eigen::Vector3d(j[5], j[6], j[7]), I); /* in DH frame i */
-    model.appendBodyToJoint(id, after_joint.act(inertia_dh), pin::SE3::Identity());
+    I << j[20], j[23], j[24], j[23], j[21], j[25], j[24], j[25], j[22];
+    model.appendBodyToJoint(id, pin::Inertia(j[16], Eigen::Vector3d(j[17], j[18], j[19]), I), pin::SE3::Identity());
     parent = id;
-    after_parent = after_joint;
   }
-  for (size_t i = 0; i < joints.size(); ++i) model.armature[(Eigen::Index)i] = joints[i][14]; /* crba, rnea, aba add it */
-  B.tool = model.addFrame(pin::Frame("tool", parent, after_parent * frame_se3(tool), pin::FrameType::OP_FRAME));
+  for (size_t i = 0; i < joints.size(); ++i) model.armature[(Eigen::Index)i] = joints[i][26]; /* crba, rnea, aba add it */
+  B.tool = model.addFrame(pin::Frame("tool", parent, pose(tool), pin::FrameType::OP_FRAME));
   model.gravity = pin::Motion(Eigen::Vector3d(g[0], g[1], g[2]), Eigen::Vector3d::Zero());
   B.data = new pin::Data(model);
   B.n = (int)model.nv;

@@ -242,6 +242,31 @@ def panda_arm_from_urdf() -> tuple["pinocchio.Model", int]:
 # ---------------------------------------------------------------------------------------------
 
 
+def configuration(model: "pinocchio.Model", q) -> np.ndarray:
+    """Pinocchio's configuration vector of our joint values q (one per joint, in the model's joint
+    order): a joint with two coordinates (URDF continuous: revolute unbounded) gets (cos q, sin q)."""
+    q = np.asarray(q, dtype=float).reshape(-1)
+    if model.nq == model.nv:
+        return q
+    out = np.zeros(model.nq)
+    for jm in list(model.joints)[1:]:
+        if jm.nq == 2:
+            out[jm.idx_q], out[jm.idx_q + 1] = np.cos(q[jm.idx_v]), np.sin(q[jm.idx_v])
+        else:
+            out[jm.idx_q : jm.idx_q + jm.nq] = q[jm.idx_v : jm.idx_v + jm.nv]
+    return out
+
+
+def position_limits(model: "pinocchio.Model") -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) per velocity coordinate (one per joint); ±inf for two-coordinate joints."""
+    lo, hi = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)
+    for jm in list(model.joints)[1:]:
+        if jm.nq == jm.nv:
+            lo[jm.idx_v : jm.idx_v + jm.nv] = model.lowerPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
+            hi[jm.idx_v : jm.idx_v + jm.nv] = model.upperPositionLimit[jm.idx_q : jm.idx_q + jm.nq]
+    return lo, hi
+
+
 def evaluate(
     model: "pinocchio.Model",
     frame_id: int,
@@ -256,12 +281,13 @@ def evaluate(
         ``J``   6 x nv frame Jacobian, LOCAL_WORLD_ALIGNED: rows [v; ω] in world axes,
         ``M``   joint-space inertia (CRBA, symmetrised from its upper triangle),
         ``g``   generalised gravity,
+    at our joint values q (one per joint; mapped by :func:`configuration`),
     and, when ``qd`` is given, ``C`` (computeCoriolisMatrix, so that C @ qd is the bias); when
     ``qdd`` is given as well, ``tau`` (RNEA with gravity).
     """
     pin = _pin()
     data = model.createData()
-    q = np.asarray(q, dtype=float).reshape(-1)
+    q = configuration(model, q)
 
     pin.framesForwardKinematics(model, data, q)
     out: dict[str, Any] = {"T": data.oMf[frame_id].homogeneous.copy()}

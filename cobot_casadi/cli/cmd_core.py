@@ -28,7 +28,8 @@ def run_robots(args) -> int:
     for path in shipped_robots():
         robot = load_robot(path)
         task = shipped_task_path(path)
-        print(f"{robot.name:14s} {robot.n:2d} joints  {robot.dh:8s} DH  {robot.total_mass:6.2f} kg  "
+        form = f"{robot.dh} DH" if robot.dh else "joints"
+        print(f"{robot.name:14s} {robot.n:2d} joints  {form:12s} {robot.total_mass:6.2f} kg  "
               f"task: {task.name if task else '-':12s} {path}")
     return 0
 

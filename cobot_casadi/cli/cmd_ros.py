@@ -13,7 +13,7 @@ from ..integrations.ros1.roundtrip import ROUND_TRIP_PLAY_RATE, ROUND_TRIP_RATE_
 from ..integrations.ros1.rviz import render_path
 from ..integrations.ros1.tf_check import read_bag
 from ..integrations.ros_bags import thin, write_joint_state_bag
-from ..integrations.urdf_export import TOL_URDF, check_urdf, compare_with_pinocchio, revolute_joint_names, urdf_text
+from ..integrations.urdf_export import TOL_URDF, check_urdf, compare_with_pinocchio, joint_names, urdf_text
 from ..loops.paths import robot_task
 from ..robot import load_robot
 from ..runtime import Model
@@ -88,7 +88,7 @@ def _round_trip(robot, path: str, bag: Path, out: Path) -> int:
     stamps, _, q = read_bag(bag)
     keep = thin(np.asarray(stamps, dtype=float) * 1e-9, ROUND_TRIP_RATE_HZ)
     sub = out / f"{robot.name}_{path}_{int(ROUND_TRIP_RATE_HZ)}hz.bag"
-    write_joint_state_bag(sub, revolute_joint_names(robot), [stamps[k] for k in keep], q[keep])
+    write_joint_state_bag(sub, joint_names(robot), [stamps[k] for k in keep], q[keep])
     rt = round_trip(robot, {path: sub}, rate=ROUND_TRIP_PLAY_RATE)
     (out / f"{robot.name}_{path}_round_trip.json").write_text(json.dumps(rt.to_json(), indent=2))
     r = rt.results[0]

@@ -102,11 +102,28 @@ def function_source(robot: Robot, f: ca.Function, builder) -> str:
     return _banner(robot, [f"{f.name()}: " + " ".join(_doc(builder)), *_io_lines(f)]) + src
 
 
+def _c_name(name: str) -> str:
+    """A frame name as the tail of a C macro name (letters, digits, underscores; upper case)."""
+    return re.sub(r"[^0-9A-Za-z_]", "_", name).upper()
+
+
+def _frame_macros(robot: Robot) -> list[str]:
+    """One distinct macro tail per frame of fk_frames (a clash after sanitising gets the index appended)."""
+    tails = [_c_name(name) for name in robot.frame_names]
+    return [t if tails.count(t) == 1 else f"{t}_{k}" for k, t in enumerate(tails)]
+
+
+def _joint_summary(robot: Robot) -> str:
+    kinds = ", ".join(f"{sum(j.type == t for j in robot.joints)} {t}" for t in ("revolute", "continuous", "prismatic")
+                      if any(j.type == t for j in robot.joints))
+    return f"{robot.n} joints, {robot.dh} DH" if robot.dh else f"{robot.n} joints: {kinds}"
+
+
 def index_header(robot: Robot, functions: list[tuple[ca.Function, object, tuple[int, int, int, int]]]) -> str:
     """``<robot>.h``: prototypes, shapes and work sizes of every generated function."""
     up = robot.name.upper()
     out = [
-        _banner(robot, [f"Index of the generated functions of robot '{robot.name}' ({robot.n} joints, {robot.dh} DH)."]),
+        _banner(robot, [f"Index of the generated functions of robot '{robot.name}' ({_joint_summary(robot)})."]),
         f"#ifndef {up}_GENERATED_H",
         f"#define {up}_GENERATED_H",
         "",
@@ -125,6 +142,8 @@ def index_header(robot: Robot, functions: list[tuple[ca.Function, object, tuple[
         f'#define {up}_CASADI_VERSION "{ca.__version__}"',
         f'#define {up}_ROBOT_SHA256 "{robot.source_sha256}"  /* the robot file\'s bytes */',
         f'#define {up}_MODEL_SHA256 "{robot.model_sha256}"  /* the model it describes */',
+        f"#define {up}_N_FRAMES {len(robot.frames) + 1}  /* frames of {robot.name}_fk_frames, the tool last: */",
+        *(f"#define {up}_FRAME_{macro} {k}" for k, macro in enumerate(_frame_macros(robot))),
         "",
         "/* Calling convention (CasADi): f(arg, res, iw, w, 0) with arg[i] -> input i, res[i] -> output i,",
         " * iw and w work arrays of at least <F>_SZ_IW ints and <F>_SZ_W reals (the figures <F>_work()",

@@ -15,7 +15,7 @@ The one call the ``ik`` and ``control`` commands make::
   50 Hz, i.e. 20 ms) after the last one it used: set its ``publish_frequency`` to at least
   1/dt, or pass ``max_rate_hz=50`` to thin the bag.
 * ``<stem>.yaml`` — one ``trajectory_msgs/JointTrajectory`` in the YAML form ``rostopic pub -f``
-  and genpy read: ``header`` (stamp 0 = "start now", ``frame_id`` = ``base``), ``joint_names``,
+  and genpy read: ``header`` (stamp 0 = "start now", ``frame_id`` = the URDF's root link), ``joint_names``,
   and one point per sample with ``positions``, ``velocities``, ``accelerations`` (empty unless
   given), ``effort`` (empty unless given) and ``time_from_start`` = t - t[0].
 
@@ -40,7 +40,7 @@ from rosbags.rosbag1 import Writer
 from rosbags.typesys import Stores, get_typestore
 
 from ..robot import Robot
-from .urdf_export import BASE_LINK, revolute_joint_names
+from .urdf_export import joint_names, urdf_root
 
 JOINT_STATES_TOPIC = "/joint_states"
 # Header stamp of sample t = 0 in the bag (s). Not 0: a zero stamp means "unset" in ROS, and
@@ -132,11 +132,11 @@ def export_trajectory(
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    names = revolute_joint_names(robot)
+    names = joint_names(robot)
     bag = out / f"{stem}.bag"
     stamps = write_joint_state_bag(bag, names, [stamp_ns(start_stamp + tk) for tk in t], q, qd, effort)
     yaml = out / f"{stem}.yaml"
-    yaml.write_text(joint_trajectory_yaml(names, t - t[0], q, qd, qdd, effort), encoding="utf-8")
+    yaml.write_text(joint_trajectory_yaml(names, t - t[0], q, qd, qdd, effort, frame_id=urdf_root(robot)), encoding="utf-8")
     return ExportedTrajectory(bag=bag, yaml=yaml, samples=len(t), stamps_ns=tuple(stamps))
 
 
@@ -185,7 +185,7 @@ def _flow(v) -> str:
     return "[" + ", ".join(yaml_float(x) for x in v) + "]"
 
 
-def joint_trajectory_yaml(names, t_from_start, q, qd=None, qdd=None, effort=None, frame_id: str = BASE_LINK) -> str:
+def joint_trajectory_yaml(names, t_from_start, q, qd=None, qdd=None, effort=None, frame_id: str = "") -> str:
     """The YAML text of one trajectory_msgs/JointTrajectory (see the module docstring)."""
     lines = [
         "# trajectory_msgs/JointTrajectory written by cobot-casadi",

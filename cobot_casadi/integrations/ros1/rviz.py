@@ -14,7 +14,7 @@ import numpy as np
 from ...robot import Robot
 from ...runtime import Model
 from ..ros_bags import export_trajectory
-from ..urdf_export import BASE_LINK, revolute_joint_names, urdf_text
+from ..urdf_export import joint_names, urdf_root, urdf_text
 from .processes import RosError, RosNotInstalled, RosSession, inside_private_network, private_network_available, ros_missing, run_in_private_network
 from .roundtrip import path_trajectory
 
@@ -197,12 +197,12 @@ def render_path(robot: Robot, path: str, out_dir: Path, poses: int = 4, size: st
     config.write_text(rviz_config("base", focal, distance, yaw, pitch, width, height))
     pngs = [str((out_dir / f"{stem}_pose{j + 1}.png").resolve()) for j in range(len(idx))]
     spec = {
-        "names": revolute_joint_names(robot), "poses": [run.q[k].tolist() for k in idx], "pngs": pngs,
+        "names": joint_names(robot), "poses": [run.q[k].tolist() for k in idx], "pngs": pngs,
         "title": f"{robot.name}, {path}: {len(idx)} poses of the IK loop ({len(run.t) - 1} steps)",
         "labels": [f"t = {run.t[k]:.2f} s" for k in idx], "label_lift": 0.1 * distance,
         "path_points": tool_path.tolist(), "pose_points": [F[:3, -1].tolist() for F in frames],
         "text_point": (focal + np.array([0.0, 0.0, 0.55 * distance * 0.6])).tolist(), "text_height": 0.035 * distance,
-        "line_width": 0.004 * distance, "frame": BASE_LINK, "marker_topic": MARKER_TOPIC, "import": IMPORT,
+        "line_width": 0.004 * distance, "frame": urdf_root(robot), "marker_topic": MARKER_TOPIC, "import": IMPORT,
         "settle": settle, "warmup": warmup, "timeout": 60.0,
     }
     timings["export"] = time.monotonic() - t0 - timings["IK loop"]

@@ -13,7 +13,7 @@ from rosbags.typesys import Stores, get_typestore
 from ...spatial.rotations import rotation_angle
 from ...robot import Robot
 from ...runtime import Model
-from ..urdf_export import BASE_LINK, TOOL_LINK, link_in_dh_frame, link_name, revolute_joint_names
+from ..urdf_export import frame_links, joint_names, urdf_root
 from .processes import RosError
 
 def quat_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
@@ -34,7 +34,7 @@ def _transform(row) -> tuple[str, str, np.ndarray]:
     return row[2].lstrip("/"), row[3].lstrip("/"), T
 
 
-def chain_to_base(frame: str, dynamic: dict, static: dict, base: str = BASE_LINK) -> np.ndarray:
+def chain_to_base(frame: str, dynamic: dict, static: dict, base: str) -> np.ndarray:
     """base -> frame from child -> (parent, T_parent_child) tables (a stamp's /tf, then /tf_static)."""
     T = np.eye(4)
     seen = set()
@@ -95,7 +95,8 @@ def compare(robot: Robot, label: str, bag: Path, recorded: dict, model=None, pla
 
     m = model or Model(robot, "c")
     stamps, names, q = read_bag(bag)
-    want = revolute_joint_names(robot)
+    want = joint_names(robot)
+    base, links = urdf_root(robot), frame_links(robot)
     static: dict = {}
     for msg in recorded["tf_static"]:
         for row in msg:
@@ -117,13 +118,13 @@ def compare(robot: Robot, label: str, bag: Path, recorded: dict, model=None, pla
             missing.append(ns)
             continue
         F = m.fk_frames(q[k])
-        T_fk = F[:, 4 * (robot.n + 1) : 4 * (robot.n + 2)]
-        T_ros = chain_to_base(TOOL_LINK, dyn, static)
+        T_fk = F[:, -4:]  # the tool, the last column block
+        T_ros = chain_to_base(links[-1], dyn, static, base)
         worst_p = max(worst_p, float(np.linalg.norm(T_ros[:3, 3] - T_fk[:3, 3])))
         worst_r = max(worst_r, float(rotation_angle(T_fk[:3, :3].T @ T_ros[:3, :3])))
-        for i in range(robot.n + 1):
-            Ti = chain_to_base(link_name(i), dyn, static)
-            worst_f = max(worst_f, float(np.max(np.abs(Ti - F[:, 4 * i : 4 * i + 4] @ link_in_dh_frame(robot, i)))))
+        for i, name in enumerate(links):  # every named frame is the URDF link of that name
+            Ti = chain_to_base(name, dyn, static, base)
+            worst_f = max(worst_f, float(np.max(np.abs(Ti - F[:, 4 * i : 4 * i + 4]))))
         compared += 1
     return PathResult(
         label=label, samples=len(stamps), joint_states_received=len(js_stamps & set(stamps)),
