@@ -18,7 +18,8 @@ PYTHON = sys.executable
 
 from cobot_casadi.analysis import reference_pinocchio as pref  # noqa: E402
 from cobot_casadi.analysis.validation import random_states  # noqa: E402
-from cobot_casadi.loops.paths import paper_path, robot_task  # noqa: E402
+from cobot_casadi.loops.paths import paper_path  # noqa: E402
+from cobot_casadi.loops.tasks import robot_task  # noqa: E402
 from cobot_casadi.robot import ROBOTS_DIR, load_robot  # noqa: E402
 from cobot_casadi.runtime import Model  # noqa: E402
 

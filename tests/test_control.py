@@ -216,7 +216,7 @@ def test_cli_control_uses_the_robots_own_path_orientations(tmp_path):
     """`control robots/panda.toml` tracks the Panda's task orientations η2(0) -> η2(t_f) (robots/tasks/panda.toml), as `ik` does."""
     import csv
 
-    from cobot_casadi.loops.paths import robot_task
+    from cobot_casadi.loops.tasks import robot_task
 
     out = tmp_path / "run"
     res = _control_cli("robots/panda.toml", "--path", "line", "--tf", "1", "--out", str(out))

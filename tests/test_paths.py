@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from cobot_casadi.loops import paths
+from cobot_casadi.loops.tasks import robot_task
 from cobot_casadi.robot import load_robot
 from cobot_casadi.robot.shipped import TASKS_DIR
 from cobot_casadi.robot.task import load_task
@@ -80,7 +81,7 @@ def test_bulge_and_shift_parameters():
 @pytest.mark.parametrize("name", ["cobot7", "panda"])
 def test_shipped_tasks_place_the_papers_points(name):
     """Both shipped tasks put the paths on the paper's points, with the robot's own orientations."""
-    task = paths.robot_task(load_robot(name))
+    task = robot_task(load_robot(name))
     assert task.path("line").A == paths.PAPER_LINE_A and task.path("line").B == paths.PAPER_LINE_B
     assert task.path("circle").A == paths.PAPER_CIRCLE_A and task.path("circle").B == paths.PAPER_CIRCLE_B
     for spec in task.paths:

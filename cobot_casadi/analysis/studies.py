@@ -14,7 +14,8 @@ import sys
 import numpy as np
 
 from ..loops.control import KD_DEFAULT, KP_DEFAULT, energy_drift, run_control
-from ..loops.paths import paper_path, robot_task
+from ..loops.paths import paper_path
+from ..loops.tasks import robot_task
 from ..robot import load_robot
 from ..runtime import Model
 

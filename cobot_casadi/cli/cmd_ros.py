@@ -14,7 +14,7 @@ from ..integrations.ros1.rviz import render_path
 from ..integrations.ros1.tf_check import read_bag
 from ..integrations.ros_bags import thin, write_joint_state_bag
 from ..integrations.urdf_export import TOL_URDF, check_urdf, compare_with_pinocchio, joint_names, urdf_text
-from ..loops.paths import robot_task
+from ..loops.tasks import robot_task
 from ..robot import load_robot
 from ..runtime import Model
 from .common import UsageError, add_robot_argument, add_task_option

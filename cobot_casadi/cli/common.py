@@ -2,9 +2,11 @@
 the robot argument (a file or a shipped robot's name) and the task option."""
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
-from ..loops.paths import robot_task
+from ..loops.tasks import check_reachable, robot_task
 from ..robot import Robot
 from ..robot.task import Task
 
@@ -47,5 +49,18 @@ def add_task_option(p) -> None:
 
 
 def task_of(robot: Robot, args) -> Task:
-    """The task the command runs: ``--task`` when given, else the robot's shipped task."""
-    return robot_task(robot, getattr(args, "task", None))
+    """The task the command runs: ``--task`` when given, else the robot's shipped task, else the
+    paths placed from the robot (printed on stderr; recorded in summary.json)."""
+    task = robot_task(robot, getattr(args, "task", None))
+    if task.placement:
+        p = task.placement
+        print(f"{robot.name}: no task file: paths placed from the robot ({p['start']}; size {p['size_m']:.3f} m = "
+              f"{p['size_fraction']:g} x reach bound {p['reach_bound_m']:.3f} m, from {[round(x, 4) for x in task.paths[0].A]} "
+              f"along {[round(x, 3) for x in p['direction']]}; pass --task FILE to choose)", file=sys.stderr)
+    return task
+
+
+def check_path(robot: Robot, task: Task, kind: str) -> None:
+    """A placed path must be reachable inside the limits (TaskNotReachable: one line, exit 1)."""
+    if task.placement:
+        check_reachable(robot, task, kind)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..loops.tasks import TaskNotReachable
 from ..robot import RobotFileError
 from . import cmd_compare, cmd_control, cmd_core, cmd_ik, cmd_ros
 from .common import UsageError
@@ -36,6 +37,9 @@ def main(argv=None) -> int:
     except (RobotFileError, UsageError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except TaskNotReachable as exc:  # numerical trouble, not bad input: reported, exit 1
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

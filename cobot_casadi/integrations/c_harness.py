@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from ..loops import control, ik_loop
-from ..loops.paths import paper_path, robot_task
+from ..loops.paths import paper_path
+from ..loops.tasks import robot_task
 from ..robot import Robot, load_robot
 from ..robot.shipped import checkout_root
 from ..runtime import Model

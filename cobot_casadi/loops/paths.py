@@ -28,9 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..robot import Robot, RobotFileError
-from ..robot.shipped import shipped_task_path
-from ..robot.task import Task, load_task
+from ..robot.task import Task
 
 # The paper's section-4 end points (m), for reference: the shipped task files place cobot7's paths
 # exactly here (a test checks it); a robot's own paths come from its task file (cobot_casadi.robot.task).
@@ -170,14 +168,3 @@ def paper_path(name: str, task: Task, tf: float | None = None, eta2_start=None, 
     elif bulge is not None:
         raise ValueError("bulge applies to the circle only")
     return PATHS[name](**kw)
-
-
-def robot_task(robot: Robot, task_file=None) -> Task:
-    """The task of `robot`: `task_file` when given, else the shipped task of a shipped robot."""
-    if task_file is not None:
-        return load_task(task_file, n_joints=robot.n)
-    shipped = shipped_task_path(robot.source)
-    if shipped is not None:
-        return load_task(shipped, n_joints=robot.n)
-    raise RobotFileError(f"{robot.source}: no task for robot '{robot.name}' (only shipped robots have one): "
-                         "pass --task FILE (the task-file format is in the README)")

@@ -36,7 +36,8 @@ from rosbags.rosbag1 import Reader, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from ...loops.ik_loop import run_path
-from ...loops.paths import paper_path, robot_task
+from ...loops.paths import paper_path
+from ...loops.tasks import robot_task
 from ...robot import Robot
 from ...runtime import Model
 from ..ros_bags import export_trajectory
