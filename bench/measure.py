@@ -13,6 +13,10 @@ Results shape::
      "pinocchio": {"binary": .., "cached": .., "compile_s": .., "flags": ..},
      "machine": {...}, "flags": "-O2", "settings": {...}}
 
+Paths in it are portable (:func:`bench.report.portable_path`): ``build.<robot>.sources`` relative
+to the repository, ``pinocchio.binary`` relative to the cache, the include folders relative to
+``site-packages``.
+
 Each implementation is a :class:`Harness` (a binary speaking the protocol of
 bench/harness_template.c); its figures are stored with its name as prefix (``ours_ns``,
 ``pinocchio_ns``...). With two implementations the timed repeats alternate between them in chunks.
@@ -40,6 +44,7 @@ from cobot_casadi.symbolic.registry import build_all
 
 from .harness import EMPTY, EMPTY_SOURCE, FunctionSpec, harness_source, parse_header
 from .machine import machine_info
+from .report import portable_path
 
 REPO = Path(__file__).resolve().parent.parent
 GENERATED_DIR = REPO / "generated"
@@ -50,7 +55,7 @@ DEFAULT_CFLAGS = ("-O2",)
 HARNESS_CFLAGS: tuple[str, ...] = ()
 HARNESS_LDFLAGS = ("-Wl,-z,now", "-lm")
 
-# The issue's targets (cobot7): ns per call, and seconds to generate + compile one robot.
+# The targets (cobot7): ns per call, and seconds to generate + compile one robot.
 TARGETS_NS: dict[str, dict[str, float]] = {
     "cobot7": {"fk_jac": 150.0, "mass": 400.0, "gravity": 100.0, "coriolis": 1500.0, "inverse_dynamics": 500.0},
 }
@@ -119,7 +124,7 @@ def _run(cmd: list[str], log, cwd: Path | None = None, stderr_to=subprocess.PIPE
 # ---- robots --------------------------------------------------------------------------------
 
 
-# The robots of the comparison (issue 7); other robots with generated C are benchmarked on request.
+# The robots of the comparison; other robots with generated C are benchmarked on request.
 DEFAULT_ROBOTS = ("cobot7", "panda")
 
 
@@ -156,7 +161,7 @@ def _sources_of(robot: Robot) -> Path:
 
 
 def time_generation(robot: Robot) -> float:
-    """Seconds to build the robot's CasADi Functions and emit their C (``gen.emit.robot_files``)."""
+    """Seconds to build the robot's CasADi Functions and emit their C (``cobot_casadi.codegen.emit.robot_files``)."""
 
     t0 = time.perf_counter()
     robot_files(robot)
@@ -510,7 +515,7 @@ def prepare_pinocchio(ctx: RobotContext, build: dict) -> Harness | None:
     return Harness("pinocchio", argv, names, pn.EMPTY, {f"pinbench_{sfx}": sfx for sfx in names}, info)
 
 
-# The issue's targets: ours / Pinocchio, both in time and in instructions, for every robot.
+# The targets: ours / Pinocchio, both in time and in instructions, for every robot.
 TARGET_RATIOS = {"fk_jac": 0.3, "mass": 0.5, "gravity": 0.25, "coriolis": 0.5, "inverse_dynamics": 0.25}
 
 
@@ -578,7 +583,7 @@ def run(robots: list[str] | None = None, quick: bool = False, *, cflags: list[st
 
         try:
             pin_build = pn.build_harness(pn.cxx_for(cfg.cc), cfg.cflags, log)
-            results["pinocchio"] = {k: str(v) if isinstance(v, Path) else v for k, v in pin_build.items()}
+            results["pinocchio"] = {k: portable_path(v) if isinstance(v, Path) else v for k, v in pin_build.items()}
         except pn.PinocchioUnavailable as exc:
             if explicit:
                 raise BenchError(f"Pinocchio: {exc}") from None
@@ -586,7 +591,7 @@ def run(robots: list[str] | None = None, quick: bool = False, *, cflags: list[st
             impls.remove("pinocchio")
     for name in names:
         robot = resolve_robot(name)
-        log(f"[{robot.name}] generating C (timing gen.emit.robot_files)")
+        log(f"[{robot.name}] generating C (timing cobot_casadi.codegen.emit.robot_files)")
         generation_s = time_generation(robot)
         src_dir = _sources_of(robot)
         header = src_dir / f"{robot.name}.h"
@@ -644,10 +649,9 @@ def _loadavg() -> float | None:
 
 
 def _display_path(p: Path) -> str:
-    try:
-        return str(p.resolve().relative_to(REPO))
-    except ValueError:
-        return str(p)
+    """`p` as the results record it: relative to the repository, else to the cache (the generated C
+    of a robot file that the committed ``generated/`` does not match), never absolute."""
+    return portable_path(p.resolve())
 
 
 def _check_registry(robot: Robot, specs: list[FunctionSpec], log) -> None:

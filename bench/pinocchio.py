@@ -2,7 +2,7 @@
 
 The model comes from the robot file, never from a URDF: :func:`model_file_text` writes the DH rows
 and link inertials, and ``pinocchio_harness.cpp`` builds the ``pinocchio::Model`` from them the way
-``cobot_casadi.reference_pinocchio.model_from_robot`` does in Python (one ``JointModelRZ`` per DH
+``cobot_casadi.analysis.reference_pinocchio.model_from_robot`` does in Python (one ``JointModelRZ`` per DH
 row, ``appendBodyToJoint`` with the inertia moved into the joint frame, a ``tool`` frame).
 
 The harness is one C++ translation unit, header-only Pinocchio from the PyPI ``pin`` wheel

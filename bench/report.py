@@ -1,13 +1,21 @@
 """Printing the results dict of :func:`bench.measure.run`: a plain table, Markdown, JSON.
 
 With Pinocchio figures in the results, each robot gets a side-by-side table of the functions that
-have a Pinocchio counterpart (ns and instructions of both, the ratio ours / Pinocchio, the issue's
-target ratio and whether it is met), then the other generated functions alone.
+have a Pinocchio counterpart (ns and instructions of both, the ratio ours / Pinocchio, the target
+ratio and whether it is met), then the other generated functions alone.
+
+The JSON files are committed, so :func:`write_json` records every path portably
+(:func:`portable_path`): relative to the repository, to the cache or to ``site-packages``, else
+by its file name; never the machine's absolute paths.
 """
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+CACHE_VARIABLE = "COBOT_CASADI_CACHE"  # the cache root (default ~/.cache/cobot-casadi), as the package uses it
 
 LABELS = {"ours": "generated C", "pinocchio": "Pinocchio"}
 
@@ -242,7 +250,7 @@ def markdown_report(results: dict) -> str:
 
 
 def targets_table(results: dict) -> list[str]:
-    """Markdown: the issue's ratio targets against every robot's time and instruction ratios."""
+    """Markdown: the ratio targets against every robot's time and instruction ratios."""
     from .measure import TARGET_RATIOS
 
     robots = [r for r in results["robots"] if _compared(results, r)]
@@ -265,7 +273,64 @@ def targets_table(results: dict) -> list[str]:
     return out
 
 
+def _cache_root() -> Path:
+    return Path(os.environ.get(CACHE_VARIABLE, Path.home() / ".cache" / "cobot-casadi"))
+
+
+def portable_path(path: str | Path) -> str:
+    """`path` as the committed JSON records it: relative to the repository (``generated/cobot7``),
+    else relative to the cache (``$COBOT_CASADI_CACHE/bench/pinocchio-<key>/pinocchio_harness``),
+    else from the ``site-packages`` folder on (``site-packages/cmeel.prefix/include``), else its
+    file name alone.
+
+    >>> portable_path(REPO / "generated" / "cobot7")
+    'generated/cobot7'
+    >>> portable_path("/opt/x/lib/python3.11/site-packages/casadi/include/eigen3")
+    'site-packages/casadi/include/eigen3'
+    >>> portable_path("/usr/include/eigen3")
+    'eigen3'
+    """
+    p = Path(os.path.expanduser(str(path)))
+    if not p.is_absolute():
+        return p.as_posix()
+    p = Path(os.path.normpath(p))
+    for root, prefix in ((REPO, ""), (_cache_root(), f"${CACHE_VARIABLE}/")):
+        for base in {root, root.resolve()}:
+            if p.is_relative_to(base) and p != base:
+                return prefix + p.relative_to(base).as_posix()
+    if "site-packages" in p.parts:
+        parts = p.parts
+        k = len(parts) - 1 - parts[::-1].index("site-packages")  # the innermost site-packages
+        return Path(*parts[k:]).as_posix()
+    return p.name
+
+
+def _portable_text(text: str) -> str:
+    """A string with every word that is an absolute path (or ``-I``/``-L`` of one) made portable."""
+    words = text.split(" ")
+    out = []
+    for w in words:
+        flag = w[:2] if w[:2] in ("-I", "-L") and w[2:3] in ("/", "~") else ""
+        body = w[len(flag):]
+        out.append(flag + portable_path(body) if body[:1] in ("/", "~") else w)
+    return " ".join(out)
+
+
+def portable(obj):
+    """A copy of a results dict with every path-valued string made portable (:func:`portable_path`)."""
+    if isinstance(obj, dict):
+        return {k: portable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [portable(v) for v in obj]
+    if isinstance(obj, Path):
+        return portable_path(obj)
+    if isinstance(obj, str) and ("/" in obj or "~" in obj):
+        return _portable_text(obj)
+    return obj
+
+
 def write_json(results: dict, path: Path) -> None:
+    """The results as indented JSON, with portable paths (nothing of this machine's file system)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(results, indent=2, default=str) + "\n", encoding="utf-8")
+    path.write_text(json.dumps(portable(results), indent=2, default=str) + "\n", encoding="utf-8")

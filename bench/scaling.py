@@ -3,12 +3,12 @@
 For the seeded synthetic standard-DH chains of :mod:`bench.synthetic` (n = 2 ... 14):
 
 * generation: seconds to build every registered CasADi Function of the chain (the SX builders)
-  and to emit its C (``gen.emit.function_source``), per function and in total;
+  and to emit its C (``cobot_casadi.codegen.emit.function_source``), per function and in total;
 * for FK+J, M, C, τ and the IK step (and the literal n³ Christoffel construction of C,
-  ``cobot_casadi.dynamics.build_christoffel_literal``, as the reference curve for C): the C file's
+  ``cobot_casadi.symbolic.dynamics.build_christoffel_literal``, as the reference curve for C): the C file's
   size, its compile time (one ``gcc -c`` per file) and the callgrind instructions and the ns per
   call in the bench's harness (median, and the fastest repeat: the figure plots that one, less
-  disturbed by the other jobs of this shared VM); the same figures of Pinocchio C++ (FK+J, crba,
+  disturbed by other jobs on a shared machine); the same figures of Pinocchio C++ (FK+J, crba,
   computeCoriolisMatrix, rnea) on the same chains, after the same equality check. The literal C
   is compiled and run only while its compile time (about x2 per joint) stays within
   LITERAL_COMPILE_BUDGET_S; beyond, its size and build time are still recorded;
@@ -33,6 +33,7 @@ from cobot_casadi.symbolic.dynamics import build_christoffel_literal
 from cobot_casadi.symbolic.registry import FUNCTIONS as REGISTRY
 from .harness import parse_header
 from .machine import machine_info
+from .report import portable_path
 from .measure import (DEFAULT_BUILD_DIR, DEFAULT_CFLAGS, REPO, BenchError, Config, RobotContext, Settings, _default_cpu,
                       _log, _run, link_harness, measure, ours_harness, prepare_pinocchio)
 from .synthetic import DEFAULT_SEED, N_RANGE, chain_robot
@@ -70,8 +71,8 @@ def fit_exponent(ns, ys) -> float | None:
 
 
 def _index_entry(f, builder, src: str) -> tuple:
-    """One entry of gen.emit.index_header's list: (f, builder, work sizes) where the generator
-    reads the work sizes from the emitted C (gen.emit.work_sizes), else (f, builder)."""
+    """One entry of cobot_casadi.codegen.emit.index_header's list: (f, builder, work sizes) where the
+    generator reads the work sizes from the emitted C (emit.work_sizes), else (f, builder)."""
 
     return (f, builder, emit.work_sizes(src)) if hasattr(emit, "work_sizes") else (f, builder)
 
@@ -206,7 +207,8 @@ def run_scaling(ns=None, quick: bool = False, *, seed: int = DEFAULT_SEED, cflag
                "machine": machine_info(cfg.cc), "flags": " ".join(cfg.cflags), "quick": quick,
                "settings": {"repeats": settings.repeats, "target_ms": settings.target_ms,
                             "callgrind_calls": settings.callgrind_calls, "pinning": cfg.pinning},
-               "pinocchio": {k: str(v) for k, v in pin_build.items()} if pin_build else None,
+               "pinocchio": {k: portable_path(v) if isinstance(v, Path) else v for k, v in pin_build.items()}
+               if pin_build else None,
                "wall_s": time.perf_counter() - t_start}
     return results
 

@@ -1,6 +1,6 @@
 /* cobot_ctrl.c - path + IK (eq. 19) + integration (eq. 18) + computed torque (eq. 25) per tick.
  * See cobot_ctrl.h for the contract. The arithmetic of the integration is written in the order of
- * cobot_casadi/ik_loop.py (run_path) so the double build reproduces the Python loop bit for bit. */
+ * cobot_casadi/loops/ik_loop.py (run_path) so the double build reproduces the Python loop bit for bit. */
 #include <math.h>
 
 #include "cobot_ctrl.h"

@@ -8,7 +8,7 @@
  *   3. the computed-torque command of eq. (25) (<robot>_computed_torque) from the measured q, qd;
  *      optionally clipped to +-tau_max;
  *   4. q_d integrated to t_{k+1} (eq. 18) by RK4 (stages at t, t + dt/2, t + dt/2, t + dt) or
- *      explicit Euler, exactly as cobot_casadi/ik_loop.py.
+ *      explicit Euler, exactly as cobot_casadi/loops/ik_loop.py.
  * Then the checks: on any fault (COBOT_FAULTS) the step returns the last safe command with
  * COBOT_HELD and leaves the state (q_d, k) unchanged: the desired motion pauses until the fault
  * clears (or cobot_ctrl_reset restarts it). The plant is not part of this library (cobot_sim.h).

@@ -1,5 +1,5 @@
 /* cobot_path.c - time law (eq. 26), line and half-circle paths; see cobot_path.h.
- * The operations are written in the order of cobot_casadi/paths.py so that the double build gives
+ * The operations are written in the order of cobot_casadi/loops/paths.py so that the double build gives
  * the same values as NumPy (to the last bit where libm agrees). */
 #include <math.h>
 

@@ -1,6 +1,6 @@
 /* cobot_path.h - the desired end-effector paths of the paper's section 4, in C.
  *
- * The same formulas as cobot_casadi/paths.py (tested against it to 1e-15):
+ * The same formulas as cobot_casadi/loops/paths.py (tested against it to 1e-15):
  *   time law, eq. (26):  s(t) = t/tf - sin(2 pi t/tf)/(2 pi),  s' = (1 - cos(2 pi t/tf))/tf,
  *                        s'' = (2 pi/tf) sin(2 pi t/tf)/tf;  outside [0, tf] the path holds its end
  *   orientation:         eta2(t) = eta2_start + s(t) (eta2_end - eta2_start)   (RPY, R = Rz Ry Rx)

@@ -1,5 +1,5 @@
 /* cobot_scenario.h - default parameters and the paper's two paths for the loop programs.
- * Implemented by the generated scenario_<robot>.c (python -m cobot_casadi.c_harness_run scenario). */
+ * Implemented by the generated scenario_<robot>.c (python -m cobot_casadi.integrations.c_harness scenario). */
 #ifndef COBOT_SCENARIO_H
 #define COBOT_SCENARIO_H
 

@@ -9,7 +9,7 @@
  *   loop [--path line|circle] [--tf S] [--dt S] [--steps N] [--every M] [--q0 a,b,...]
  *        [--A x,y,z] [--B x,y,z] [--bulge x,y,z] [--eta2-start r,p,y] [--eta2-end r,p,y]
  *        [--integrator rk4|euler] [--mode rpy|rotation] [--saturate] [--no-rows] [--csv control|ik]
- * --csv ik prints the columns of the Python IK loop instead (cobot_casadi/ik_loop.py write_csv: the
+ * --csv ik prints the columns of the Python IK loop instead (cobot_casadi/analysis/files.py write_ik_csv: the
  * desired motion q_d, its rate, eta_d, eta(q_d), errors, joint margins, w, lambda2, cos pitch, the
  * IK status bits 1 damped / 2 RPY singular).
  * Defaults: scenario_<robot>.c. Non-ok statuses and a summary go to stderr. Exit 0 when every

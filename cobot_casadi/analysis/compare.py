@@ -1,14 +1,14 @@
 """Side-by-side comparison on one path: the plain pseudoinverse, the paper's null-space method and
-the Ipopt trajectory optimisation with hard bounds (issue 6).
+the Ipopt trajectory optimisation with hard bounds.
 
 Methods (keys of ``compare.json``):
 
 ``pinv``       eq. (19) with α = 0 (z0 = 0): the minimum-norm q̇, no limit avoidance;
-``nullspace``  eq. (19) with the IK loop's default α (:data:`~cobot_casadi.ik_loop.ALPHA_DEFAULT`) and
+``nullspace``  eq. (19) with the IK loop's default α (:data:`~cobot_casadi.loops.ik_loop.ALPHA_DEFAULT`) and
                Φ of eq. (16) on the limits of the run (c_i = 1/F², see below);
-``ipopt``      :class:`~cobot_casadi.trajopt.TrajOpt` on the knots, warm-started from ``nullspace``.
+``ipopt``      :class:`~cobot_casadi.analysis.trajopt.TrajOpt` on the knots, warm-started from ``nullspace``.
 
-Both IK-loop methods run the loop of :mod:`cobot_casadi.ik_loop` (compiled C, RK4, dt = 1 ms, K =
+Both IK-loop methods run the loop of :mod:`cobot_casadi.loops.ik_loop` (compiled C, RK4, dt = 1 ms, K =
 50/s) over the whole path; Ipopt solves on ``knots`` intervals. Every figure of the table is computed
 here the same way for the three methods from their joint samples: the pose errors by forward
 kinematics (|p_d − p| and the rotation angle of R_d Rᵀ), the normalised margin min(q − q_min,
@@ -20,10 +20,10 @@ method then climbs Φ of eq. (16) on the shrunk ranges, which is eq. (16) on the
 c_i = 1/F² (the mid-points are the same), so the compiled robot functions are reused unchanged.
 
 Start: all three methods start from one configuration q_start at η_d(0). It is the IK loop's own
-start (:func:`~cobot_casadi.ik_loop.path_start`, as the ``ik`` command: single-pose IK of η_d(0) from
+start (:func:`~cobot_casadi.loops.ik_loop.path_start`, as the ``ik`` command: single-pose IK of η_d(0) from
 the robot's stated seed, with ``relax_start`` also the null-space self-motion to the optimum of
 eq. (16)) when that lies inside the limits of the run; otherwise the single-pose program of
-:class:`~cobot_casadi.trajopt.StartProblem` (the configuration of η_d(0) with the largest smallest
+:class:`~cobot_casadi.analysis.trajopt.StartProblem` (the configuration of η_d(0) with the largest smallest
 normalised margin), warm-started from the loop's start. Neither the IK solution nor the relaxed
 optimum depends on F (Φ is only scaled by 1/F²), so for small F the loop's start falls outside.
 """
@@ -123,9 +123,9 @@ class Comparison:
 
 
 def choose_start(robot: Robot, path, limits: Limits, nullspace: IKParams, model,
-                 relax_start: bool = False) -> tuple[np.ndarray, dict]:
-    """q_start of the module docstring and how it was found."""
-    q_loop, info = path_start(robot, path, nullspace, model, relax=relax_start)
+                 relax_start: bool = False, seed_q=None) -> tuple[np.ndarray, dict]:
+    """q_start of the module docstring and how it was found (`seed_q`: the task's IK seed, None: the robot's)."""
+    q_loop, info = path_start(robot, path, nullspace, model, seed_q=seed_q, relax=relax_start)
     m_loop = float(np.min(limits.margins(q_loop)))
     info = {"loop_start_q": q_loop.tolist(), "loop_start_min_margin": m_loop, "relax_start": relax_start}
     if m_loop >= 0.0:
@@ -138,7 +138,7 @@ def choose_start(robot: Robot, path, limits: Limits, nullspace: IKParams, model,
 
 
 def compare(robot: Robot, path, shrink: float = 1.0, knots: int = KNOTS_DEFAULT, w_margin: float = W_MARGIN_DEFAULT,
-            dt: float = DT_DEFAULT, relax_start: bool = False, model=None, progress: bool = False) -> Comparison:
+            dt: float = DT_DEFAULT, relax_start: bool = False, model=None, progress: bool = False, seed_q=None) -> Comparison:
     """Run ``pinv``, ``nullspace`` and ``ipopt`` on `path` within the robot's limits shrunk by `shrink`."""
     model = model if model is not None else Model(robot, "c")
     limits = robot_limits(robot, shrink)
@@ -146,7 +146,7 @@ def compare(robot: Robot, path, shrink: float = 1.0, knots: int = KNOTS_DEFAULT,
     c = tuple(np.full(robot.n, 1.0 / shrink ** 2).tolist())
     params = {"pinv": IKParams(K=K_DEFAULT, alpha=0.0), "nullspace": IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT, c=c)}
 
-    q_start, start_info = choose_start(robot, path, limits, params["nullspace"], model, relax_start)
+    q_start, start_info = choose_start(robot, path, limits, params["nullspace"], model, relax_start, seed_q)
     results, T, Q, runs = {}, {}, {}, {}
     for m in ("pinv", "nullspace"):
         if progress:

@@ -1,4 +1,4 @@
-"""Trajectory optimisation of a whole path with hard joint bounds, solved by Ipopt (issue 6).
+"""Trajectory optimisation of a whole path with hard joint bounds, solved by Ipopt.
 
 The paper keeps the joints away from their limits with a null-space gradient (eqs. 15-16), which
 pushes but guarantees nothing. Here the same task is one nonlinear program over the path's time
@@ -22,7 +22,7 @@ object *is* a ``casadi.Function`` (inputs x0, p, lbx, ubx, lbg, ubg, ...): the s
 samples, the margin reference and the time step are in ``p``; the joint limits are ``lbx``/``ubx``
 and the speed limits ``lbg``/``ubg``. A new path, start, limit set or duration is a new call, not a
 rebuild. :class:`TrajOpt` packs those inputs; the warm start is the null-space IK trajectory at the
-knots (see :mod:`cobot_casadi.compare`).
+knots (see :mod:`cobot_casadi.analysis.compare`).
 
 Parameter vector ``p`` (n joints, N intervals; layout also in :meth:`TrajOpt.param_slices`)::
 

@@ -1,5 +1,5 @@
 """Command ``compare``: pseudoinverse vs the paper's null-space method vs Ipopt with hard bounds on
-one paper path, optionally with every joint range shrunk by F about its middle (issue 6)."""
+one paper path, optionally with every joint range shrunk by F about its middle."""
 from __future__ import annotations
 
 import json
@@ -10,7 +10,7 @@ from ..analysis.compare import METHODS, compare, write_outputs
 from ..analysis.trajopt import KNOTS_DEFAULT, W_MARGIN_DEFAULT
 from ..loops.paths import paper_path
 from ..robot import load_robot
-from .common import UsageError, add_robot_argument, add_task_option, task_of
+from .common import UsageError, add_path_option, add_robot_argument, add_task_option, path_of, task_of
 
 
 def triple(text: str, option: str) -> tuple[float, float, float]:
@@ -26,6 +26,7 @@ def triple(text: str, option: str) -> tuple[float, float, float]:
 def run_cmd(args) -> int:
     robot = load_robot(args.robot)
     task = task_of(robot, args)
+    args.path = path_of(args, task, "circle")
     if robot.qd_max is None:
         raise UsageError(f"{args.robot}: the optimisation bounds |q̇| by qd_max, which the file does not give for every joint")
     if not (0.0 < args.shrink_limits <= 1.0):
@@ -42,7 +43,7 @@ def run_cmd(args) -> int:
             orient["eta2_end"] = triple(args.eta2_end, "--eta2-end")
         path = paper_path(args.path, task, **orient)
         cmp = compare(robot, path, shrink=args.shrink_limits, knots=args.knots, w_margin=args.w_margin,
-                      relax_start=args.relax_start, progress=True)
+                      relax_start=args.relax_start, progress=True, seed_q=task.seed_q)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     cmp.scenario["task"] = task.as_dict()
@@ -62,7 +63,7 @@ def register(sub) -> None:
     p = sub.add_parser("compare", help="pseudoinverse vs null-space IK vs Ipopt with hard joint bounds on a paper path")
     add_robot_argument(p)
     add_task_option(p)
-    p.add_argument("--path", required=True, choices=("line", "circle"))
+    add_path_option(p, "circle")
     p.add_argument("--shrink-limits", type=float, default=1.0, metavar="F",
                    help="scale every joint range by F about its middle, 0 < F <= 1 (default 1)")
     p.add_argument("--knots", type=int, default=KNOTS_DEFAULT,

@@ -11,12 +11,13 @@ from ..integrations.ros_bags import export_trajectory
 from ..loops.control import DT_DEFAULT, KD_DEFAULT, KP_DEFAULT, run_control
 from ..loops.paths import paper_path
 from ..robot import load_robot
-from .common import UsageError, add_robot_argument, add_task_option, positive_number, task_of
+from .common import UsageError, add_path_option, add_robot_argument, add_task_option, path_of, positive_number, task_of
 
 
 def run_cmd(args) -> int:
     robot = load_robot(args.robot)
     task = task_of(robot, args)
+    args.path = path_of(args, task, "line")
     plant = load_robot(args.plant) if args.plant else robot
     if plant.n != robot.n:
         raise UsageError(f"--plant {args.plant}: {plant.n} joints, but {args.robot} has {robot.n}")
@@ -53,7 +54,7 @@ def register(sub) -> None:
     p = sub.add_parser("control", help="computed-torque tracking of a paper path on a simulated plant (Fig. 5)")
     add_robot_argument(p, "the controller's model: a robot file, or the name of a shipped robot")
     add_task_option(p)
-    p.add_argument("--path", required=True, choices=("line", "circle"))
+    add_path_option(p, "line")
     p.add_argument("--plant", metavar="OTHER", help="robot file of the simulated plant (default: ROBOT.toml, the exact model)")
     p.add_argument("--dt", type=float, default=DT_DEFAULT, help=f"control period and plant RK4 step, s (default {DT_DEFAULT})")
     p.add_argument("--tf", type=float, help="duration of the path, s (default: the task's)")

@@ -1,4 +1,4 @@
-"""Commands ``robots``, ``generate``, ``eval`` and ``validate`` (the foundation: robot file -> C ->
+"""Commands ``robots``, ``generate``, ``eval`` and ``validate`` (robot file -> C ->
 proof), and ``bench`` / ``c-harness``, which need a checkout of the repository."""
 from __future__ import annotations
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.files import write_ik_csv, write_summary
+from ..analysis.files import SUMMARY_KEYS, write_ik_csv, write_summary
 from ..analysis.plots import ik_figures
 from ..ik.campaign import run_campaign as campaign
 from ..ik.solver import SolveSettings
@@ -18,7 +18,8 @@ from ..robot import load_robot
 from ..robot.task import TF_DEFAULT
 from ..runtime import Model
 from ..symbolic.ik import IKParams
-from .common import UsageError, add_robot_argument, add_task_option, parse_vector, positive_number, task_of
+from .common import (UsageError, add_path_option, add_robot_argument, add_task_option, parse_vector, path_of, positive_number,
+                     task_of)
 
 
 def _vec(text: str, n: int, flag: str) -> np.ndarray:
@@ -28,6 +29,7 @@ def _vec(text: str, n: int, flag: str) -> np.ndarray:
 def run_ik(args) -> int:
     robot = load_robot(args.robot)
     task = task_of(robot, args)
+    args.path = path_of(args, task, "circle")
     dt = positive_number("--dt", args.dt)
     tf = positive_number("--tf", args.tf) if args.tf is not None else task.path(args.path).tf
     steps = round(tf / dt)
@@ -82,7 +84,7 @@ def run_ik(args) -> int:
     write_summary(summary, out / "summary.json")
     export_trajectory(robot, run.t, run.q, run.qdot, out, "ik")  # ik.bag (JointState), ik.yaml (JointTrajectory)
     files = [] if args.no_figures else ik_figures(run, out, model)
-    print(json.dumps({k: summary[k] for k in ik_loop.SUMMARY_KEYS + ("status",)}, indent=2))
+    print(json.dumps({k: summary[k] for k in SUMMARY_KEYS + ("status",)}, indent=2))
     print(f"wrote {out / 'ik.csv'}, {out / 'summary.json'}" + (f" and {len(files)} figures" if files else ""), file=sys.stderr)
     return 0 if summary["status"] in ("ok", "damped") else 1
 
@@ -106,7 +108,7 @@ def register(sub) -> None:
                                    "and the Fig. 4 (a)-(f) PNGs into --out.")
     add_robot_argument(p)
     add_task_option(p)
-    p.add_argument("--path", required=True, choices=sorted(paths.PATHS), help="section-4 path")
+    add_path_option(p, "circle")
     p.add_argument("--dt", type=float, default=ik_loop.DT_DEFAULT, help="fixed step (s), default %(default)g")
     p.add_argument("--tf", type=float, help=f"duration t_f (s), default: the task's (task files default to {TF_DEFAULT:g})")
     p.add_argument("--alpha", type=float, default=ik_loop.ALPHA_DEFAULT, help="α of eq. (15), default %(default)g")

@@ -17,7 +17,7 @@ from ..integrations.urdf_export import TOL_URDF, check_urdf, compare_with_pinocc
 from ..loops.paths import robot_task
 from ..robot import load_robot
 from ..runtime import Model
-from .common import UsageError, add_robot_argument, add_task_option
+from .common import UsageError, add_path_option, add_robot_argument, add_task_option, path_of
 
 
 def run_urdf(args) -> int:
@@ -63,7 +63,8 @@ def _check(robot, text: str, states: int, stream) -> int:
 
 def run_rviz(args) -> int:
     robot = load_robot(args.robot)
-    robot_task(robot, args.task)  # a missing or bad task is a one-line error before ROS starts
+    task = robot_task(robot, args.task)  # a missing or bad task is a one-line error before ROS starts
+    args.path = path_of(args, task, "circle")
     if args.poses < 1:
         raise UsageError(f"--poses: must be >= 1, got {args.poses}")
     try:
@@ -113,7 +114,7 @@ def register(sub) -> None:
     p = sub.add_parser("rviz", help="render the robot along a path in RViz under Xvfb (PNG screenshots)")
     add_robot_argument(p)
     add_task_option(p)
-    p.add_argument("--path", required=True, choices=("circle", "line"), help="the paper's circular or rectilinear path")
+    add_path_option(p, "circle")
     p.add_argument("--out", required=True, metavar="DIR", help="folder for the PNGs, URDF, bag and trajectory YAML")
     p.add_argument("--poses", type=int, default=4, help="number of poses along the path (default 4)")
     p.add_argument("--size", default="800x600", metavar="WxH", help="screen size (default 800x600)")

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..loops.paths import robot_task
 from ..robot import Robot
-from ..robot.task import Task
+from ..robot.task import PATH_KINDS, Task
 
 ROBOT_HELP = "robot file (TOML), or the name of a shipped robot (`cobot-casadi robots` lists them)"
 TASK_HELP = ("task file (TOML: the paths' end points, orientations, duration, start seed; format in the README); "
@@ -49,3 +49,15 @@ def add_task_option(p) -> None:
 def task_of(robot: Robot, args) -> Task:
     """The task the command runs: ``--task`` when given, else the robot's shipped task."""
     return robot_task(robot, getattr(args, "task", None))
+
+
+def add_path_option(p, default: str) -> None:
+    p.add_argument("--path", choices=PATH_KINDS,
+                   help=f"section-4 path (default: the task's only path, else {default})")
+
+
+def path_of(args, task: Task, default: str) -> str:
+    """``--path`` when given, else the task's only path, else `default`."""
+    if args.path is not None:
+        return args.path
+    return task.paths[0].kind if len(task.paths) == 1 else default

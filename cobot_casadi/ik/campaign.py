@@ -17,7 +17,7 @@ from .solver import SOLVE_PARAMS, IKSolver, SolveSettings
 CAMPAIGN_TOL_POS = 1e-8  # m
 CAMPAIGN_TOL_ROT = 1e-8  # rad
 # Target configurations: uniform in the limits with this margin (fraction of each range), and
-# kept away from q = 0 (every |q_i| >= 0.05 rad), as the foundation's random states.
+# kept away from q = 0 (every |q_i| >= 0.05 rad), as validate's random states.
 CAMPAIGN_MARGIN = 0.05
 CAMPAIGN_MIN_ABS_Q = 0.05
 

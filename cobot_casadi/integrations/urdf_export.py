@@ -312,7 +312,7 @@ def check_urdf(text: str) -> tuple[bool, str]:
 def compare_with_pinocchio(robot: Robot, model, n_states: int = 100, seed: int = 11) -> dict[str, float]:
     """Worst |ours - Pinocchio(URDF)| over seeded states for T, J, M, g, C, tau, every link frame
     (via :func:`link_in_dh_frame`) and the position limits. `model` is a
-    :class:`cobot_casadi.model.Model` of `robot` ("c" or "casadi")."""
+    :class:`cobot_casadi.runtime.Model` of `robot` ("c" or "casadi")."""
     import pinocchio as pin  # optional (PyPI `pin`): only this check needs it
 
     pm = pin.buildModelFromXML(urdf_text(robot))

@@ -27,7 +27,7 @@ from ..robot import Robot
 from ..runtime import Model, Progress
 from ..symbolic.ik import STATUS_DAMPED, STATUS_RPY_SINGULAR, IKParams
 
-# Defaults of the path loop (the "default settings"; reasons in docs/ik.md).
+# Defaults of the path loop (reasons in docs/ik.md).
 DT_DEFAULT = 1e-3  # s
 INTEGRATOR_DEFAULT = "rk4"
 # Feedback gain K (1/s) on all six task rows: the error of eq. (19) decays as exp(−K t); with RK4

@@ -178,7 +178,7 @@ class SXFunction:
 
 
 class Model:
-    """The registered functions of one robot (see :mod:`cobot_casadi.functions`), called by suffix:
+    """The registered functions of one robot (see :mod:`cobot_casadi.symbolic.registry`), called by suffix:
     ``model.fk_jac(q) -> (T, J)``, ``model.mass(q) -> M`` ..."""
 
     def __init__(self, robot: Robot, backend: str = "c"):

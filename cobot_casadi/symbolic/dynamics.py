@@ -1,7 +1,7 @@
 """Symbolic rigid-body dynamics in CasADi SX: M(q) (eq. 21), g(q) (eq. 22), the Christoffel
 Coriolis matrix C(q, q̇) (eq. 23) and the inverse dynamics τ = M q̈ + C q̇ + g (eq. 20).
 
-g(q) and C are formed in world axes from the chain of :mod:`cobot_casadi.kinematics`, M and τ by
+g(q) and C are formed in world axes from the chain of :mod:`cobot_casadi.symbolic.kinematics`, M and τ by
 recursions in the DH link frames (no world rotations); the formulations are rearrangements of the
 paper's sums chosen for few operations (each docstring says which), and the tests prove them
 equal to the literal forms.

@@ -1,7 +1,7 @@
 """Small dense linear algebra written out in CasADi SX, so that it generates plain C.
 
-CasADi's SX ``solve`` and the ``symbolicqr`` solver are not code-generation friendly (see
-``../shared/notes``); a Cholesky factorisation of a symmetric positive definite matrix unrolled
+CasADi's SX ``solve`` and the ``symbolicqr`` linear solver do not generate plain C (MX
+``symbolicqr`` emits an ``#error`` when code-generated); a Cholesky factorisation of a symmetric positive definite matrix unrolled
 in SX is, and it never forms an inverse.
 
 >>> import casadi as ca, numpy as np
