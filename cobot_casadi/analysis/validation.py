@@ -8,15 +8,18 @@ States are seeded and kept away from q = 0, where many errors cancel.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
+from ..ik.solver import SOLVE_PARAMS, SolveSettings
 from ..numeric import reference as ref
-from ..spatial.rotations import rotation_from_yaw_pitch_roll
 from ..robot import Robot
 from ..runtime import Model
+from ..spatial.rotations import rotation_from_yaw_pitch_roll, yaw_pitch_roll_from_rotation
+from ..symbolic.ik import IKParams
 from . import reference_pinocchio as pref
 
 # Same expression graph evaluated by CasADi's VM and by compiled C: only rounding differs.
@@ -28,17 +31,6 @@ TOL_FD = 1e-5
 FD_STEP = 1e-6
 # Keep the pitch this far from ±π/2 when testing RPY maps (Q⁻¹ is singular there).
 PITCH_LIMIT = 1.2
-
-
-@dataclass(frozen=True)
-class Check:
-    name: str
-    worst: float
-    tol: float
-
-    @property
-    def passed(self) -> bool:
-        return bool(np.isfinite(self.worst) and self.worst <= self.tol)
 
 
 @dataclass(frozen=True)
@@ -68,21 +60,88 @@ def _worst(pairs) -> float:
     return max(float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) for a, b in pairs)
 
 
+# The IK steps are compared at valid parameters (as the loops call them): K in [1, 50] 1/s, W in
+# [0.5, 2], α in [0, 20], either orientation-error mode, a target a small tracking error from the
+# pose (the feedback and the null-space term both act), a moderate path velocity.
+IK_TRACKING_ERROR = 1e-2  # m and rad
+IK_SOLVE_START_OFFSET = 0.2  # rad per joint between the solve's start and the target's configuration
+OBSTACLE_OFFSET = 0.15  # m, obstacle point beside the arm's middle frame
+QDOT_OUTPUTS = ("qdot",)  # outputs whose norm `validate` reports, to show the IK rows compare non-zero q̇
+
+
+@dataclass(frozen=True)
+class Check:
+    name: str
+    worst: float
+    tol: float
+    note: str = ""  # what was compared, when the name alone does not say it
+
+    @property
+    def passed(self) -> bool:
+        return bool(np.isfinite(self.worst) and self.worst <= self.tol)
+
+
+def _ik_params(robot: Robot, rng: np.random.Generator, obstacle=None) -> IKParams:
+    return IKParams(K=tuple(rng.uniform(1.0, 50.0, 6)), W=tuple(rng.uniform(0.5, 2.0, robot.n)),
+                    alpha=float(rng.uniform(0.0, 20.0)), mode=("rpy", "rotation")[int(rng.integers(0, 2))],
+                    **({} if obstacle is None else {"obstacle": tuple(obstacle), "alpha_obstacle": 1.0}))
+
+
+def function_inputs(robot: Robot, c: Model, suffix: str, names: list[str], shapes, st: State,
+                    rng: np.random.Generator) -> list[np.ndarray]:
+    """Seeded, meaningful inputs of a registered function at the state `st`."""
+    values = {}
+    q_target = st.q
+    if suffix == "ik_solve":
+        lo, hi = robot.q_range
+        q_target = np.clip(st.q + rng.choice([-1.0, 1.0], robot.n) * IK_SOLVE_START_OFFSET, lo, hi)
+    T = c.fk(q_target)
+    eta = np.concatenate([T[:3, 3], yaw_pitch_roll_from_rotation(T[:3, :3])])
+    for name, shape in zip(names, shapes):
+        if name == "eta_d":
+            values[name] = eta if suffix == "ik_solve" else eta + rng.uniform(-IK_TRACKING_ERROR, IK_TRACKING_ERROR, 6)
+        elif name == "eta_d_dot":
+            values[name] = np.concatenate([rng.uniform(-0.1, 0.1, 3), rng.uniform(-0.3, 0.3, 3)])
+        elif name == "eta_d_ddot":
+            values[name] = np.concatenate([rng.uniform(-0.5, 0.5, 3), rng.uniform(-1.0, 1.0, 3)])
+        elif name == "p" and suffix == "ik_solve":
+            values[name] = SOLVE_PARAMS.with_(alpha=float(rng.uniform(0.0, 5.0))).vector(robot.n)
+        elif name == "p" and suffix == "ik_step_obstacle":
+            frames = c.fk_frames(st.q)
+            k = robot.skeleton[len(robot.skeleton) // 2]
+            mid = frames[:, 4 * k : 4 * k + 4]
+            values[name] = _ik_params(robot, rng, mid[:3, 3] + OBSTACLE_OFFSET * mid[:3, 0]).vector(robot.n)
+        elif name == "p":
+            values[name] = _ik_params(robot, rng).vector(robot.n)
+        elif name == "s":
+            values[name] = SolveSettings().vector()
+        elif name == "q0":
+            values[name] = st.q
+        else:
+            values[name] = _input_for(name, shape, st, rng)
+    return [values[name] for name in names]
+
+
 def c_vs_casadi(robot: Robot, c: Model, sx: Model, states: list[State], seed: int = 0) -> list[Check]:
-    """Every registered function: generated C vs its CasADi Function on the same inputs."""
+    """Every registered function: generated C vs its CasADi Function on the same inputs (for the IK
+    steps also the smallest and largest |q̇| compared, which must not be 0)."""
     rng = np.random.default_rng(seed + 1)
     checks = []
     for suffix, fc in c.functions.items():
         fs = sx.functions[suffix]
-        worst = 0.0
+        names = fs.function.name_in()
+        worst, norms = 0.0, []
         for st in states:
-            args = []
-            for name, shape in zip(fs.function.name_in(), fs.in_shapes):
-                args.append(_input_for(name, shape, st, rng))
+            args = function_inputs(robot, c, suffix, names, fs.in_shapes, st, rng)
             oc, os_ = fc(*args), fs(*args)
             oc, os_ = (oc, os_) if isinstance(oc, tuple) else ((oc,), (os_,))
             worst = max(worst, _worst(zip(oc, os_)))
-        checks.append(Check(f"C vs CasADi: {robot.name}_{suffix}", worst, TOL_SAME_GRAPH))
+            norms += [float(np.linalg.norm(o)) for o, nm in zip(oc, fs.out_names) if nm in QDOT_OUTPUTS]
+        note = f"|qdot| {min(norms):.2g}..{max(norms):.2g}" if norms else ""
+        if norms and min(norms) == 0.0:
+            worst = math.inf  # a zero q̇ compares nothing: the inputs are wrong
+            note += " (a zero q̇: invalid inputs)"
+        checks.append(Check(f"C vs CasADi: {robot.name}_{suffix}", worst, TOL_SAME_GRAPH, note))
     return checks
 
 
@@ -180,7 +239,8 @@ def properties(robot: Robot, m: Model, states: list[State], seed: int = 0) -> li
         Check("Mdot - 2C skew-symmetric (Mdot by FD)", max(skew), TOL_FD),
         Check("C qd = NE bias - gravity", max(bias), TOL_INDEPENDENT),
         Check("J = FD of FK", max(jac), TOL_FD),
-        Check("J_rpy = FD of eta(q)", max(jac_rpy) if jac_rpy else 0.0, TOL_FD),
+        Check("J_rpy = FD of eta(q)", max(jac_rpy) if jac_rpy else math.nan, TOL_FD,
+              f"{len(jac_rpy)} of {len(states)} states with |pitch| < {PITCH_LIMIT}" + ("" if jac_rpy else ": none, nothing compared")),
         Check("Q_inv Q = I", max(qq), TOL_INDEPENDENT),
         Check("RPY round trip R(eta2) -> eta2", max(rt), TOL_INDEPENDENT),
     ]
@@ -202,7 +262,7 @@ def run_all(robot: Robot, n_states: int = 100, seed: int = 0, pinocchio: bool | 
 
 def format_table(checks: list[Check]) -> str:
     w = max(len(c.name) for c in checks)
-    lines = [f"{'check':{w}s}  {'worst error':>11s}  {'tolerance':>9s}  result", "-" * (w + 33)]
+    lines = [f"{'check':{w}s}  {'worst error':>11s}  {'tolerance':>9s}  result  note", "-" * (w + 45)]
     for c in checks:
-        lines.append(f"{c.name:{w}s}  {c.worst:11.3e}  {c.tol:9.1e}  {'pass' if c.passed else 'FAIL'}")
+        lines.append(f"{c.name:{w}s}  {c.worst:11.3e}  {c.tol:9.1e}  {'pass' if c.passed else 'FAIL'}    {c.note}".rstrip())
     return "\n".join(lines)
