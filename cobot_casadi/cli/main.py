@@ -10,11 +10,11 @@ import argparse
 import sys
 
 from ..robot import RobotFileError
-from . import cmd_compare, cmd_control, cmd_core, cmd_ik, cmd_ros
+from . import cmd_compare, cmd_control, cmd_core, cmd_ik, cmd_ros, cmd_urdf_import
 from .common import UsageError
 
 # The modules that add commands, in the order `--help` lists them.
-COMMAND_MODULES = (cmd_core, cmd_ik, cmd_control, cmd_ros, cmd_compare)
+COMMAND_MODULES = (cmd_core, cmd_urdf_import, cmd_ik, cmd_control, cmd_ros, cmd_compare)
 
 
 def build_parser() -> argparse.ArgumentParser:

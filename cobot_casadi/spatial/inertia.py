@@ -24,6 +24,7 @@ The same pair turned a quarter turn about z (exactly: no 6e-17 residue) lies on 
 """
 from __future__ import annotations
 
+import math
 from typing import Iterable, NamedTuple
 
 import numpy as np
@@ -84,6 +85,31 @@ def rotation_from_rpy(rpy) -> np.ndarray:
     [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]
     """
     return snap_rotation(rotation_from_roll_pitch_yaw(rpy))
+
+
+def rpy_from_rotation(R: np.ndarray) -> tuple[float, float, float]:
+    """URDF's (roll, pitch, yaw) of R = Rz(yaw) Ry(pitch) Rx(roll), pitch in [−π/2, π/2], accurate
+    to rounding everywhere, also near and at gimbal lock (there yaw = 0 when R is exact).
+
+    Yaw first, atan2(R10, R00); then the rest N = Rz(yaw)ᵀ R = Ry(pitch) Rx(roll) gives pitch =
+    atan2(−N20, N00) and roll = atan2(−N12, N11) from entries of order 1. The textbook formulas
+    (roll = atan2(R21, R22), or a fixed pitch = ±π/2 once |R20| rounds to 1) lose up to 1e-8 rad
+    within 1e-8 of pitch ±π/2, where URDFs with rpy="1.57079632679 -1.57079632679 0" live.
+
+    >>> rpy_from_rotation(rotation_from_rpy((0.3, -np.pi / 2, 0.0)))
+    (0.3, -1.5707963267948966, 0.0)
+    >>> R = rotation_from_roll_pitch_yaw((1.57079632679, -1.57079632679, 0.0))
+    >>> float(np.abs(rotation_from_roll_pitch_yaw(rpy_from_rotation(R)) - R).max()) < 1e-15
+    True
+    """
+    R = np.asarray(R, dtype=float)
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    c, s = cos_sin_exact(yaw)
+    n00 = c * R[0, 0] + s * R[1, 0]
+    n11, n12 = -s * R[0, 1] + c * R[1, 1], -s * R[0, 2] + c * R[1, 2]
+    pitch = math.atan2(-R[2, 0], n00)
+    roll = math.atan2(-n12, n11)
+    return float(roll) + 0.0, float(pitch) + 0.0, float(yaw) + 0.0
 
 
 def rotation_about_axis(axis, angle: float) -> np.ndarray:
