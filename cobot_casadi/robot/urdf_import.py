@@ -631,7 +631,7 @@ def chain_to_toml(chain: ImportedChain, name: str, source_path: str, sha256: str
     """The general-form robot file of ``chain`` (floats as repr(), so they read back exactly), with a
     comment header naming the source URDF and its sha256 and listing what was lumped and dropped."""
     lines = [
-        f"# Imported by `cobot-casadi import-urdf` from a URDF: edit the URDF and import again rather than this file.",
+        "# Imported by `cobot-casadi import-urdf` from a URDF: edit the URDF and import again rather than this file.",
         f"# source: {_comment(source_path)}",
         f"# sha256: {sha256}",
         f"# chain: {_comment(chain.root)} -> {_comment(chain.tip)} ({chain.n} moving joints, URDF robot "
