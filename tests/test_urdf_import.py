@@ -21,7 +21,8 @@ import pytest
 
 from cobot_casadi.robot import RobotFileError
 from cobot_casadi.robot.urdf_import import chain_to_toml, import_urdf, parse_urdf
-from cobot_casadi.spatial.inertia import inertia_matrix, joint_motion, rotation_from_rpy
+from cobot_casadi.spatial.inertia import inertia_matrix, joint_motion
+from cobot_casadi.spatial.rotations import rotation_from_roll_pitch_yaw as rotation_from_rpy
 from conftest import REPO, needs_pinocchio
 
 TOL = 1e-12

@@ -9,8 +9,7 @@ from pathlib import Path
 from ..analysis.compare import METHODS, compare, write_outputs
 from ..analysis.trajopt import KNOTS_DEFAULT, W_MARGIN_DEFAULT
 from ..loops.paths import paper_path
-from ..robot import load_robot
-from .common import UsageError, add_path_option, check_path, add_robot_argument, add_task_option, path_of, task_of
+from .common import UsageError, add_path_option, check_path, add_robot_argument, add_task_option, path_of, task_of, robot_of
 
 
 def triple(text: str, option: str) -> tuple[float, float, float]:
@@ -24,7 +23,7 @@ def triple(text: str, option: str) -> tuple[float, float, float]:
 
 
 def run_cmd(args) -> int:
-    robot = load_robot(args.robot)
+    robot = robot_of(args)
     task = task_of(robot, args)
     args.path = path_of(args, task, "circle")
     check_path(robot, task, args.path)

@@ -11,11 +11,11 @@ from ..integrations.ros_bags import export_trajectory
 from ..loops.control import DT_DEFAULT, KD_DEFAULT, KP_DEFAULT, run_control
 from ..loops.paths import paper_path
 from ..robot import load_robot
-from .common import UsageError, add_path_option, check_path, add_robot_argument, add_task_option, path_of, positive_number, task_of
+from .common import UsageError, add_path_option, check_path, add_robot_argument, add_task_option, path_of, positive_number, task_of, robot_of
 
 
 def run_cmd(args) -> int:
-    robot = load_robot(args.robot)
+    robot = robot_of(args)
     task = task_of(robot, args)
     args.path = path_of(args, task, "line")
     check_path(robot, task, args.path)

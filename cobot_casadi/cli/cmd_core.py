@@ -16,7 +16,7 @@ from ..codegen.emit import write_robot
 from ..robot import load_robot
 from ..robot.shipped import checkout_root, shipped_robots, shipped_task_path
 from ..runtime import Model
-from .common import UsageError, add_robot_argument, parse_vector
+from .common import UsageError, add_robot_argument, parse_vector, robot_of
 
 
 def _rows(a: np.ndarray):
@@ -35,14 +35,14 @@ def run_robots(args) -> int:
 
 
 def run_generate(args) -> int:
-    robot = load_robot(args.robot)
+    robot = robot_of(args)
     target = write_robot(robot, Path(args.out))
     print(f"{robot.name}: wrote {target}/ ({len(list(target.glob('*.c')))} C files and {robot.name}.h)")
     return 0
 
 
 def run_eval(args) -> int:
-    robot = load_robot(args.robot)
+    robot = robot_of(args)
     q = parse_vector(args.q, robot.n, "--q")
     m = Model(robot, "c")
     T, J = m.fk_jac(q)
@@ -99,7 +99,7 @@ def json_rows(obj, indent: int = 0) -> str:
 
 
 def run_validate(args) -> int:
-    robot = load_robot(args.robot)
+    robot = robot_of(args)
     use_pin = pref.available() and not args.no_pinocchio
     if not use_pin and not args.no_pinocchio:
         print("note: Pinocchio (PyPI `pin`) is not installed: its checks are skipped", file=sys.stderr)

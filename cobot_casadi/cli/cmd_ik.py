@@ -14,11 +14,10 @@ from ..ik.campaign import run_campaign as campaign
 from ..ik.solver import SolveSettings
 from ..integrations.ros_bags import export_trajectory
 from ..loops import ik_loop, paths
-from ..robot import load_robot
 from ..robot.task import TF_DEFAULT
 from ..runtime import Model
 from ..symbolic.ik import IKParams
-from .common import (UsageError, check_path, add_path_option, add_robot_argument, add_task_option, parse_vector, path_of, positive_number,
+from .common import (robot_of, UsageError, check_path, add_path_option, add_robot_argument, add_task_option, parse_vector, path_of, positive_number,
                      task_of)
 
 
@@ -27,7 +26,7 @@ def _vec(text: str, n: int, flag: str) -> np.ndarray:
 
 
 def run_ik(args) -> int:
-    robot = load_robot(args.robot)
+    robot = robot_of(args)
     task = task_of(robot, args)
     args.path = path_of(args, task, "circle")
     check_path(robot, task, args.path)
@@ -91,7 +90,7 @@ def run_ik(args) -> int:
 
 
 def run_campaign(args) -> int:
-    robot = load_robot(args.robot)
+    robot = robot_of(args)
     if args.n < 1:
         raise UsageError(f"--n: must be >= 1, got {args.n}")
     if args.max_restarts < 0:

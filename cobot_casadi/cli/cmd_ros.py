@@ -15,13 +15,12 @@ from ..integrations.ros1.tf_check import read_bag
 from ..integrations.ros_bags import thin, write_joint_state_bag
 from ..integrations.urdf_export import TOL_URDF, check_urdf, compare_with_pinocchio, joint_names, urdf_text
 from ..loops.tasks import robot_task
-from ..robot import load_robot
 from ..runtime import Model
-from .common import UsageError, add_path_option, add_robot_argument, add_task_option, path_of
+from .common import UsageError, add_path_option, add_robot_argument, add_task_option, path_of, robot_of
 
 
 def run_urdf(args) -> int:
-    robot = load_robot(args.robot)
+    robot = robot_of(args)
     text = urdf_text(robot)
     missing = [j.name for j in robot.joints if j.qd_max is None or j.tau_max is None]
     if missing:
@@ -62,7 +61,7 @@ def _check(robot, text: str, states: int, stream) -> int:
 
 
 def run_rviz(args) -> int:
-    robot = load_robot(args.robot)
+    robot = robot_of(args)
     task = robot_task(robot, args.task)  # a missing or bad task is a one-line error before ROS starts
     args.path = path_of(args, task, "circle")
     if args.poses < 1:

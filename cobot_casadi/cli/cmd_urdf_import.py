@@ -3,37 +3,16 @@ every body rigidly carried by a chain link lumped into it (:mod:`cobot_casadi.ro
 The file is written atomically: nothing is written when the URDF cannot be used."""
 from __future__ import annotations
 
-import math
 import os
 import re
 import sys
 import tempfile
 from pathlib import Path
 
-from ..robot.urdf_import import ImportedChain, c_identifier, chain_to_toml, import_urdf
-from .common import UsageError
+from ..robot.urdf_import import ImportedChain, c_identifier, chain_to_toml, import_urdf, robot_from_chain
+from .common import UsageError, parse_locks
 
 _C_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
-
-
-def parse_locks(items) -> dict[str, float]:
-    """['JOINT=VALUE', ...] -> {joint: value}, or a UsageError naming the bad item."""
-    locks: dict[str, float] = {}
-    for item in items or ():
-        name, sep, text = item.partition("=")
-        name = name.strip()
-        if not sep or not name:
-            raise UsageError(f"--lock: expected JOINT=VALUE, got {item!r}")
-        try:
-            value = float(text)
-        except ValueError:
-            raise UsageError(f"--lock {name}: not a number: {text!r}") from None
-        if not math.isfinite(value):
-            raise UsageError(f"--lock {name}: must be finite, got {text!r}")
-        if name in locks:
-            raise UsageError(f"--lock {name}: given twice")
-        locks[name] = value
-    return locks
 
 
 def write_atomically(path: Path, text: str) -> None:
@@ -84,6 +63,7 @@ def run_import_urdf(args) -> int:
     name = args.name or c_identifier(chain.robot_name)
     out = Path(args.out) if args.out else Path.cwd() / f"{name}.toml"
     text = chain_to_toml(chain, name, str(args.urdf), chain.sha256)
+    robot_from_chain(chain, name)  # the robot file's own checks (bounds, inertia) before anything is written
     write_atomically(out, text)
     print_chain(chain, name)
     print(f"wrote {out}")

@@ -2,6 +2,7 @@
 the robot argument (a file or a shipped robot's name) and the task option."""
 from __future__ import annotations
 
+import math
 import sys
 
 import numpy as np
@@ -9,8 +10,10 @@ import numpy as np
 from ..loops.tasks import check_reachable, robot_task
 from ..robot import Robot
 from ..robot.task import PATH_KINDS, Task
+from ..robot.urdf_import import load_any_robot
 
-ROBOT_HELP = "robot file (TOML), or the name of a shipped robot (`cobot-casadi robots` lists them)"
+ROBOT_HELP = ("robot file (TOML), the name of a shipped robot (`cobot-casadi robots` lists them), or a URDF "
+              "with --tip LINK [--base LINK] [--lock JOINT=VALUE ...]")
 TASK_HELP = ("task file (TOML: the paths' end points, orientations, duration, start seed; format in the README); "
              "default: the shipped task of a shipped robot")
 
@@ -42,6 +45,35 @@ def parse_vector(text: str, n: int, flag: str) -> np.ndarray:
 
 def add_robot_argument(p, help_text: str = ROBOT_HELP) -> None:
     p.add_argument("robot", metavar="ROBOT", help=help_text)
+    p.add_argument("--base", metavar="LINK", help="ROBOT.urdf: first link of the chain (default: the URDF's root)")
+    p.add_argument("--tip", metavar="LINK", help="ROBOT.urdf: last link of the chain (the tool is its frame)")
+    p.add_argument("--lock", action="append", metavar="JOINT=VALUE",
+                   help="ROBOT.urdf: hold JOINT at VALUE (default 0 for the joints off the chain); repeatable")
+
+
+def parse_locks(items) -> dict[str, float]:
+    """['JOINT=VALUE', ...] -> {joint: value}, or a UsageError naming the bad item."""
+    locks: dict[str, float] = {}
+    for item in items or ():
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise UsageError(f"--lock: expected JOINT=VALUE, got {item!r}")
+        try:
+            value = float(text)
+        except ValueError:
+            raise UsageError(f"--lock {name}: not a number: {text!r}") from None
+        if not math.isfinite(value):
+            raise UsageError(f"--lock {name}: must be finite, got {text!r}")
+        if name in locks:
+            raise UsageError(f"--lock {name}: given twice")
+        locks[name] = value
+    return locks
+
+
+def robot_of(args, attr: str = "robot") -> Robot:
+    """The command's robot: a robot file, a shipped robot's name, or ROBOT.urdf --base/--tip/--lock."""
+    return load_any_robot(getattr(args, attr), base=args.base, tip=args.tip, locks=parse_locks(args.lock))
 
 
 def add_task_option(p) -> None:

@@ -9,7 +9,9 @@ effort from ``qd_max`` / ``tau_max``, written as 0 with a comment where the file
 urdfdom requires both) and joins the previous link to its own link (``Joint.link``). Every named
 frame that is not a link of the chain (a DH table's frames ``dh<i>``, links folded into a moving
 link) is a massless link on a fixed joint ``<name>_joint``, and the tool frame is the link
-``tool`` (``tool_frame`` if that name is taken) on ``tool_joint``. So every column of
+``tool`` (``tool_frame`` if that name is taken) on ``tool_joint``, unless a named frame already
+sits at the tool's pose on the last link (an imported robot's tip), which is then the tool link.
+So every column of
 ``<robot>_fk_frames`` is the URDF link of the same name (:func:`frame_links`).
 
 Inertials are the links' own (mass, CoM, inertia about the CoM in link axes). URDF has no element
@@ -73,8 +75,20 @@ def urdf_root(robot: Robot) -> str:
     return robot.root if robot.base == Frame() else WORLD_LINK
 
 
+def _tool_frame(robot: Robot):
+    """A named frame on the last link at the tool's pose (an imported robot's tip link), or None."""
+    for f in robot.frames:
+        if f.link == robot.n and np.array_equal(f.origin.matrix, robot.tool.matrix):
+            return f
+    return None
+
+
 def tool_link(robot: Robot) -> str:
-    """The URDF link of the tool frame."""
+    """The URDF link of the tool frame: the named frame at the tool's pose if there is one (so that
+    an imported robot's tip keeps its name), else ``tool`` (``tool_frame`` if that name is taken)."""
+    same = _tool_frame(robot)
+    if same is not None:
+        return same.name
     taken = set(link_names(robot)) | {f.name for f in robot.frames}
     return TOOL_LINK if TOOL_LINK not in taken else "tool_frame"
 
@@ -102,7 +116,8 @@ def joints(robot: Robot) -> list[UrdfJoint]:
         out.append(UrdfJoint(j.name, j.type, links[i - 1], j.link, j.origin, j.axis, limits))
     for f in _extra_frames(robot):
         out.append(UrdfJoint(f"{f.name}_joint", "fixed", links[f.link], f.name, f.origin))
-    out.append(UrdfJoint(TOOL_JOINT, "fixed", links[-1], tool_link(robot), robot.tool))
+    if _tool_frame(robot) is None:
+        out.append(UrdfJoint(TOOL_JOINT, "fixed", links[-1], tool_link(robot), robot.tool))
     names = [u.name for u in out]
     dup = sorted({n for n in names if names.count(n) > 1})
     child = [u.child for u in out] + [urdf_root(robot)]
@@ -198,9 +213,12 @@ def urdf_text(robot: Robot) -> str:
         for p in _next_points(robot, i):
             _cylinder_between(link, np.zeros(3), p, r_link, "link")
     for f in _extra_frames(robot):
-        ET.SubElement(root, "link", name=f.name)
-    tool = ET.SubElement(root, "link", name=tool_link(robot))
-    _visual(tool, Frame(), "sphere", "tool", radius=r_tool)
+        extra = ET.SubElement(root, "link", name=f.name)
+        if f is _tool_frame(robot):
+            _visual(extra, Frame(), "sphere", "tool", radius=r_tool)
+    if _tool_frame(robot) is None:
+        tool = ET.SubElement(root, "link", name=tool_link(robot))
+        _visual(tool, Frame(), "sphere", "tool", radius=r_tool)
 
     for u in joints(robot):
         el = ET.SubElement(root, "joint", name=u.name, type=u.kind)

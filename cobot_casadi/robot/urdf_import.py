@@ -24,7 +24,7 @@ What the import does
   locked off-chain joint are lumped but get no frame (their pose is only the lock's).
 * Tool: the tip's pose in the last moving link's frame.
 * Rotations: composed as matrices, entries within 1e-12 of 0/±1 snapped, written as URDF rpy by
-  :func:`~cobot_casadi.spatial.inertia.rpy_from_rotation` (accurate near gimbal lock, yaw = 0 at
+  :func:`~cobot_casadi.spatial.rotations.roll_pitch_yaw_from_rotation` (accurate near gimbal lock, yaw = 0 at
   it); so URDF's rpy = ±π/2 give exact right angles downstream.
 
 Rules for the cases URDF leaves open
@@ -68,6 +68,7 @@ import json
 import math
 import re
 import textwrap
+import tomllib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -75,9 +76,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..spatial.inertia import (Body, compose, inertia_matrix, inertia_six, joint_motion, lump, rotation_from_rpy,
-                               rpy_from_rotation, snap_rotation, transform_body)
+from ..spatial.inertia import Body, compose, inertia_matrix, inertia_six, joint_motion, lump, transform_body
+from ..spatial.rotations import roll_pitch_yaw_from_rotation, rotation_from_roll_pitch_yaw, snap_unit_entries
 from .errors import RobotFileError
+from .model import Robot
+from .robot_file import load_robot, parse_robot
 from .fields import Context, near
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
@@ -219,7 +222,7 @@ class _Parser:
             return _IDENTITY
         xyz = self.numbers(f"{where}: <origin>", o, "xyz", 3, default=(0.0, 0.0, 0.0))
         rpy = self.numbers(f"{where}: <origin>", o, "rpy", 3, default=(0.0, 0.0, 0.0))
-        return rotation_from_rpy(rpy), np.array(xyz, dtype=float)
+        return rotation_from_roll_pitch_yaw(rpy), np.array(xyz, dtype=float)
 
     def name(self, where: str, el) -> str:
         name = el.get("name")
@@ -378,7 +381,7 @@ def _fmt(x: float) -> str:
 
 def _pose(T) -> Pose:
     R, p = T
-    return Pose(tuple(float(v) + 0.0 for v in p), rpy_from_rotation(snap_rotation(R)))
+    return Pose(tuple(float(v) + 0.0 for v in p), roll_pitch_yaw_from_rotation(snap_unit_entries(R)))
 
 
 def _check_inertia(ctx: Context, where: str, body: Body) -> None:
@@ -667,3 +670,29 @@ def chain_to_toml(chain: ImportedChain, name: str, source_path: str, sha256: str
     for f in chain.frames:
         lines += ["", "[[frame]]", f"name = {_toml_str(f.name)}", f"link = {f.link}", f"origin = {_origin(f.origin)}"]
     return "\n".join(lines) + "\n"
+
+
+def load_urdf(path, tip: str, base: str | None = None, locks: dict | None = None, name: str | None = None) -> Robot:
+    """The robot of the chain base -> tip of a URDF file: :func:`import_urdf`, written as the
+    general-form robot file (:func:`chain_to_toml`) and read back by the robot file's own checks,
+    so that ``cobot-casadi import-urdf`` then ``load_robot(file)`` gives the same model."""
+    chain = import_urdf(path, tip=tip, base=base, locks=locks)
+    return robot_from_chain(chain, name or c_identifier(chain.robot_name))
+
+
+def robot_from_chain(chain: ImportedChain, name: str) -> Robot:
+    """The Robot of an imported chain (through its robot-file text; the URDF's path and sha256 as source)."""
+    text = chain_to_toml(chain, name, chain.source, chain.sha256)
+    return parse_robot(tomllib.loads(text), source=chain.source, sha256=chain.sha256)
+
+
+def load_any_robot(path, base: str | None = None, tip: str | None = None, locks: dict | None = None) -> Robot:
+    """A robot file (TOML, or a shipped robot's name) or, for a ``.urdf`` path, the chain base -> tip
+    of the URDF (``tip`` required); what every command's ROBOT argument accepts."""
+    if str(path).lower().endswith(".urdf"):
+        if tip is None:
+            raise RobotFileError(f"{path}: a URDF needs the chain's last link: --tip LINK (and --base LINK, default its root)")
+        return load_urdf(path, tip=tip, base=base, locks=locks)
+    if base is not None or tip is not None or locks:
+        raise RobotFileError(f"{path}: --base, --tip and --lock apply to a URDF only (a robot file is one chain already)")
+    return load_robot(path)

@@ -24,18 +24,11 @@ The same pair turned a quarter turn about z (exactly: no 6e-17 residue) lies on 
 """
 from __future__ import annotations
 
-import math
 from typing import Iterable, NamedTuple
 
 import numpy as np
 
-from .rotations import cos_sin_exact, rotation_from_roll_pitch_yaw
-
-# Entries of a composed rotation matrix within this distance of 0 or ±1 are set to exactly that
-# value (URDF's rpy = ±π/2 printed to 16 digits otherwise leave 6e-17 residues, which cost the
-# generated code multiplications and make exact right angles look skewed).
-SNAP = 1e-12
-
+from .rotations import rotation_about_axis, snap_unit_entries
 
 class Body(NamedTuple):
     """A rigid body in some frame: mass (kg), centre of mass (3, m) in that frame's coordinates,
@@ -66,75 +59,17 @@ def inertia_six(inertia: np.ndarray) -> tuple[float, float, float, float, float,
             float(0.5 * (I[0, 2] + I[2, 0]) + 0.0), float(0.5 * (I[1, 2] + I[2, 1]) + 0.0))
 
 
-def snap_rotation(R: np.ndarray) -> np.ndarray:
-    """R with every entry within :data:`SNAP` of 0, 1 or −1 set to exactly that value.
-
-    >>> snap_rotation(np.array([[6e-17, -1.0], [1.0 - 1e-16, 6e-17]])).tolist()
-    [[0.0, -1.0], [1.0, 0.0]]
-    """
-    R = np.array(R, dtype=float)
-    for target in (0.0, 1.0, -1.0):
-        R[np.abs(R - target) < SNAP] = target
-    return R + 0.0  # -0.0 -> 0.0
-
-
-def rotation_from_rpy(rpy) -> np.ndarray:
-    """URDF's R = Rz(yaw) Ry(pitch) Rx(roll) for rpy = (roll, pitch, yaw), snapped (:func:`snap_rotation`).
-
-    >>> rotation_from_rpy((np.pi / 2, 0.0, 0.0)).tolist()
-    [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]
-    """
-    return snap_rotation(rotation_from_roll_pitch_yaw(rpy))
-
-
-def rpy_from_rotation(R: np.ndarray) -> tuple[float, float, float]:
-    """URDF's (roll, pitch, yaw) of R = Rz(yaw) Ry(pitch) Rx(roll), pitch in [−π/2, π/2], accurate
-    to rounding everywhere, also near and at gimbal lock (there yaw = 0 when R is exact).
-
-    Yaw first, atan2(R10, R00); then the rest N = Rz(yaw)ᵀ R = Ry(pitch) Rx(roll) gives pitch =
-    atan2(−N20, N00) and roll = atan2(−N12, N11) from entries of order 1. The textbook formulas
-    (roll = atan2(R21, R22), or a fixed pitch = ±π/2 once |R20| rounds to 1) lose up to 1e-8 rad
-    within 1e-8 of pitch ±π/2, where URDFs with rpy="1.57079632679 -1.57079632679 0" live.
-
-    >>> rpy_from_rotation(rotation_from_rpy((0.3, -np.pi / 2, 0.0)))
-    (0.3, -1.5707963267948966, 0.0)
-    >>> R = rotation_from_roll_pitch_yaw((1.57079632679, -1.57079632679, 0.0))
-    >>> float(np.abs(rotation_from_roll_pitch_yaw(rpy_from_rotation(R)) - R).max()) < 1e-15
-    True
-    """
-    R = np.asarray(R, dtype=float)
-    yaw = math.atan2(R[1, 0], R[0, 0])
-    c, s = cos_sin_exact(yaw)
-    n00 = c * R[0, 0] + s * R[1, 0]
-    n11, n12 = -s * R[0, 1] + c * R[1, 1], -s * R[0, 2] + c * R[1, 2]
-    pitch = math.atan2(-R[2, 0], n00)
-    roll = math.atan2(-n12, n11)
-    return float(roll) + 0.0, float(pitch) + 0.0, float(yaw) + 0.0
-
-
-def rotation_about_axis(axis, angle: float) -> np.ndarray:
-    """The rotation by ``angle`` (rad) about the unit vector ``axis`` (Rodrigues' formula; cos and
-    sin exact at multiples of π/2, the result snapped).
-
-    >>> rotation_about_axis([1.0, 0.0, 0.0], -np.pi / 2).tolist()
-    [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]
-    """
-    x, y, z = (float(v) for v in axis)
-    c, s = cos_sin_exact(float(angle))
-    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return snap_rotation(np.eye(3) + s * K + (1.0 - c) * (K @ K))
-
-
 def compose(outer: tuple[np.ndarray, np.ndarray], inner: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """The pose of C in A from the pose ``outer`` of B in A and ``inner`` of C in B, rotation snapped.
 
-    >>> R, p = compose((rotation_from_rpy((0, 0, np.pi / 2)), np.array([1.0, 0, 0])), (np.eye(3), np.array([1.0, 0, 0])))
+    >>> from cobot_casadi.spatial.rotations import rotation_from_roll_pitch_yaw
+    >>> R, p = compose((rotation_from_roll_pitch_yaw((0, 0, np.pi / 2)), np.array([1.0, 0, 0])), (np.eye(3), np.array([1.0, 0, 0])))
     >>> p.tolist()
     [1.0, 1.0, 0.0]
     """
     R1, p1 = outer
     R2, p2 = inner
-    return snap_rotation(R1 @ R2), R1 @ p2 + p1
+    return snap_unit_entries(R1 @ R2), R1 @ p2 + p1
 
 
 def joint_motion(kind: str, axis, value: float) -> tuple[np.ndarray, np.ndarray]:

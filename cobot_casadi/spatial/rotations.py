@@ -64,18 +64,36 @@ def yaw_pitch_roll_from_rotation(R: np.ndarray) -> np.ndarray:
 
 
 def rotation_from_roll_pitch_yaw(rpy) -> np.ndarray:
-    """R = Rz(yaw) Ry(pitch) Rx(roll) for URDF's order rpy = [roll, pitch, yaw]."""
+    """R = Rz(yaw) Ry(pitch) Rx(roll) for URDF's order rpy = [roll, pitch, yaw] (a constant pose:
+    entries snapped, :func:`snap_unit_entries`).
+
+    >>> rotation_from_roll_pitch_yaw((np.pi / 2, 0.0, 0.0)).tolist()
+    [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]
+    """
     roll, pitch, yaw = rpy
-    return rotation_from_yaw_pitch_roll((yaw, pitch, roll))
+    return snap_unit_entries(rotation_from_yaw_pitch_roll((yaw, pitch, roll)))
 
 
 def roll_pitch_yaw_from_rotation(R: np.ndarray) -> tuple[float, float, float]:
-    """URDF's (roll, pitch, yaw) of R = Rz(yaw) Ry(pitch) Rx(roll); at gimbal lock (pitch = ±π/2,
-    where only roll − yaw or roll + yaw is defined) yaw = 0."""
-    if abs(R[2, 0]) >= 1.0 - 1e-15:
-        return math.atan2(-R[1, 2], R[1, 1]), math.copysign(math.pi / 2, -R[2, 0]), 0.0
-    yaw, pitch, roll = yaw_pitch_roll_from_rotation(R)
-    return float(roll), float(pitch), float(yaw)
+    """URDF's (roll, pitch, yaw) of R = Rz(yaw) Ry(pitch) Rx(roll), pitch in [−π/2, π/2], accurate
+    to rounding everywhere, also near and at gimbal lock (there yaw = 0 when R is exact).
+
+    Yaw first, atan2(R10, R00); then the rest N = Rz(yaw)ᵀ R = Ry(pitch) Rx(roll) gives pitch =
+    atan2(−N20, N00) and roll = atan2(−N12, N11) from entries of order 1. The textbook formulas
+    (roll = atan2(R21, R22), or a fixed pitch = ±π/2 once |R20| rounds to 1) lose up to 1e-8 rad
+    within 1e-8 of pitch ±π/2, where URDFs with rpy="1.57079632679 -1.57079632679 0" live.
+
+    >>> roll_pitch_yaw_from_rotation(rotation_from_roll_pitch_yaw((0.3, -np.pi / 2, 0.0)))
+    (0.3, -1.5707963267948966, 0.0)
+    """
+    R = np.asarray(R, dtype=float)
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    c, s = cos_sin_exact(yaw)
+    n00 = c * R[0, 0] + s * R[1, 0]
+    n11, n12 = -s * R[0, 1] + c * R[1, 1], -s * R[0, 2] + c * R[1, 2]
+    pitch = math.atan2(-R[2, 0], n00)
+    roll = math.atan2(-n12, n11)
+    return float(roll) + 0.0, float(pitch) + 0.0, float(yaw) + 0.0
 
 
 def homogeneous(R, p) -> np.ndarray:
@@ -106,8 +124,9 @@ def eta_from_transform(T: np.ndarray) -> np.ndarray:
 
 
 # An entry of a constant rotation within this of 0 or ±1 is that value exactly: URDF's
-# rpy = ±π/2 leaves 6e-17 residues that would otherwise survive into the generated code.
-UNIT_ENTRY_SNAP = 1e-14
+# rpy = ±π/2 leaves 6e-17 residues (and rpy written as 1.57079632679 leaves 5e-12) that would
+# otherwise survive into the generated code; the same bound as RIGHT_ANGLE_SNAP on angles.
+UNIT_ENTRY_SNAP = RIGHT_ANGLE_SNAP
 
 
 def snap_unit_entries(R: np.ndarray) -> np.ndarray:
@@ -115,12 +134,12 @@ def snap_unit_entries(R: np.ndarray) -> np.ndarray:
     R = np.array(R, dtype=float)
     for target in (0.0, 1.0, -1.0):
         R[np.abs(R - target) < UNIT_ENTRY_SNAP] = target
-    return R
+    return R + 0.0  # -0.0 -> 0.0
 
 
 def transform_from_xyz_rpy(xyz, rpy) -> np.ndarray:
     """The 4x4 transform of a URDF-style origin: translation xyz, then R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    return homogeneous(snap_unit_entries(rotation_from_roll_pitch_yaw(rpy)), np.asarray(xyz, dtype=float))
+    return homogeneous(rotation_from_roll_pitch_yaw(rpy), np.asarray(xyz, dtype=float))
 
 
 def xyz_rpy_from_transform(T: np.ndarray) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
@@ -129,12 +148,17 @@ def xyz_rpy_from_transform(T: np.ndarray) -> tuple[tuple[float, float, float], t
 
 
 def rotation_about_axis(axis, angle: float) -> np.ndarray:
-    """Rodrigues' rotation by `angle` about the unit vector `axis`."""
+    """The rotation by ``angle`` (rad) about the unit vector ``axis`` (Rodrigues' formula; cos and
+    sin exact at multiples of π/2, the result snapped).
+
+    >>> rotation_about_axis([1.0, 0.0, 0.0], -np.pi / 2).tolist()
+    [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]
+    """
     a = np.asarray(axis, dtype=float)
     a = a / np.linalg.norm(a)
     K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-    c, s = cos_sin_exact(angle)
-    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+    c, s = cos_sin_exact(float(angle))
+    return snap_unit_entries(np.eye(3) + s * K + (1.0 - c) * (K @ K))
 
 
 def axis_alignment(axis) -> np.ndarray:
