@@ -13,7 +13,8 @@ import pytest
 from cobot_casadi.cli.main import main as cli_main
 from cobot_casadi.runtime import Model
 from cobot_casadi.robot import ROBOTS_DIR, load_robot, parse_robot, shipped_robots
-from cobot_casadi.integrations.urdf_export import TOL_URDF, check_urdf, compare_with_pinocchio, link_name, urdf_text
+from cobot_casadi.integrations.urdf_export import (TOL_URDF, check_urdf, compare_with_pinocchio, frame_links, link_names,
+                                                   tool_link, urdf_root, urdf_text)
 from conftest import model_of, needs_pinocchio
 
 CHECK_URDF = shutil.which("check_urdf")
@@ -62,9 +63,12 @@ def variant(request):
 def _check_urdf(tmp_path, robot):
     ok, out = check_urdf(urdf_text(robot))
     assert ok, out
-    # the chain check_urdf prints: base -> link0 -> ... -> tool, one child each
-    names = [line.split(":")[1].strip() for line in out.splitlines() if "child(1):" in line]
-    assert names == [link_name(i) for i in range(robot.n + 1)] + ["tool"]
+    # the tree check_urdf prints: the chain's links in order, each frame link and the tool hanging off them
+    printed = [line.split(":")[1].strip() for line in out.splitlines() if line.strip().startswith("child(")]
+    root = urdf_root(robot)
+    assert f"root Link: {root} has" in out
+    assert [name for name in printed if name in link_names(robot)] == [x for x in link_names(robot) if x != root]
+    assert set(printed) == (set(link_names(robot)) | set(frame_links(robot))) - {root}
 
 
 @pytest.mark.skipif(CHECK_URDF is None, reason="check_urdf not installed (Debian: apt-get install liburdfdom-tools)")
@@ -81,28 +85,37 @@ def test_check_urdf_accepts_variants(tmp_path, variant):
 def test_structure_and_limits(robot):
     root = ET.fromstring(urdf_text(robot))
     links = [el.get("name") for el in root.findall("link")]
-    assert links == ["base"] + [link_name(i) for i in range(robot.n + 1)] + ["tool"]
+    assert links == link_names(robot) + [f"dh{i}" for i in range(robot.n + 1)] + ["tool"]  # a DH robot's frames
     joints = root.findall("joint")
-    revolute = [el for el in joints if el.get("type") == "revolute"]
-    assert [el.get("name") for el in revolute] == [j.name for j in robot.joints]
-    assert [el.get("type") for el in joints].count("fixed") == 2
-    tool = [el for el in joints if el.find("child").get("link") == "tool"]
-    assert len(tool) == 1 and tool[0].get("type") == "fixed" and tool[0].find("parent").get("link") == link_name(robot.n)
-    for el, j in zip(revolute, robot.joints):
+    moving = [el for el in joints if el.get("type") != "fixed"]
+    assert [el.get("name") for el in moving] == [j.name for j in robot.joints]
+    assert [el.get("type") for el in joints].count("fixed") == robot.n + 2  # dh0..dhn and the tool
+    tool = [el for el in joints if el.find("child").get("link") == tool_link(robot)]
+    assert len(tool) == 1 and tool[0].get("type") == "fixed" and tool[0].find("parent").get("link") == link_names(robot)[-1]
+    for el, j in zip(moving, robot.joints):
         lim = el.find("limit")
         assert float(lim.get("lower")) == j.q_min and float(lim.get("upper")) == j.q_max
         assert float(lim.get("velocity")) == j.qd_max and float(lim.get("effort")) == j.tau_max
-    for i, j in enumerate(robot.joints, start=1):
-        link = root.find(f"link[@name='{link_name(i)}']")
+    for name, j in zip(link_names(robot)[1:], robot.joints):
+        link = root.find(f"link[@name='{name}']")
         inertial = link.find("inertial")
         assert float(inertial.find("mass").get("value")) == j.mass
         I = inertial.find("inertia")
-        assert [float(I.get(k)) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")] == list(j.inertia)
+        assert [float(I.get(k)) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")] == list(j.inertial.inertia)
         assert len(link.findall("visual")) >= 1  # the joint (plus the segments of non-zero length)
 
 
-def test_deterministic(robot):
-    assert urdf_text(robot) == urdf_text(robot)
+def test_deterministic_across_processes(robot):
+    """The same text from a fresh interpreter with another hash seed (no dict/set order leaks in)."""
+    import subprocess
+
+    from conftest import PYTHON, REPO
+
+    code = (f"from cobot_casadi.robot import load_robot; from cobot_casadi.integrations.urdf_export import urdf_text; "
+            f"import sys; sys.stdout.write(urdf_text(load_robot({robot.source!r})))")
+    out = subprocess.run([PYTHON, "-c", code], cwd=REPO, capture_output=True, text=True, check=True,
+                         env={**__import__("os").environ, "PYTHONHASHSEED": "12345"}).stdout
+    assert out == urdf_text(robot)
 
 
 def test_missing_speed_and_torque_limits_are_zero_with_a_comment(tmp_path):

@@ -9,8 +9,8 @@ effort from ``qd_max`` / ``tau_max``, written as 0 with a comment where the file
 urdfdom requires both) and joins the previous link to its own link (``Joint.link``). Every named
 frame that is not a link of the chain (a DH table's frames ``dh<i>``, links folded into a moving
 link) is a massless link on a fixed joint ``<name>_joint``, and the tool frame is the link
-``tool`` (``tool_frame`` if that name is taken) on ``tool_joint``, unless a named frame already
-sits at the tool's pose on the last link (an imported robot's tip), which is then the tool link.
+``tool`` (``tool_frame`` if that name is taken) on ``tool_joint``, unless a named frame of a general
+robot already sits at the tool's pose on the last link (an imported robot's tip), which is then the tool link.
 So every column of
 ``<robot>_fk_frames`` is the URDF link of the same name (:func:`frame_links`).
 
@@ -76,7 +76,10 @@ def urdf_root(robot: Robot) -> str:
 
 
 def _tool_frame(robot: Robot):
-    """A named frame on the last link at the tool's pose (an imported robot's tip link), or None."""
+    """A named frame on the last link at the tool's pose (an imported robot's tip link), or None
+    (always for a DH table, whose frames are DH frames, not tools)."""
+    if robot.dh is not None:
+        return None
     for f in robot.frames:
         if f.link == robot.n and np.array_equal(f.origin.matrix, robot.tool.matrix):
             return f
