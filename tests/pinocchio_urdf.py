@@ -5,7 +5,8 @@
 joint tree (``model.supports`` of the tip minus that of the base), and locks every other joint with
 ``pinocchio.buildReducedModel`` at ``locks.get(name, 0.0)`` (an angle or a length; a continuous
 joint, Pinocchio's unit (cos, sin) pair, at (cos v, sin v)); joints on the chain named in ``locks``
-are locked too. Pinocchio lumps what the locked joints carry into the remaining bodies itself.
+are locked too; a joint that mimics a locked one (as Pinocchio reads <mimic>) is held at
+scaling * value + offset. Pinocchio lumps what the locked joints carry into the remaining bodies itself.
 
 It then evaluates, at OUR joint vector q (an angle for a continuous joint, mapped here to
 Pinocchio's (cos q, sin q) with its nq/idx_q bookkeeping), q̇, q̈ and u:
@@ -18,7 +19,7 @@ Pinocchio's (cos q, sin q) with its nq/idx_q bookkeeping), q̇, q̈ and u:
 * ``mass`` (CRBA, symmetrised), ``gravity`` (computeGeneralizedGravity), ``coriolis``
   (computeCoriolisMatrix), ``nle`` (nonLinearEffects), ``rnea``, ``aba``: all with the model's
   gravity set to (0, 0, -9.81) in the base link frame, i.e. R_base (0, 0, -9.81) in Pinocchio's world;
-* ``frame(name, q)``: any link frame (Pinocchio BODY frame) in the base link frame.
+* ``frame(name, q)``, ``frames(names, q)``: link frames (Pinocchio BODY frames) in the base link frame.
 
 Only Pinocchio's types and algorithms compute these; nothing is shared with cobot_casadi.
 :func:`self_check` validates the reference itself, :class:`Stopwatch` / :func:`time_chains` time runs.
@@ -26,6 +27,7 @@ Only Pinocchio's types and algorithms compute these; nothing is shared with cobo
 from __future__ import annotations
 
 import math
+import os
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -44,10 +46,9 @@ GRAVITY_BASE = np.array([0.0, 0.0, -9.81])
 # example-robot-data files of the exact tests: (file under robots/, base, tip, locks)
 EXAMPLE_ROBOTS = {
     "ur5": ("ur_description/urdf/ur5_robot.urdf", "world", "tool0", {}),
-    # the hand and both fingers ride on panda_link8 and are lumped into link 7; the fingers are locked
-    # half open (finger_joint2 mimics finger_joint1 with multiplier 1, so both at the same value)
-    "panda": ("panda_description/urdf/panda.urdf", "panda_link0", "panda_link8",
-              {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}),
+    # the hand and both fingers ride on panda_link8 and are lumped into link 7, the fingers held half
+    # open (panda_finger_joint2 mimics panda_finger_joint1: the reference holds it at 0.02 too)
+    "panda": ("panda_description/urdf/panda.urdf", "panda_link0", "panda_link8", {"panda_finger_joint1": 0.02}),
 }
 
 
@@ -94,11 +95,18 @@ class UrdfReference:
         locks = dict(locks or {})
         if isinstance(urdf, Path) or not str(urdf).lstrip().startswith("<"):
             self.source = str(urdf)
-            full = pin.buildModelFromUrdf(str(urdf))
+            full, with_mimic = (pin.buildModelFromUrdf(str(urdf), mimic=m) for m in (False, True))
         else:
             self.source = "<urdf text>"
-            full = pin.buildModelFromXML(str(urdf))
+            full, with_mimic = (pin.buildModelFromXML(str(urdf), mimic=m) for m in (False, True))
         self.full = full
+        # <mimic> as Pinocchio reads it (mimic=True): joint -> (master, scaling, offset). The model used
+        # is built without mimic support, so a mimic joint is a joint of its own, held at
+        # scaling * (the master's lock) + offset when the master is held and it is not named in locks.
+        self.mimics = {}
+        for j, master in zip(with_mimic.mimicking_joints, with_mimic.mimicked_joints):
+            jm = with_mimic.joints[j].extract()
+            self.mimics[with_mimic.names[j]] = (with_mimic.names[master], float(jm.scaling), float(jm.offset))
         fb, ft = self._body(full, base), self._body(full, tip)
         # tip below base: walking the frame tree up from the tip meets the base
         f = ft
@@ -113,6 +121,10 @@ class UrdfReference:
         if unknown:
             raise ValueError(f"{self.source}: locks name unknown joints {sorted(unknown)}")
         keep = [j for j in chain if full.names[j] not in locks]
+        for joint, (master, scaling, offset) in self.mimics.items():
+            if full.getJointId(joint) in keep or full.getJointId(master) in keep:
+                raise ValueError(f"{self.source}: mimic joint {joint!r} (of {master!r}) on the chain or driven by it")
+            locks.setdefault(joint, scaling * float(locks.get(master, 0.0)) + offset)
         locked = [j for j in range(1, full.njoints) if j not in keep]
         qref = pin.neutral(full)
         for j in locked:
@@ -140,6 +152,7 @@ class UrdfReference:
         if model.frames[self.base_frame].parentJoint != 0:
             raise AssertionError("the base link must be fixed in Pinocchio's world once the rest is locked")
         self.data = model.createData()
+        self._neutral, self._last_q = pin.neutral(model), None
         pin.framesForwardKinematics(model, self.data, pin.neutral(model))
         self.oMbase = self.data.oMf[self.base_frame].copy()  # constant: attached to the universe
         self.R_base = self.oMbase.rotation.copy()
@@ -154,10 +167,14 @@ class UrdfReference:
 
     # -- our vectors <-> Pinocchio's
     def q_pin(self, q) -> np.ndarray:
+        """Pinocchio's configuration of our q: q_i at idx_q, or (cos q_i, sin q_i) for a continuous joint."""
         q = np.asarray(q, dtype=float).reshape(self.n)
-        out = pin.neutral(self.model)
+        if self._last_q is not None and np.array_equal(q, self._last_q[0]):
+            return self._last_q[1].copy()
+        out = self._neutral.copy()
         for j, value in zip(self.ids, q):
             _set_joint(out, self.model.joints[j], float(value))
+        self._last_q = (q.copy(), out.copy())
         return out
 
     def v_pin(self, v) -> np.ndarray:
@@ -174,8 +191,12 @@ class UrdfReference:
 
     # -- kinematics
     def frame(self, name: str, q) -> np.ndarray:
+        return self.frames([name], q)[0]
+
+    def frames(self, names, q) -> list[np.ndarray]:
+        """The link frames `names` in the base link frame, from one forward-kinematics pass."""
         pin.framesForwardKinematics(self.model, self.data, self.q_pin(q))
-        return (self.oMbase.actInv(self.data.oMf[self._body(self.model, name)])).homogeneous
+        return [self.oMbase.actInv(self.data.oMf[self._body(self.model, name)]).homogeneous for name in names]
 
     def fk(self, q) -> np.ndarray:
         pin.framesForwardKinematics(self.model, self.data, self.q_pin(q))
@@ -274,24 +295,33 @@ def self_check(ref: UrdfReference, states, h: float = 1e-5) -> dict[str, float]:
     return worst
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and its finished children (the C compiler): load-independent."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 class Stopwatch:
-    """Labelled wall-clock totals: ``with sw("reference"): ...``; ``sw.report()`` one line."""
+    """Labelled totals of wall-clock and CPU time: ``with sw("reference"): ...``; ``sw.report()``."""
 
     def __init__(self):
-        self.total: dict[str, float] = {}
-        self.start = time.perf_counter()
+        self.wall: dict[str, float] = {}
+        self.cpu: dict[str, float] = {}
+        self.start, self.cpu_start = time.perf_counter(), _cpu()
 
     @contextmanager
     def __call__(self, label: str):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), _cpu()
         try:
             yield
         finally:
-            self.total[label] = self.total.get(label, 0.0) + time.perf_counter() - t
+            self.wall[label] = self.wall.get(label, 0.0) + time.perf_counter() - t
+            self.cpu[label] = self.cpu.get(label, 0.0) + _cpu() - c
 
     def report(self) -> str:
-        parts = ", ".join(f"{k} {v:.1f} s" for k, v in sorted(self.total.items(), key=lambda kv: -kv[1]))
-        return f"{time.perf_counter() - self.start:.1f} s wall ({parts})"
+        parts = ", ".join(f"{k} {v:.1f}/{self.cpu[k]:.1f}" for k, v in sorted(self.wall.items(), key=lambda kv: -kv[1]))
+        return (f"{time.perf_counter() - self.start:.1f} s wall, {_cpu() - self.cpu_start:.1f} s CPU "
+                f"(wall/CPU s: {parts}; load average {os.getloadavg()[0]:.1f})")
 
 
 def time_chains(check, seeds) -> dict[int, float]:

@@ -47,13 +47,19 @@ def test_reference_self_consistent(which):
 
 
 def test_example_robots_chains():
-    """The UR5 and Panda chains as the URDFs define them: six and seven revolute joints, base = root."""
+    """The UR5 and Panda chains as the URDFs define them: six and seven revolute joints, base = root,
+    the Panda's fingers held."""
     ur5, _ = _reference("ur5")
     assert ur5.joint_names == ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
                                "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"]
     panda, _ = _reference("panda")
     assert panda.joint_names == [f"panda_joint{i}" for i in range(1, 8)]
     assert set(panda.locked_names) == {"panda_finger_joint1", "panda_finger_joint2"}
+    # finger 2 mimics finger 1 (Pinocchio's reading of <mimic>), so it is held where finger 1 is
+    assert panda.mimics == {"panda_finger_joint2": ("panda_finger_joint1", 1.0, 0.0)} and ur5.mimics == {}
+    held = {name: panda.qref_full[panda.full.joints[panda.full.getJointId(name)].idx_q]
+            for name in ("panda_finger_joint1", "panda_finger_joint2")}
+    assert held == {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}
     assert ur5.kinds == ["revolute"] * 6 and panda.kinds == ["revolute"] * 7
 
 
