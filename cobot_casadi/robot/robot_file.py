@@ -240,10 +240,15 @@ def parse_robot(data: dict, source: str = "<robot>", sha256: str = "") -> Robot:
         root = data.get("root", "base")
         if not isinstance(root, str) or not root:
             raise ctx.fail("top level", f"field 'root': expected a link name, got {root!r}")
-        frames = _named_frames(ctx, data.get("frame"), len(joints))
-        if not any(f.link == 0 and f.name == root for f in frames):
-            frames = (LinkFrame(root, 0),) + frames
+        if "frame" in data:  # the file's named frames, exactly (an imported robot lists its links there)
+            frames = _named_frames(ctx, data["frame"], len(joints))
+        else:  # by default the root link and every joint's link
+            frames = (LinkFrame(root, 0),) + tuple(LinkFrame(j.link, k) for k, j in enumerate(joints, start=1))
         frames = tuple(sorted(frames, key=lambda f: f.link))  # stable: the file's order within a link
+        names = [f.name for f in frames]
+        if len(set(names)) != len(names):
+            dup = sorted({x for x in names if names.count(x) > 1})
+            raise ctx.fail("top level", f"field 'frame': frame names must be unique, repeated: {', '.join(dup)}")
     names = [j.name for j in joints]
     dup = sorted({x for x in names if names.count(x) > 1})
     if dup:

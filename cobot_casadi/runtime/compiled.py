@@ -22,6 +22,7 @@ import os
 import subprocess
 import sys
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import casadi as ca
@@ -33,8 +34,10 @@ from ..robot.shipped import GENERATED_DIR
 from ..symbolic.registry import FUNCTIONS, MATRIX_OUTPUTS, SCALAR_OUTPUTS, SUFFIXES
 
 CC = os.environ.get("CC", "cc")
-# Flags of the Python-side shared library (benchmarks print their own).
-CFLAGS = ("-O2", "-std=c99", "-fPIC", "-shared")
+# Flags of the Python-side shared library (benchmarks print their own): each file compiled with
+# CFLAGS_OBJECT (in parallel), then linked -shared.
+CFLAGS_OBJECT = ("-O2", "-std=c99", "-fPIC")
+CFLAGS = CFLAGS_OBJECT + ("-shared",)
 
 
 def cache_dir() -> Path:
@@ -60,17 +63,24 @@ def compile_shared(sources: list[Path], include_dirs: list[Path] = (), defines: 
     out = cache_dir() / f"lib-{h.hexdigest()[:24]}.so"
     if out.exists():
         return out
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=out.parent)
-    os.close(fd)
-    cmd = [CC, *CFLAGS, *(f"-D{d}" for d in defines), *(f"-I{d}" for d in include_dirs), "-o", tmp, *map(str, sources), "-lm"]
-    try:
-        res = subprocess.run(cmd, capture_output=True, text=True)
+    flags = [*CFLAGS_OBJECT, *(f"-D{d}" for d in defines), *(f"-I{d}" for d in include_dirs)]
+    with tempfile.TemporaryDirectory(dir=out.parent, prefix=".build-") as build:
+        objects = [Path(build) / f"{k}-{src.stem}.o" for k, src in enumerate(sources)]
+
+        def compile_one(job):  # one compiler process per file, as many at once as there are cores
+            src, obj = job
+            return subprocess.run([CC, *flags, "-c", str(src), "-o", str(obj)], capture_output=True, text=True)
+
+        with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+            results = list(pool.map(compile_one, zip(sources, objects)))
+        for res in results:
+            if res.returncode != 0:
+                raise CompileError(f"{CC} failed ({res.returncode}): {res.stderr.strip()[:2000]}")
+        tmp = Path(build) / out.name
+        res = subprocess.run([CC, "-shared", "-o", str(tmp), *map(str, objects), "-lm"], capture_output=True, text=True)
         if res.returncode != 0:
-            raise CompileError(f"{CC} failed ({res.returncode}): {res.stderr.strip()[:2000]}")
+            raise CompileError(f"{CC} failed to link ({res.returncode}): {res.stderr.strip()[:2000]}")
         os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return out
 
 

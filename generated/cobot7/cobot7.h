@@ -21,7 +21,17 @@ extern "C" {
 #define COBOT7_N 7
 #define COBOT7_CASADI_VERSION "3.8.2"
 #define COBOT7_ROBOT_SHA256 "d3f28a2eee582528d0ec5af282ba31c2e41581d7ac8c089d5c324bc1a9ad72ba"  /* the robot file's bytes */
-#define COBOT7_MODEL_SHA256 "aef70bdd301f3764776c896b7fff39d0bf2b0e2f5aab11b0d7a7ff731bc527f3"  /* the model it describes */
+#define COBOT7_MODEL_SHA256 "b0287096a47214bf6570b971cbfa4e99740c87628c7f34af723adea790f321d6"  /* the model it describes */
+#define COBOT7_N_FRAMES 9  /* frames of cobot7_fk_frames, the tool last: */
+#define COBOT7_FRAME_DH0 0
+#define COBOT7_FRAME_DH1 1
+#define COBOT7_FRAME_DH2 2
+#define COBOT7_FRAME_DH3 3
+#define COBOT7_FRAME_DH4 4
+#define COBOT7_FRAME_DH5 5
+#define COBOT7_FRAME_DH6 6
+#define COBOT7_FRAME_DH7 7
+#define COBOT7_FRAME_TOOL 8
 
 /* Calling convention (CasADi): f(arg, res, iw, w, 0) with arg[i] -> input i, res[i] -> output i,
  * iw and w work arrays of at least <F>_SZ_IW ints and <F>_SZ_W reals (the figures <F>_work()

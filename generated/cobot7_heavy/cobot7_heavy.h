@@ -21,7 +21,17 @@ extern "C" {
 #define COBOT7_HEAVY_N 7
 #define COBOT7_HEAVY_CASADI_VERSION "3.8.2"
 #define COBOT7_HEAVY_ROBOT_SHA256 "486c4b91239b0e2a58922b8a0717dca1ceae5dda493149157f92df180cd8d0fd"  /* the robot file's bytes */
-#define COBOT7_HEAVY_MODEL_SHA256 "64659e37c24c76e99138aa45fdb755b69f33383f392e0e5424e0e5a9492133c6"  /* the model it describes */
+#define COBOT7_HEAVY_MODEL_SHA256 "540476ce3bb38fede0a947dfdd533cf6355afdf0c0df0d7593e1683be1f01b71"  /* the model it describes */
+#define COBOT7_HEAVY_N_FRAMES 9  /* frames of cobot7_heavy_fk_frames, the tool last: */
+#define COBOT7_HEAVY_FRAME_DH0 0
+#define COBOT7_HEAVY_FRAME_DH1 1
+#define COBOT7_HEAVY_FRAME_DH2 2
+#define COBOT7_HEAVY_FRAME_DH3 3
+#define COBOT7_HEAVY_FRAME_DH4 4
+#define COBOT7_HEAVY_FRAME_DH5 5
+#define COBOT7_HEAVY_FRAME_DH6 6
+#define COBOT7_HEAVY_FRAME_DH7 7
+#define COBOT7_HEAVY_FRAME_TOOL 8
 
 /* Calling convention (CasADi): f(arg, res, iw, w, 0) with arg[i] -> input i, res[i] -> output i,
  * iw and w work arrays of at least <F>_SZ_IW ints and <F>_SZ_W reals (the figures <F>_work()

@@ -21,7 +21,17 @@ extern "C" {
 #define PANDA_N 7
 #define PANDA_CASADI_VERSION "3.8.2"
 #define PANDA_ROBOT_SHA256 "6d888a4529c950203baeca5db69a59534f5c80ff7807cb3008726316de8be628"  /* the robot file's bytes */
-#define PANDA_MODEL_SHA256 "047512a10812db40f89a2ed45b2b729fdeb14ccc438b975f79caa269a2429773"  /* the model it describes */
+#define PANDA_MODEL_SHA256 "0dd7ec5e6261aab506aab9dbba9b14612be028653e7c84de509f9547c34fa672"  /* the model it describes */
+#define PANDA_N_FRAMES 9  /* frames of panda_fk_frames, the tool last: */
+#define PANDA_FRAME_DH0 0
+#define PANDA_FRAME_DH1 1
+#define PANDA_FRAME_DH2 2
+#define PANDA_FRAME_DH3 3
+#define PANDA_FRAME_DH4 4
+#define PANDA_FRAME_DH5 5
+#define PANDA_FRAME_DH6 6
+#define PANDA_FRAME_DH7 7
+#define PANDA_FRAME_TOOL 8
 
 /* Calling convention (CasADi): f(arg, res, iw, w, 0) with arg[i] -> input i, res[i] -> output i,
  * iw and w work arrays of at least <F>_SZ_IW ints and <F>_SZ_W reals (the figures <F>_work()
