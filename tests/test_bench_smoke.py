@@ -42,7 +42,8 @@ def test_ik_inputs_are_modelled():
 def test_pinocchio_files_and_ratios():
     robot = resolve_robot("panda")
     text = pinocchio.model_file_text(robot)
-    assert text.count("\njoint ") == robot.n and "dh modified" in text
+    assert text.count("\njoint ") == robot.n and text.count("\ntool ") == 1
+    assert all(len(line.split()) == 28 for line in text.splitlines() if line.startswith("joint "))  # kind axis pose inertia
     inputs = pinocchio.inputs_file_text(robot.n, [("coriolis", 2, [np.zeros(7), np.ones(7)], [np.ones(7)] * 2)])
     assert inputs.splitlines()[0] == "fn coriolis 2" and len(inputs.splitlines()[1].split()) == 1 + 21
     per_fn = {"mass": {"ours_ns": 100.0, "pinocchio_ns": 400.0, "ours_instructions": 3000.0,

@@ -112,9 +112,12 @@ def test_heavier_plant_keeps_error_bounded(cobot7):
 def test_heavy_file_is_cobot7_with_masses_plus_10_percent(cobot7):
     heavy = load_robot(ROBOTS_DIR / "cobot7_heavy.toml")
     assert heavy.n == cobot7.n and heavy.dh == cobot7.dh
+    for ra, rb in zip(cobot7.dh_rows, heavy.dh_rows):
+        assert (ra.a, ra.alpha, ra.d, ra.offset, ra.com) == (rb.a, rb.alpha, rb.d, rb.offset, rb.com)
+        assert np.allclose(rb.inertia, 1.1 * np.array(ra.inertia), rtol=1e-12, atol=0)
     for a, b in zip(cobot7.joints, heavy.joints):
-        assert (a.a, a.alpha, a.d, a.offset, a.q_min, a.q_max, a.com) == (b.a, b.alpha, b.d, b.offset, b.q_min, b.q_max, b.com)
-        assert np.isclose(b.mass, 1.1 * a.mass) and np.allclose(b.inertia, 1.1 * np.array(a.inertia))
+        assert (a.q_min, a.q_max, a.origin, a.axis) == (b.q_min, b.q_max, b.origin, b.axis)
+        assert np.isclose(b.mass, 1.1 * a.mass, rtol=1e-12, atol=0)
         assert b.armature == a.armature  # the motors are the same; only the links are heavier
 
 

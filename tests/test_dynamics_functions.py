@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cobot_casadi.analysis.validation import TOL_INDEPENDENT, TOL_SAME_GRAPH
+from cobot_casadi.analysis.validation import TOL_SAME_GRAPH
 
 # Same model, different operation order (Newton-Euler vs M y + C q̇ + g; Cholesky vs solve).
 TOL_REFORMULATION = 1e-10
@@ -39,7 +39,6 @@ def test_energy_matches_mass_and_gravity(robot, c_model, states):
         assert abs(ke - 0.5 * st.qd @ c_model.mass(st.q) @ st.qd) <= TOL_SAME_GRAPH * max(1.0, ke)
         grad = np.array([(c_model.energy(st.q + h * e, st.qd)[1] - c_model.energy(st.q - h * e, st.qd)[1]) / (2 * h) for e in np.eye(robot.n)])
         assert np.allclose(grad, c_model.gravity(st.q), atol=1e-6, rtol=0)  # FD of O(10 J) values, h = 1e-6
-    assert TOL_INDEPENDENT > 0
 
 
 def test_armature_adds_to_the_diagonal_and_to_tau(cobot7):

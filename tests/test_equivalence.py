@@ -50,7 +50,7 @@ def test_eq3_closed_forms_by_sympy(cobot7):
     ch = chain(cobot7, q)
     f = ca.Function("o", [q], [ca.horzcat(*[ch.frames[k][:3, 3] for k in (1, 2, 3)])])
     qs = sp.symbols("q1:8")
-    d1, d2, d3 = (cobot7.joints[k].d for k in range(3))
+    d1, d2, d3 = (cobot7.dh_rows[k].d for k in range(3))
     s1, c1, s2, c2 = sp.sin(qs[0]), sp.cos(qs[0]), sp.sin(qs[1]), sp.cos(qs[1])
     printed = [
         sp.Matrix([0, 0, d1]),

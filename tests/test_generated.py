@@ -2,6 +2,9 @@
 writable globals, dense outputs, exact zeros for right angles, and equal to CasADi."""
 from __future__ import annotations
 
+import hashlib
+import json
+import os
 import re
 import shutil
 import subprocess
@@ -38,7 +41,15 @@ def test_gen_check_detects_drift(tmp_path, robot):
 
 
 def test_output_is_deterministic(robot):
-    assert robot_files(robot) == robot_files(robot)
+    # a fresh interpreter with another hash seed writes the same bytes (no set/dict order leaks in)
+    code = ("import hashlib, json, sys; from cobot_casadi.robot import load_robot; "
+            "from cobot_casadi.codegen.emit import robot_files; "
+            f"f = robot_files(load_robot({robot.source!r})); "
+            "print(json.dumps({k: hashlib.sha256(v.encode()).hexdigest() for k, v in f.items()}))")
+    out = subprocess.run([PYTHON, "-c", code], cwd=REPO, capture_output=True, text=True, check=True,
+                         env={**os.environ, "PYTHONHASHSEED": "4242"}).stdout
+    here = {k: hashlib.sha256(v.encode()).hexdigest() for k, v in robot_files(robot).items()}
+    assert json.loads(out) == here
 
 
 def test_one_file_per_function_and_index_header(robot):
@@ -66,7 +77,8 @@ def test_strict_c99_compile_and_no_writable_globals(tmp_path, robot, real):
     writable = [line for line in nm.splitlines() if re.match(r"^[0-9a-f]+ [BbDdCcGgSs] ", line)]
     assert writable == [], writable
     undefined = {line.split()[-1] for line in nm.splitlines() if re.match(r"^\s+U ", line)}
-    assert undefined <= {"sin", "cos", "tan", "atan2", "sqrt", "sincos", "fabs", "sinf", "cosf", "tanf", "atan2f", "sqrtf", "sincosf"}, undefined
+    # the generated code computes sin and cos itself (static inline): only these libm calls remain
+    assert undefined <= {"tan", "atan2", "sqrt", "fabs", "tanf", "atan2f", "sqrtf", "fabsf"}, undefined
     assert not any("alloc" in u or "free" in u for u in undefined)
 
 
@@ -87,16 +99,17 @@ def test_right_angles_give_exact_zeros(robot):
     for src in (GENERATED / robot.name).glob("*.c"):
         tiny = re.findall(r"\b\d\.\d+e-1[5-7]\b", src.read_text())
         assert tiny == [], (src.name, tiny)
-    # at q = 0 every rotation entry of every DH frame is exactly 0, +1 or -1 when all angles are right angles
+    # at q = 0 every rotation entry of every frame is exactly 0, +1 or -1 (the shipped DH tables have
+    # right angles only)
     import casadi as ca
 
     from cobot_casadi.spatial.rotations import quarter_turns
 
-    if all(quarter_turns(j.alpha) is not None and quarter_turns(j.offset) is not None for j in robot.joints):
-        f = build_all(robot)["fk_frames"]
-        T = np.array(f(ca.DM.zeros(robot.n)))
-        R = np.hstack([T[:3, 4 * k : 4 * k + 3] for k in range(robot.n + 2)])
-        assert set(np.unique(R)) <= {-1.0, 0.0, 1.0}
+    assert all(quarter_turns(r.alpha) is not None and quarter_turns(r.offset) is not None for r in robot.dh_rows)
+    f = build_all(robot)["fk_frames"]
+    T = np.array(f(ca.DM.zeros(robot.n)))
+    R = np.hstack([T[:3, 4 * k : 4 * k + 3] for k in range(len(robot.frame_names))])
+    assert set(np.unique(R)) <= {-1.0, 0.0, 1.0}
 
 
 def test_c_equals_casadi(robot, c_model, sx_model, states):
@@ -134,7 +147,8 @@ def test_robot_changed_in_memory_gets_its_own_c(cobot7):
 
     from cobot_casadi.runtime import Model
 
-    j0 = dataclasses.replace(cobot7.joints[1], mass=2.0 * cobot7.joints[1].mass)
+    j = cobot7.joints[1]
+    j0 = dataclasses.replace(j, inertial=dataclasses.replace(j.inertial, mass=2.0 * j.mass))
     edited = dataclasses.replace(cobot7, joints=(cobot7.joints[0], j0, *cobot7.joints[2:]))
     assert edited.source_sha256 == cobot7.source_sha256 and edited.model_sha256 != cobot7.model_sha256
     q = cobot7.random_q(np.random.default_rng(31))

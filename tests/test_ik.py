@@ -281,7 +281,7 @@ def test_obstacle_objective_climbs_the_distance(c7):
 
     q_sym = ca.SX.sym("q", robot.n)
     o = ca.SX.sym("o", 3)
-    dist = ca.Function("d", [q_sym, o], [ik.obstacle_distance(robot, chain(robot, q_sym), o)])
+    dist = ca.Function("d", [q_sym, o], [ik.obstacle_distance(robot, chain(robot, q_sym), q_sym, o)])
     for st in random_states(robot, 5, seed=4):
         T = m.fk(st.q)
         eta = np.concatenate([T[:3, 3], _rpy(T[:3, :3])])

@@ -22,8 +22,13 @@ from ..spatial.rotations import rotation_from_yaw_pitch_roll, yaw_pitch_roll_fro
 from ..symbolic.ik import IKParams
 from . import reference_pinocchio as pref
 
-# Same expression graph evaluated by CasADi's VM and by compiled C: only rounding differs.
+# Same expression graph evaluated by CasADi's VM and by compiled C (relative to max(1, |value|)):
+# only rounding differs, chiefly the C's own sin/cos (within 1 ulp of libm's).
 TOL_SAME_GRAPH = 1e-12
+# The same for the functions that solve a linear system (the IK steps and solve, forward dynamics,
+# the plant): the solve amplifies those last bits by its condition number (near-singular IK states).
+TOL_SAME_GRAPH_SOLVE = 1e-9
+SOLVING_FUNCTIONS = ("ik_step", "ik_step_obstacle", "ik_solve", "ik_step_rate", "forward_dynamics", "plant_rk4")
 # A different formulation (NumPy RNEA, Pinocchio) of the same model: rounding of O(100) flops on O(1) values.
 TOL_INDEPENDENT = 1e-9
 # Central differences with step FD_STEP: truncation O(h²) ~ 1e-10 plus cancellation ~ 1e-16/h.
@@ -58,6 +63,11 @@ def random_eta2(rng: np.random.Generator) -> np.ndarray:
 
 def _worst(pairs) -> float:
     return max(float(np.max(np.abs(np.asarray(a) - np.asarray(b)))) for a, b in pairs)
+
+
+def _worst_relative(pairs) -> float:
+    """max |a − b| / max(1, |b|) over the pairs' entries."""
+    return max(float(np.max(np.abs(np.asarray(a) - np.asarray(b)) / np.maximum(1.0, np.abs(np.asarray(b))))) for a, b in pairs)
 
 
 # The IK steps are compared at valid parameters (as the loops call them): K in [1, 50] 1/s, W in
@@ -135,13 +145,14 @@ def c_vs_casadi(robot: Robot, c: Model, sx: Model, states: list[State], seed: in
             args = function_inputs(robot, c, suffix, names, fs.in_shapes, st, rng)
             oc, os_ = fc(*args), fs(*args)
             oc, os_ = (oc, os_) if isinstance(oc, tuple) else ((oc,), (os_,))
-            worst = max(worst, _worst(zip(oc, os_)))
+            worst = max(worst, _worst_relative(zip(oc, os_)))
             norms += [float(np.linalg.norm(o)) for o, nm in zip(oc, fs.out_names) if nm in QDOT_OUTPUTS]
         note = f"|qdot| {min(norms):.2g}..{max(norms):.2g}" if norms else ""
         if norms and min(norms) == 0.0:
             worst = math.inf  # a zero q̇ compares nothing: the inputs are wrong
             note += " (a zero q̇: invalid inputs)"
-        checks.append(Check(f"C vs CasADi: {robot.name}_{suffix}", worst, TOL_SAME_GRAPH, note))
+        tol = TOL_SAME_GRAPH_SOLVE if suffix in SOLVING_FUNCTIONS else TOL_SAME_GRAPH
+        checks.append(Check(f"C vs CasADi: {robot.name}_{suffix} (relative)", worst, tol, note))
     return checks
 
 
