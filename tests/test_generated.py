@@ -116,7 +116,7 @@ def test_c_equals_casadi(robot, c_model, sx_model, states):
     checks = c_vs_casadi(robot, c_model, sx_model, states[:30], seed=7)
     assert len(checks) == len(FUNCTIONS)
     for chk in checks:
-        assert chk.worst <= TOL_SAME_GRAPH, chk
+        assert chk.passed, chk
 
 
 def test_generate_command_for_user_robot(tmp_path, robot):

@@ -20,8 +20,9 @@ from conftest import model_of, task_path
 
 # Generated C vs CasADi's own evaluation of the same IK graph: the C's sin/cos differ from libm's
 # by <= 1 ulp (tests/test_generated.py), and the damped pseudoinverse at these near-singular random
-# states (manipulability ~2e-3, |q̇| up to ~3e2 rad/s) amplifies that ~1e6-fold; relative to max(1, |value|).
-TOL_C_VS_CASADI_IK = 1e-11
+# states (manipulability ~2e-3, |q̇| up to ~3e2 rad/s) amplifies that ~1e6-fold, the 4 Newton
+# iterations of ik_solve more (measured 1.0e-11 there, 1.6e-12 for the steps); relative to max(1, |value|).
+TOL_C_VS_CASADI_IK = 1e-9
 # An independent formulation of eq. (19) (NumPy, analytic Jacobian, explicit inverses): rounding of
 # a 6x6 solve with condition numbers up to ~1e3 on O(1) values.
 TOL_INDEPENDENT = 1e-9
