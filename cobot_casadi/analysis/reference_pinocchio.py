@@ -304,3 +304,19 @@ def evaluate(
             qdd = np.asarray(qdd, dtype=float).reshape(-1)
             out["tau"] = pin.rnea(model, data, q, qd, qdd).copy()
     return out
+
+
+def derivatives(model: "pinocchio.Model", q, qd, qdd, u) -> dict[str, np.ndarray]:
+    """Pinocchio's analytical derivatives at our joint values: ∂τ/∂q, ∂τ/∂q̇ (computeRNEADerivatives
+    at q̈) and ∂q̈/∂q, ∂q̈/∂q̇, M⁻¹ (computeABADerivatives at u). For a model with one coordinate
+    per joint (model_from_robot)."""
+    pin = _pin()
+    data = model.createData()
+    q, qd, qdd, u = (np.asarray(x, dtype=float).reshape(-1) for x in (q, qd, qdd, u))
+    dtau_dq, dtau_dv, _ = pin.computeRNEADerivatives(model, data, q, qd, qdd)
+    out = {"dtau_dq": np.array(dtau_dq), "dtau_dv": np.array(dtau_dv)}
+    data = model.createData()
+    dqdd_dq, dqdd_dv, minv = pin.computeABADerivatives(model, data, q, qd, u)
+    minv = np.array(minv)
+    out.update(dqdd_dq=np.array(dqdd_dq), dqdd_dv=np.array(dqdd_dv), Minv=np.triu(minv) + np.triu(minv, 1).T)
+    return out

@@ -257,6 +257,49 @@ def properties(robot: Robot, m: Model, states: list[State], seed: int = 0) -> li
     ]
 
 
+# Central differences of the dynamics (step FD_STEP on O(1..100) values): truncation ~h² times the
+# third derivative plus cancellation ~1e-16 |τ|/h; relative to max(1, |value|).
+TOL_FD_DERIVATIVES = 1e-6
+
+
+def _fd_columns(f: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
+    return np.column_stack([_fd(f, x, e) for e in np.eye(len(x))])
+
+
+def derivatives(robot: Robot, m: Model, states: list[State], pinocchio_model=None) -> list[Check]:
+    """The generated derivatives vs central differences of the generated functions, and (given a
+    Pinocchio model of the robot) vs computeRNEADerivatives / computeABADerivatives."""
+    fd_pairs, pin_pairs = {"rnea": [], "aba": [], "rk4": []}, {"rnea": [], "aba": []}
+    dt = np.array([1e-3])
+    for st in states:
+        q, qd, qdd = st.q, st.qd, st.qdd
+        u = m.inverse_dynamics(q, qd, qdd)
+        dq, dqd = m.inverse_dynamics_derivatives(q, qd, qdd)
+        fd_pairs["rnea"] += [(dq, _fd_columns(lambda x: m.inverse_dynamics(x, qd, qdd), q)),
+                             (dqd, _fd_columns(lambda x: m.inverse_dynamics(q, x, qdd), qd))]
+        a, aq, aqd, au = m.forward_dynamics_derivatives(q, qd, u)
+        fd_pairs["aba"] += [(a, m.forward_dynamics(q, qd, u)), (aq, _fd_columns(lambda x: m.forward_dynamics(x, qd, u), q)),
+                            (aqd, _fd_columns(lambda x: m.forward_dynamics(q, x, u), qd)),
+                            (au, _fd_columns(lambda x: m.forward_dynamics(q, qd, x), u))]
+        A, B = m.plant_rk4_jacobian(q, qd, u, dt, np.array([0.0]))
+
+        def step(x, v=u):
+            qn, qdn = m.plant_rk4(x[: robot.n], x[robot.n :], v, dt, np.array([0.0]))
+            return np.concatenate([qn, qdn])
+
+        x0 = np.concatenate([q, qd])
+        fd_pairs["rk4"] += [(A, _fd_columns(step, x0)), (B, _fd_columns(lambda v: step(x0, v), u))]
+        if pinocchio_model is not None:
+            p = pref.derivatives(pinocchio_model, q, qd, qdd, u)
+            pin_pairs["rnea"] += [(dq, p["dtau_dq"]), (dqd, p["dtau_dv"])]
+            pin_pairs["aba"] += [(aq, p["dqdd_dq"]), (aqd, p["dqdd_dv"]), (au, p["Minv"])]
+    names = {"rnea": "inverse_dynamics_derivatives", "aba": "forward_dynamics_derivatives", "rk4": "plant_rk4_jacobian"}
+    checks = [Check(f"{names[k]} = FD (relative)", _worst_relative(v), TOL_FD_DERIVATIVES) for k, v in fd_pairs.items()]
+    if pinocchio_model is not None:
+        checks += [Check(f"{names[k]} vs Pinocchio (relative)", _worst_relative(v), TOL_INDEPENDENT) for k, v in pin_pairs.items()]
+    return checks
+
+
 def run_all(robot: Robot, n_states: int = 100, seed: int = 0, pinocchio: bool | None = None) -> list[Check]:
     """All checks for one robot; Pinocchio ones when it is installed (or when asked)."""
     states = random_states(robot, n_states, seed)
@@ -266,6 +309,8 @@ def run_all(robot: Robot, n_states: int = 100, seed: int = 0, pinocchio: bool | 
     checks += properties(robot, c, states[: min(len(states), 20)], seed)
     if pinocchio is None:
         pinocchio = pref.available()
+    checks += derivatives(robot, c, states[: min(len(states), 20)],
+                          pref.model_from_robot(robot)[0] if pinocchio else None)
     if pinocchio:
         checks += vs_pinocchio(robot, c, states)
     return checks

@@ -13,7 +13,7 @@ from typing import Callable
 import casadi as ca
 
 from ..robot import Robot
-from . import dynamics, ik, kinematics
+from . import derivatives, dynamics, ik, kinematics
 
 Builder = Callable[[Robot], ca.Function]
 
@@ -34,6 +34,9 @@ FUNCTIONS: list[tuple[str, Builder]] = [
     ("computed_torque", dynamics.build_computed_torque),
     ("energy", dynamics.build_energy),
     ("plant_rk4", dynamics.build_plant_rk4),
+    ("inverse_dynamics_derivatives", derivatives.build_inverse_dynamics_derivatives),
+    ("forward_dynamics_derivatives", derivatives.build_forward_dynamics_derivatives),
+    ("plant_rk4_jacobian", derivatives.build_plant_rk4_jacobian),
 ]
 
 # Inverse kinematics (eqs. 11-19): the step, its eq. (17) obstacle variant, the single-pose solve.
@@ -49,7 +52,8 @@ SUFFIXES = tuple(s for s, _ in FUNCTIONS)
 # How the Python API returns each output (by its name), whatever its size: a matrix stays 2-D and
 # a vector 1-D also for a 1-joint robot (M is 1x1, J is 6x1 there); the outputs named here as
 # scalars are floats; every other output is a vector.
-MATRIX_OUTPUTS = frozenset({"T", "J", "J_rpy", "T_frames", "Q", "Q_inv", "M", "C"})
+MATRIX_OUTPUTS = frozenset({"T", "J", "J_rpy", "T_frames", "Q", "Q_inv", "M", "C", "dtau_dq", "dtau_dqd", "dqdd_dq",
+                            "dqdd_dqd", "dqdd_du", "A", "B"})
 SCALAR_OUTPUTS = frozenset({"e_pos", "e_rot", "w", "lambda2", "cos_theta", "status", "iterations", "kinetic", "potential"})
 
 

@@ -258,6 +258,68 @@ int cobot7_heavy_energy_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int*
 int cobot7_heavy_plant_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int cobot7_heavy_plant_rk4_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
+/* cobot7_heavy_inverse_dynamics_derivatives: ``<robot>_inverse_dynamics_derivatives``: q, qd, qdd -> dtau_dq, dtau_dqd (n x n): the partial derivatives of τ = M q̈ + C q̇ + g (eq. 20) by algorithmic differentiation of Newton-Euler (∂τ/∂q̈ is M, ``<robot>_mass``).
+ *   in  0: q             7x1  dense, column-major
+ *   in  1: qd            7x1  dense, column-major
+ *   in  2: qdd           7x1  dense, column-major
+ *   out 0: dtau_dq       7x7  dense, column-major
+ *   out 1: dtau_dqd      7x7  dense, column-major */
+#define COBOT7_HEAVY_INVERSE_DYNAMICS_DERIVATIVES_SZ_ARG 3
+#define COBOT7_HEAVY_INVERSE_DYNAMICS_DERIVATIVES_SZ_RES 2
+#define COBOT7_HEAVY_INVERSE_DYNAMICS_DERIVATIVES_SZ_IW 0
+#define COBOT7_HEAVY_INVERSE_DYNAMICS_DERIVATIVES_SZ_W 0
+#define COBOT7_HEAVY_INVERSE_DYNAMICS_DERIVATIVES_IN_Q 0  /* 7x1 */
+#define COBOT7_HEAVY_INVERSE_DYNAMICS_DERIVATIVES_IN_QD 1  /* 7x1 */
+#define COBOT7_HEAVY_INVERSE_DYNAMICS_DERIVATIVES_IN_QDD 2  /* 7x1 */
+#define COBOT7_HEAVY_INVERSE_DYNAMICS_DERIVATIVES_OUT_DTAU_DQ 0  /* 7x7 */
+#define COBOT7_HEAVY_INVERSE_DYNAMICS_DERIVATIVES_OUT_DTAU_DQD 1  /* 7x7 */
+int cobot7_heavy_inverse_dynamics_derivatives(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int cobot7_heavy_inverse_dynamics_derivatives_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+
+/* cobot7_heavy_forward_dynamics_derivatives: ``<robot>_forward_dynamics_derivatives``: q, qd, u -> qdd = M⁻¹(u − C q̇ − g) and dqdd_dq, dqdd_dqd (n x n), dqdd_du = M⁻¹: ∂q̈/∂x = −M⁻¹ ∂τ/∂x at the computed q̈ (Cholesky solves).
+ *   in  0: q             7x1  dense, column-major
+ *   in  1: qd            7x1  dense, column-major
+ *   in  2: u             7x1  dense, column-major
+ *   out 0: qdd           7x1  dense, column-major
+ *   out 1: dqdd_dq       7x7  dense, column-major
+ *   out 2: dqdd_dqd      7x7  dense, column-major
+ *   out 3: dqdd_du       7x7  dense, column-major */
+#define COBOT7_HEAVY_FORWARD_DYNAMICS_DERIVATIVES_SZ_ARG 3
+#define COBOT7_HEAVY_FORWARD_DYNAMICS_DERIVATIVES_SZ_RES 4
+#define COBOT7_HEAVY_FORWARD_DYNAMICS_DERIVATIVES_SZ_IW 0
+#define COBOT7_HEAVY_FORWARD_DYNAMICS_DERIVATIVES_SZ_W 0
+#define COBOT7_HEAVY_FORWARD_DYNAMICS_DERIVATIVES_IN_Q 0  /* 7x1 */
+#define COBOT7_HEAVY_FORWARD_DYNAMICS_DERIVATIVES_IN_QD 1  /* 7x1 */
+#define COBOT7_HEAVY_FORWARD_DYNAMICS_DERIVATIVES_IN_U 2  /* 7x1 */
+#define COBOT7_HEAVY_FORWARD_DYNAMICS_DERIVATIVES_OUT_QDD 0  /* 7x1 */
+#define COBOT7_HEAVY_FORWARD_DYNAMICS_DERIVATIVES_OUT_DQDD_DQ 1  /* 7x7 */
+#define COBOT7_HEAVY_FORWARD_DYNAMICS_DERIVATIVES_OUT_DQDD_DQD 2  /* 7x7 */
+#define COBOT7_HEAVY_FORWARD_DYNAMICS_DERIVATIVES_OUT_DQDD_DU 3  /* 7x7 */
+int cobot7_heavy_forward_dynamics_derivatives(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int cobot7_heavy_forward_dynamics_derivatives_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+
+/* cobot7_heavy_plant_rk4_jacobian: ``<robot>_plant_rk4_jacobian``: q, qd, u, dt, gcomp -> A (2n x 2n) = ∂(q_next, qd_next)/∂(q, qd) and B (2n x n) = ∂(q_next, qd_next)/∂u of one RK4 step of ``<robot>_plant_rk4`` (u held, gcomp = 1 adds g(q) at every stage), composed from the stages' forward-dynamics derivatives (one generated stage function called four times).
+ *   in  0: q             7x1  dense, column-major
+ *   in  1: qd            7x1  dense, column-major
+ *   in  2: u             7x1  dense, column-major
+ *   in  3: dt            1x1  dense, column-major
+ *   in  4: gcomp         1x1  dense, column-major
+ *   out 0: A           14x14  dense, column-major
+ *   out 1: B            14x7  dense, column-major */
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_SZ_ARG 8
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_SZ_RES 6
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_SZ_IW 15
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_SZ_W 2859
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_IN_Q 0  /* 7x1 */
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_IN_QD 1  /* 7x1 */
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_IN_U 2  /* 7x1 */
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_IN_DT 3  /* 1x1 */
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_IN_GCOMP 4  /* 1x1 */
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_OUT_A 0  /* 14x14 */
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_OUT_B 1  /* 14x7 */
+int cobot7_heavy_plant_rk4_jacobian(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int cobot7_heavy_plant_rk4_jacobian_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+
 /* cobot7_heavy_ik_step: ``<robot>_ik_step``: (q, eta_d, eta_d_dot, p) -> qdot of eq. (19), q̇ = J_W⁺(η̇_d + K(η_d − η(q))) + (I − J_W⁺J) z0, J_W⁺ of eq. (12) damped by λ² = λ0²(1 − w/w0)² when w < w0, z0 = α ∂Φ/∂q of eqs. (15)-(16); with eta = η(q), task error e, e_pos = |e1|, e_rot = angle of R_d Rᵀ, manipulability w, lambda2, cos_theta = cos(pitch), status (1 damped, 2 RPY singular, 4 bad W). p = [K (6, 1/s), W (n), c (n), alpha, lambda0, w0, mode (0 RPY error, 1 rotation-matrix error), cos_theta_min].
  *   in  0: q             7x1  dense, column-major
  *   in  1: eta_d         6x1  dense, column-major
