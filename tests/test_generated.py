@@ -41,9 +41,10 @@ def test_output_is_deterministic(robot):
     assert robot_files(robot) == robot_files(robot)
 
 
-def test_one_file_per_function_and_index_header(robot):
+def test_one_file_per_function_index_header_and_cmake(robot):
     files = sorted(p.name for p in (GENERATED / robot.name).iterdir())
-    expected = sorted([f"{robot.name}_{s}.c" for s, _ in FUNCTIONS] + [f"{robot.name}.h"])
+    expected = sorted([f"{robot.name}_{s}.c" for s, _ in FUNCTIONS] + [f"{robot.name}.h"]
+                      + ["CMakeLists.txt", f"cobot_{robot.name}Config.cmake.in"])  # tests/test_cmake.py
     assert files == expected
     header = (GENERATED / robot.name / f"{robot.name}.h").read_text()
     assert robot.source_sha256 in header and "CasADi 3.8.2" in header

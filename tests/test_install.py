@@ -56,6 +56,8 @@ def test_wheel_installs_only_the_package(installed):
     shipped = site / "cobot_casadi" / "_shipped"
     assert sorted(p.name for p in (shipped / "robots").glob("*.toml")) == ["cobot7.toml", "cobot7_heavy.toml", "panda.toml"]
     assert (shipped / "generated" / "cobot7" / "cobot7.h").is_file()
+    assert (shipped / "generated" / "cobot7" / "CMakeLists.txt").is_file()  # tests/test_cmake.py
+    assert (shipped / "generated" / "cobot7" / "cobot_cobot7Config.cmake.in").is_file()
     dist = next(site.glob("cobot_casadi-*.dist-info"))
     assert "MIT License" in (dist / "licenses" / "LICENSE").read_text()
 

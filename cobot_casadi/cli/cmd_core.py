@@ -37,7 +37,8 @@ def run_robots(args) -> int:
 def run_generate(args) -> int:
     robot = robot_of(args)
     target = write_robot(robot, Path(args.out))
-    print(f"{robot.name}: wrote {target}/ ({len(list(target.glob('*.c')))} C files and {robot.name}.h)")
+    print(f"{robot.name}: wrote {target}/ ({len(list(target.glob('*.c')))} C files, {robot.name}.h and CMakeLists.txt:"
+          f" add_subdirectory({target}) gives cobot::{robot.name})")
     return 0
 
 

@@ -17,6 +17,7 @@ import casadi as ca
 from ..robot import Robot
 from ..robot.shipped import label
 from ..symbolic.registry import FUNCTIONS
+from .cmake import cmake_lists, config_name, package_config
 from .trig import inline_trig
 
 # Stated once: the generated code's options (see CasADi's CodeGenerator documentation).
@@ -172,7 +173,8 @@ def index_header(robot: Robot, functions: list[tuple[ca.Function, object, tuple[
 
 
 def robot_files(robot: Robot) -> dict[str, str]:
-    """Every generated file of a robot: {file name: text}."""
+    """Every generated file of a robot: {file name: text}: a C file per function, the index header
+    and the folder's CMake build (``CMakeLists.txt`` + ``cobot_<robot>Config.cmake.in``, :mod:`.cmake`)."""
     functions = []
     files = {}
     for suffix, builder in FUNCTIONS:
@@ -181,6 +183,10 @@ def robot_files(robot: Robot) -> dict[str, str]:
         functions.append((f, builder, work_sizes(src)))
         files[f"{f.name()}.c"] = src
     files[f"{robot.name}.h"] = index_header(robot, functions)
+    provenance = f"robot file: {robot_label(robot)}  sha256: {robot.source_sha256}  CasADi {ca.__version__}"
+    sources = [name for name in files if name.endswith(".c")]
+    files["CMakeLists.txt"] = cmake_lists(robot.name, provenance, sources)
+    files[config_name(robot.name)] = package_config(robot.name, provenance, robot.n, robot.model_sha256)
     return files
 
 
