@@ -304,12 +304,13 @@ def test_valgrind_memcheck(build):
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not installed")
 def test_cmake_build_gives_the_same_loop(build, python_runs, tmp_path):
-    """CMake (cobot_generated library target + cobot_loop) builds the loop; its CSV equals the Makefile's."""
+    """CMake (cobot::cobot7 from generated/cobot7/CMakeLists.txt, cobot::ctrl, cobot_loop; default build
+    type Release) builds the loop; its CSV equals the Makefile's (-O2) bit for bit."""
     build("host")
     b = tmp_path / "cmake"
-    subprocess.run(["cmake", "-S", str(ch.C_HARNESS_DIR), "-B", str(b), "-DCMAKE_BUILD_TYPE=Release",
+    subprocess.run(["cmake", "-S", str(ch.C_HARNESS_DIR), "-B", str(b),
                     f"-DCOBOT_SCENARIO={build.root / 'scenario_cobot7.c'}"], check=True, capture_output=True)
-    subprocess.run(["cmake", "--build", str(b), "-j2", "--target", "cobot_loop", "cobot_generated"], check=True,
+    subprocess.run(["cmake", "--build", str(b), "-j2", "--target", "cobot_loop"], check=True,
                    capture_output=True)
     args = ch.loop_args("line", q0=python_runs["line"].q_d[0], steps=500)
     a, _ = ch.run_program(b / "cobot_loop", args)
