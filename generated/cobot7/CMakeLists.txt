@@ -35,15 +35,18 @@ add_library(cobot_cobot7 STATIC
     cobot7_fk_frames.c
     cobot7_fk_jac.c
     cobot7_forward_dynamics.c
+    cobot7_forward_dynamics_derivatives.c
     cobot7_gravity.c
     cobot7_ik_solve.c
     cobot7_ik_step.c
     cobot7_ik_step_obstacle.c
     cobot7_ik_step_rate.c
     cobot7_inverse_dynamics.c
+    cobot7_inverse_dynamics_derivatives.c
     cobot7_jac_rpy.c
     cobot7_mass.c
     cobot7_plant_rk4.c
+    cobot7_plant_rk4_jacobian.c
     cobot7_rpy_from_rot.c
     cobot7_rpy_q.c
     cobot7_rpy_qinv.c

@@ -35,15 +35,18 @@ add_library(cobot_cobot7_heavy STATIC
     cobot7_heavy_fk_frames.c
     cobot7_heavy_fk_jac.c
     cobot7_heavy_forward_dynamics.c
+    cobot7_heavy_forward_dynamics_derivatives.c
     cobot7_heavy_gravity.c
     cobot7_heavy_ik_solve.c
     cobot7_heavy_ik_step.c
     cobot7_heavy_ik_step_obstacle.c
     cobot7_heavy_ik_step_rate.c
     cobot7_heavy_inverse_dynamics.c
+    cobot7_heavy_inverse_dynamics_derivatives.c
     cobot7_heavy_jac_rpy.c
     cobot7_heavy_mass.c
     cobot7_heavy_plant_rk4.c
+    cobot7_heavy_plant_rk4_jacobian.c
     cobot7_heavy_rpy_from_rot.c
     cobot7_heavy_rpy_q.c
     cobot7_heavy_rpy_qinv.c

@@ -35,15 +35,18 @@ add_library(cobot_panda STATIC
     panda_fk_frames.c
     panda_fk_jac.c
     panda_forward_dynamics.c
+    panda_forward_dynamics_derivatives.c
     panda_gravity.c
     panda_ik_solve.c
     panda_ik_step.c
     panda_ik_step_obstacle.c
     panda_ik_step_rate.c
     panda_inverse_dynamics.c
+    panda_inverse_dynamics_derivatives.c
     panda_jac_rpy.c
     panda_mass.c
     panda_plant_rk4.c
+    panda_plant_rk4_jacobian.c
     panda_rpy_from_rot.c
     panda_rpy_q.c
     panda_rpy_qinv.c
