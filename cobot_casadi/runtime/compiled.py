@@ -84,6 +84,17 @@ def compile_shared(sources: list[Path], include_dirs: list[Path] = (), defines: 
     return out
 
 
+def generator_fingerprint() -> str:
+    """A hash of what the generated C depends on besides the model: the CasADi version and the
+    source of the symbolic and codegen layers (a cached folder from another generator is not reused)."""
+    h = hashlib.sha256(ca.__version__.encode())
+    package = Path(__file__).resolve().parent.parent
+    for layer in ("symbolic", "codegen"):
+        for src in sorted((package / layer).glob("*.py")):
+            h.update(src.name.encode() + b"\0" + src.read_bytes())
+    return h.hexdigest()
+
+
 def generated_sources(robot: Robot) -> Path:
     """Folder holding the robot's generated C: the committed one when it was generated from the
     same model (content hash in the index header), else one generated into the cache."""
@@ -91,7 +102,7 @@ def generated_sources(robot: Robot) -> Path:
     header = committed / f"{robot.name}.h"
     if header.exists() and f'_MODEL_SHA256 "{robot.model_sha256}"' in header.read_text(encoding="utf-8"):
         return committed
-    target = cache_dir() / "src" / f"{robot.name}-{robot.model_sha256[:16]}-casadi{ca.__version__}"
+    target = cache_dir() / "src" / f"{robot.name}-{robot.model_sha256[:16]}-{generator_fingerprint()[:12]}"
     if not (target / robot.name / f"{robot.name}.h").exists():
         if header.exists():
             print(f"note: {committed} does not match {robot.source}; generating into the cache", file=sys.stderr)
