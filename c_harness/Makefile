@@ -11,9 +11,12 @@
 #   valgrind  memcheck run of the host loop (both paths)
 #   fuzz      the fuzzer (build/asan/fuzz) run alone
 #   bench     host tick timing (build/host/bench) and Cortex-M4F instruction counts (QEMU -icount)
+#   fault-check  build/host/fault_check and build/float/fault_check: every fault reaction's command
+#   two-robots   build/two/two_robots: the control libraries of TWO_ROBOTS (cobot7 panda), each
+#             compiled with its own COBOT_ROBOT, linked into one program that runs both
 #
 # Variables: ROBOT (cobot7), LOOP_ARGS (arguments of the loop for run-host, run-float and qemu),
-# SCENARIO (the scenario source, default scenario_$(ROBOT).c), BUILD (build), FUZZ_CASES.
+# SCENARIO (the scenario source, default scenario_$(ROBOT).c), BUILD (build), FUZZ_CASES, TWO_ROBOTS.
 
 ROBOT ?= cobot7
 ROBOT_UPPER := $(shell echo $(ROBOT) | tr a-z A-Z)
@@ -42,7 +45,7 @@ ARM_FLAGS := -Iarm $(ARM_CPU) $(ARM_OPT) -fno-math-errno -ffunction-sections -fd
 ARM_LINK := $(ARM_CPU) -nostartfiles -T arm/mps2_an386.ld -Wl,--gc-sections
 
 LIB := cobot_path.c cobot_ctrl.c
-GEN_CTRL := $(addprefix $(ROBOT)_,ik_step.c ik_step_rate.c computed_torque.c)
+GEN_CTRL := $(addprefix $(ROBOT)_,ik_step.c ik_step_rate.c computed_torque.c gravity.c)
 GEN_SIM := $(addprefix $(ROBOT)_,plant_rk4.c fk.c)
 LOOP := loop_main.c cobot_sim.c
 CTRL_OBJ = $(addprefix $(BUILD)/$(1)/,$(LIB:.c=.o) $(GEN_CTRL:.c=.o))
@@ -50,7 +53,7 @@ LOOP_OBJ = $(call CTRL_OBJ,$(1)) $(addprefix $(BUILD)/$(1)/,$(LOOP:.c=.o) $(GEN_
 
 .DELETE_ON_ERROR:
 .SECONDARY:
-.PHONY: all host float arm qemu sizes sanitize valgrind fuzz bench run-host run-float clean
+.PHONY: all host float arm qemu sizes sanitize valgrind fuzz bench run-host run-float fault-check two-robots clean
 all: host float arm
 
 # --- one object directory per variant: $(call variant,NAME,COMPILER,FLAGS) ---
@@ -121,19 +124,49 @@ $(BUILD)/%/bench.elf: $(BUILD)/%/bench_tick.o $(BUILD)/%/startup.o $(BUILD)/%/sc
 	$(ARM_CC) $(ARM_LINK) -o $@ $(filter %.o,$^) -lc -lm -lgcc
 $(BUILD)/arm/bench.elf: $(call CTRL_OBJ,arm)
 $(BUILD)/arm-float/bench.elf: $(call CTRL_OBJ,arm-float)
-# the control library alone, linked as a firmware would (init + step roots, unused sections dropped)
+# the control library alone, linked as a firmware would (the public functions as roots, unused
+# sections dropped)
+LIB_ROOTS := ctrl_init ctrl_step ctrl_step_target ctrl_step_setpoint ctrl_reset status_name
+LIB_ROOT_FLAGS := $(foreach r,$(LIB_ROOTS),-Wl,-u,$(ROBOT)_$(r))
 $(BUILD)/arm/ctrl_lib.o: $(call CTRL_OBJ,arm)
-	$(ARM_CC) $(ARM_CPU) -nostdlib -r -Wl,--gc-sections -Wl,-u,cobot_ctrl_init -Wl,-u,cobot_ctrl_step \
-	  -Wl,-u,cobot_ctrl_reset -Wl,-u,cobot_status_name -o $@ $^
+	$(ARM_CC) $(ARM_CPU) -nostdlib -r -Wl,--gc-sections $(LIB_ROOT_FLAGS) -o $@ $^
 $(BUILD)/arm-float/ctrl_lib.o: $(call CTRL_OBJ,arm-float)
-	$(ARM_CC) $(ARM_CPU) -nostdlib -r -Wl,--gc-sections -Wl,-u,cobot_ctrl_init -Wl,-u,cobot_ctrl_step \
-	  -Wl,-u,cobot_ctrl_reset -Wl,-u,cobot_status_name -o $@ $^
+	$(ARM_CC) $(ARM_CPU) -nostdlib -r -Wl,--gc-sections $(LIB_ROOT_FLAGS) -o $@ $^
 
 # the smallest firmware: library + libm + startup (make sizes)
 $(BUILD)/%/firmware.elf: $(BUILD)/%/firmware_main.o $(BUILD)/%/startup.o $(BUILD)/%/scenario.o arm/mps2_an386.ld
 	$(ARM_CC) $(ARM_LINK) -Wl,-Map=$(BUILD)/$*/firmware.map -o $@ $(filter %.o,$^) -lm -lc -lgcc
 $(BUILD)/arm/firmware.elf: $(call CTRL_OBJ,arm)
 $(BUILD)/arm-float/firmware.elf: $(call CTRL_OBJ,arm-float)
+
+# --- every fault reaction's command (tests/test_c_harness.py runs both) ---
+$(BUILD)/host/fault_check: $(call CTRL_OBJ,host) $(BUILD)/host/fault_check.o $(BUILD)/host/scenario.o
+	$(CC) $(HOST_OPT) -o $@ $^ -lm
+$(BUILD)/float/fault_check: $(call CTRL_OBJ,float) $(BUILD)/float/fault_check.o $(BUILD)/float/scenario.o
+	$(CC) $(HOST_OPT) -o $@ $^ -lm
+fault-check: $(BUILD)/host/fault_check $(BUILD)/float/fault_check
+	$(BUILD)/host/fault_check
+	$(BUILD)/float/fault_check
+
+# --- two robots in one program: each robot's objects compiled with its own COBOT_ROBOT ---
+TWO_ROBOTS ?= cobot7 panda
+TWO_LIB := $(LIB) cobot_sim.c two_robots.c
+define two_robot
+$(BUILD)/two/$(1)/%.o: %.c | $(BUILD)/two/$(1)/
+	$(CC) $(STRICT) -ffp-contract=off -MMD -MP -DCOBOT_ROBOT=$(1) -DCOBOT_ROBOT_UPPER=$(2) -I. -I../generated/$(1) $(HOST_OPT) -c $$< -o $$@
+$(BUILD)/two/$(1)/%.o: ../generated/$(1)/%.c | $(BUILD)/two/$(1)/
+	$(CC) $(STRICT) -ffp-contract=off -MMD -MP -DCOBOT_ROBOT=$(1) -DCOBOT_ROBOT_UPPER=$(2) -I. -I../generated/$(1) $(HOST_OPT) -c $$< -o $$@
+-include $(wildcard $(BUILD)/two/$(1)/*.d)
+TWO_OBJ += $(addprefix $(BUILD)/two/$(1)/,$(TWO_LIB:.c=.o) scenario_$(1).o \
+	$(addprefix $(1)_,ik_step.o ik_step_rate.o computed_torque.o gravity.o plant_rk4.o fk.o))
+endef
+$(foreach r,$(TWO_ROBOTS),$(eval $(call two_robot,$(r),$(shell echo $(r) | tr a-z A-Z))))
+$(BUILD)/two/two_robots_main.o: two_robots_main.c | $(BUILD)/two/
+	$(CC) $(STRICT) $(HOST_OPT) -DTWO_ROBOT_A=$(word 1,$(TWO_ROBOTS)) -DTWO_ROBOT_B=$(word 2,$(TWO_ROBOTS)) -c $< -o $@
+$(BUILD)/two/two_robots: $(BUILD)/two/two_robots_main.o $(TWO_OBJ)
+	$(CC) $(HOST_OPT) -o $@ $^ -lm
+two-robots: $(BUILD)/two/two_robots
+	$(BUILD)/two/two_robots
 
 qemu: $(BUILD)/arm/loop.elf
 	$(QEMU) $(QEMU_FLAGS) -semihosting-config \

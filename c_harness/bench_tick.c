@@ -95,7 +95,7 @@ int main(int argc, char **argv)
     cobot_scenario_path("line", &prm.path, q0);
     st = cobot_ctrl_init(&ctrl, &prm, q0);
     if (st != COBOT_OK) {
-        fprintf(stderr, "bench: init failed 0x%x\n", st);
+        fprintf(stderr, "bench: init failed 0x%lx\n", st);
         return 1;
     }
     for (i = 0; i < NJ; ++i) qd[i] = 0;
@@ -124,12 +124,12 @@ int main(int argc, char **argv)
 #ifdef __arm__
     printf("bench cortex-m4f (qemu -icount shift=0), casadi_real = %s, flags: %s: %ld ticks, instructions per tick: median %lu, "
            "min %lu, max %lu; stack of one tick %u bytes; calibration loop 2000000 instructions measured %lu; "
-           "status bits seen 0x%x\n",
+           "status bits seen 0x%lx\n",
            sizeof(casadi_real) == sizeof(double) ? "double" : "float", flags, ticks, cost[ticks / 2], cost[0],
            cost[ticks - 1], stack_max, calibrate(), all);
 #else
     printf("bench host, casadi_real = %s, flags: %s: %ld ticks, ns per tick: median %lu, min %lu, p90 %lu; "
-           "status bits seen 0x%x\n",
+           "status bits seen 0x%lx\n",
            sizeof(casadi_real) == sizeof(double) ? "double" : "float", flags, ticks, cost[ticks / 2], cost[0],
            cost[(ticks * 9) / 10], all);
 #endif

@@ -22,14 +22,14 @@ cobot_status cobot_path_init(cobot_path *path, const cobot_path_spec *spec)
     const cobot_path_spec *s = spec;
     int i;
     if (path == 0 || spec == 0) {
-        return COBOT_BAD_PARAMS;
+        return COBOT_NULL_POINTER;
     }
     if (!(finite3(s->A) && finite3(s->B) && finite3(s->bulge) && finite3(s->eta2_start) &&
           finite3(s->eta2_end) && isfinite(s->tf))) {
-        return COBOT_BAD_INPUT;
+        return COBOT_BAD_PATH;
     }
     if (!(s->tf > 0) || (s->kind != COBOT_PATH_LINE && s->kind != COBOT_PATH_HALF_CIRCLE)) {
-        return COBOT_BAD_PARAMS;
+        return COBOT_BAD_PATH;
     }
     path->spec = *s;
     for (i = 0; i < 3; ++i) {
@@ -42,7 +42,7 @@ cobot_status cobot_path_init(cobot_path *path, const cobot_path_spec *spec)
     if (s->kind == COBOT_PATH_HALF_CIRCLE) {
         casadi_real uu = dot3(path->u, path->u), R = sqrt(uu), b_perp[3], nb, k;
         if (!(R >= (casadi_real)1e-12)) {
-            return COBOT_BAD_PARAMS; /* A == B: no circle */
+            return COBOT_BAD_PATH; /* A == B: no circle */
         }
         k = dot3(s->bulge, path->u) / uu;
         for (i = 0; i < 3; ++i) {
@@ -50,7 +50,7 @@ cobot_status cobot_path_init(cobot_path *path, const cobot_path_spec *spec)
         }
         nb = sqrt(dot3(b_perp, b_perp));
         if (!(nb >= (casadi_real)1e-9 * sqrt(dot3(s->bulge, s->bulge))) || !(nb > 0)) {
-            return COBOT_BAD_PARAMS; /* bulge parallel to AB (or zero) */
+            return COBOT_BAD_PATH; /* bulge parallel to AB (or zero) */
         }
         for (i = 0; i < 3; ++i) {
             path->v[i] = R * b_perp[i] / nb;

@@ -17,6 +17,15 @@
 
 #define COBOT_PATH_LINE 0
 #define COBOT_PATH_HALF_CIRCLE 1
+/* no built-in path: the controller is driven by cobot_ctrl_step_target / _step_setpoint only
+ * (cobot_ctrl_step then faults with COBOT_NO_PATH); cobot_path_init refuses it */
+#define COBOT_PATH_NONE 2
+
+/* the short names: macros of the robot-prefixed ones (cobot_robot.h) */
+#define cobot_path_spec COBOT_SYM(path_spec)
+#define cobot_path COBOT_SYM(path)
+#define cobot_path_init COBOT_SYM(path_init)
+#define cobot_path_eval COBOT_SYM(path_eval)
 
 /* A path as data (all of it is a parameter: nothing about the paper's points is compiled in). */
 typedef struct {
@@ -39,11 +48,12 @@ typedef struct {
     casadi_real v[3];     /* half circle: in-plane, orthogonal to u, same length */
 } cobot_path;
 
-/* Validate `spec` and precompute: COBOT_OK, COBOT_BAD_INPUT (NaN/Inf) or COBOT_BAD_PARAMS
- * (unknown kind, tf <= 0, A == B for the circle, bulge parallel to AB). */
+/* Validate `spec` and precompute: COBOT_OK, COBOT_NULL_POINTER or COBOT_BAD_PATH (NaN/Inf,
+ * unknown kind, tf <= 0, A == B for the circle, bulge parallel to AB). */
 cobot_status cobot_path_init(cobot_path *path, const cobot_path_spec *spec);
 
-/* eta, eta_dot, eta_ddot (6 each) at time t (s). Any output pointer may be NULL. */
+/* eta, eta_dot, eta_ddot (6 each) at time t (s). Any output pointer may be NULL. For t <= 0 and
+ * t >= tf the path is at rest at its start / end (the outputs do not depend on t there). */
 void cobot_path_eval(const cobot_path *path, casadi_real t, casadi_real eta[6], casadi_real eta_dot[6],
                      casadi_real eta_ddot[6]);
 

@@ -1,16 +1,24 @@
 /* cobot_robot.h - which robot's generated code the harness is built on, and the name macros.
  *
  * The generated functions are prefixed by the robot name (cobot7_ik_step, COBOT7_IK_STEP_SZ_W).
- * The build selects the robot with two defines (default: the paper's cobot7):
+ * The build selects the robot with two defines, both required:
  *     -DCOBOT_ROBOT=panda -DCOBOT_ROBOT_UPPER=PANDA   and   -I generated/panda
  * CC_FN(ik_step) is then panda_ik_step and CC_MAC(IK_STEP_SZ_W) is PANDA_IK_STEP_SZ_W.
+ *
+ * Every external symbol of the harness carries the same prefix (COBOT_SYM(ctrl_init) is
+ * panda_ctrl_init): the headers declare the short names (cobot_ctrl_init, ...) as macros of the
+ * prefixed ones, so a translation unit sees one robot, and one program can link the libraries of
+ * several robots, each compiled with its own COBOT_ROBOT.
  */
 #ifndef COBOT_ROBOT_H
 #define COBOT_ROBOT_H
 
-#ifndef COBOT_ROBOT
-#define COBOT_ROBOT cobot7
-#define COBOT_ROBOT_UPPER COBOT7
+#if !defined(COBOT_ROBOT)
+#error "define COBOT_ROBOT (the robot's name, e.g. -DCOBOT_ROBOT=cobot7)"
+#include "cobot_robot_stop.h" /* no such file: ends the compilation at the line above */
+#elif !defined(COBOT_ROBOT_UPPER)
+#error "define COBOT_ROBOT_UPPER (the robot's name in capitals, e.g. -DCOBOT_ROBOT_UPPER=COBOT7)"
+#include "cobot_robot_stop.h" /* no such file: ends the compilation at the line above */
 #endif
 
 #define CC_CAT_(a, b) a##b
@@ -20,6 +28,9 @@
 #define CC_STR_(x) #x
 #define CC_STR(x) CC_STR_(x)
 #define CC_MAX(a, b) ((a) > (b) ? (a) : (b))
+
+/* the external name of a harness symbol: <robot>_<name> */
+#define COBOT_SYM(name) CC_FN(name)
 
 /* the index header of the generated code: generated/<robot>/<robot>.h */
 #include CC_STR(COBOT_ROBOT.h)
@@ -41,6 +52,7 @@
 CC_DECLARE_INTROSPECTION(ik_step)
 CC_DECLARE_INTROSPECTION(ik_step_rate)
 CC_DECLARE_INTROSPECTION(computed_torque)
+CC_DECLARE_INTROSPECTION(gravity)
 CC_DECLARE_INTROSPECTION(plant_rk4)
 CC_DECLARE_INTROSPECTION(fk)
 

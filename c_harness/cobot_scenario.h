@@ -5,7 +5,13 @@
 
 #include "cobot_ctrl.h"
 
-/* The defaults of the Python loops (gains, weights, limits, dt, RK4); the path is left zeroed. */
+/* the short names: macros of the robot-prefixed ones (cobot_robot.h) */
+#define cobot_scenario_params COBOT_SYM(scenario_params)
+#define cobot_scenario_path COBOT_SYM(scenario_path)
+#define cobot_scenario_singular COBOT_SYM(scenario_singular)
+
+/* The defaults of the Python loops (gains, weights, limits, dt, RK4, gravity-hold fault reaction);
+ * the path is left zeroed. */
 void cobot_scenario_params(cobot_params *p);
 
 /* Path `name` ("line" or "circle") of section 4 and its start configuration; 0 if unknown. */

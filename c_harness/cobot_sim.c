@@ -24,18 +24,20 @@ cobot_status cobot_sim_init(cobot_sim *s, const casadi_real q0[NJ], const casadi
     cobot_status st;
     casadi_int sz[4] = {0, 0, 0, 0};
     if (s == 0 || q0 == 0 || qd0 == 0) {
-        return COBOT_BAD_PARAMS;
+        return COBOT_NULL_POINTER;
     }
     st = CHECK_WORK(s, plant_rk4_work);
     st |= CHECK_WORK(s, fk_work);
     if (CC_FN(plant_rk4_casadi_real_size)() != (int)sizeof(casadi_real)) {
-        st |= COBOT_BAD_PARAMS;
+        st |= COBOT_BAD_LAYOUT;
     }
     if (st != COBOT_OK) {
         return st;
     }
-    if (!all_finite(q0, NJ) || !all_finite(qd0, NJ)) {
-        return COBOT_BAD_INPUT;
+    if (!all_finite(q0, NJ)) st |= COBOT_Q_NOT_FINITE;
+    if (!all_finite(qd0, NJ)) st |= COBOT_QD_NOT_FINITE;
+    if (st != COBOT_OK) {
+        return st;
     }
     for (i = 0; i < NJ; ++i) {
         s->q[i] = q0[i];
@@ -50,7 +52,7 @@ cobot_status cobot_sim_step(cobot_sim *s, const casadi_real u[NJ], casadi_real d
     casadi_real q[NJ], qd[NJ];
     int i;
     if (!all_finite(u, NJ) || !isfinite(dt)) {
-        return COBOT_BAD_INPUT;
+        return COBOT_NOT_FINITE;
     }
     for (i = 0; i < NJ; ++i) {
         q[i] = s->q[i];

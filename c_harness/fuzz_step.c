@@ -1,14 +1,19 @@
-/* fuzz_step.c - seeded random and adversarial inputs to cobot_ctrl_step (and cobot_ctrl_init).
+/* fuzz_step.c - seeded random and adversarial inputs to the controller's steps and init.
  *
  *   fuzz [--cases N] [--seed S]
  *
- * Each case sets the desired state (cobot_ctrl_reset: q_d, tick) and a measurement (q, qd), drawn
- * from: random in-limit values, exact limits and values just outside them, the singular
- * configurations of scenario_<robot>.c (Jacobian-singular, RPY-singular), and per-element
- * adversarial values (NaN, +-Inf, +-1e308, +-1e30, subnormals, -0); one case in 16 runs a short
- * stretch of consecutive ticks, one in 64 corrupts one field of the parameter block for init.
- * After every call it checks the contract: the status has only defined bits, the command is finite,
- * a fault sets COBOT_HELD and returns the previous command, no fault means no COBOT_HELD.
+ * Each case sets the desired state (cobot_ctrl_reset: q_d, tick), the fault reaction (gravity,
+ * zero or hold, at random) and a measurement (q, qd), drawn from: random in-limit values, exact
+ * limits and values just outside them, the singular configurations of scenario_<robot>.c
+ * (Jacobian-singular, RPY-singular), and per-element adversarial values (NaN, +-Inf, +-1e308,
+ * +-1e30, subnormals, -0); one step in 8 goes through cobot_ctrl_step_target or _step_setpoint
+ * with a setpoint that is the path's or adversarial; one case in 16 runs a short stretch of
+ * consecutive ticks, one in 64 corrupts one field of the parameter block for init.
+ * After every call it checks the contract: the status has only defined bits, the command is finite;
+ * a fault sets exactly one reaction bit, the one of the configured reaction, and the command is
+ * exactly that reaction's (g(q) of the generated <robot>_gravity at the measured q, clipped when
+ * saturating, or 0 when q is not finite; 0; the previous command), q_d and k unchanged; no fault
+ * means no reaction bit and the returned command becomes the last one.
  * Built with ASan + UBSan (make sanitize), any undefined behaviour aborts the run.
  * Prints the count of every status bit; exits 1 on the first contract violation.
  */
@@ -115,39 +120,114 @@ static int finite_vec(const casadi_real *x, int n)
     return 1;
 }
 
-static long counts[16], cases_run, steps_run, resets_rejected, inits_rejected;
+static long counts[32], cases_run, steps_run, resets_rejected, inits_rejected;
 
-static int check_step(cobot_ctrl *c, const casadi_real *q, const casadi_real *qd, long id)
+static void count_bits(cobot_status st)
 {
-    casadi_real u[NJ], before[NJ];
-    cobot_status st, b;
-    int i, j;
-    memcpy(before, c->u_safe, sizeof before);
-    for (i = 0; i < NJ; ++i) u[i] = (casadi_real)NAN; /* the step must overwrite it */
-    st = cobot_ctrl_step(c, q, qd, u);
-    steps_run += 1;
-    for (b = 1, j = 0; b <= COBOT_ALL_BITS; b <<= 1, ++j) {
+    cobot_status b;
+    int j;
+    for (b = 1, j = 0; b != 0 && b <= COBOT_LAST_BIT; b <<= 1, ++j) {
         if (st & b) counts[j] += 1;
     }
+}
+
+/* the command the fault reaction must give, computed here independently of the library */
+static cobot_status expected_reaction(const cobot_ctrl *c, const casadi_real *q, const casadi_real *before,
+                                      casadi_real *u)
+{
+    static const casadi_real *arg[CC_MAC(GRAVITY_SZ_ARG)];
+    static casadi_real *res[CC_MAC(GRAVITY_SZ_RES)];
+    static casadi_int iw[CC_MAX(CC_MAC(GRAVITY_SZ_IW), 1)];
+    static casadi_real w[CC_MAX(CC_MAC(GRAVITY_SZ_W), 1)];
+    int i;
+    if (c->prm.fault_reaction == COBOT_REACT_HOLD) {
+        memcpy(u, before, NJ * sizeof u[0]);
+        return COBOT_HELD;
+    }
+    if (c->prm.fault_reaction == COBOT_REACT_GRAVITY && q != 0 && finite_vec(q, NJ)) {
+        arg[0] = q;
+        res[0] = u;
+        if (CC_FN(gravity)(arg, res, iw, w, 0) == 0 && finite_vec(u, NJ)) {
+            if (c->prm.saturate) {
+                for (i = 0; i < NJ; ++i) {
+                    casadi_real m = c->prm.tau_max[i];
+                    u[i] = u[i] < -m ? -m : (u[i] > m ? m : u[i]);
+                }
+            }
+            return COBOT_GRAVITY_HOLD;
+        }
+    }
+    for (i = 0; i < NJ; ++i) u[i] = 0;
+    return COBOT_ZERO_TORQUE;
+}
+
+/* the setpoint of the controller's current tick from its own path, or adversarial elements in it */
+static void make_setpoint(const cobot_ctrl *c, cobot_setpoint *sp, int adversarial_elements)
+{
+    casadi_real dt = c->prm.dt, t = (casadi_real)c->k * dt;
+    casadi_real *fields[7];
+    fields[0] = sp->eta_d;
+    fields[1] = sp->eta_d_dot;
+    fields[2] = sp->eta_d_ddot;
+    fields[3] = sp->eta_mid;
+    fields[4] = sp->eta_mid_dot;
+    fields[5] = sp->eta_next;
+    fields[6] = sp->eta_next_dot;
+    cobot_path_eval(&c->path, t, sp->eta_d, sp->eta_d_dot, sp->eta_d_ddot);
+    cobot_path_eval(&c->path, t + (casadi_real)0.5 * dt, sp->eta_mid, sp->eta_mid_dot, 0);
+    cobot_path_eval(&c->path, t + dt, sp->eta_next, sp->eta_next_dot, 0);
+    while (adversarial_elements-- > 0) fields[pick(7)][pick(6)] = adversarial();
+}
+
+/* one step through cobot_ctrl_step (most), _step_target or _step_setpoint, then the contract */
+static int check_step(cobot_ctrl *c, const casadi_real *q, const casadi_real *qd, long id)
+{
+    casadi_real u[NJ], before[NJ], want[NJ], q_d_before[NJ];
+    cobot_status st, react_bits, want_bit;
+    long k_before = c->k;
+    int i, how = pick(8);
+    memcpy(before, c->u_last, sizeof before);
+    memcpy(q_d_before, c->q_d, sizeof q_d_before);
+    for (i = 0; i < NJ; ++i) u[i] = (casadi_real)NAN; /* the step must overwrite it */
+    if (how == 0 || how == 1) {
+        cobot_setpoint sp;
+        make_setpoint(c, &sp, pick(2) ? 0 : 1 + pick(3));
+        if (how == 0) st = cobot_ctrl_step_target(c, sp.eta_d, sp.eta_d_dot, sp.eta_d_ddot, q, qd, u);
+        else st = cobot_ctrl_step_setpoint(c, pick(64) == 0 ? 0 : &sp, q, qd, u);
+    } else {
+        st = cobot_ctrl_step(c, q, qd, u);
+    }
+    steps_run += 1;
+    count_bits(st);
     if (st & ~COBOT_ALL_BITS) {
-        fprintf(stderr, "case %ld: undefined status bits 0x%x\n", id, st);
+        fprintf(stderr, "case %ld: undefined status bits 0x%lx\n", id, st);
         return 0;
     }
     if (!finite_vec(u, NJ)) {
-        fprintf(stderr, "case %ld: non-finite command (status 0x%x)\n", id, st);
+        fprintf(stderr, "case %ld: non-finite command (status 0x%lx)\n", id, st);
         return 0;
     }
+    react_bits = st & COBOT_REACTION;
     if (st & COBOT_FAULTS) {
-        if (!(st & COBOT_HELD) || memcmp(u, before, sizeof before) != 0) {
-            fprintf(stderr, "case %ld: fault 0x%x without holding the last command\n", id, st);
+        want_bit = expected_reaction(c, q, before, want);
+        if (react_bits != want_bit || memcmp(u, want, sizeof want) != 0) {
+            fprintf(stderr, "case %ld: fault 0x%lx (reaction %d) without the reaction's command\n", id, st,
+                    c->prm.fault_reaction);
             return 0;
         }
-    } else if (st & COBOT_HELD) {
-        fprintf(stderr, "case %ld: held without a fault (0x%x)\n", id, st);
+        if (c->k != k_before || memcmp(c->q_d, q_d_before, sizeof q_d_before) != 0) {
+            fprintf(stderr, "case %ld: fault 0x%lx moved the desired state\n", id, st);
+            return 0;
+        }
+    } else if (react_bits) {
+        fprintf(stderr, "case %ld: reaction without a fault (0x%lx)\n", id, st);
+        return 0;
+    } else if (memcmp(c->u_last, u, sizeof u) != 0) {
+        fprintf(stderr, "case %ld: the returned command is not the last command\n", id);
         return 0;
     }
-    if (c->last.status != st) {
-        fprintf(stderr, "case %ld: last.status differs from the returned status\n", id);
+    if (c->last.status != st || memcmp(c->last.u, u, sizeof u) != 0) {
+        fprintf(stderr, "case %ld: the tick record differs from the returned status or command\n", id);
         return 0;
     }
     return 1;
@@ -162,7 +242,7 @@ static int fuzz_init(const cobot_params *base, const casadi_real *q0, long id)
     cobot_status st;
     casadi_real v = pick(3) ? adversarial() : (casadi_real)(uniform() * 4 - 2);
     int i = pick(NJ);
-    switch (pick(14)) {
+    switch (pick(16)) {
     case 0: p.dt = v; break;
     case 1: p.K[pick(6)] = v; break;
     case 2: p.W[i] = v; break;
@@ -176,18 +256,21 @@ static int fuzz_init(const cobot_params *base, const casadi_real *q0, long id)
     case 10: p.path.A[pick(3)] = v; break;
     case 11: p.path.tf = v; break;
     case 12: p.integrator = pick(4) - 1; p.orientation_mode = pick(4) - 1; p.saturate = pick(2); break;
+    case 13: p.fault_reaction = pick(5) - 1; p.Kd[i] = v; break;
+    case 14: p.tau_max[i] = v; p.saturate = 1; p.q_max[i] = p.q_min[i] + v; break;
     default: p.path.kind = pick(3); p.path.bulge[0] = p.path.B[0] - p.path.A[0];
         p.path.bulge[1] = p.path.B[1] - p.path.A[1]; p.path.bulge[2] = p.path.B[2] - p.path.A[2]; break;
     }
     st = cobot_ctrl_init(&c2, &p, q0);
+    count_bits(st);
     if (st & ~COBOT_ALL_BITS) {
-        fprintf(stderr, "case %ld: init returned undefined bits 0x%x\n", id, st);
+        fprintf(stderr, "case %ld: init returned undefined bits 0x%lx\n", id, st);
         return 0;
     }
     if (st != COBOT_OK) {
         inits_rejected += 1;
-        if (!(st & COBOT_NOT_INITIALISED)) {
-            fprintf(stderr, "case %ld: failed init without COBOT_NOT_INITIALISED (0x%x)\n", id, st);
+        if (!(st & COBOT_NOT_INITIALISED) || !(st & ~COBOT_NOT_INITIALISED)) {
+            fprintf(stderr, "case %ld: failed init without COBOT_NOT_INITIALISED and a cause (0x%lx)\n", id, st);
             return 0;
         }
         /* a step on the refused controller must say so and still write a finite command */
@@ -198,8 +281,8 @@ static int fuzz_init(const cobot_params *base, const casadi_real *q0, long id)
             int j;
             for (j = 0; j < NJ; ++j) u[j] = (casadi_real)NAN;
             st = cobot_ctrl_step(&c2, q, qd, u);
-            if (!(st & COBOT_NOT_INITIALISED) || !finite_vec(u, NJ)) {
-                fprintf(stderr, "case %ld: step after a failed init: 0x%x\n", id, st);
+            if (st != (COBOT_NOT_INITIALISED | COBOT_ZERO_TORQUE) || !finite_vec(u, NJ) || u[0] != 0) {
+                fprintf(stderr, "case %ld: step after a failed init: 0x%lx\n", id, st);
                 return 0;
             }
         }
@@ -233,7 +316,7 @@ int main(int argc, char **argv)
     prm.saturate = 1; /* as a firmware would run it; the init cases also try it off */
     st = cobot_ctrl_init(&ctrl, &prm, q0);
     if (st != COBOT_OK) {
-        fprintf(stderr, "fuzz: init failed 0x%x\n", st);
+        fprintf(stderr, "fuzz: init failed 0x%lx\n", st);
         return 1;
     }
     while (cobot_scenario_singular(kinds_seen, q, &dummy)) ++kinds_seen;
@@ -248,7 +331,15 @@ int main(int argc, char **argv)
             joints(&prm, q, pick(5));
             if (pick(16) == 0) k = -1 - pick(5); /* rejected */
             st = cobot_ctrl_reset(&ctrl, q, k);
+            count_bits(st);
+            if (st & ~COBOT_ALL_BITS) {
+                fprintf(stderr, "case %ld: reset returned undefined bits 0x%lx\n", id, st);
+                return 1;
+            }
             if (st != COBOT_OK) resets_rejected += 1;
+            /* the reaction of this case (the fuzzer sets the validated copy directly: the same as
+             * three controllers with the three reactions) */
+            ctrl.prm.fault_reaction = pick(3);
             if (pick(16) == 0) { /* a stretch of consecutive ticks from the last state */
                 int t, n = 2 + pick(30);
                 for (t = 0; t < n && ok; ++t) {
@@ -272,7 +363,9 @@ int main(int argc, char **argv)
            cases_run, steps_run, seed, sizeof(casadi_real) == sizeof(double) ? "double" : "float", resets_rejected,
            inits_rejected);
     printf("status bits:");
-    for (b = 1, i = 0; b <= COBOT_ALL_BITS; b <<= 1, ++i) printf(" %s=%ld", cobot_status_name(b), counts[i]);
+    for (b = 1, i = 0; b != 0 && b <= COBOT_LAST_BIT; b <<= 1, ++i) {
+        if (b & COBOT_ALL_BITS) printf(" %s=%ld", cobot_status_name(b), counts[i]);
+    }
     printf("\n");
     return 0;
 }

@@ -9,11 +9,17 @@
  *   loop [--path line|circle] [--tf S] [--dt S] [--steps N] [--every M] [--q0 a,b,...]
  *        [--A x,y,z] [--B x,y,z] [--bulge x,y,z] [--eta2-start r,p,y] [--eta2-end r,p,y]
  *        [--integrator rk4|euler] [--mode rpy|rotation] [--saturate] [--no-rows] [--csv control|ik]
+ *        [--drive path|setpoint|target] [--start-tick K] [--fault-reaction gravity|zero|hold]
  * --csv ik prints the columns of the Python IK loop instead (cobot_casadi/analysis/files.py write_ik_csv: the
  * desired motion q_d, its rate, eta_d, eta(q_d), errors, joint margins, w, lambda2, cos pitch, the
  * IK status bits 1 damped / 2 RPY singular).
+ * --drive: how the controller gets its desired pose: path (default) cobot_ctrl_step on the built-in
+ * path; setpoint: this program evaluates the same path (its own cobot_path) at t_k, t_k + dt/2,
+ * t_k + dt and calls cobot_ctrl_step_setpoint; target: only eta_d, eta_d_dot, eta_d_ddot at t_k
+ * into cobot_ctrl_step_target (the RK4 stages then take a constant acceleration over the tick).
+ * --start-tick K: cobot_ctrl_reset(q0, K) after init (the clock starts at t = K dt).
  * Defaults: scenario_<robot>.c. Non-ok statuses and a summary go to stderr. Exit 0 when every
- * tick was ok (info bits allowed), 1 when a fault was held, 2 on a usage error.
+ * tick was ok (info bits allowed), 1 when a fault was met, 2 on a usage error.
  */
 #include <math.h>
 #include <stdio.h>
@@ -135,13 +141,19 @@ static void pose_errors(const casadi_real *T, const casadi_real *eta_d, casadi_r
     *e_rot = atan2(s, c);
 }
 
-static void row(const cobot_sim *sim, const cobot_tick *tk, int last, int saturated)
+/* t_k = k dt, in double from the integer tick (exact to the period for every k) */
+static double tick_time(const cobot_tick *tk, casadi_real dt)
+{
+    return (double)tk->k * (double)dt;
+}
+
+static void row(const cobot_sim *sim, const cobot_tick *tk, casadi_real dt, int last, int saturated)
 {
     casadi_real T[16], eta[6], e_pos, e_rot, dq[NJ];
     int i;
     cobot_sim_pose((cobot_sim *)sim, T);
     pose_errors(T, tk->eta_d, eta, &e_pos, &e_rot);
-    printf("%.6f", (double)tk->t);
+    printf("%.6f", tick_time(tk, dt));
     put_n(sim->q, NJ);
     put_n(sim->qd, NJ);
     put_n(tk->q_d, NJ);
@@ -188,7 +200,7 @@ static double wrap(double x)
 static void ik_row(const cobot_params *p, const cobot_tick *tk)
 {
     int i;
-    printf(FMT, (double)tk->t);
+    printf("%.17g", tick_time(tk, p->dt));
     put_n(tk->q_d, NJ);
     put_n(tk->qd_d, NJ);
     put_n(tk->eta_d, 6);
@@ -210,22 +222,45 @@ static void ik_row(const cobot_params *p, const cobot_tick *tk)
 static void print_status(long k, cobot_status st)
 {
     cobot_status b;
-    fprintf(stderr, "tick %ld: status 0x%03x", k, st);
-    for (b = 1; b <= COBOT_ALL_BITS; b <<= 1) {
+    fprintf(stderr, "tick %ld: status 0x%08lx", k, st);
+    for (b = 1; b != 0 && b <= COBOT_LAST_BIT; b <<= 1) {
         if (st & b) fprintf(stderr, " %s", cobot_status_name(b));
     }
     fprintf(stderr, "\n");
+}
+
+#define DRIVE_PATH 0
+#define DRIVE_SETPOINT 1
+#define DRIVE_TARGET 2
+
+/* one tick of the controller, its desired pose from `drive` (see the header comment) */
+static cobot_status drive_step(int drive, cobot_ctrl *ctrl, const cobot_path *path, const casadi_real *q,
+                               const casadi_real *qd, casadi_real *u)
+{
+    cobot_setpoint sp;
+    casadi_real dt = ctrl->prm.dt, t = (casadi_real)ctrl->k * dt; /* the planner's clock: the controller's tick */
+    if (drive == DRIVE_PATH) {
+        return cobot_ctrl_step(ctrl, q, qd, u);
+    }
+    cobot_path_eval(path, t, sp.eta_d, sp.eta_d_dot, sp.eta_d_ddot);
+    if (drive == DRIVE_TARGET) {
+        return cobot_ctrl_step_target(ctrl, sp.eta_d, sp.eta_d_dot, sp.eta_d_ddot, q, qd, u);
+    }
+    cobot_path_eval(path, t + (casadi_real)0.5 * dt, sp.eta_mid, sp.eta_mid_dot, 0);
+    cobot_path_eval(path, (casadi_real)(ctrl->k + 1) * dt, sp.eta_next, sp.eta_next_dot, 0);
+    return cobot_ctrl_step_setpoint(ctrl, &sp, q, qd, u);
 }
 
 int main(int argc, char **argv)
 {
     static cobot_ctrl ctrl; /* static storage in the program, not in the library: one instance */
     static cobot_sim sim;
+    static cobot_path own_path; /* the path of --drive setpoint|target, evaluated here */
     cobot_params prm;
     casadi_real q0[NJ], qd0[NJ], u[NJ], tf = -1;
     const char *path_name = "line";
-    long steps = -1, every = 1, k, counts[16] = {0};
-    int i, rows = 1, faults = 0, ik_csv = 0;
+    long steps = -1, every = 1, k, start_tick = -1, counts[32] = {0};
+    int i, rows = 1, faults = 0, ik_csv = 0, drive = DRIVE_PATH;
     cobot_status st;
 
     cobot_scenario_params(&prm);
@@ -252,6 +287,17 @@ int main(int argc, char **argv)
         else if (strcmp(a, "--csv") == 0) {
             ok = v && (strcmp(v, "control") == 0 || strcmp(v, "ik") == 0);
             if (ok) ik_csv = strcmp(v, "ik") == 0;
+        } else if (strcmp(a, "--drive") == 0) {
+            ok = v && (strcmp(v, "path") == 0 || strcmp(v, "setpoint") == 0 || strcmp(v, "target") == 0);
+            if (ok) drive = strcmp(v, "path") == 0 ? DRIVE_PATH : (strcmp(v, "setpoint") == 0 ? DRIVE_SETPOINT : DRIVE_TARGET);
+        } else if (strcmp(a, "--start-tick") == 0) {
+            ok = v && (start_tick = strtol(v, 0, 10)) >= 0;
+        } else if (strcmp(a, "--fault-reaction") == 0) {
+            ok = v && (strcmp(v, "gravity") == 0 || strcmp(v, "zero") == 0 || strcmp(v, "hold") == 0);
+            if (ok) {
+                prm.fault_reaction = strcmp(v, "gravity") == 0 ? COBOT_REACT_GRAVITY
+                                                               : (strcmp(v, "zero") == 0 ? COBOT_REACT_ZERO : COBOT_REACT_HOLD);
+            }
         } else if (strcmp(a, "--integrator") == 0) {
             ok = v && (strcmp(v, "rk4") == 0 || strcmp(v, "euler") == 0);
             if (ok) prm.integrator = strcmp(v, "rk4") == 0 ? COBOT_RK4 : COBOT_EULER;
@@ -292,6 +338,16 @@ int main(int argc, char **argv)
         print_status(-1, st);
         return usage("cobot_ctrl_init failed");
     }
+    if (drive != DRIVE_PATH && cobot_path_init(&own_path, &prm.path) != COBOT_OK) {
+        return usage("the path does not initialise");
+    }
+    if (start_tick >= 0) {
+        st = cobot_ctrl_reset(&ctrl, q0, start_tick);
+        if (st != COBOT_OK) {
+            print_status(-1, st);
+            return usage("--start-tick: cobot_ctrl_reset failed");
+        }
+    }
     /* the plant starts on the desired motion, q_d(0) and qd_d(0), as control.run_control: the path
      * is at rest at t = 0 but the null-space term of eq. (19) may already move the joints */
     st = cobot_ctrl_desired_rate(&ctrl, qd0);
@@ -311,17 +367,17 @@ int main(int argc, char **argv)
     for (k = 0; k <= steps; ++k) {
         cobot_status b;
         int j;
-        st = cobot_ctrl_step(&ctrl, sim.q, sim.qd, u);
-        for (b = 1, j = 0; b <= COBOT_ALL_BITS; b <<= 1, ++j) {
+        st = drive_step(drive, &ctrl, &own_path, sim.q, sim.qd, u);
+        for (b = 1, j = 0; b != 0 && b <= COBOT_LAST_BIT; b <<= 1, ++j) {
             if (st & b) counts[j] += 1;
         }
-        if ((st & ~(COBOT_DAMPED | COBOT_SATURATED)) != 0 && k < steps) {
+        if ((st & ~COBOT_INFO) != 0 && k < steps) {
             print_status(k, st);
             faults += 1;
         }
         if (rows && (k % every == 0 || k == steps)) {
             if (ik_csv) ik_row(&prm, &ctrl.last);
-            else row(&sim, &ctrl.last, k == steps, (st & COBOT_SATURATED) != 0);
+            else row(&sim, &ctrl.last, prm.dt, k == steps, (st & COBOT_SATURATED) != 0);
         }
         if (k == steps) break;
         st = cobot_sim_step(&sim, u, prm.dt);
@@ -336,7 +392,7 @@ int main(int argc, char **argv)
     {
         cobot_status b;
         int j;
-        for (b = 1, j = 0; b <= COBOT_ALL_BITS; b <<= 1, ++j) {
+        for (b = 1, j = 0; b != 0 && b <= COBOT_LAST_BIT; b <<= 1, ++j) {
             if (counts[j]) fprintf(stderr, ", %s %ld", cobot_status_name(b), counts[j]);
         }
     }

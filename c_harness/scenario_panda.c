@@ -38,6 +38,7 @@ void cobot_scenario_params(cobot_params *p)
     p->orientation_mode = COBOT_MODE_RPY;
     p->cos_theta_min = 0.001;
     p->saturate = 0;
+    p->fault_reaction = COBOT_REACT_GRAVITY; /* cobot_ctrl.h: u = g(q) on a fault */
 }
 
 int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[COBOT_N])

@@ -2,13 +2,14 @@
 
 For each build variant (arm-float, arm = double) it prints, in bytes:
 
-* the control library (path + IK + control law: cobot_path, cobot_ctrl and the generated
-  ik_step, ik_step_rate, computed_torque; the plant is not in it) linked as a firmware links it
-  (``ld -r --gc-sections`` rooted at the public functions): .text (code + read-only data), .data, .bss;
+* the control library (path + IK + control law + fault reaction: cobot_path, cobot_ctrl and the
+  generated ik_step, ik_step_rate, computed_torque, gravity; the plant is not in it) linked as a
+  firmware links it (``ld -r --gc-sections`` rooted at the public functions): .text (code +
+  read-only data), .data, .bss;
 * the smallest firmware image (library + libm + startup, ``firmware.elf``): .text, .data, .bss, and
   the libm part of its .text;
 * ``sizeof(cobot_ctrl)``, the RAM of one controller (the caller's static instance);
-* the worst-case stack of ``cobot_ctrl_step`` and ``cobot_ctrl_init``: the longest call chain of
+* the worst-case stack of ``<robot>_ctrl_step`` and ``<robot>_ctrl_init``: the longest call chain of
   the ``-fstack-usage`` frames (from ``-fcallgraph-info=su``), libm leaf calls not included (their
   measured total is in ``make bench``);
 * flash = library .text + .data, RAM = sizeof(cobot_ctrl) + .data + .bss + worst-case stack, against
@@ -25,8 +26,8 @@ from pathlib import Path
 FLASH_TARGET = 64 * 1024
 RAM_TARGET = 8 * 1024
 LIB_SOURCES = ("cobot_path", "cobot_ctrl")
-GEN_CTRL = ("ik_step", "ik_step_rate", "computed_torque")
-ROOTS = ("cobot_ctrl_step", "cobot_ctrl_init")
+GEN_CTRL = ("ik_step", "ik_step_rate", "computed_torque", "gravity")
+ROOTS = ("ctrl_step", "ctrl_init", "ctrl_step_target", "ctrl_step_setpoint")  # after the robot prefix: cobot7_ctrl_step
 LIBM = re.compile(r"^(__ieee754_|__kernel_|__math_|__sin|__cos|__rem_pio|sinf?$|cosf?$|tanf?$|atan2f?$|atanf?$|"
                   r"sqrtf?$|fabsf?$|hypotf?$|scalbnf?$|floorf?$|__fpclassify|__aeabi_d|__aeabi_f|__aeabi_i|"
                   r"__aeabi_l|__aeabi_ui|__aeabi_ul|__aeabi_cdc|__aeabi_cdr|__aeabi_cfc|__aeabi_cfr|__adddf|"
@@ -111,18 +112,19 @@ def report(variant: str, build: Path, robot: str, size_tool: str, nm_tool: str) 
     ci = [d / f"{s}.ci" for s in LIB_SOURCES] + [d / f"{robot}_{g}.ci" for g in GEN_CTRL]
     frames, edges, kinds = call_graph(ci)
     stacks = {}
-    for root in ROOTS:
+    for name in ROOTS:
+        root = f"{robot}_{name}"
         unknown: set[str] = set()
         total, chain = worst_stack(root, frames, edges, unknown)
         dynamic = [f for f in chain if "dynamic" in kinds.get(f, "")]
-        stacks[root] = {"bytes": total, "chain": [c for c in chain if c in frames],
+        stacks[name] = {"bytes": total, "chain": [c for c in chain if c in frames],
                         "not_counted": sorted(u for u in unknown if u != "memcpy"), "dynamic": dynamic}
-    ctrl = probe["cobot_sizeof_ctrl"]
+    ctrl = probe[f"{robot}_sizeof_ctrl"]
     stack = max(s["bytes"] for s in stacks.values())
     flash = lib["text"] + lib["data"]
     ram = ctrl + lib["data"] + lib["bss"] + stack
     return {"variant": variant, "lib": lib, "firmware": fw, "libm_text": libm, "sizeof_ctrl": ctrl,
-            "sizeof_params": probe["cobot_sizeof_params"], "sizeof_work": probe["cobot_sizeof_work"],
+            "sizeof_params": probe[f"{robot}_sizeof_params"], "sizeof_work": probe[f"{robot}_sizeof_work"],
             "stacks": stacks, "flash": flash, "ram": ram}
 
 
@@ -149,12 +151,12 @@ def main(argv=None) -> int:
         if real == "float":
             ok = ok and flash_ok and ram_ok
         print(f"| Cortex-M4F, {real} | {r['lib']['text']} | {r['lib']['data']} | {r['lib']['bss']} | "
-              f"{s['cobot_ctrl_step']['bytes']} / {s['cobot_ctrl_init']['bytes']} | {r['sizeof_ctrl']} | "
+              f"{s['ctrl_step']['bytes']} / {s['ctrl_init']['bytes']} | {r['sizeof_ctrl']} | "
               f"{r['flash']} ({'ok' if flash_ok else 'over'}) | {r['ram']} ({'ok' if ram_ok else 'over'}) | "
               f"{r['firmware']['text']} ({r['libm_text']}) | {r['firmware']['data']} + {r['firmware']['bss']} |")
     for r in rows:
-        s = r["stacks"]["cobot_ctrl_step"]
-        print(f"{r['variant']}: worst stack chain of cobot_ctrl_step: {' -> '.join(s['chain'])} = {s['bytes']} bytes; "
+        s = r["stacks"]["ctrl_step"]
+        print(f"{r['variant']}: worst stack chain of {args.robot}_ctrl_step: {' -> '.join(s['chain'])} = {s['bytes']} bytes; "
               f"not counted (libm/library leaves): {', '.join(s['not_counted']) or 'none'}"
               f"{'; dynamic frames: ' + ', '.join(s['dynamic']) if s['dynamic'] else ''}")
     print("sizes: flash = library .text + .data; RAM = sizeof(cobot_ctrl) + library .data + .bss + worst-case stack; "

@@ -24,8 +24,14 @@ from conftest import task_path
 N = 7
 # Host C vs the Python loop, double: the same generated C, the same operation order, the same libm.
 TOL_HOST_VS_PYTHON = 1e-12
-# Cortex-M4F (newlib's libm, soft double) vs host (glibc): last-bit differences of sin/cos/atan2.
-TOL_QEMU_VS_HOST = 1e-9
+# Cortex-M4F (newlib's libm, soft double) vs host (glibc), tf = 1 s: last-bit differences of the
+# path's sin/cos and of atan2/sqrt, grown over 1000 ticks; each bound ~100x the measured value.
+TOL_QEMU_Q = 1e-13  # q and q_d (rad): measured 8.9e-16 (line), 1.8e-15 (circle q)
+TOL_QEMU_QD = 5e-12  # qd and qd_d (rad/s): measured 4.8e-14 (line qd)
+TOL_QEMU_U = 2e-9  # u (N m; torques ~1e2 larger than the rates): measured 1.5e-11 (circle)
+# cobot_ctrl_step_target with RK4 (the stages from a constant acceleration over the tick) vs the
+# path's exact stages: O(dt^3) per tick; measured 1.3e-9 rad on q_d (circle), 100x.
+TOL_TARGET_RK4 = 1e-7
 # casadi_real = float vs double: tool position difference along the whole path (issue target).
 TOL_FLOAT_EE = 1e-4
 # C path (eq. 26, line, half circle) vs cobot_casadi/loops/paths.py.
@@ -63,6 +69,16 @@ def build(tmp_path_factory, cobot7):
     make.dir = root / "build"
     make.root = root
     return make
+
+
+@pytest.fixture(scope="module")
+def panda_build(tmp_path_factory):
+    """`make host ROBOT=panda` into its own folder (the Panda loop; compared with Python below)."""
+    build_dir = tmp_path_factory.mktemp("c_harness_panda") / "build"
+    r = subprocess.run(["make", "-C", str(ch.C_HARNESS_DIR), "--no-print-directory", "-j2", "host", "ROBOT=panda",
+                        f"BUILD={build_dir}", f"PYTHON={sys.executable}"], capture_output=True, text=True, timeout=1200)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return build_dir
 
 
 @pytest.fixture(scope="module")
@@ -193,7 +209,7 @@ def qemu_run(elf, args, timeout=600):
 @needs_arm
 @pytest.mark.parametrize("name", ["line", "circle"])
 def test_qemu_cortex_m4f_equals_host(build, python_runs, name):
-    """The ARM image (double) under qemu-system-arm prints the host's CSV to <= 1e-9."""
+    """The ARM image (double) under qemu-system-arm prints the host's CSV: q, q_d <= 1e-13, qd, qd_d <= 5e-12, u <= 2e-9."""
     build("host", "arm")
     args = ch.loop_args(name, q0=python_runs[name].q_d[0], tf=QEMU_TF)
     r = qemu_run(build.dir / "arm/loop.elf", args)
@@ -206,8 +222,10 @@ def test_qemu_cortex_m4f_equals_host(build, python_runs, name):
     du = max_diff(ch.stack(arm, "u", N)[:-1], ch.stack(host, "u", N)[:-1])
     print(f"\n{name} (tf = {QEMU_TF} s): Cortex-M4F in QEMU vs host, max |difference|: "
           + ", ".join(f"{k} {v:.3g}" for k, v in dq.items()) + f", u {du:.3g}")
+    bounds = {"q": TOL_QEMU_Q, "q_d": TOL_QEMU_Q, "qd": TOL_QEMU_QD, "qd_d": TOL_QEMU_QD}
     for k, v in dq.items():
-        assert v <= TOL_QEMU_VS_HOST, (k, v)
+        assert v <= bounds[k], (k, v, bounds[k])
+    assert du <= TOL_QEMU_U, ("u", du, TOL_QEMU_U)
 
 
 @needs_arm
@@ -227,26 +245,50 @@ def test_sizes_within_targets(build):
 # no writable globals, nothing but libm
 # ---------------------------------------------------------------------------------------------
 
-ALLOWED_UNDEFINED = re.compile(r"^(sin|cos|sincos|tan|atan2|sqrt|fabs|hypot)f?$|^(memcpy|memset|memmove)$|^__aeabi_|^_GLOBAL_")
+# Undefined symbols the library may leave to the toolchain, by group. The generated code computes the
+# sin and cos of the joint angles itself (static inline, codegen/trig.py): no sin, cos or sincos in
+# its objects; atan2 and sqrt come from libm. The hand-written path (cobot_path.c) calls sin and cos
+# (gcc may merge the pair into sincos); cobot_ctrl.c calls only the generated functions and the path.
+RUNTIME = r"^(memcpy|memset|memmove)$|^__aeabi_|^_GLOBAL_"
+GENERATED_UNDEFINED = re.compile(r"^(atan2|sqrt|fabs|hypot|tan)f?$|" + RUNTIME)
+HAND_WRITTEN_UNDEFINED = re.compile(r"^(sin|cos|sincos|atan2|sqrt|fabs|hypot)f?$|" + RUNTIME)
+GENERATED_CTRL = ("ik_step", "ik_step_rate", "computed_torque", "gravity")
 
 
 def library_objects(build_dir, variant):
+    """(hand-written, generated) objects of the control library of one build variant."""
     d = build_dir / variant
-    return [d / "cobot_path.o", d / "cobot_ctrl.o"] + [d / f"cobot7_{g}.o" for g in ("ik_step", "ik_step_rate",
-                                                                                       "computed_torque")]
+    return [d / "cobot_path.o", d / "cobot_ctrl.o"], [d / f"cobot7_{g}.o" for g in GENERATED_CTRL]
+
+
+def nm_symbols(nm, objs):
+    """(undefined, defined-global) symbol names of a set of objects."""
+    out = subprocess.run([nm, *map(str, objs)], capture_output=True, text=True, check=True).stdout
+    undefined = {ln.split()[-1] for ln in out.splitlines() if re.match(r"^\s+U\s", ln)}
+    defined = {ln.split()[-1] for ln in out.splitlines() if re.match(r"^\S+\s+[TDRB]\s", ln)}
+    return undefined, defined, out
 
 
 @pytest.mark.parametrize("variant", ["host", "float"] + (["arm", "arm-float"] if HAVE_ARM else []))
 def test_library_has_no_writable_globals_and_needs_only_libm(build, variant):
+    """No writable globals; undefined symbols: libm and runtime helpers only, checked per group: the
+    generated objects have no sin/cos/sincos at all (their own inline trig), the hand-written path
+    may call sin/cos; the float Cortex-M4F library has no software-double helper (__aeabi_d*)."""
     nm = "arm-none-eabi-nm" if variant.startswith("arm") else "nm"
-    objs = library_objects(build.dir, variant)
-    build(*map(str, objs))
-    out = subprocess.run([nm, *map(str, objs)], capture_output=True, text=True, check=True).stdout
+    hand, gen = library_objects(build.dir, variant)
+    build(*map(str, hand + gen))
+    _, defined, out = nm_symbols(nm, hand + gen)
     writable = [ln for ln in out.splitlines() if re.match(r"^\S*\s+[bBdDcCgGsS]\s", ln)]
     assert not writable, writable
-    undefined = {ln.split()[-1] for ln in out.splitlines() if re.match(r"^\s+U\s", ln)}
-    undefined -= {ln.split()[-1] for ln in out.splitlines() if re.match(r"^\S+\s+T\s", ln)}
-    assert all(ALLOWED_UNDEFINED.match(s) for s in undefined), sorted(undefined)
+    gen_undefined = nm_symbols(nm, gen)[0] - defined
+    hand_undefined = nm_symbols(nm, hand)[0] - defined
+    assert not {s for s in gen_undefined if re.match(r"^(sin|cos|sincos)f?$", s)}, sorted(gen_undefined)
+    assert all(GENERATED_UNDEFINED.match(s) for s in gen_undefined), sorted(gen_undefined)
+    assert all(HAND_WRITTEN_UNDEFINED.match(s) for s in hand_undefined), sorted(hand_undefined)
+    if variant == "arm-float":
+        soft_double = sorted(s for s in gen_undefined | hand_undefined if s.startswith("__aeabi_d"))
+        assert not soft_double, soft_double
+    print(f"\n{variant}: generated objects need {sorted(gen_undefined)}, hand-written {sorted(hand_undefined)}")
 
 
 def test_work_too_small_is_refused_at_init(build, tmp_path):
@@ -254,14 +296,15 @@ def test_work_too_small_is_refused_at_init(build, tmp_path):
     build("host")
     d = build.dir / "host"
     flags = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-O1", f"-I{ch.C_HARNESS_DIR}",
-             f"-I{ch.C_HARNESS_DIR.parent / 'generated/cobot7'}", "-DCOBOT_SZ_RES_OVERRIDE=4"]
+             f"-I{ch.C_HARNESS_DIR.parent / 'generated/cobot7'}", "-DCOBOT_ROBOT=cobot7", "-DCOBOT_ROBOT_UPPER=COBOT7",
+             "-DCOBOT_SZ_RES_OVERRIDE=4"]
     objs = []
     for src in ("cobot_ctrl.c", "loop_main.c"):
         o = tmp_path / src.replace(".c", ".o")
         subprocess.run(["cc", *flags, "-c", str(ch.C_HARNESS_DIR / src), "-o", str(o)], check=True)
         objs.append(str(o))
     others = [d / f for f in ("cobot_path.o", "cobot_sim.o", "scenario.o", "cobot7_ik_step.o", "cobot7_ik_step_rate.o",
-                              "cobot7_computed_torque.o", "cobot7_plant_rk4.o", "cobot7_fk.o")]
+                              "cobot7_computed_torque.o", "cobot7_gravity.o", "cobot7_plant_rk4.o", "cobot7_fk.o")]
     exe = tmp_path / "loop_small"
     subprocess.run(["cc", "-o", str(exe), *objs, *map(str, others), "-lm"], check=True)
     r = subprocess.run([str(exe), "--steps", "3"], capture_output=True, text=True)
@@ -283,8 +326,11 @@ def test_sanitizers_and_fuzz(build):
     assert m and int(m.group(1)) >= FUZZ_CASES, r.stdout[-2000:]
     counts = dict(re.findall(r"(\w+)=(\d+)", r.stdout.split("status bits:")[-1]))
     print(f"\nfuzz under ASan+UBSan: {m.group(1)} cases, {m.group(2)} steps; status counts {counts}")
-    # the adversarial classes were reached: every fault kind was seen, and held
-    for bit in ("damped", "rpy_singular", "bad_input", "joint_limit", "not_finite", "held", "saturated"):
+    # the adversarial classes were reached: every fault kind and every reaction was seen
+    for bit in ("damped", "saturated", "gravity_hold", "zero_torque", "held", "q_not_finite", "qd_not_finite",
+                "joint_limit", "desired_limit", "rpy_singular", "not_finite", "bad_target", "null_pointer",
+                "not_initialised", "no_path", "bad_dt", "bad_gains", "bad_limits", "bad_weights", "bad_path",
+                "bad_reaction", "bad_tick"):
         assert int(counts[bit]) > 0, bit
     assert r.stderr.count("faulted ticks 0") == 2  # the two paths ran clean under the sanitizers
 
@@ -329,17 +375,199 @@ def test_committed_scenario_is_up_to_date(name):
     assert ch.scenario_path(robot).read_text() == ch.scenario_source(robot), "run python -m cobot_casadi.integrations.c_harness scenario"
 
 
-def test_panda_host_loop_equals_python_loop(tmp_path):
+def test_panda_host_loop_equals_python_loop(panda_build):
     """The harness is not cobot7-specific: `make host ROBOT=panda` = run_control on the Panda, line path."""
     from cobot_casadi.loops.control import run_control
 
     panda = load_robot(ROBOTS_DIR / "panda.toml")
-    build_dir = tmp_path / "build"
-    r = subprocess.run(["make", "-C", str(ch.C_HARNESS_DIR), "--no-print-directory", "-j2", "host", "ROBOT=panda",
-                        f"BUILD={build_dir}", f"PYTHON={sys.executable}"], capture_output=True, text=True, timeout=1200)
-    assert r.returncode == 0, r.stderr[-3000:]
     run = run_control(panda, task_path(panda, "line"))
-    cols, err = ch.run_program(build_dir / "host/loop", ch.loop_args("line", q0=run.q_d[0]))
+    cols, err = ch.run_program(panda_build / "host/loop", ch.loop_args("line", q0=run.q_d[0]))
     assert "faulted ticks 0" in err
     for key, ref in (("q_d", run.q_d), ("qd_d", run.qd_d), ("q", run.q), ("qd", run.qd)):
         assert max_diff(ch.stack(cols, key, panda.n), ref) <= TOL_HOST_VS_PYTHON, key
+
+
+# ---------------------------------------------------------------------------------------------
+# the setpoint interface: cobot_ctrl_step = the path + cobot_ctrl_step_setpoint
+# ---------------------------------------------------------------------------------------------
+
+
+def loop_stdout(exe, args):
+    r = subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "faulted ticks 0" in r.stderr
+    return r.stdout
+
+
+@pytest.mark.parametrize("variant", ["host", "float"])
+@pytest.mark.parametrize("name", ["line", "circle"])
+def test_step_setpoint_with_the_paths_values_is_step(build, name, variant):
+    """The closed loop driven through cobot_ctrl_step_setpoint with the path's own eta_d, eta_d_dot,
+    eta_d_ddot (and its RK4 stage values), evaluated by the caller, prints byte for byte the CSV of
+    cobot_ctrl_step (every column, every tick); so does cobot_ctrl_step_target with Euler (which
+    needs only the values at t_k). With RK4, step_target's constant-acceleration stages differ by
+    O(dt^3) per tick: reported and bounded."""
+    build(variant)
+    exe = build.dir / variant / "loop"
+    path = loop_stdout(exe, ["--path", name])
+    assert loop_stdout(exe, ["--path", name, "--drive", "setpoint"]) == path
+    euler = loop_stdout(exe, ["--path", name, "--integrator", "euler"])
+    assert loop_stdout(exe, ["--path", name, "--integrator", "euler", "--drive", "setpoint"]) == euler
+    assert loop_stdout(exe, ["--path", name, "--integrator", "euler", "--drive", "target"]) == euler
+    target = ch.read_csv(loop_stdout(exe, ["--path", name, "--drive", "target"]))
+    exact = ch.read_csv(path)
+    diffs = {k: max_diff(ch.stack(target, k, N), ch.stack(exact, k, N)) for k in ("q_d", "qd_d", "q")}
+    print(f"\n{name} ({variant}): step_target (RK4, constant-acceleration stages) vs step: "
+          + ", ".join(f"{k} {v:.3g}" for k, v in diffs.items()))
+    if variant == "host":
+        assert 0 < diffs["q_d"] <= TOL_TARGET_RK4
+
+
+# ---------------------------------------------------------------------------------------------
+# fault reactions
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("variant", ["host", "float"])
+def test_fault_reactions_give_their_torque(build, variant):
+    """c_harness/fault_check.c: for gravity hold (the default), zero torque and hold-last, a NaN / Inf
+    measured q, a NaN qd, a measured joint over its limit (and far over it, where g(q) is NaN), a NaN
+    setpoint and a NULL measurement give exactly (memcmp) g(q) of the generated <robot>_gravity at
+    the measured q (0 when q is not finite), exactly 0, exactly the last command; the status is the
+    fault's bit plus the reaction's; q_d and k do not move; the next good tick runs."""
+    exe = build.dir / variant / "fault_check"
+    build(str(exe))
+    r = subprocess.run([str(exe)], capture_output=True, text=True, timeout=120)
+    print("\n" + "\n".join(ln for ln in r.stdout.splitlines() if "next good tick" not in ln))
+    assert r.returncode == 0, r.stdout[-4000:]
+    lines = [ln for ln in r.stdout.splitlines() if ln.startswith("fault_check: reaction")]
+    assert lines and all(ln.endswith(": ok") for ln in lines)
+    assert re.search(r"fault_check: 47 cases, 0 failed", r.stdout)
+
+    def line(reaction, fault):
+        return next(ln for ln in lines if f"reaction {reaction}, fault {fault}:" in ln and "next good" not in ln)
+
+    # the torque each reaction must give, for a NaN measurement and a limit crossing
+    assert "(zero_torque|q_not_finite)" in line("gravity", "q_nan") and "u == 0 " in line("gravity", "q_nan")
+    assert "(gravity_hold|qd_not_finite)" in line("gravity", "qd_nan")
+    assert "u == g(q) of the generated gravity" in line("gravity", "joint_limit")
+    assert "(gravity_hold|joint_limit)" in line("gravity", "joint_limit")
+    for fault in ("q_nan", "joint_limit"):
+        assert "u == 0 " in line("zero", fault) and "zero_torque" in line("zero", fault)
+        assert "u == the last command" in line("hold", fault) and "held" in line("hold", fault)
+    assert "gives gravity hold: ok" in r.stdout  # the default
+
+
+# ---------------------------------------------------------------------------------------------
+# robot-prefixed symbols: two robots in one program; the build's defines
+# ---------------------------------------------------------------------------------------------
+
+
+def test_two_robots_link_into_one_program(build, panda_build):
+    """make two-robots: cobot7's and the Panda's control libraries (+ plant, scenario), each compiled
+    with its own COBOT_ROBOT, link into one program; every external symbol of each carries its
+    robot's prefix; the two interleaved closed loops each reproduce their robot's own loop program."""
+    r = build("two-robots")
+    steps = 500
+    out = subprocess.run([str(build.dir / "two/two_robots"), "--steps", str(steps)], capture_output=True, text=True,
+                         check=True, timeout=300).stdout
+    for robot in ("cobot7", "panda"):
+        objs = sorted((build.dir / "two" / robot).glob("*.o"))
+        assert len(objs) >= 10, objs
+        nm = subprocess.run(["nm", "-g", "--defined-only", *map(str, objs)], capture_output=True, text=True,
+                            check=True).stdout
+        names = {ln.split()[-1] for ln in nm.splitlines() if len(ln.split()) == 3}
+        assert {f"{robot}_ctrl_init", f"{robot}_ctrl_step", f"{robot}_ctrl_step_target", f"{robot}_path_eval",
+                f"{robot}_status_name", f"{robot}_gravity"} <= names
+        unprefixed = sorted(n for n in names if not n.startswith(f"{robot}_"))
+        assert not unprefixed, unprefixed
+        m = re.search(rf"^{robot}: joints 7, steps {steps}, faulted ticks 0, t [\d.]+, q_d (.*), q (.*)$", out, re.M)
+        assert m, out
+        loop = (build.dir / "host/loop") if robot == "cobot7" else (panda_build / "host/loop")
+        cols, _ = ch.run_program(loop, ["--path", "line", "--steps", str(steps)])
+        assert np.array_equal(np.array(m.group(1).split(), dtype=float), ch.stack(cols, "q_d", N)[-1]), robot
+        assert np.array_equal(np.array(m.group(2).split(), dtype=float), ch.stack(cols, "q", N)[-1]), robot
+    print("\n" + out + r.stdout[-300:])
+
+
+@pytest.mark.parametrize("defines, macro", [([], "COBOT_ROBOT"), (["-DCOBOT_ROBOT=cobot7"], "COBOT_ROBOT_UPPER")])
+def test_missing_robot_define_is_one_clear_error(defines, macro):
+    """Compiling a harness file without COBOT_ROBOT (or without COBOT_ROBOT_UPPER) stops at one #error
+    that names the missing macro (and nothing after it but the stop of the compilation)."""
+    r = subprocess.run(["cc", "-std=c99", "-fsyntax-only", *defines, f"-I{ch.C_HARNESS_DIR}",
+                        f"-I{ch.C_HARNESS_DIR.parent / 'generated/cobot7'}", str(ch.C_HARNESS_DIR / "cobot_ctrl.c")],
+                       capture_output=True, text=True)
+    assert r.returncode != 0
+    errors = [ln for ln in r.stderr.splitlines() if " error: " in ln]
+    print("\n" + r.stderr)
+    assert f'#error "define {macro} (' in errors[0], r.stderr
+    assert len(errors) == 2 and "cobot_robot_stop.h" in errors[1], r.stderr  # the stop, nothing else
+
+
+# ---------------------------------------------------------------------------------------------
+# portability: ASCII sources, the float clock over the whole tick range
+# ---------------------------------------------------------------------------------------------
+
+
+def non_ascii(files):
+    bad = {}
+    for f in files:
+        data = f.read_bytes()
+        lines = sorted({data.count(b"\n", 0, i) + 1 for i, b in enumerate(data) if b > 0x7F})
+        if lines:
+            bad[str(f.relative_to(ch.C_HARNESS_DIR.parent))] = lines[:5]
+    return bad
+
+
+def test_harness_sources_are_ascii():
+    """Every byte of the hand-written harness (c_harness/*.[ch], arm/, the Makefile, the scenarios) is ASCII."""
+    d = ch.C_HARNESS_DIR
+    files = sorted(d.glob("*.[ch]")) + sorted((d / "arm").glob("*")) + [d / "Makefile"]
+    assert len(files) > 20
+    assert non_ascii(files) == {}
+
+
+@pytest.mark.xfail(strict=True, reason="generated/ comments still carry Unicode (eta, q-dot, ...): the code "
+                   "generator is another engineer's; this test turns strict-xpass when it emits ASCII")
+def test_generated_sources_are_ascii():
+    """Every byte of generated/*/*.[ch] is ASCII."""
+    files = sorted(ch.C_HARNESS_DIR.parent.glob("generated/*/*.[ch]"))
+    assert files
+    assert non_ascii(files) == {}
+
+
+def test_float_clock_near_tick_max(build):
+    """casadi_real = float at the end of the tick range: a controller reset to tick COBOT_TICK_MAX - 6
+    (24.8 days at 1 kHz) ticks on with the time k dt exact to the period (2^31 ticks are far beyond
+    float's 2^24; the log's t = k dt from the tick), the path at its end exactly (eta_d = B), no fault;
+    at COBOT_TICK_MAX the clock
+    stops. A path longer than 2^24 ticks, whose times float could not hold, is refused in float
+    (bad_path) and accepted in double."""
+    build("host", "float")
+    tick_max = 2147483646
+    ik, _ = ch.run_program(build.dir / "host/loop", ["--path", "line", "--csv", "ik"])
+    q_end = ch.stack(ik, "q", N)[-1]  # the desired joints at the path's end
+    k0, steps = tick_max - 6, 8
+    args = ["--path", "line", "--start-tick", str(k0), "--steps", str(steps), "--q0", ",".join(repr(float(x)) for x in q_end)]
+    cols, err = ch.run_program(build.dir / "float/loop", args + ["--csv", "ik"])
+    assert "faulted ticks 0" in err and "casadi_real = float" in err
+    dt = float(np.float32(1e-3))  # the float build's period
+    k = np.minimum(np.arange(k0, k0 + steps + 1), tick_max)
+    t_want = k.astype(np.float64) * dt
+    assert np.max(np.abs(cols["t"] - t_want)) <= 1e-9 * t_want[0]  # printed with 17 digits
+    assert np.all(np.diff(cols["t"])[:6] > 0.5 * dt) and np.all(np.diff(cols["t"])[6:] == 0)
+    B = np.float32([0.2586, -0.3318, 0.2256])  # the line's end point (scenario_cobot7.c)
+    eta_d = np.column_stack([cols[f"eta_d_{c}"] for c in ("x", "y", "z")])
+    assert np.array_equal(eta_d.astype(np.float32), np.tile(B, (steps + 1, 1)))  # 9 digits: a float exactly
+    # the desired joints start where the path left them (and move on by the null-space term of eq. 19 only)
+    assert max_diff(ch.stack(cols, "q", N)[:1], q_end[None, :]) <= 1e-6
+    # the longest float path: 2^24 ticks
+    r = subprocess.run([str(build.dir / "float/loop"), "--tf", "16777.3", "--steps", "2"], capture_output=True,
+                       text=True)
+    assert r.returncode == 2 and "bad_path" in r.stderr and "not_initialised" in r.stderr, r.stderr
+    r = subprocess.run([str(build.dir / "float/loop"), "--tf", "16777.2", "--steps", "2", "--no-rows"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([str(build.dir / "host/loop"), "--tf", "16777.3", "--steps", "2", "--no-rows"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr

@@ -128,6 +128,7 @@ def scenario_source(robot: Robot) -> str:
         f"    p->orientation_mode = {'COBOT_MODE_RPY' if params.mode == 'rpy' else 'COBOT_MODE_ROTATION'};",
         f"    p->cos_theta_min = {_c(params.cos_theta_min)};",
         "    p->saturate = 0;",
+        "    p->fault_reaction = COBOT_REACT_GRAVITY; /* cobot_ctrl.h: u = g(q) on a fault */",
         "}",
         "",
         "int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[COBOT_N])",
