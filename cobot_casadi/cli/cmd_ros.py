@@ -13,7 +13,8 @@ from ..integrations.ros1.roundtrip import ROUND_TRIP_PLAY_RATE, ROUND_TRIP_RATE_
 from ..integrations.ros1.rviz import render_path
 from ..integrations.ros1.tf_check import read_bag
 from ..integrations.ros_bags import thin, write_joint_state_bag
-from ..integrations.urdf_export import TOL_URDF, check_urdf, compare_with_pinocchio, joint_names, urdf_text
+from ..integrations.urdf_export import (TOL_URDF, check_urdf, compare_with_pinocchio, frame_links, joint_names, link_names,
+                                        tool_link, urdf_text)
 from ..loops.tasks import robot_task
 from ..runtime import Model
 from .common import UsageError, add_path_option, add_robot_argument, add_task_option, path_of, robot_of
@@ -31,7 +32,9 @@ def run_urdf(args) -> int:
         out = Path(args.output)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text, encoding="utf-8")
-        print(f"{robot.name}: wrote {out} ({robot.n} revolute joints, links base, link0..link{robot.n}, tool)")
+        links = link_names(robot)
+        print(f"{robot.name}: wrote {out} ({robot.n} joints, links {links[0]} .. {links[-1]}, "
+              f"{len(frame_links(robot))} frames incl. the tool link '{tool_link(robot)}')")
     if args.check:
         return _check(robot, text, args.states, sys.stderr if args.output in (None, "-") else sys.stdout)
     return 0
@@ -102,7 +105,7 @@ def _round_trip(robot, path: str, bag: Path, out: Path) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("urdf", help="export a robot file as URDF (links base, link0..linkN, tool)")
+    p = sub.add_parser("urdf", help="export a robot as URDF (its links, named frames and tool as links)")
     add_robot_argument(p)
     p.add_argument("-o", "--output", metavar="robot.urdf", help="output file (default: stdout)")
     p.add_argument("--check", action="store_true",
