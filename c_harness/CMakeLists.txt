@@ -26,7 +26,7 @@
 # and COBOT_ROBOT_UPPER=<ROBOT> (cobot_robot.h, included by cobot_ctrl.h, names the generated
 # functions and the index header with them) and, through cobot::<robot>, casadi_real=float in the
 # float build. Everything that changes how the harness computes (-ffp-contract=off, and in the
-# float build -fsingle-precision-constant and the force-included cobot_float_math.h) is PRIVATE.
+# float build nothing else: see cobot_math.h) is PRIVATE.
 cmake_minimum_required(VERSION 3.13)
 project(cobot_c_harness VERSION 0.2.0 LANGUAGES C)
 
@@ -113,22 +113,13 @@ if(NOT _cobot_lib_float STREQUAL _cobot_float)
 endif()
 
 # compile settings of every harness target: C99, no FMA contraction (bit-identity with the
-# Makefile build and the Python side), the float build's precision flags; all PRIVATE
-set(_cobot_float_math "${CMAKE_CURRENT_SOURCE_DIR}/cobot_float_math.h")
-# (a second argument DRIVER: no float precision flags, for the fuzzer and the benchmark, whose own
-# code only sets up inputs (the fuzzer's 1e308 is a double constant on purpose) and timing
-# (bench_tick.c's _POSIX_C_SOURCE must precede every system header); the library code they call
-# is compiled with the flags)
+# Makefile build and the Python side); PRIVATE. The float build needs nothing more than
+# casadi_real=float (from cobot::<robot>): the harness and the generated code write their constants
+# as (casadi_real)... and call math.h through their own float/double wrappers (cobot_math.h).
 function(cobot_harness_settings target)
   set_target_properties(${target} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
   if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
     target_compile_options(${target} PRIVATE -ffp-contract=off)
-    if(COBOT_FLOAT AND NOT "${ARGN}" STREQUAL "DRIVER")
-      target_compile_options(${target} PRIVATE -fsingle-precision-constant)
-      if(EXISTS "${_cobot_float_math}")  # sin -> sinf, ... (when that header goes, nothing to add)
-        target_compile_options(${target} PRIVATE -include "${_cobot_float_math}")
-      endif()
-    endif()
   endif()
 endfunction()
 
@@ -220,8 +211,8 @@ if(COBOT_BUILD_DEMOS)
     foreach(t cobot_sim cobot_scenario cobot_loop)
       cobot_harness_settings(${t})
     endforeach()
-    cobot_harness_settings(cobot_fuzz DRIVER)
-    cobot_harness_settings(cobot_bench DRIVER)
+    cobot_harness_settings(cobot_fuzz)
+    cobot_harness_settings(cobot_bench)
     foreach(t cobot_sim cobot_scenario cobot_loop cobot_fuzz cobot_bench)
       if(COBOT_FLOAT)
         target_compile_definitions(${t} PRIVATE COBOT_FLOAT_OUTPUT)  # 9 digits in the CSV

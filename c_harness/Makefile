@@ -37,7 +37,10 @@ VALGRIND ?= valgrind
 STRICT := -std=c99 -Wall -Wextra -Wpedantic -Werror
 COMMON := $(STRICT) -ffp-contract=off -MMD -MP -DCOBOT_ROBOT=$(ROBOT) -DCOBOT_ROBOT_UPPER=$(ROBOT_UPPER) -I. -I$(GEN)
 HOST_OPT ?= -O2
-FLOAT := -Dcasadi_real=float -fsingle-precision-constant -include cobot_float_math.h -DCOBOT_FLOAT_OUTPUT
+# the float build: casadi_real = float and nothing else (the generated code and the harness write every
+# constant as (casadi_real)... and call math.h through their own float/double wrappers); the two
+# warnings, errors under -Werror, prove that no expression is computed in double
+FLOAT := -Dcasadi_real=float -DCOBOT_FLOAT_OUTPUT -Wdouble-promotion -Wfloat-conversion
 SAN := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fsanitize=float-cast-overflow -fno-sanitize-recover=all
 ARM_CPU := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 ARM_OPT ?= -Os

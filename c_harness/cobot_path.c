@@ -4,6 +4,7 @@
 #include <math.h>
 
 #include "cobot_path.h"
+#include "cobot_math.h"
 
 #define COBOT_PI ((casadi_real)3.14159265358979323846)
 
@@ -40,7 +41,7 @@ cobot_status cobot_path_init(cobot_path *path, const cobot_path_spec *spec)
         path->v[i] = 0;
     }
     if (s->kind == COBOT_PATH_HALF_CIRCLE) {
-        casadi_real uu = dot3(path->u, path->u), R = sqrt(uu), b_perp[3], nb, k;
+        casadi_real uu = dot3(path->u, path->u), R = cobot_sqrt(uu), b_perp[3], nb, k;
         if (!(R >= (casadi_real)1e-12)) {
             return COBOT_BAD_PATH; /* A == B: no circle */
         }
@@ -48,8 +49,8 @@ cobot_status cobot_path_init(cobot_path *path, const cobot_path_spec *spec)
         for (i = 0; i < 3; ++i) {
             b_perp[i] = s->bulge[i] - k * path->u[i];
         }
-        nb = sqrt(dot3(b_perp, b_perp));
-        if (!(nb >= (casadi_real)1e-9 * sqrt(dot3(s->bulge, s->bulge))) || !(nb > 0)) {
+        nb = cobot_sqrt(dot3(b_perp, b_perp));
+        if (!(nb >= (casadi_real)1e-9 * cobot_sqrt(dot3(s->bulge, s->bulge))) || !(nb > 0)) {
             return COBOT_BAD_PATH; /* bulge parallel to AB (or zero) */
         }
         for (i = 0; i < 3; ++i) {
@@ -66,9 +67,9 @@ static void time_law(casadi_real tf, casadi_real t, casadi_real *s, casadi_real 
     casadi_real tc = t < 0 ? (casadi_real)0 : (t > tf ? tf : t);
     casadi_real w = two_pi / tf;
     int inside = t > 0 && t < tf;
-    *s = t >= tf ? (casadi_real)1 : (t <= 0 ? (casadi_real)0 : tc / tf - sin(w * tc) / two_pi);
-    *sd = inside ? ((casadi_real)1 - cos(w * tc)) / tf : (casadi_real)0;
-    *sdd = inside ? w * sin(w * tc) / tf : (casadi_real)0;
+    *s = t >= tf ? (casadi_real)1 : (t <= 0 ? (casadi_real)0 : tc / tf - cobot_sin(w * tc) / two_pi);
+    *sd = inside ? ((casadi_real)1 - cobot_cos(w * tc)) / tf : (casadi_real)0;
+    *sdd = inside ? w * cobot_sin(w * tc) / tf : (casadi_real)0;
 }
 
 void cobot_path_eval(const cobot_path *path, casadi_real t, casadi_real eta[6], casadi_real eta_dot[6],
@@ -79,7 +80,7 @@ void cobot_path_eval(const cobot_path *path, casadi_real t, casadi_real eta[6], 
     int i;
     time_law(sp->tf, t, &s, &sd, &sdd);
     if (sp->kind == COBOT_PATH_HALF_CIRCLE) {
-        casadi_real a = COBOT_PI * s, c = cos(a), sn = sin(a), pi2 = COBOT_PI * COBOT_PI;
+        casadi_real a = COBOT_PI * s, c = cobot_cos(a), sn = cobot_sin(a), pi2 = COBOT_PI * COBOT_PI;
         for (i = 0; i < 3; ++i) {
             p[i] = path->C[i] + c * path->u[i] + sn * path->v[i];
             dp[i] = COBOT_PI * (-sn * path->u[i] + c * path->v[i]);

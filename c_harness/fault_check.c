@@ -18,6 +18,7 @@
 #include <string.h>
 
 #include "cobot_ctrl.h"
+#include "cobot_math.h"
 #include "cobot_scenario.h"
 
 #define NJ COBOT_N
@@ -201,7 +202,7 @@ int main(void)
         memcpy(qd, c.last.qd_d, sizeof qd);
         gravity_of(q, g);
         for (i = 0; i < NJ; ++i) { /* half of |g| as the limit of every joint */
-            c.prm.tau_max[i] = (casadi_real)0.5 * fabs(g[i]);
+            c.prm.tau_max[i] = (casadi_real)0.5 * cobot_fabs(g[i]);
             want[i] = g[i] < -c.prm.tau_max[i] ? -c.prm.tau_max[i] : (g[i] > c.prm.tau_max[i] ? c.prm.tau_max[i] : g[i]);
             if (want[i] != g[i]) clipped = 1;
         }

@@ -27,6 +27,7 @@
 #include <string.h>
 
 #include "cobot_ctrl.h"
+#include "cobot_math.h"
 #include "cobot_scenario.h"
 #include "cobot_sim.h"
 
@@ -104,7 +105,7 @@ static void header(void)
 /* R = Rz(psi) Ry(theta) Rx(phi), row-major */
 static void rpy_matrix(const casadi_real *e, casadi_real R[3][3])
 {
-    casadi_real cz = cos(e[0]), sz = sin(e[0]), cy = cos(e[1]), sy = sin(e[1]), cx = cos(e[2]), sx = sin(e[2]);
+    casadi_real cz = cobot_cos(e[0]), sz = cobot_sin(e[0]), cy = cobot_cos(e[1]), sy = cobot_sin(e[1]), cx = cobot_cos(e[2]), sx = cobot_sin(e[2]);
     R[0][0] = cz * cy; R[0][1] = cz * sy * sx - sz * cx; R[0][2] = cz * sy * cx + sz * sx;
     R[1][0] = sz * cy; R[1][1] = sz * sy * sx + cz * cx; R[1][2] = sz * sy * cx - cz * sx;
     R[2][0] = -sy;     R[2][1] = cy * sx;                R[2][2] = cy * cx;
@@ -118,13 +119,13 @@ static void pose_errors(const casadi_real *T, const casadi_real *eta_d, casadi_r
     int i, j, k;
 #define TM(r, col) T[(r) + 4 * (col)]
     for (i = 0; i < 3; ++i) eta[i] = TM(i, 3);
-    eta[3] = atan2(TM(1, 0), TM(0, 0));
-    eta[4] = atan2(-TM(2, 0), hypot(TM(2, 1), TM(2, 2)));
-    eta[5] = atan2(TM(2, 1), TM(2, 2));
+    eta[3] = cobot_atan2(TM(1, 0), TM(0, 0));
+    eta[4] = cobot_atan2(-TM(2, 0), cobot_hypot(TM(2, 1), TM(2, 2)));
+    eta[5] = cobot_atan2(TM(2, 1), TM(2, 2));
     dx = eta_d[0] - eta[0];
     dy = eta_d[1] - eta[1];
     dz = eta_d[2] - eta[2];
-    *e_pos = sqrt(dx * dx + dy * dy + dz * dz);
+    *e_pos = cobot_sqrt(dx * dx + dy * dy + dz * dz);
     rpy_matrix(eta_d + 3, Rd);
     for (i = 0; i < 3; ++i) {
         for (j = 0; j < 3; ++j) {
@@ -137,8 +138,8 @@ static void pose_errors(const casadi_real *T, const casadi_real *eta_d, casadi_r
     v[0] = E[2][1] - E[1][2];
     v[1] = E[0][2] - E[2][0];
     v[2] = E[1][0] - E[0][1];
-    s = (casadi_real)0.5 * sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    *e_rot = atan2(s, c);
+    s = (casadi_real)0.5 * cobot_sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    *e_rot = cobot_atan2(s, c);
 }
 
 /* t_k = k dt, in double from the integer tick (exact to the period for every k) */

@@ -13,30 +13,30 @@
 void cobot_scenario_params(cobot_params *p)
 {
     int i;
-    static const casadi_real K[6] = {20.0, 20.0, 20.0, 20.0, 20.0, 20.0};
-    static const casadi_real W[7] = {1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
-    static const casadi_real c[7] = {1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
-    static const casadi_real q_min[7] = {-3.0543261909900767, 0.08726646259971647, -3.0543261909900767, 0.08726646259971647, -3.0543261909900767, 0.08726646259971647, -3.0543261909900767};
-    static const casadi_real q_max[7] = {3.0543261909900767, 6.19591884457987, 3.0543261909900767, 6.19591884457987, 3.0543261909900767, 6.19591884457987, 3.0543261909900767};
-    static const casadi_real tau_max[7] = {120.0, 120.0, 60.0, 60.0, 30.0, 30.0, 15.0};
+    static const casadi_real K[6] = {(casadi_real)20.0, (casadi_real)20.0, (casadi_real)20.0, (casadi_real)20.0, (casadi_real)20.0, (casadi_real)20.0};
+    static const casadi_real W[7] = {(casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0};
+    static const casadi_real c[7] = {(casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0};
+    static const casadi_real q_min[7] = {(casadi_real)-3.0543261909900767, (casadi_real)0.08726646259971647, (casadi_real)-3.0543261909900767, (casadi_real)0.08726646259971647, (casadi_real)-3.0543261909900767, (casadi_real)0.08726646259971647, (casadi_real)-3.0543261909900767};
+    static const casadi_real q_max[7] = {(casadi_real)3.0543261909900767, (casadi_real)6.19591884457987, (casadi_real)3.0543261909900767, (casadi_real)6.19591884457987, (casadi_real)3.0543261909900767, (casadi_real)6.19591884457987, (casadi_real)3.0543261909900767};
+    static const casadi_real tau_max[7] = {(casadi_real)120.0, (casadi_real)120.0, (casadi_real)60.0, (casadi_real)60.0, (casadi_real)30.0, (casadi_real)30.0, (casadi_real)15.0};
     memset(p, 0, sizeof *p);
-    p->dt = 0.001;
+    p->dt = (casadi_real)0.001;
     p->integrator = COBOT_RK4;
     for (i = 0; i < 6; ++i) p->K[i] = K[i];
     for (i = 0; i < 7; ++i) {
         p->W[i] = W[i];
         p->c[i] = c[i];
-        p->Kp[i] = 10000.0;
-        p->Kd[i] = 200.0;
+        p->Kp[i] = (casadi_real)10000.0;
+        p->Kd[i] = (casadi_real)200.0;
         p->q_min[i] = q_min[i];
         p->q_max[i] = q_max[i];
         p->tau_max[i] = tau_max[i];
     }
-    p->alpha = 10.0;
-    p->lambda0 = 0.05;
-    p->w0 = 0.001;
+    p->alpha = (casadi_real)10.0;
+    p->lambda0 = (casadi_real)0.05;
+    p->w0 = (casadi_real)0.001;
     p->orientation_mode = COBOT_MODE_RPY;
-    p->cos_theta_min = 0.001;
+    p->cos_theta_min = (casadi_real)0.001;
     p->saturate = 0;
     p->fault_reaction = COBOT_REACT_GRAVITY; /* cobot_ctrl.h: u = g(q) on a fault */
 }
@@ -45,17 +45,17 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
 {
     int i;
     if (strcmp(name, "line") == 0) {
-        static const cobot_path_spec spec = {COBOT_PATH_LINE, {0.3534, -0.4814, 0.2818}, {0.2586, -0.3318, 0.2256}, {0.0, 0.0, 1.0},
-                                              {2.5, 0.0, -2.0}, {2.8, 0.3, -1.7}, 10.0};
-        static const casadi_real start[7] = {-1.0186073843362744, 1.792592480130776, 1.0908157134044674, 3.9350118620600267, 0.9876439375529389, 4.925820494790632, 0.2909317084726504};
+        static const cobot_path_spec spec = {COBOT_PATH_LINE, {(casadi_real)0.3534, (casadi_real)-0.4814, (casadi_real)0.2818}, {(casadi_real)0.2586, (casadi_real)-0.3318, (casadi_real)0.2256}, {(casadi_real)0.0, (casadi_real)0.0, (casadi_real)1.0},
+                                              {(casadi_real)2.5, (casadi_real)0.0, (casadi_real)-2.0}, {(casadi_real)2.8, (casadi_real)0.3, (casadi_real)-1.7}, (casadi_real)10.0};
+        static const casadi_real start[7] = {(casadi_real)-1.0186073843362746, (casadi_real)1.7925924801307753, (casadi_real)1.0908157134044687, (casadi_real)3.9350118620600267, (casadi_real)0.9876439375529376, (casadi_real)4.925820494790633, (casadi_real)0.29093170847265043};
         *path = spec;
         for (i = 0; i < 7; ++i) q0[i] = start[i];
         return 1;
     }
     if (strcmp(name, "circle") == 0) {
-        static const cobot_path_spec spec = {COBOT_PATH_HALF_CIRCLE, {0.3335, -0.4781, 0.2654}, {0.3205, -0.2131, 0.2855}, {0.0, 0.0, 1.0},
-                                              {2.5, 0.0, -2.0}, {2.8, 0.3, -1.7}, 10.0};
-        static const casadi_real start[7] = {-1.05207892831873, 1.8394292128081478, 0.9570954262515922, 4.01861260093884, 1.1132612232861347, 4.863645721654242, 0.36382266886419157};
+        static const cobot_path_spec spec = {COBOT_PATH_HALF_CIRCLE, {(casadi_real)0.3335, (casadi_real)-0.4781, (casadi_real)0.2654}, {(casadi_real)0.3205, (casadi_real)-0.2131, (casadi_real)0.2855}, {(casadi_real)0.0, (casadi_real)0.0, (casadi_real)1.0},
+                                              {(casadi_real)2.5, (casadi_real)0.0, (casadi_real)-2.0}, {(casadi_real)2.8, (casadi_real)0.3, (casadi_real)-1.7}, (casadi_real)10.0};
+        static const casadi_real start[7] = {(casadi_real)-1.0520789283187302, (casadi_real)1.8394292128081478, (casadi_real)0.9570954262515925, (casadi_real)4.01861260093884, (casadi_real)1.1132612232861343, (casadi_real)4.863645721654242, (casadi_real)0.36382266886419157};
         *path = spec;
         for (i = 0; i < 7; ++i) q0[i] = start[i];
         return 1;
@@ -69,14 +69,14 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
 int cobot_scenario_singular(int i, casadi_real q[COBOT_N], int *kind)
 {
     static const casadi_real table[8][7] = {
-        {1.261723301743515, 3.2249024891649576, 2.3217177987532263, 5.4360332027092095, -2.644446837429646, 6.19591884457987, -2.56424722776016},
-        {1.262597207092852, 1.3344076311479849, 2.305832076873519, 2.790630534144105, -0.8419709278667556, 3.335961481624088, -2.5931980479514047},
-        {1.0200703303501777, 3.255241276623725, 0.3766711552102727, 3.360555322702635, -1.9381806042269514, 3.609581134555007, 0.13939266814635243},
-        {-1.0432497767676974, 3.078014876986911, 2.1104195584821186, 5.595152262027339, -0.7587170052514922, 3.194030399934996, -0.9793241716567691},
-        {0.7529862037466004, 1.2155261872301684, -2.344030285503803, 0.16511025678997568, 1.7487536631106362, 5.869171604300083, 0.9454714275287336},
-        {1.26172324252004, 3.3817341796220663, 2.500068620082962, 5.230912202117352, -2.381093105567273, 5.493130617342994, -2.7155293084104963},
-        {1.262596760882094, 1.7476439855267314, 1.566843341843585, 3.4114095714165953, -1.6134753893682852, 2.9715213766516078, -3.0488609858171736},
-        {-2.065610572164646, 3.589426804127631, 0.9850467566095749, 4.253712992693962, -0.37818476434249776, 5.4147043221883076, 2.504799542815894},
+        {(casadi_real)1.2617232632810262, (casadi_real)3.2249004912468666, (casadi_real)2.3217203526381924, (casadi_real)5.436035447861878, (casadi_real)-2.644453675695372, (casadi_real)6.19591884457987, (casadi_real)-2.56424722776016},
+        {(casadi_real)1.2625967999879302, (casadi_real)1.3344094564419717, (casadi_real)2.3058265002915803, (casadi_real)2.79062163798287, (casadi_real)-0.8419698368431386, (casadi_real)3.3359575466499503, (casadi_real)-2.5931980479514047},
+        {(casadi_real)1.0200703358530263, (casadi_real)3.2552409460892453, (casadi_real)0.3766708902576456, (casadi_real)3.360555085085559, (casadi_real)-1.9381806685891694, (casadi_real)3.6095811003741103, (casadi_real)0.13939266814635243},
+        {(casadi_real)-1.0432497831649188, (casadi_real)3.078014786986726, (casadi_real)2.1104196697999926, (casadi_real)5.5951519960903475, (casadi_real)-0.7587168779487684, (casadi_real)3.194030515212895, (casadi_real)-0.9793241716567691},
+        {(casadi_real)0.7529862037466004, (casadi_real)1.2155261872263161, (casadi_real)-2.3440302855997905, (casadi_real)0.16511025675727295, (casadi_real)1.7487536630755809, (casadi_real)5.869171604244487, (casadi_real)0.9454714275703774},
+        {(casadi_real)1.26172324252004, (casadi_real)3.3817341803516947, (casadi_real)2.5000686200372626, (casadi_real)5.230912203142847, (casadi_real)-2.3810931053998745, (casadi_real)5.493130617784907, (casadi_real)-2.7155293076104927},
+        {(casadi_real)1.262596760882094, (casadi_real)1.7476439856962602, (casadi_real)1.5668433416535053, (casadi_real)3.411409571285131, (casadi_real)-1.6134753890461073, (casadi_real)2.9715213765222748, (casadi_real)-3.0488609855674675},
+        {(casadi_real)-2.065610572164646, (casadi_real)3.589426804218589, (casadi_real)0.9850467566301104, (casadi_real)4.253712992530478, (casadi_real)-0.37818476437020787, (casadi_real)5.414704322153513, (casadi_real)2.504799542915359},
     };
     static const int kinds[8] = {0, 0, 0, 0, 1, 1, 1, 1};
     int j;

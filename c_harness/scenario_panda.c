@@ -13,30 +13,30 @@
 void cobot_scenario_params(cobot_params *p)
 {
     int i;
-    static const casadi_real K[6] = {20.0, 20.0, 20.0, 20.0, 20.0, 20.0};
-    static const casadi_real W[7] = {1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
-    static const casadi_real c[7] = {1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
-    static const casadi_real q_min[7] = {-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973};
-    static const casadi_real q_max[7] = {2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973};
-    static const casadi_real tau_max[7] = {87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0};
+    static const casadi_real K[6] = {(casadi_real)20.0, (casadi_real)20.0, (casadi_real)20.0, (casadi_real)20.0, (casadi_real)20.0, (casadi_real)20.0};
+    static const casadi_real W[7] = {(casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0};
+    static const casadi_real c[7] = {(casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0, (casadi_real)1.0};
+    static const casadi_real q_min[7] = {(casadi_real)-2.8973, (casadi_real)-1.7628, (casadi_real)-2.8973, (casadi_real)-3.0718, (casadi_real)-2.8973, (casadi_real)-0.0175, (casadi_real)-2.8973};
+    static const casadi_real q_max[7] = {(casadi_real)2.8973, (casadi_real)1.7628, (casadi_real)2.8973, (casadi_real)-0.0698, (casadi_real)2.8973, (casadi_real)3.7525, (casadi_real)2.8973};
+    static const casadi_real tau_max[7] = {(casadi_real)87.0, (casadi_real)87.0, (casadi_real)87.0, (casadi_real)87.0, (casadi_real)12.0, (casadi_real)12.0, (casadi_real)12.0};
     memset(p, 0, sizeof *p);
-    p->dt = 0.001;
+    p->dt = (casadi_real)0.001;
     p->integrator = COBOT_RK4;
     for (i = 0; i < 6; ++i) p->K[i] = K[i];
     for (i = 0; i < 7; ++i) {
         p->W[i] = W[i];
         p->c[i] = c[i];
-        p->Kp[i] = 10000.0;
-        p->Kd[i] = 200.0;
+        p->Kp[i] = (casadi_real)10000.0;
+        p->Kd[i] = (casadi_real)200.0;
         p->q_min[i] = q_min[i];
         p->q_max[i] = q_max[i];
         p->tau_max[i] = tau_max[i];
     }
-    p->alpha = 10.0;
-    p->lambda0 = 0.05;
-    p->w0 = 0.001;
+    p->alpha = (casadi_real)10.0;
+    p->lambda0 = (casadi_real)0.05;
+    p->w0 = (casadi_real)0.001;
     p->orientation_mode = COBOT_MODE_RPY;
-    p->cos_theta_min = 0.001;
+    p->cos_theta_min = (casadi_real)0.001;
     p->saturate = 0;
     p->fault_reaction = COBOT_REACT_GRAVITY; /* cobot_ctrl.h: u = g(q) on a fault */
 }
@@ -45,17 +45,17 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
 {
     int i;
     if (strcmp(name, "line") == 0) {
-        static const cobot_path_spec spec = {COBOT_PATH_LINE, {0.3534, -0.4814, 0.2818}, {0.2586, -0.3318, 0.2256}, {0.0, 0.0, 1.0},
-                                              {0.0, 0.4, -2.5}, {0.3, 0.7, -2.2}, 10.0};
-        static const casadi_real start[7] = {-0.5137162087413183, 0.6252063480816532, -0.551117190612503, -1.580757805953597, 0.3109114892144788, 1.3629903338049385, -1.0228447013144477};
+        static const cobot_path_spec spec = {COBOT_PATH_LINE, {(casadi_real)0.3534, (casadi_real)-0.4814, (casadi_real)0.2818}, {(casadi_real)0.2586, (casadi_real)-0.3318, (casadi_real)0.2256}, {(casadi_real)0.0, (casadi_real)0.0, (casadi_real)1.0},
+                                              {(casadi_real)0.0, (casadi_real)0.4, (casadi_real)-2.5}, {(casadi_real)0.3, (casadi_real)0.7, (casadi_real)-2.2}, (casadi_real)10.0};
+        static const casadi_real start[7] = {(casadi_real)-0.5137162087413186, (casadi_real)0.6252063480816533, (casadi_real)-0.5511171906125026, (casadi_real)-1.5807578059535967, (casadi_real)0.3109114892144788, (casadi_real)1.3629903338049385, (casadi_real)-1.0228447013144477};
         *path = spec;
         for (i = 0; i < 7; ++i) q0[i] = start[i];
         return 1;
     }
     if (strcmp(name, "circle") == 0) {
-        static const cobot_path_spec spec = {COBOT_PATH_HALF_CIRCLE, {0.3335, -0.4781, 0.2654}, {0.3205, -0.2131, 0.2855}, {0.0, 0.0, 1.0},
-                                              {0.0, 0.4, -2.5}, {0.3, 0.7, -2.2}, 10.0};
-        static const casadi_real start[7] = {-0.4628596961037659, 0.624835867162835, -0.6217263370526684, -1.6607721926194563, 0.3249959060001073, 1.4135071669218005, -1.0724559513354186};
+        static const cobot_path_spec spec = {COBOT_PATH_HALF_CIRCLE, {(casadi_real)0.3335, (casadi_real)-0.4781, (casadi_real)0.2654}, {(casadi_real)0.3205, (casadi_real)-0.2131, (casadi_real)0.2855}, {(casadi_real)0.0, (casadi_real)0.0, (casadi_real)1.0},
+                                              {(casadi_real)0.0, (casadi_real)0.4, (casadi_real)-2.5}, {(casadi_real)0.3, (casadi_real)0.7, (casadi_real)-2.2}, (casadi_real)10.0};
+        static const casadi_real start[7] = {(casadi_real)-0.46285969610376676, (casadi_real)0.6248358671628348, (casadi_real)-0.6217263370526674, (casadi_real)-1.6607721926194565, (casadi_real)0.32499590600010686, (casadi_real)1.4135071669218007, (casadi_real)-1.0724559513354182};
         *path = spec;
         for (i = 0; i < 7; ++i) q0[i] = start[i];
         return 1;
@@ -69,14 +69,14 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
 int cobot_scenario_singular(int i, casadi_real q[COBOT_N], int *kind)
 {
     static const casadi_real table[8][7] = {
-        {0.7142743791493839, -0.7272755876357059, -2.3933975436308175, -2.8898366564632822, 1.5707963370284819, 3.3076160185407093, 0.5561204996344502},
-        {1.1968567086252644, 5.986379973272174e-07, 2.232548356331607, -0.536331558453361, -2.6007265303905824, 3.1527950563178164, -2.4324165228014607},
-        {1.197685288042867, -8.283782102877753e-10, 1.4865619151987357, -0.6576985303201823, -0.9656256178793197, 1.5378315562510443, -2.4598789502224503},
-        {-1.9594153151169011, -5.295979966120203e-07, 0.7699096944768629, -0.8547943727363201, -0.7466376179271261, 3.349054448002342, 2.507623608665469},
-        {0.7142743740176094, -1.001675644725714, -1.854278537204079, -2.556469946211301, 1.338831747638516, 2.4926631823125183, 0.2884083613703285},
-        {1.1968566950500894, -0.5914473045711174, 2.172455287467396, -0.8910148953907103, -2.8973, 3.4304579123065695, -2.8973},
-        {1.1976853048946583, -0.7036295051363608, 1.5066641080816707, -1.1238997463355775, -0.8629599686347126, 1.4216829439000498, -1.9509232097364675},
-        {-1.9594153133960641, 0.7890992199153043, 0.8430586163898393, -1.3548185075544799, -0.33403381635370144, 3.4669444012984294, 2.8973},
+        {(casadi_real)0.7142743713228279, (casadi_real)-0.7272755866457006, (casadi_real)-2.3933975552205817, (casadi_real)-2.8898366685220522, (casadi_real)1.5707963430687857, (casadi_real)3.307615982026814, (casadi_real)0.5561204996344502},
+        {(casadi_real)1.1968567346377086, (casadi_real)1.540769735251976e-07, (casadi_real)2.232544613806323, (casadi_real)-0.5363336332186026, (casadi_real)-2.6007274070903024, (casadi_real)3.152798862629139, (casadi_real)-2.4324165228014607},
+        {(casadi_real)1.1976854057083133, (casadi_real)-8.77166155447031e-08, (casadi_real)1.486560612115184, (casadi_real)-0.6576990068007986, (casadi_real)-0.9656256301089721, (casadi_real)1.5378315971061873, (casadi_real)-2.4598789502224503},
+        {(casadi_real)-1.9594153135581507, (casadi_real)-5.280376840578628e-07, (casadi_real)0.7699096916892509, (casadi_real)-0.8547943756389382, (casadi_real)-0.7466376214505323, (casadi_real)3.3490544469435135, (casadi_real)2.507623608665469},
+        {(casadi_real)0.7142743740176094, (casadi_real)-1.0016756448282051, (casadi_real)-1.8542785371181867, (casadi_real)-2.5564699465594702, (casadi_real)1.3388317476524436, (casadi_real)2.4926631824451126, (casadi_real)0.2884083611688021},
+        {(casadi_real)1.1968566950500894, (casadi_real)-0.5914473045977443, (casadi_real)2.1724552875009535, (casadi_real)-0.8910148954797796, (casadi_real)-2.8973, (casadi_real)3.4304579121923617, (casadi_real)-2.8973},
+        {(casadi_real)1.1976853048946583, (casadi_real)-0.7036295049663064, (casadi_real)1.5066641080682275, (casadi_real)-1.1238997465570013, (casadi_real)-0.8629599686308626, (casadi_real)1.42168294375849, (casadi_real)-1.9509232098661646},
+        {(casadi_real)-1.9594153133960641, (casadi_real)0.7890992198303288, (casadi_real)0.8430586162998195, (casadi_real)-1.3548185076397046, (casadi_real)-0.334033816187649, (casadi_real)3.4669444012295125, (casadi_real)2.8973},
     };
     static const int kinds[8] = {0, 0, 0, 0, 1, 1, 1, 1};
     int j;

@@ -11,7 +11,7 @@ int main(void) {
     const casadi_real *arg[COBOT7_FK_JAC_SZ_ARG] = {q};
     casadi_real *res[COBOT7_FK_JAC_SZ_RES] = {T, J};
     if (cobot7_fk_jac(arg, res, iw, w, 0) != 0) return 1;
-    printf("tool position [m]: %.6f %.6f %.6f\n", T[12], T[13], T[14]);
-    printf("J[0][0] = dx/dq1 = %.6f\n", J[0]);
+    printf("tool position [m]: %.15f %.15f %.15f\n", (double)T[12], (double)T[13], (double)T[14]);
+    printf("J[0][0] = dx/dq1 = %.15f\n", (double)J[0]);
     return 0;
 }

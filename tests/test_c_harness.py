@@ -528,11 +528,9 @@ def test_harness_sources_are_ascii():
     assert non_ascii(files) == {}
 
 
-@pytest.mark.xfail(strict=True, reason="generated/ comments still carry Unicode (eta, q-dot, ...): the code "
-                   "generator is another engineer's; this test turns strict-xpass when it emits ASCII")
 def test_generated_sources_are_ascii():
-    """Every byte of generated/*/*.[ch] is ASCII."""
-    files = sorted(ch.C_HARNESS_DIR.parent.glob("generated/*/*.[ch]"))
+    """Every byte of generated/*/* is ASCII (the generator transliterates its docstrings)."""
+    files = sorted(ch.C_HARNESS_DIR.parent.glob("generated/*/*"))
     assert files
     assert non_ascii(files) == {}
 

@@ -159,9 +159,11 @@ def test_generated_cmake_lists_every_source_and_keeps_flags_private(name):
     assert "cmake_minimum_required(VERSION 3.13)" in text
     # casadi_real=float is the one PUBLIC definition (the prototypes use it); the flags are PRIVATE
     assert re.search(rf"target_compile_definitions\(cobot_{name} PUBLIC casadi_real=float\)", text)
-    for flag in ("-ffp-contract=off", "-fsingle-precision-constant"):
-        lines = [ln for ln in text.splitlines() if flag in ln and not ln.startswith("#")]
-        assert lines and all(" PRIVATE " in ln for ln in lines), (flag, lines)
+    lines = [ln for ln in text.splitlines() if "-ffp-contract=off" in ln and not ln.startswith("#")]
+    assert lines and all(" PRIVATE " in ln for ln in lines), lines
+    # the float build is casadi_real=float and nothing else (constants and math calls in casadi_real)
+    code = [ln for ln in text.splitlines() if not ln.startswith("#")]
+    assert not any("single-precision" in ln or "-include" in ln for ln in code)
 
 
 def test_c_harness_cmake_has_no_glob_no_flag_override():

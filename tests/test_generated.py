@@ -78,8 +78,11 @@ def test_strict_c99_compile_and_no_writable_globals(tmp_path, robot, real):
     writable = [line for line in nm.splitlines() if re.match(r"^[0-9a-f]+ [BbDdCcGgSs] ", line)]
     assert writable == [], writable
     undefined = {line.split()[-1] for line in nm.splitlines() if re.match(r"^\s+U ", line)}
-    # the generated code computes sin and cos itself (static inline): only these libm calls remain
-    assert undefined <= {"tan", "atan2", "sqrt", "fabs", "tanf", "atan2f", "sqrtf", "fabsf"}, undefined
+    # the generated code computes sin and cos itself (static inline): only these libm calls remain,
+    # and the memset/memcpy gcc may make of a clearing or copying loop (CasADi's casadi_clear in the
+    # work-array functions; GCC requires every environment, freestanding included, to provide them)
+    compiler_calls = {"memset", "memcpy", "memmove"}
+    assert undefined <= {"tan", "atan2", "sqrt", "fabs", "tanf", "atan2f", "sqrtf", "fabsf"} | compiler_calls, undefined
     assert not any("alloc" in u or "free" in u for u in undefined)
 
 
@@ -138,7 +141,7 @@ def test_readme_c_example_compiles_and_matches(tmp_path, cobot7, sx_model):
     out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
     xyz = [float(v) for v in out.splitlines()[0].split(":")[1].split()]
     T = sx_model.fk(np.array([0.3, 2.2, -0.4, 2.0, 0.5, 1.9, -0.6]))
-    assert np.allclose(xyz, T[:3, 3], atol=1e-6, rtol=0)  # printed with 6 decimals
+    assert np.allclose(xyz, T[:3, 3], atol=1e-13, rtol=0)  # printed with 15 decimals; measured <= 5e-16
 
 
 def test_robot_changed_in_memory_gets_its_own_c(cobot7):

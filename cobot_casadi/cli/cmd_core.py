@@ -13,6 +13,7 @@ import numpy as np
 from ..analysis import reference_pinocchio as pref
 from ..analysis.validation import format_table, run_all
 from ..codegen.emit import write_robot
+from ..codegen.trig import TRIG_MODES
 from ..robot import load_robot
 from ..robot.shipped import checkout_root, shipped_robots, shipped_task_path
 from ..runtime import Model
@@ -36,7 +37,7 @@ def run_robots(args) -> int:
 
 def run_generate(args) -> int:
     robot = robot_of(args)
-    target = write_robot(robot, Path(args.out))
+    target = write_robot(robot, Path(args.out), args.trig)
     print(f"{robot.name}: wrote {target}/ ({len(list(target.glob('*.c')))} C files, {robot.name}.h and CMakeLists.txt:"
           f" add_subdirectory({target}) gives cobot::{robot.name})")
     return 0
@@ -136,6 +137,8 @@ def register(sub) -> None:
     p = sub.add_parser("generate", help="generate the C of a robot file into DIR/<robot>/")
     add_robot_argument(p)
     p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--trig", choices=TRIG_MODES, default="inline",
+                   help="sin/cos: the files' own, right under -ffast-math (inline, default) or the platform's libm")
     p.set_defaults(run=run_generate)
 
     p = sub.add_parser("eval", help="evaluate the generated C at a state; prints JSON (one matrix row per line)")

@@ -11,10 +11,11 @@ a consumer (its usage requirements) is kept to what the header needs:
 - PUBLIC: the include directory of ``<robot>.h``; with ``COBOT_FLOAT=ON`` the definition
   ``casadi_real=float`` (the prototypes in ``<robot>.h`` are written in ``casadi_real``: a consumer
   compiled without it would pass double arrays to float code); libm at link time (LINK_ONLY).
-- PRIVATE: the C standard, ``-ffp-contract=off`` (no fused multiply-add: the generated arithmetic
-  is compared bit for bit with other builds) and, in the float build, ``-fsingle-precision-constant``
-  (the generated constants are double literals). These change how the generated files compute and
-  nothing else: a consumer's own double code stays double.
+- PRIVATE: the C standard and ``-ffp-contract=off`` (no fused multiply-add: the generated arithmetic
+  is compared bit for bit with other builds); they change how the generated files compute and
+  nothing else. The float build needs no flag of its own: every generated constant is written
+  ``(casadi_real)...`` and every math.h call goes through the file's float/double wrappers
+  (:mod:`.trig`), so a consumer's own double code stays double.
 
 >>> text = cmake_lists("arm2", "robot file: arm2.toml", ["arm2_fk.c", "arm2_mass.c"], "0.2.0")
 >>> text.isascii(), "file(GLOB" in text, "    arm2_fk.c\\n    arm2_mass.c\\n" in text
@@ -43,8 +44,9 @@ _LISTS = """\
 #          COBOT_INSTALL (ON): install rules and the cobot_@@ROBOT@@ package.
 # Usage requirements of cobot::@@ROBOT@@ (what a consumer gets): the include directory of @@ROBOT@@.h;
 # with COBOT_FLOAT the definition casadi_real=float (PUBLIC: the prototypes use casadi_real); libm.
-# PRIVATE (the generated sources only, never a consumer's code): C99, -ffp-contract=off and, in
-# the float build, -fsingle-precision-constant.
+# PRIVATE (the generated sources only, never a consumer's code): C99 and -ffp-contract=off. The
+# float build needs nothing else: the constants are (casadi_real)... and the math calls the files'
+# own float/double wrappers.
 cmake_minimum_required(VERSION 3.13)
 project(cobot_@@ROBOT@@ VERSION @@VERSION@@ LANGUAGES C)
 
@@ -73,7 +75,6 @@ set(_cobot_gcc_like "$<OR:$<C_COMPILER_ID:GNU>,$<C_COMPILER_ID:Clang>,$<C_COMPIL
 target_compile_options(cobot_@@ROBOT@@ PRIVATE "$<${_cobot_gcc_like}:-ffp-contract=off>")
 if(COBOT_FLOAT)
   target_compile_definitions(cobot_@@ROBOT@@ PUBLIC casadi_real=float)
-  target_compile_options(cobot_@@ROBOT@@ PRIVATE "$<$<C_COMPILER_ID:GNU>:-fsingle-precision-constant>")
 endif()
 if(NOT MSVC)
   target_link_libraries(cobot_@@ROBOT@@ PRIVATE m)

@@ -1,4 +1,4 @@
-"""``python -m gen [--check] [ROBOT.toml ...]``: regenerate the committed ``generated/`` tree of a
+"""``python -m gen [--check] [--trig inline|libm] [ROBOT.toml ...]``: regenerate the committed ``generated/`` tree of a
 checkout for every shipped robot (or the named robot files).
 
 With ``--check`` nothing is written: the C is generated in memory and compared with the committed
@@ -16,11 +16,12 @@ from pathlib import Path
 from ..robot import RobotFileError, load_robot
 from ..robot.shipped import GENERATED_DIR, ROBOTS_DIR, shipped_robots
 from .emit import robot_files, write_robot
+from .trig import TRIG_MODES
 
 MAX_DIFF_LINES = 200
 
 
-def check(robots, out_dir: Path, whole_tree: bool = True) -> int:
+def check(robots, out_dir: Path, whole_tree: bool = True, trig: str = "inline") -> int:
     """Compare the C of `robots` with `out_dir`; `whole_tree`: also report folders of no robot
     (only when every shipped robot is checked: naming some robots checks just theirs)."""
     stale = 0
@@ -28,7 +29,7 @@ def check(robots, out_dir: Path, whole_tree: bool = True) -> int:
     for robot in robots:
         expected_dirs.add(robot.name)
         target = out_dir / robot.name
-        want = robot_files(robot)
+        want = robot_files(robot, trig)
         have = {p.name: p.read_text(encoding="utf-8") for p in sorted(target.glob("*"))} if target.is_dir() else {}
         for name in sorted(set(want) | set(have)):
             a, b = have.get(name), want.get(name)
@@ -62,6 +63,8 @@ def check(robots, out_dir: Path, whole_tree: bool = True) -> int:
 def main(argv=None, robots_dir: Path = ROBOTS_DIR, out_dir: Path = GENERATED_DIR) -> int:
     ap = argparse.ArgumentParser(prog="python -m gen", description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="compare with generated/ instead of writing; exit 1 when stale")
+    ap.add_argument("--trig", choices=TRIG_MODES, default="inline",
+                    help="sin/cos: the files' own, right under -ffast-math (inline, default) or the platform's libm")
     ap.add_argument("robots", nargs="*", type=Path, help=f"robot files (default: every {robots_dir.name}/*.toml)")
     args = ap.parse_args(argv)
     try:
@@ -73,9 +76,9 @@ def main(argv=None, robots_dir: Path = ROBOTS_DIR, out_dir: Path = GENERATED_DIR
         print(f"error: no robot files in {robots_dir}", file=sys.stderr)
         return 2
     if args.check:
-        return check(robots, out_dir, whole_tree=not args.robots)
+        return check(robots, out_dir, whole_tree=not args.robots, trig=args.trig)
     for robot in robots:
         t0 = time.perf_counter()
-        target = write_robot(robot, out_dir)
+        target = write_robot(robot, out_dir, args.trig)
         print(f"{robot.name}: wrote {out_dir.name}/{target.name}/ in {time.perf_counter() - t0:.1f} s")
     return 0

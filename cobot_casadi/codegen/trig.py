@@ -1,46 +1,133 @@
-"""The generated files' own sin and cos (no libm call): the C text and the rewrite that calls it."""
+"""The generated files' own math: sin and cos without libm (right under every flag set a firmware
+build uses), and the other math.h calls in the precision of ``casadi_real`` (no double arithmetic
+in a float build, no standard name redefined).
+
+CasADi writes each operation as one statement (``a3=sin(a2);``); :func:`inline_math` rewrites those
+calls to static inline helpers that it inserts once per file:
+
+* ``<f>_sin`` / ``<f>_cos`` (``trig="inline"``, the default): x = k·π/2 + r with k = round(2x/π) by an
+  integer conversion and the quadrant from k (the former "add and remove 1.5·2^52" rounding is
+  folded away by ``-ffast-math``/``-Ofast``/``-fassociative-math``), the Cody–Waite reduction kept
+  from being regrouped by ``__builtin_assoc_barrier`` (gcc ≥ 12; an empty ``asm`` elsewhere when the
+  compiler reassociates), then fdlibm's minimax kernels: within 1 ulp of libm on joint ranges, the
+  same bits under every flag set without FMA contraction (tests/test_flags.py). NaN, ±inf and
+  |x| ≥ 1e6 rad give NaN (with ``-ffinite-math-only`` the compiler may assume no NaN: finite inputs
+  stay exact). ``trig="libm"`` calls the platform's sin/cos instead (for a vendor-optimised libm).
+* ``<f>_math_sqrt``, ``_atan2``, ``_tan``, ``_fabs`` (and ``_sin``, ``_cos`` with ``trig="libm"``): the
+  float or the double function, chosen by ``sizeof(casadi_real)`` at compile time.
+"""
 from __future__ import annotations
 
 import re
 
-# sin and cos of the joint angles without libm. Every generated function calls them once per
-# joint, and glibc's sincos was most of FK's instructions (BENCHMARKS.md "Why the misses"); inlined,
-# the shared range reduction of sin(x) and cos(x) is computed once. x = k·π/2 + r with
-# k = round(2x/π), |r| <= π/4: Cody–Waite reduction with π/2 split so that k·p1 is exact (double:
-# fdlibm's 33-bit p1 + tail, |k| < 2^20; float: three parts, p1 of 8 bits, |k| < 2^16), then the
-# minimax polynomials of fdlibm's __kernel_sin/__kernel_cos on r: within 1 ulp of libm on joint
-# ranges and 2 ulp up to 1e5 rad in double, 1.4 float ulp on joint ranges in float
-# (tests/test_generated.py). Outside |x| < 1e6 rad, like for NaN, the result is NaN: the callers'
-# finiteness checks report it.
-_TRIG = r"""
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, also at -Os */
+TRIG_MODES = ("inline", "libm")
+
+_INLINE = r"""
+/* the file's own math helpers (cobot_casadi/codegen/trig.py): always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define {p}_INLINE static inline __attribute__((always_inline))
 #else
 #define {p}_INLINE static inline
 #endif
+"""
+
+_TRIG = r"""
+/* sin/cos without libm (cobot_casadi/codegen/trig.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r.
+ * Bit for bit the same results with -ffast-math, -Ofast or -fassociative-math as without (FMA
+ * contraction, e.g. -march=native with -ffp-contract=fast, aside): k = round(2x/pi) comes from an
+ * integer conversion (adding and removing 1.5*2^52 is folded away by reassociation), the quadrant
+ * from the integer k, and {p}_KEEP stops the compiler from regrouping the exact steps of the
+ * reduction (it would merge the parts of pi/2 into one constant), {p}_ORDER those of the polynomials.
+ * NaN, +-inf and |x| >= 1e6 rad (no joint angle) give NaN, reported downstream as a non-finite
+ * output, never a wrong number. -ffinite-math-only (part of -ffast-math) lets the compiler assume
+ * that no NaN or inf occurs: finite x are unaffected; keeping NaN/inf out is then the caller's job.
+ * The polynomial coefficients are fdlibm's __kernel_sin/__kernel_cos (float: the first four):
+ * ====================================================
+ * Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+ *
+ * Developed at SunPro, a Sun Microsystems, Inc. business.
+ * Permission to use, copy, modify, and distribute this
+ * software is freely granted, provided that this notice
+ * is preserved.
+ * ====================================================
+ */
+/* {p}_KEEP(v): v is not reassociated with the arithmetic that uses it; no instruction. gcc >= 12:
+ * __builtin_assoc_barrier. Other compilers need it only when they reassociate (-ffast-math,
+ * -fassociative-math), and get an empty asm with v in a register (GNU C; the sin and the cos of one
+ * angle are then no longer computed together). {p}_ORDER(v): the same where it is free
+ * (__builtin_assoc_barrier), else nothing; it keeps the last bit the same under -ffast-math */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_assoc_barrier)
+#define {p}_KEEP(v) ((v) = __builtin_assoc_barrier(v))
+#define {p}_ORDER(v) {p}_KEEP(v)
+#endif
+#endif
+#if defined({p}_KEEP)
+#elif !defined(__FAST_MATH__) && !defined(__ASSOCIATIVE_MATH__)
+#define {p}_KEEP(v) ((void)0)
+#elif defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && defined(__SSE2_MATH__)
+#define {p}_KEEP(v) __asm__("" : "+x"(v))
+#elif defined(__GNUC__) && defined(__arm__)
+#define {p}_KEEP(v) __asm__("" : "+rw"(v))
+#elif defined(__GNUC__) && defined(__aarch64__)
+#define {p}_KEEP(v) __asm__("" : "+w"(v))
+#elif defined(__GNUC__)
+#define {p}_KEEP(v) __asm__("" : "+m"(v))
+#else
+#define {p}_KEEP(v) ((void)0)
+#endif
+#if !defined({p}_ORDER)
+#define {p}_ORDER(v) ((void)0)
+#endif
 {p}_INLINE casadi_real {p}_sincos(casadi_real x, casadi_real *c_out) {{
-  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
-   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
-   * cos of one angle */
-  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
-  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
-  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
-  const casadi_real r = sizeof(casadi_real) < sizeof(double)
-      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
-      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
-  const casadi_real z = r * r;
-  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
-      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
-      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
-  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
-      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
-      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
-      + z * (casadi_real)-1.13596475577881948265e-11)))));
-  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) {{ /* inf, NaN: s, c are NaN */
+  /* 0 for NaN, +-inf and |x| >= 1e6, where x is replaced by 0 so that the conversion stays in range */
+  const int ok = (x < (casadi_real)1e6) & (x > (casadi_real)-1e6);
+  const casadi_real xi = ok ? x : (casadi_real)0;
+  const casadi_real t = xi * (casadi_real)0.63661977236758134308; /* 2x/pi, |t| < 636620 */
+  const long k = (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5); /* round(t) */
+  const casadi_real kf = (casadi_real)k;
+  casadi_real r, z, sp, cp, w, d, e, s, c;
+  if (sizeof(casadi_real) < sizeof(double)) {{
+    /* pi/2 = p1 (8 bits) + p2 (7 bits) + p3: k*p1 and k*p2 exact for |k| < 2^16 (|x| < 1e5) */
+    casadi_real r1 = xi - kf * (casadi_real)1.5703125, r2;
+    {p}_KEEP(r1);
+    r2 = r1 - kf * (casadi_real)4.84466552734375e-4;
+    {p}_KEEP(r2);
+    r = r2 + kf * (casadi_real)6.39757843146071536466e-07;
+    {p}_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * (casadi_real)2.75573137070700676789e-06)));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * (casadi_real)-2.75573143513906633035e-07)));
+  }} else {{
+    /* pi/2 = p1 (33 bits) + p2: k*p1 exact for |k| < 2^20 */
+    casadi_real r1 = xi - kf * (casadi_real)1.57079632673412561417;
+    {p}_KEEP(r1);
+    r = r1 - kf * (casadi_real)6.07710050650619224932e-11;
+    {p}_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+        + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * ((casadi_real)-2.75573143513906633035e-07
+        + z * ((casadi_real)2.08757232129817482790e-09 + z * (casadi_real)-1.13596475577881948265e-11)))));
+  }}
+  {p}_ORDER(sp);
+  {p}_ORDER(cp);
+  w = (casadi_real)1 - (casadi_real)0.5 * z;
+  {p}_ORDER(w);
+  d = (casadi_real)1 - w; /* exact */
+  {p}_ORDER(d);
+  e = d - (casadi_real)0.5 * z; /* the rounding error of w (fdlibm's __kernel_cos) */
+  {p}_ORDER(e);
+  e = e + cp;
+  {p}_ORDER(e);
+  s = r + sp; /* sin(r) */
+  c = w + e; /* cos(r) */
+  if (!ok) {{ *c_out = (casadi_real)NAN; return (casadi_real)NAN; }}
+  switch ((unsigned long)k & 3u) {{ /* the quadrant, k mod 4 (also for k < 0) */
     case 0: *c_out = c; return s;
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
@@ -50,15 +137,69 @@ _TRIG = r"""
 {p}_INLINE casadi_real {p}_sin(casadi_real x) {{ casadi_real c; return {p}_sincos(x, &c); }}
 {p}_INLINE casadi_real {p}_cos(casadi_real x) {{ casadi_real c; {p}_sincos(x, &c); return c; }}
 """
-_CALL = re.compile(r"=(sin|cos)\(")
+
+_MATH_HEAD = r"""/* the math.h functions the generated code calls, in the precision of casadi_real (cobot_casadi/codegen/trig.py;
+ * named {p}_math_*, apart from CasADi's own CASADI_PREFIX(...) helpers such as {p}_fabs):
+ * for casadi_real = float the float versions (sqrtf, ...), not the double ones with a conversion
+ * each way (software double on a single-precision FPU); sizeof is a compile-time constant */
+"""
+
+_MATH = {
+    "sqrt": r"""{p}_INLINE casadi_real {p}_math_sqrt(casadi_real x) {{
+  return sizeof(casadi_real) < sizeof(double) ? (casadi_real)sqrtf((float)x) : (casadi_real)sqrt((double)x);
+}}
+""",
+    "atan2": r"""{p}_INLINE casadi_real {p}_math_atan2(casadi_real y, casadi_real x) {{
+  return sizeof(casadi_real) < sizeof(double) ? (casadi_real)atan2f((float)y, (float)x) : (casadi_real)atan2((double)y, (double)x);
+}}
+""",
+    "tan": r"""{p}_INLINE casadi_real {p}_math_tan(casadi_real x) {{
+  return sizeof(casadi_real) < sizeof(double) ? (casadi_real)tanf((float)x) : (casadi_real)tan((double)x);
+}}
+""",
+    "fabs": r"""{p}_INLINE casadi_real {p}_math_fabs(casadi_real x) {{
+  return sizeof(casadi_real) < sizeof(double) ? (casadi_real)fabsf((float)x) : (casadi_real)fabs((double)x);
+}}
+""",
+    "sin": r"""{p}_INLINE casadi_real {p}_math_sin(casadi_real x) {{
+  return sizeof(casadi_real) < sizeof(double) ? (casadi_real)sinf((float)x) : (casadi_real)sin((double)x);
+}}
+""",
+    "cos": r"""{p}_INLINE casadi_real {p}_math_cos(casadi_real x) {{
+  return sizeof(casadi_real) < sizeof(double) ? (casadi_real)cosf((float)x) : (casadi_real)cos((double)x);
+}}
+""",
+}
+
+_CALL = re.compile(r"=(sin|cos|tan|sqrt|atan2)\(")
+_FABS_BODY = "  return fabs(x);\n"  # inside CasADi's casadi_fabs helper (its C99 branch)
 
 
-def inline_trig(src: str, prefix: str) -> str:
-    """`src` with every ``=sin(`` / ``=cos(`` calling the file's own static sin/cos (see _TRIG)."""
-    if not _CALL.search(src):
+def inline_math(src: str, prefix: str, trig: str = "inline") -> str:
+    """`src` with every ``=sin(``, ``=cos(``, ``=tan(``, ``=sqrt(``, ``=atan2(`` and CasADi's
+    casadi_fabs calling the file's own static inline helpers: sin/cos without libm (``trig="inline"``)
+    or libm's (``"libm"``), the others in the precision of casadi_real."""
+    if trig not in TRIG_MODES:
+        raise ValueError(f"trig must be one of {TRIG_MODES}, got {trig!r}")
+    used = {m.group(1) for m in _CALL.finditer(src)}
+    has_fabs = "casadi_real casadi_fabs(casadi_real x) {" in src
+    if not used and not has_fabs:
         return src
     anchor = "#ifndef casadi_int"
     if anchor not in src:  # pragma: no cover - guards the post-processing against CasADi changes
         raise RuntimeError(f"unexpected CasADi output for {prefix}")
-    src = src.replace(anchor, _TRIG.format(p=prefix).lstrip("\n") + "\n" + anchor, 1)
-    return _CALL.sub(lambda m: f"={prefix}_{m.group(1)}(", src)
+    own_trig = trig == "inline" and bool(used & {"sin", "cos"})
+    parts = [_INLINE] + ([_TRIG] if own_trig else [])
+    wrapped = [n for n in ("sin", "cos") if n in used and not own_trig] + [n for n in ("sqrt", "atan2", "tan") if n in used]
+    wrapped += ["fabs"] if has_fabs else []
+    if wrapped:
+        parts.append(_MATH_HEAD + "".join(_MATH[n] for n in wrapped))
+    block = "".join(p.lstrip("\n") for p in parts).format(p=prefix)
+    src = src.replace(anchor, block + "\n" + anchor, 1)
+    src = _CALL.sub(lambda m: f"={prefix}_{m.group(1)}(" if own_trig and m.group(1) in ("sin", "cos")
+                    else f"={prefix}_math_{m.group(1)}(", src)
+    if has_fabs:
+        if src.count(_FABS_BODY) != 1:  # pragma: no cover - guards against CasADi changes
+            raise RuntimeError(f"unexpected casadi_fabs in {prefix}")
+        src = src.replace(_FABS_BODY, f"  return {prefix}_math_fabs(x);\n")
+    return src

@@ -65,11 +65,12 @@ def stack(cols: dict[str, np.ndarray], prefix: str, n: int) -> np.ndarray:
 
 
 def _c(x: float) -> str:
-    """A C literal of x; ±HUGE_VAL (math.h) for the ±inf limits of a continuous joint."""
+    """x as a C constant of type casadi_real (no double constant in the float build); ±HUGE_VAL
+    (math.h) for the ±inf limits of a continuous joint."""
     x = float(x)
     if math.isinf(x):
-        return "HUGE_VAL" if x > 0 else "-HUGE_VAL"
-    return repr(x)
+        return "(casadi_real)HUGE_VAL" if x > 0 else "-(casadi_real)HUGE_VAL"
+    return f"(casadi_real){x!r}"
 
 
 def _arr(v) -> str:

@@ -50,10 +50,13 @@ class CompileError(RuntimeError):
     """The system C compiler rejected the generated code."""
 
 
-def compile_shared(sources: list[Path], include_dirs: list[Path] = (), defines: tuple[str, ...] = ()) -> Path:
-    """Compile C sources into a shared library in the cache; reused while sources and flags match."""
+def compile_shared(sources: list[Path], include_dirs: list[Path] = (), defines: tuple[str, ...] = (),
+                   cflags: tuple[str, ...] = CFLAGS_OBJECT) -> Path:
+    """Compile C sources into a shared library in the cache (each file with `cflags`, ``-fPIC`` added
+    when missing, in parallel, then linked ``-shared``); reused while sources and flags match."""
+    cflags = tuple(cflags) + (() if "-fPIC" in cflags else ("-fPIC",))
     h = hashlib.sha256()
-    for part in (CC, *CFLAGS, *defines, *map(str, include_dirs)):
+    for part in (CC, *cflags, "-shared", *defines, *map(str, include_dirs)):
         h.update(part.encode() + b"\0")
     for src in sorted(sources):
         h.update(src.name.encode() + b"\0" + src.read_bytes())
@@ -63,7 +66,7 @@ def compile_shared(sources: list[Path], include_dirs: list[Path] = (), defines: 
     out = cache_dir() / f"lib-{h.hexdigest()[:24]}.so"
     if out.exists():
         return out
-    flags = [*CFLAGS_OBJECT, *(f"-D{d}" for d in defines), *(f"-I{d}" for d in include_dirs)]
+    flags = [*cflags, *(f"-D{d}" for d in defines), *(f"-I{d}" for d in include_dirs)]
     with tempfile.TemporaryDirectory(dir=out.parent, prefix=".build-") as build:
         objects = [Path(build) / f"{k}-{src.stem}.o" for k, src in enumerate(sources)]
 
@@ -77,7 +80,7 @@ def compile_shared(sources: list[Path], include_dirs: list[Path] = (), defines: 
             if res.returncode != 0:
                 raise CompileError(f"{CC} failed ({res.returncode}): {res.stderr.strip()[:2000]}")
         tmp = Path(build) / out.name
-        res = subprocess.run([CC, "-shared", "-o", str(tmp), *map(str, objects), "-lm"], capture_output=True, text=True)
+        res = subprocess.run([CC, *cflags, "-shared", "-o", str(tmp), *map(str, objects), "-lm"], capture_output=True, text=True)
         if res.returncode != 0:
             raise CompileError(f"{CC} failed to link ({res.returncode}): {res.stderr.strip()[:2000]}")
         os.replace(tmp, out)
@@ -110,8 +113,8 @@ def generated_sources(robot: Robot) -> Path:
     return target / robot.name
 
 
-_DoubleP = ctypes.POINTER(ctypes.c_double)
-_ArgT = ctypes.POINTER(_DoubleP)
+# casadi_real of a build -> (NumPy dtype, ctypes scalar)
+REALS = {"double": (np.float64, ctypes.c_double), "float": (np.float32, ctypes.c_float)}
 
 
 class CFunction:
@@ -122,11 +125,13 @@ class CFunction:
     must be kept. Calling the object returns shaped copies (vectors 1-D, 1x1 as float).
     """
 
-    def __init__(self, lib: ctypes.CDLL, name: str):
+    def __init__(self, lib: ctypes.CDLL, name: str, real: str = "double"):
         self.name = name
+        dtype, scalar = REALS[real]
+        ptr = ctypes.POINTER(scalar)
         self._f = getattr(lib, name)
         self._f.restype = ctypes.c_int
-        self._f.argtypes = [_ArgT, _ArgT, ctypes.POINTER(ctypes.c_int), _DoubleP, ctypes.c_int]
+        self._f.argtypes = [ctypes.POINTER(ptr), ctypes.POINTER(ptr), ctypes.POINTER(ctypes.c_int), ptr, ctypes.c_int]
         sz = [ctypes.c_int() for _ in range(4)]
         getattr(lib, f"{name}_work")(*map(ctypes.byref, sz))
         self.sz_arg, self.sz_res, self.sz_iw, self.sz_w = (s.value for s in sz)
@@ -135,12 +140,12 @@ class CFunction:
         name_out = getattr(lib, f"{name}_name_out")
         name_out.restype = ctypes.c_char_p
         self.out_names = [name_out(i).decode() for i in range(len(self.out_shapes))]
-        self._ins = [np.zeros(r * c) for r, c in self.in_shapes]
-        self._outs = [np.zeros(r * c) for r, c in self.out_shapes]
-        self._arg = (_DoubleP * max(self.sz_arg, 1))(*[a.ctypes.data_as(_DoubleP) for a in self._ins])
-        self._res = (_DoubleP * max(self.sz_res, 1))(*[o.ctypes.data_as(_DoubleP) for o in self._outs])
+        self._ins = [np.zeros(r * c, dtype) for r, c in self.in_shapes]
+        self._outs = [np.zeros(r * c, dtype) for r, c in self.out_shapes]
+        self._arg = (ptr * max(self.sz_arg, 1))(*[a.ctypes.data_as(ptr) for a in self._ins])
+        self._res = (ptr * max(self.sz_res, 1))(*[o.ctypes.data_as(ptr) for o in self._outs])
         self._iw = (ctypes.c_int * max(self.sz_iw, 1))()
-        self._w = (ctypes.c_double * max(self.sz_w, 1))()
+        self._w = (scalar * max(self.sz_w, 1))()
 
     def _shapes(self, lib, kind: str) -> list[tuple[int, int]]:
         n = getattr(lib, f"{self.name}_n_{kind}")()
@@ -162,7 +167,7 @@ class CFunction:
         if len(args) != len(self._ins):
             raise TypeError(f"{self.name} takes {len(self._ins)} inputs, got {len(args)}")
         for k, (buf, a) in enumerate(zip(self._ins, args)):
-            a = np.asarray(a, dtype=np.float64)
+            a = np.asarray(a, dtype=np.float64)  # a float build rounds the inputs to float here
             if a.size != buf.size:
                 r, c = self.in_shapes[k]
                 raise ValueError(f"{self.name}: input {k} needs {r}x{c} values, got shape {a.shape}")
@@ -173,7 +178,7 @@ class CFunction:
 
     def __call__(self, *args):
         outs = self.raw(*args)
-        shaped = [_shape_out(o.reshape(s, order="F").copy(), nm) for o, s, nm in zip(outs, self.out_shapes, self.out_names)]
+        shaped = [_shape_out(o.reshape(s, order="F").astype(np.float64), nm) for o, s, nm in zip(outs, self.out_shapes, self.out_names)]
         return shaped[0] if len(shaped) == 1 else tuple(shaped)
 
 
@@ -211,18 +216,26 @@ class SXFunction:
 
 class Model:
     """The registered functions of one robot (see :mod:`cobot_casadi.symbolic.registry`), called by suffix:
-    ``model.fk_jac(q) -> (T, J)``, ``model.mass(q) -> M`` ..."""
+    ``model.fk_jac(q) -> (T, J)``, ``model.mass(q) -> M`` ...
 
-    def __init__(self, robot: Robot, backend: str = "c"):
+    For the C backend, `cflags` are the compiler flags of every file (default :data:`CFLAGS_OBJECT`)
+    and `real` the build's ``casadi_real`` ("float": ``-Dcasadi_real=float``, inputs rounded to float,
+    outputs returned as float64 arrays of float values)."""
+
+    def __init__(self, robot: Robot, backend: str = "c", cflags: tuple[str, ...] = CFLAGS_OBJECT, real: str = "double"):
         if backend not in ("c", "casadi"):
             raise ValueError(f"backend must be 'c' or 'casadi', got {backend!r}")
+        if real not in REALS:
+            raise ValueError(f"real must be one of {tuple(REALS)}, got {real!r}")
         self.robot = robot
         self.backend = backend
+        self.real = real
         if backend == "c":
             src = generated_sources(robot)
-            self.library_path = compile_shared(sorted(src.glob("*.c")))
+            defines = ("casadi_real=float",) if real == "float" else ()
+            self.library_path = compile_shared(sorted(src.glob("*.c")), defines=defines, cflags=tuple(cflags))
             self._lib = ctypes.CDLL(str(self.library_path))
-            self.functions = {s: CFunction(self._lib, f"{robot.name}_{s}") for s in SUFFIXES}
+            self.functions = {s: CFunction(self._lib, f"{robot.name}_{s}", real) for s in SUFFIXES}
         else:
             self.functions = {s: SXFunction(b(robot)) for s, b in FUNCTIONS}
 

@@ -13,8 +13,9 @@
 #          COBOT_INSTALL (ON): install rules and the cobot_cobot7 package.
 # Usage requirements of cobot::cobot7 (what a consumer gets): the include directory of cobot7.h;
 # with COBOT_FLOAT the definition casadi_real=float (PUBLIC: the prototypes use casadi_real); libm.
-# PRIVATE (the generated sources only, never a consumer's code): C99, -ffp-contract=off and, in
-# the float build, -fsingle-precision-constant.
+# PRIVATE (the generated sources only, never a consumer's code): C99 and -ffp-contract=off. The
+# float build needs nothing else: the constants are (casadi_real)... and the math calls the files'
+# own float/double wrappers.
 cmake_minimum_required(VERSION 3.13)
 project(cobot_cobot7 VERSION 0.2.0 LANGUAGES C)
 
@@ -64,7 +65,6 @@ set(_cobot_gcc_like "$<OR:$<C_COMPILER_ID:GNU>,$<C_COMPILER_ID:Clang>,$<C_COMPIL
 target_compile_options(cobot_cobot7 PRIVATE "$<${_cobot_gcc_like}:-ffp-contract=off>")
 if(COBOT_FLOAT)
   target_compile_definitions(cobot_cobot7 PUBLIC casadi_real=float)
-  target_compile_options(cobot_cobot7 PRIVATE "$<$<C_COMPILER_ID:GNU>:-fsingle-precision-constant>")
 endif()
 if(NOT MSVC)
   target_link_libraries(cobot_cobot7 PRIVATE m)

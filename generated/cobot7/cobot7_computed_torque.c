@@ -26,34 +26,108 @@
 #define casadi_real double
 #endif
 
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, also at -Os */
+/* the file's own math helpers (cobot_casadi/codegen/trig.py): always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define cobot7_computed_torque_INLINE static inline __attribute__((always_inline))
 #else
 #define cobot7_computed_torque_INLINE static inline
 #endif
+/* sin/cos without libm (cobot_casadi/codegen/trig.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r.
+ * Bit for bit the same results with -ffast-math, -Ofast or -fassociative-math as without (FMA
+ * contraction, e.g. -march=native with -ffp-contract=fast, aside): k = round(2x/pi) comes from an
+ * integer conversion (adding and removing 1.5*2^52 is folded away by reassociation), the quadrant
+ * from the integer k, and cobot7_computed_torque_KEEP stops the compiler from regrouping the exact steps of the
+ * reduction (it would merge the parts of pi/2 into one constant), cobot7_computed_torque_ORDER those of the polynomials.
+ * NaN, +-inf and |x| >= 1e6 rad (no joint angle) give NaN, reported downstream as a non-finite
+ * output, never a wrong number. -ffinite-math-only (part of -ffast-math) lets the compiler assume
+ * that no NaN or inf occurs: finite x are unaffected; keeping NaN/inf out is then the caller's job.
+ * The polynomial coefficients are fdlibm's __kernel_sin/__kernel_cos (float: the first four):
+ * ====================================================
+ * Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+ *
+ * Developed at SunPro, a Sun Microsystems, Inc. business.
+ * Permission to use, copy, modify, and distribute this
+ * software is freely granted, provided that this notice
+ * is preserved.
+ * ====================================================
+ */
+/* cobot7_computed_torque_KEEP(v): v is not reassociated with the arithmetic that uses it; no instruction. gcc >= 12:
+ * __builtin_assoc_barrier. Other compilers need it only when they reassociate (-ffast-math,
+ * -fassociative-math), and get an empty asm with v in a register (GNU C; the sin and the cos of one
+ * angle are then no longer computed together). cobot7_computed_torque_ORDER(v): the same where it is free
+ * (__builtin_assoc_barrier), else nothing; it keeps the last bit the same under -ffast-math */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_assoc_barrier)
+#define cobot7_computed_torque_KEEP(v) ((v) = __builtin_assoc_barrier(v))
+#define cobot7_computed_torque_ORDER(v) cobot7_computed_torque_KEEP(v)
+#endif
+#endif
+#if defined(cobot7_computed_torque_KEEP)
+#elif !defined(__FAST_MATH__) && !defined(__ASSOCIATIVE_MATH__)
+#define cobot7_computed_torque_KEEP(v) ((void)0)
+#elif defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && defined(__SSE2_MATH__)
+#define cobot7_computed_torque_KEEP(v) __asm__("" : "+x"(v))
+#elif defined(__GNUC__) && defined(__arm__)
+#define cobot7_computed_torque_KEEP(v) __asm__("" : "+rw"(v))
+#elif defined(__GNUC__) && defined(__aarch64__)
+#define cobot7_computed_torque_KEEP(v) __asm__("" : "+w"(v))
+#elif defined(__GNUC__)
+#define cobot7_computed_torque_KEEP(v) __asm__("" : "+m"(v))
+#else
+#define cobot7_computed_torque_KEEP(v) ((void)0)
+#endif
+#if !defined(cobot7_computed_torque_ORDER)
+#define cobot7_computed_torque_ORDER(v) ((void)0)
+#endif
 cobot7_computed_torque_INLINE casadi_real cobot7_computed_torque_sincos(casadi_real x, casadi_real *c_out) {
-  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
-   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
-   * cos of one angle */
-  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
-  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
-  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
-  const casadi_real r = sizeof(casadi_real) < sizeof(double)
-      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
-      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
-  const casadi_real z = r * r;
-  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
-      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
-      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
-  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
-      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
-      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
-      + z * (casadi_real)-1.13596475577881948265e-11)))));
-  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+  /* 0 for NaN, +-inf and |x| >= 1e6, where x is replaced by 0 so that the conversion stays in range */
+  const int ok = (x < (casadi_real)1e6) & (x > (casadi_real)-1e6);
+  const casadi_real xi = ok ? x : (casadi_real)0;
+  const casadi_real t = xi * (casadi_real)0.63661977236758134308; /* 2x/pi, |t| < 636620 */
+  const long k = (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5); /* round(t) */
+  const casadi_real kf = (casadi_real)k;
+  casadi_real r, z, sp, cp, w, d, e, s, c;
+  if (sizeof(casadi_real) < sizeof(double)) {
+    /* pi/2 = p1 (8 bits) + p2 (7 bits) + p3: k*p1 and k*p2 exact for |k| < 2^16 (|x| < 1e5) */
+    casadi_real r1 = xi - kf * (casadi_real)1.5703125, r2;
+    cobot7_computed_torque_KEEP(r1);
+    r2 = r1 - kf * (casadi_real)4.84466552734375e-4;
+    cobot7_computed_torque_KEEP(r2);
+    r = r2 + kf * (casadi_real)6.39757843146071536466e-07;
+    cobot7_computed_torque_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * (casadi_real)2.75573137070700676789e-06)));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * (casadi_real)-2.75573143513906633035e-07)));
+  } else {
+    /* pi/2 = p1 (33 bits) + p2: k*p1 exact for |k| < 2^20 */
+    casadi_real r1 = xi - kf * (casadi_real)1.57079632673412561417;
+    cobot7_computed_torque_KEEP(r1);
+    r = r1 - kf * (casadi_real)6.07710050650619224932e-11;
+    cobot7_computed_torque_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+        + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * ((casadi_real)-2.75573143513906633035e-07
+        + z * ((casadi_real)2.08757232129817482790e-09 + z * (casadi_real)-1.13596475577881948265e-11)))));
+  }
+  cobot7_computed_torque_ORDER(sp);
+  cobot7_computed_torque_ORDER(cp);
+  w = (casadi_real)1 - (casadi_real)0.5 * z;
+  cobot7_computed_torque_ORDER(w);
+  d = (casadi_real)1 - w; /* exact */
+  cobot7_computed_torque_ORDER(d);
+  e = d - (casadi_real)0.5 * z; /* the rounding error of w (fdlibm's __kernel_cos) */
+  cobot7_computed_torque_ORDER(e);
+  e = e + cp;
+  cobot7_computed_torque_ORDER(e);
+  s = r + sp; /* sin(r) */
+  c = w + e; /* cos(r) */
+  if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
+  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
     case 0: *c_out = c; return s;
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
@@ -112,7 +186,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a108, a109, a110, a111, a112, a113, a114, a115, a116, a117, a118, a119;
   casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
   casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140;
-  a000=1.0000000000000000e-02;
+  a000=((casadi_real)1.0000000000000000e-02);
   a001=arg[4]? arg[4][0] : 0;
   a002=arg[6]? arg[6][0] : 0;
   a003=arg[3]? arg[3][0] : 0;
@@ -127,12 +201,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=(a002*a003);
   a001=(a001+a002);
   a000=(a000*a001);
-  a002=1.7603999999999998e-02;
+  a002=((casadi_real)1.7603999999999998e-02);
   a002=(a002*a001);
   a000=(a000+a002);
   a002=arg[0]? arg[0][1] : 0;
   a003=cobot7_computed_torque_sin(a002);
-  a005=1.0165000000000000e-01;
+  a005=((casadi_real)1.0165000000000000e-01);
   a006=(a003*a001);
   a007=cobot7_computed_torque_cos(a002);
   a008=(a007*a004);
@@ -140,19 +214,19 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a010=(a008*a009);
   a006=(a006+a010);
   a010=(a005*a006);
-  a011=1.0000000000000001e-01;
+  a011=((casadi_real)1.0000000000000001e-01);
   a012=(a011*a009);
   a013=(a008*a012);
-  a014=7.0000000000000001e-03;
+  a014=((casadi_real)7.0000000000000001e-03);
   a015=(a014*a008);
   a016=(a009*a015);
   a013=(a013-a016);
   a010=(a010+a013);
-  a013=-8.2799999999999996e-01;
-  a016=-2.0000000000000001e-01;
+  a013=-((casadi_real)8.2799999999999996e-01);
+  a016=-((casadi_real)2.0000000000000001e-01);
   a017=(a016*a006);
   a004=(a003*a004);
-  a018=1.2000000000000000e-01;
+  a018=((casadi_real)1.2000000000000000e-01);
   a019=(a018*a004);
   a020=(a004*a019);
   a021=(a018*a008);
@@ -162,8 +236,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a023=(a020+a023);
   a017=(a017-a023);
   a017=(a013*a017);
-  a023=4.9679999999999996e-01;
-  a024=9.8100000000000005e+00;
+  a023=((casadi_real)4.9679999999999996e-01);
+  a024=((casadi_real)9.8100000000000005e+00);
   a025=(a024*a007);
   a026=(a018*a006);
   a025=(a025-a026);
@@ -177,7 +251,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a010=(a010+a017);
   a017=arg[0]? arg[0][2] : 0;
   a022=cobot7_computed_torque_cos(a017);
-  a027=1.4250000000000001e-02;
+  a027=((casadi_real)1.4250000000000001e-02);
   a028=(a022*a006);
   a029=cobot7_computed_torque_sin(a017);
   a030=arg[4]? arg[4][1] : 0;
@@ -203,13 +277,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a033=(a032-a008);
   a034=(a014*a033);
   a035=(a031*a034);
-  a036=8.0000000000000002e-03;
+  a036=((casadi_real)8.0000000000000002e-03);
   a037=(a036*a031);
   a038=(a033*a037);
   a035=(a035-a038);
   a002=(a002+a035);
-  a035=-2.0600000000000002e-01;
-  a038=-5.0000000000000003e-02;
+  a035=-((casadi_real)2.0600000000000002e-01);
+  a038=-((casadi_real)5.0000000000000003e-02);
   a039=(a038*a028);
   a040=(a009*a021);
   a025=(a025+a040);
@@ -217,7 +291,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a022*a004);
   a041=(a029*a009);
   a040=(a040+a041);
-  a041=4.0000000000000002e-01;
+  a041=((casadi_real)4.0000000000000002e-01);
   a042=(a041*a040);
   a043=(a040*a042);
   a044=(a041*a031);
@@ -227,7 +301,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a046=(a043+a046);
   a039=(a039-a046);
   a046=(a035*a039);
-  a047=1.6480000000000001e+00;
+  a047=((casadi_real)1.6480000000000001e+00);
   a045=(a033*a045);
   a048=(a038*a040);
   a049=(a040*a048);
@@ -253,7 +327,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=(a002+a046);
   a046=arg[0]? arg[0][3] : 0;
   a021=cobot7_computed_torque_cos(a046);
-  a053=4.0000000000000001e-02;
+  a053=((casadi_real)4.0000000000000001e-02);
   a054=(a021*a028);
   a055=cobot7_computed_torque_sin(a046);
   a056=arg[4]? arg[4][2] : 0;
@@ -280,13 +354,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a060=(a017-a031);
   a061=(a053*a060);
   a062=(a058*a061);
-  a063=3.0000000000000001e-03;
+  a063=((casadi_real)3.0000000000000001e-03);
   a064=(a063*a058);
   a065=(a060*a064);
   a062=(a062-a065);
   a059=(a059+a062);
-  a062=-4.3559999999999999e-01;
-  a065=-1.7999999999999999e-01;
+  a062=-((casadi_real)4.3559999999999999e-01);
+  a065=-((casadi_real)1.7999999999999999e-01);
   a066=(a065*a054);
   a067=(a033*a044);
   a067=(a067-a052);
@@ -303,7 +377,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a072=(a069+a072);
   a066=(a066-a072);
   a072=(a062*a066);
-  a073=2.4199999999999999e-01;
+  a073=((casadi_real)2.4199999999999999e-01);
   a071=(a060*a071);
   a074=(a065*a052);
   a075=(a052*a074);
@@ -334,7 +408,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a059=(a059+a072);
   a072=arg[0]? arg[0][4] : 0;
   a043=cobot7_computed_torque_cos(a072);
-  a044=6.7000000000000004e-02;
+  a044=((casadi_real)6.7000000000000004e-02);
   a076=(a043*a054);
   a077=cobot7_computed_torque_sin(a072);
   a078=arg[4]? arg[4][3] : 0;
@@ -365,8 +439,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a086=(a082*a085);
   a084=(a084-a086);
   a081=(a081+a084);
-  a084=-1.2330000000000001e-01;
-  a086=-4.4999999999999998e-02;
+  a084=-((casadi_real)1.2330000000000001e-01);
+  a086=-((casadi_real)4.4999999999999998e-02);
   a087=(a086*a076);
   a088=(a060*a070);
   a088=(a088-a075);
@@ -374,7 +448,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a075=(a043*a052);
   a089=(a077*a060);
   a075=(a075+a089);
-  a089=3.5999999999999999e-01;
+  a089=((casadi_real)3.5999999999999999e-01);
   a090=(a089*a075);
   a091=(a075*a090);
   a092=(a089*a080);
@@ -384,7 +458,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a094=(a091+a094);
   a087=(a087-a094);
   a094=(a084*a087);
-  a095=9.8640000000000005e-01;
+  a095=((casadi_real)9.8640000000000005e-01);
   a093=(a082*a093);
   a096=(a086*a075);
   a097=(a075*a096);
@@ -415,7 +489,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a081=(a081+a094);
   a094=arg[0]? arg[0][5] : 0;
   a069=cobot7_computed_torque_cos(a094);
-  a070=1.8799999999999999e-03;
+  a070=((casadi_real)1.8799999999999999e-03);
   a098=(a069*a076);
   a099=cobot7_computed_torque_sin(a094);
   a100=arg[4]? arg[4][4] : 0;
@@ -442,15 +516,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a104=(a072-a080);
   a105=(a070*a104);
   a106=(a102*a105);
-  a107=2.1299999999999999e-03;
+  a107=((casadi_real)2.1299999999999999e-03);
   a108=(a107*a102);
   a109=(a104*a108);
   a106=(a106-a109);
   a103=(a103+a106);
-  a106=-1.0439999999999999e-01;
-  a109=-5.9999999999999998e-02;
+  a106=-((casadi_real)1.0439999999999999e-01);
+  a109=-((casadi_real)5.9999999999999998e-02);
   a110=(a109*a098);
-  a111=2.9999999999999999e-02;
+  a111=((casadi_real)2.9999999999999999e-02);
   a112=(a069*a101);
   a076=(a099*a076);
   a112=(a112-a076);
@@ -465,7 +539,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a113=(a113-a097);
   a110=(a110-a113);
   a097=(a111*a104);
-  a114=8.9999999999999997e-02;
+  a114=((casadi_real)8.9999999999999997e-02);
   a115=(a114*a076);
   a097=(a097-a115);
   a116=(a076*a097);
@@ -476,7 +550,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a116=(a116-a119);
   a110=(a110+a116);
   a116=(a106*a110);
-  a119=1.5659999999999999e-01;
+  a119=((casadi_real)1.5659999999999999e-01);
   a120=arg[4]? arg[4][5] : 0;
   a121=arg[6]? arg[6][5] : 0;
   a122=arg[3]? arg[3][5] : 0;
@@ -523,7 +597,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a103=(a103+a116);
   a116=arg[0]? arg[0][6] : 0;
   a118=cobot7_computed_torque_cos(a116);
-  a092=3.3900000000000000e-04;
+  a092=((casadi_real)3.3900000000000000e-04);
   a123=(a118*a098);
   a124=cobot7_computed_torque_sin(a116);
   a125=(a124*a046);
@@ -535,7 +609,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a127=(a125*a126);
   a123=(a123+a127);
   a127=(a092*a123);
-  a128=5.2800000000000004e-04;
+  a128=((casadi_real)5.2800000000000004e-04);
   a129=(a126-a102);
   a130=(a128*a129);
   a131=(a125*a130);
@@ -543,8 +617,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a133=(a129*a132);
   a131=(a131-a133);
   a127=(a127+a131);
-  a131=2.6399999999999996e-02;
-  a133=5.9999999999999998e-02;
+  a131=((casadi_real)2.6399999999999996e-02);
+  a133=((casadi_real)5.9999999999999998e-02);
   a134=(a133*a104);
   a134=(a134-a115);
   a115=(a076*a134);
@@ -566,7 +640,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a135=(a135-a137);
   a137=(a124*a135);
   a113=(a113-a137);
-  a137=7.9999999999999988e-02;
+  a137=((casadi_real)7.9999999999999988e-02);
   a123=(a137*a123);
   a113=(a113-a123);
   a123=(a137*a125);
@@ -602,7 +676,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a131=(a124*a139);
   a134=(a134-a131);
   a103=(a103+a134);
-  a134=2.9700000000000001e-02;
+  a134=((casadi_real)2.9700000000000001e-02);
   a131=(a133*a046);
   a131=(a131-a122);
   a131=(a131-a072);
@@ -631,7 +705,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a091=(a091-a104);
   a094=(a094+a091);
   a119=(a119*a094);
-  a091=5.2199999999999996e-02;
+  a091=((casadi_real)5.2199999999999996e-02);
   a104=(a091*a110);
   a119=(a119-a104);
   a107=(a107+a119);
@@ -653,7 +727,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a098=(a098-a125);
   a128=(a128+a098);
   a107=(a107-a128);
-  a098=3.3000000000000002e-01;
+  a098=((casadi_real)3.3000000000000002e-01);
   a135=(a098*a135);
   a125=(a118*a135);
   a113=(a098*a113);
@@ -669,7 +743,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a114=(a099*a107);
   a134=(a134-a114);
   a081=(a081+a134);
-  a134=1.7400000000000000e+00;
+  a134=((casadi_real)1.7400000000000000e+00);
   a110=(a134*a110);
   a110=(a110+a135);
   a135=(a089*a110);
@@ -702,7 +776,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a118=(a118*a139);
   a124=(a124+a118);
   a070=(a070+a124);
-  a124=1.9800000000000002e-02;
+  a124=((casadi_real)1.9800000000000002e-02);
   a124=(a124*a131);
   a070=(a070+a124);
   a121=(a121-a070);
@@ -719,7 +793,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a089=(a077*a121);
   a135=(a135-a089);
   a059=(a059+a135);
-  a135=2.7400000000000002e+00;
+  a135=((casadi_real)2.7400000000000002e+00);
   a087=(a135*a087);
   a094=(a099*a094);
   a134=(a069*a134);
@@ -766,7 +840,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a110=(a055*a025);
   a094=(a094-a110);
   a002=(a002+a094);
-  a094=2.4199999999999999e+00;
+  a094=((casadi_real)2.4199999999999999e+00);
   a066=(a094*a066);
   a028=(a077*a028);
   a135=(a043*a135);
@@ -813,7 +887,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a041=(a029*a036);
   a028=(a028-a041);
   a010=(a010+a028);
-  a028=4.1200000000000001e+00;
+  a028=((casadi_real)4.1200000000000001e+00);
   a039=(a028*a039);
   a006=(a055*a006);
   a094=(a021*a094);
@@ -860,7 +934,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a007*a049);
   a003=(a003+a007);
   a000=(a000+a003);
-  a003=2.0000000000000001e-01;
+  a003=((casadi_real)2.0000000000000001e-01);
   a001=(a003*a001);
   a000=(a000+a001);
   if (res[0]!=0) res[0][0]=a000;
@@ -884,7 +958,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a011=(a011*a078);
   a053=(a053+a011);
   if (res[0]!=0) res[0][3]=a053;
-  a053=5.0000000000000003e-02;
+  a053=((casadi_real)5.0000000000000003e-02);
   a100=(a053*a100);
   a063=(a063+a100);
   if (res[0]!=0) res[0][4]=a063;

@@ -21,34 +21,108 @@
 #define casadi_real double
 #endif
 
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, also at -Os */
+/* the file's own math helpers (cobot_casadi/codegen/trig.py): always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define cobot7_coriolis_INLINE static inline __attribute__((always_inline))
 #else
 #define cobot7_coriolis_INLINE static inline
 #endif
+/* sin/cos without libm (cobot_casadi/codegen/trig.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r.
+ * Bit for bit the same results with -ffast-math, -Ofast or -fassociative-math as without (FMA
+ * contraction, e.g. -march=native with -ffp-contract=fast, aside): k = round(2x/pi) comes from an
+ * integer conversion (adding and removing 1.5*2^52 is folded away by reassociation), the quadrant
+ * from the integer k, and cobot7_coriolis_KEEP stops the compiler from regrouping the exact steps of the
+ * reduction (it would merge the parts of pi/2 into one constant), cobot7_coriolis_ORDER those of the polynomials.
+ * NaN, +-inf and |x| >= 1e6 rad (no joint angle) give NaN, reported downstream as a non-finite
+ * output, never a wrong number. -ffinite-math-only (part of -ffast-math) lets the compiler assume
+ * that no NaN or inf occurs: finite x are unaffected; keeping NaN/inf out is then the caller's job.
+ * The polynomial coefficients are fdlibm's __kernel_sin/__kernel_cos (float: the first four):
+ * ====================================================
+ * Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+ *
+ * Developed at SunPro, a Sun Microsystems, Inc. business.
+ * Permission to use, copy, modify, and distribute this
+ * software is freely granted, provided that this notice
+ * is preserved.
+ * ====================================================
+ */
+/* cobot7_coriolis_KEEP(v): v is not reassociated with the arithmetic that uses it; no instruction. gcc >= 12:
+ * __builtin_assoc_barrier. Other compilers need it only when they reassociate (-ffast-math,
+ * -fassociative-math), and get an empty asm with v in a register (GNU C; the sin and the cos of one
+ * angle are then no longer computed together). cobot7_coriolis_ORDER(v): the same where it is free
+ * (__builtin_assoc_barrier), else nothing; it keeps the last bit the same under -ffast-math */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_assoc_barrier)
+#define cobot7_coriolis_KEEP(v) ((v) = __builtin_assoc_barrier(v))
+#define cobot7_coriolis_ORDER(v) cobot7_coriolis_KEEP(v)
+#endif
+#endif
+#if defined(cobot7_coriolis_KEEP)
+#elif !defined(__FAST_MATH__) && !defined(__ASSOCIATIVE_MATH__)
+#define cobot7_coriolis_KEEP(v) ((void)0)
+#elif defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && defined(__SSE2_MATH__)
+#define cobot7_coriolis_KEEP(v) __asm__("" : "+x"(v))
+#elif defined(__GNUC__) && defined(__arm__)
+#define cobot7_coriolis_KEEP(v) __asm__("" : "+rw"(v))
+#elif defined(__GNUC__) && defined(__aarch64__)
+#define cobot7_coriolis_KEEP(v) __asm__("" : "+w"(v))
+#elif defined(__GNUC__)
+#define cobot7_coriolis_KEEP(v) __asm__("" : "+m"(v))
+#else
+#define cobot7_coriolis_KEEP(v) ((void)0)
+#endif
+#if !defined(cobot7_coriolis_ORDER)
+#define cobot7_coriolis_ORDER(v) ((void)0)
+#endif
 cobot7_coriolis_INLINE casadi_real cobot7_coriolis_sincos(casadi_real x, casadi_real *c_out) {
-  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
-   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
-   * cos of one angle */
-  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
-  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
-  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
-  const casadi_real r = sizeof(casadi_real) < sizeof(double)
-      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
-      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
-  const casadi_real z = r * r;
-  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
-      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
-      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
-  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
-      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
-      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
-      + z * (casadi_real)-1.13596475577881948265e-11)))));
-  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+  /* 0 for NaN, +-inf and |x| >= 1e6, where x is replaced by 0 so that the conversion stays in range */
+  const int ok = (x < (casadi_real)1e6) & (x > (casadi_real)-1e6);
+  const casadi_real xi = ok ? x : (casadi_real)0;
+  const casadi_real t = xi * (casadi_real)0.63661977236758134308; /* 2x/pi, |t| < 636620 */
+  const long k = (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5); /* round(t) */
+  const casadi_real kf = (casadi_real)k;
+  casadi_real r, z, sp, cp, w, d, e, s, c;
+  if (sizeof(casadi_real) < sizeof(double)) {
+    /* pi/2 = p1 (8 bits) + p2 (7 bits) + p3: k*p1 and k*p2 exact for |k| < 2^16 (|x| < 1e5) */
+    casadi_real r1 = xi - kf * (casadi_real)1.5703125, r2;
+    cobot7_coriolis_KEEP(r1);
+    r2 = r1 - kf * (casadi_real)4.84466552734375e-4;
+    cobot7_coriolis_KEEP(r2);
+    r = r2 + kf * (casadi_real)6.39757843146071536466e-07;
+    cobot7_coriolis_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * (casadi_real)2.75573137070700676789e-06)));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * (casadi_real)-2.75573143513906633035e-07)));
+  } else {
+    /* pi/2 = p1 (33 bits) + p2: k*p1 exact for |k| < 2^20 */
+    casadi_real r1 = xi - kf * (casadi_real)1.57079632673412561417;
+    cobot7_coriolis_KEEP(r1);
+    r = r1 - kf * (casadi_real)6.07710050650619224932e-11;
+    cobot7_coriolis_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+        + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * ((casadi_real)-2.75573143513906633035e-07
+        + z * ((casadi_real)2.08757232129817482790e-09 + z * (casadi_real)-1.13596475577881948265e-11)))));
+  }
+  cobot7_coriolis_ORDER(sp);
+  cobot7_coriolis_ORDER(cp);
+  w = (casadi_real)1 - (casadi_real)0.5 * z;
+  cobot7_coriolis_ORDER(w);
+  d = (casadi_real)1 - w; /* exact */
+  cobot7_coriolis_ORDER(d);
+  e = d - (casadi_real)0.5 * z; /* the rounding error of w (fdlibm's __kernel_cos) */
+  cobot7_coriolis_ORDER(e);
+  e = e + cp;
+  cobot7_coriolis_ORDER(e);
+  s = r + sp; /* sin(r) */
+  c = w + e; /* cos(r) */
+  if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
+  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
     case 0: *c_out = c; return s;
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
@@ -132,7 +206,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a384, a385, a386, a387, a388, a389, a390, a391, a392, a393, a394, a395;
   casadi_real a396, a397, a398, a399, a400, a401, a402, a403, a404, a405, a406, a407;
   casadi_real a408, a409, a410;
-  a000=5.0000000000000000e-01;
+  a000=((casadi_real)5.0000000000000000e-01);
   a001=arg[0]? arg[0][0] : 0;
   a002=cobot7_coriolis_sin(a001);
   a003=arg[1]? arg[1][1] : 0;
@@ -191,7 +265,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a032=arg[1]? arg[1][6] : 0;
   a033=(a031*a032);
   a033=(a027+a033);
-  a034=3.3900000000000000e-04;
+  a034=((casadi_real)3.3900000000000000e-04);
   a035=(a002*a005);
   a036=(a035*a011);
   a037=(a001*a010);
@@ -252,7 +326,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a053=(a053+a054);
   a054=(a052*a053);
   a024=(a024+a054);
-  a054=5.2800000000000004e-04;
+  a054=((casadi_real)5.2800000000000004e-04);
   a055=(a039*a030);
   a056=(a042*a029);
   a055=(a055+a056);
@@ -262,24 +336,24 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a057=(a057-a058);
   a058=(a056*a057);
   a024=(a024-a058);
-  a058=3.3000000000000002e-01;
-  a059=5.9999999999999998e-02;
+  a058=((casadi_real)3.3000000000000002e-01);
+  a059=((casadi_real)5.9999999999999998e-02);
   a060=(a059*a050);
-  a061=8.9999999999999997e-02;
+  a061=((casadi_real)8.9999999999999997e-02);
   a062=(a061*a023);
   a060=(a060-a062);
-  a063=3.5999999999999999e-01;
+  a063=((casadi_real)3.5999999999999999e-01);
   a064=(a063*a016);
-  a065=1.0000000000000001e-01;
+  a065=((casadi_real)1.0000000000000001e-01);
   a066=(a065*a010);
-  a067=2.8000000000000003e-01;
-  a068=4.0000000000000002e-01;
+  a067=((casadi_real)2.8000000000000003e-01);
+  a068=((casadi_real)4.0000000000000002e-01);
   a069=(a068*a005);
   a070=(a067-a069);
   a071=(a066+a070);
   a072=(a064+a071);
   a060=(a060+a072);
-  a073=7.9999999999999988e-02;
+  a073=((casadi_real)7.9999999999999988e-02);
   a074=(a073*a057);
   a074=(a060-a074);
   a075=(a058*a074);
@@ -288,7 +362,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a076=(a076-a077);
   a078=(a065*a040);
   a079=(a068*a038);
-  a080=1.2000000000000000e-01;
+  a080=((casadi_real)1.2000000000000000e-01);
   a081=(a080*a001);
   a082=(a079-a081);
   a083=(a078+a082);
@@ -372,7 +446,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a113=(a113+a114);
   a114=(a113*a032);
   a114=(a112+a114);
-  a115=-3.3000000000000002e-01;
+  a115=-((casadi_real)3.3000000000000002e-01);
   a116=(a115*a086);
   a117=(a114*a116);
   a088=(a088-a117);
@@ -421,20 +495,20 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a131=(a131-a134);
   a088=(a088-a131);
   a088=(a000*a088);
-  a131=1.8799999999999999e-03;
+  a131=((casadi_real)1.8799999999999999e-03);
   a135=(a131*a041);
   a136=(a135*a050);
-  a137=2.1299999999999999e-03;
+  a137=((casadi_real)2.1299999999999999e-03);
   a138=(a137*a055);
   a139=(a138*a057);
   a136=(a136-a139);
   a139=(a131*a046);
   a140=(a139*a023);
   a136=(a136+a140);
-  a140=1.7400000000000000e+00;
-  a141=2.9999999999999999e-02;
+  a140=((casadi_real)1.7400000000000000e+00);
+  a141=((casadi_real)2.9999999999999999e-02);
   a142=(a141*a050);
-  a143=-5.9999999999999998e-02;
+  a143=-((casadi_real)5.9999999999999998e-02);
   a144=(a143*a057);
   a142=(a142+a144);
   a142=(a142-a062);
@@ -465,7 +539,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a061=(a146-a061);
   a143=(a093*a061);
   a144=(a144-a143);
-  a143=-1.7400000000000000e+00;
+  a143=-((casadi_real)1.7400000000000000e+00);
   a149=(a143*a062);
   a150=(a112*a149);
   a144=(a144-a150);
@@ -488,18 +562,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a144=(a144-a154);
   a144=(a000*a144);
   a144=(a088+a144);
-  a154=6.7000000000000004e-02;
+  a154=((casadi_real)6.7000000000000004e-02);
   a158=(a154*a039);
   a159=(a158*a049);
   a160=(a154*a046);
   a161=(a160*a023);
   a159=(a159+a161);
-  a161=3.0000000000000001e-03;
+  a161=((casadi_real)3.0000000000000001e-03);
   a162=(a161*a042);
   a163=(a162*a016);
   a159=(a159-a163);
-  a164=2.7400000000000002e+00;
-  a165=-4.4999999999999998e-02;
+  a164=((casadi_real)2.7400000000000002e+00);
+  a165=-((casadi_real)4.4999999999999998e-02);
   a166=(a165*a023);
   a166=(a166+a064);
   a071=(a071+a166);
@@ -525,7 +599,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a063=(a169-a063);
   a173=(a092*a063);
   a167=(a167-a173);
-  a173=-2.7400000000000002e+00;
+  a173=-((casadi_real)2.7400000000000002e+00);
   a174=(a173*a064);
   a175=(a110*a174);
   a167=(a167-a175);
@@ -548,15 +622,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a167=(a167-a179);
   a167=(a000*a167);
   a167=(a144+a167);
-  a179=4.0000000000000001e-02;
+  a179=((casadi_real)4.0000000000000001e-02);
   a183=(a179*a037);
   a184=(a183*a048);
   a184=(a184-a163);
   a163=(a179*a040);
   a185=(a163*a010);
   a184=(a184+a185);
-  a185=2.4199999999999999e+00;
-  a186=-1.7999999999999999e-01;
+  a185=((casadi_real)2.4199999999999999e+00);
+  a186=-((casadi_real)1.7999999999999999e-01);
   a187=(a186*a016);
   a066=(a066-a187);
   a070=(a070+a066);
@@ -580,7 +654,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a099=(a190-a099);
   a191=(a091*a099);
   a188=(a188-a191);
-  a191=-2.4199999999999999e+00;
+  a191=-((casadi_real)2.4199999999999999e+00);
   a192=(a191*a187);
   a193=(a108*a192);
   a188=(a188-a193);
@@ -603,19 +677,19 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a188=(a188-a197);
   a188=(a000*a188);
   a188=(a167+a188);
-  a197=1.4250000000000001e-02;
+  a197=((casadi_real)1.4250000000000001e-02);
   a201=(a197*a036);
   a202=(a201*a011);
-  a203=8.0000000000000002e-03;
+  a203=((casadi_real)8.0000000000000002e-03);
   a204=(a203*a040);
   a205=(a204*a010);
   a202=(a202+a205);
-  a205=7.0000000000000001e-03;
+  a205=((casadi_real)7.0000000000000001e-03);
   a206=(a205*a038);
   a207=(a206*a005);
   a202=(a202-a207);
-  a208=4.1200000000000001e+00;
-  a209=-5.0000000000000003e-02;
+  a208=((casadi_real)4.1200000000000001e+00);
+  a209=-((casadi_real)5.0000000000000003e-02);
   a210=(a209*a010);
   a210=(a210+a069);
   a210=(a067-a210);
@@ -641,7 +715,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a068=(a214-a068);
   a218=(a089*a068);
   a212=(a212-a218);
-  a218=-4.1200000000000001e+00;
+  a218=-((casadi_real)4.1200000000000001e+00);
   a219=(a218*a079);
   a220=(a106*a219);
   a212=(a212-a220);
@@ -664,12 +738,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a212=(a212-a224);
   a212=(a000*a212);
   a212=(a188+a212);
-  a224=1.0165000000000000e-01;
+  a224=((casadi_real)1.0165000000000000e-01);
   a228=(a224*a013);
   a229=(a228*a006);
   a229=(a229-a217);
-  a217=4.1399999999999997e+00;
-  a230=-2.0000000000000001e-01;
+  a217=((casadi_real)4.1399999999999997e+00);
+  a230=-((casadi_real)2.0000000000000001e-01);
   a231=(a230*a005);
   a067=(a067+a231);
   a231=(a217*a067);
@@ -687,7 +761,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a207=(a236+a207);
   a237=(a004*a207);
   a234=(a234+a237);
-  a237=-4.1399999999999997e+00;
+  a237=-((casadi_real)4.1399999999999997e+00);
   a238=(a237*a230);
   a239=(a104*a238);
   a234=(a234+a239);
@@ -2400,7 +2474,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a078=(a202+a237);
   a200=(a078*a310);
   a244=(a244-a200);
-  a200=1.5490000000000002e+01;
+  a200=((casadi_real)1.5490000000000002e+01);
   a343=(a200*a320);
   a244=(a244-a343);
   a343=(a115*a250);
@@ -2600,7 +2674,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a078=(a078+a397);
   a078=(a078*a315);
   a215=(a215+a078);
-  a078=1.1350000000000001e+01;
+  a078=((casadi_real)1.1350000000000001e+01);
   a397=(a078*a119);
   a294=(a202*a038);
   a017=(a231*a005);
@@ -2756,7 +2830,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a265=(a373*a010);
   a261=(a199*a040);
   a265=(a265-a261);
-  a261=7.2300000000000004e+00;
+  a261=((casadi_real)7.2300000000000004e+00);
   a257=(a261*a121);
   a265=(a265+a257);
   a257=(a265*a320);
@@ -2851,7 +2925,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a287=(a222*a042);
   a181=(a013*a016);
   a287=(a287+a181);
-  a181=4.8100000000000005e+00;
+  a181=((casadi_real)4.8100000000000005e+00);
   a285=(a181*a123);
   a287=(a287+a285);
   a285=(a287*a320);
@@ -2946,7 +3020,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a238=(a371*a046);
   a394=(a401*a023);
   a238=(a238-a394);
-  a394=2.0699999999999998e+00;
+  a394=((casadi_real)2.0699999999999998e+00);
   a392=(a394*a125);
   a238=(a238+a392);
   a392=(a238*a320);

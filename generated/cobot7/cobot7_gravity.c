@@ -20,34 +20,108 @@
 #define casadi_real double
 #endif
 
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, also at -Os */
+/* the file's own math helpers (cobot_casadi/codegen/trig.py): always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define cobot7_gravity_INLINE static inline __attribute__((always_inline))
 #else
 #define cobot7_gravity_INLINE static inline
 #endif
+/* sin/cos without libm (cobot_casadi/codegen/trig.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r.
+ * Bit for bit the same results with -ffast-math, -Ofast or -fassociative-math as without (FMA
+ * contraction, e.g. -march=native with -ffp-contract=fast, aside): k = round(2x/pi) comes from an
+ * integer conversion (adding and removing 1.5*2^52 is folded away by reassociation), the quadrant
+ * from the integer k, and cobot7_gravity_KEEP stops the compiler from regrouping the exact steps of the
+ * reduction (it would merge the parts of pi/2 into one constant), cobot7_gravity_ORDER those of the polynomials.
+ * NaN, +-inf and |x| >= 1e6 rad (no joint angle) give NaN, reported downstream as a non-finite
+ * output, never a wrong number. -ffinite-math-only (part of -ffast-math) lets the compiler assume
+ * that no NaN or inf occurs: finite x are unaffected; keeping NaN/inf out is then the caller's job.
+ * The polynomial coefficients are fdlibm's __kernel_sin/__kernel_cos (float: the first four):
+ * ====================================================
+ * Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+ *
+ * Developed at SunPro, a Sun Microsystems, Inc. business.
+ * Permission to use, copy, modify, and distribute this
+ * software is freely granted, provided that this notice
+ * is preserved.
+ * ====================================================
+ */
+/* cobot7_gravity_KEEP(v): v is not reassociated with the arithmetic that uses it; no instruction. gcc >= 12:
+ * __builtin_assoc_barrier. Other compilers need it only when they reassociate (-ffast-math,
+ * -fassociative-math), and get an empty asm with v in a register (GNU C; the sin and the cos of one
+ * angle are then no longer computed together). cobot7_gravity_ORDER(v): the same where it is free
+ * (__builtin_assoc_barrier), else nothing; it keeps the last bit the same under -ffast-math */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_assoc_barrier)
+#define cobot7_gravity_KEEP(v) ((v) = __builtin_assoc_barrier(v))
+#define cobot7_gravity_ORDER(v) cobot7_gravity_KEEP(v)
+#endif
+#endif
+#if defined(cobot7_gravity_KEEP)
+#elif !defined(__FAST_MATH__) && !defined(__ASSOCIATIVE_MATH__)
+#define cobot7_gravity_KEEP(v) ((void)0)
+#elif defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && defined(__SSE2_MATH__)
+#define cobot7_gravity_KEEP(v) __asm__("" : "+x"(v))
+#elif defined(__GNUC__) && defined(__arm__)
+#define cobot7_gravity_KEEP(v) __asm__("" : "+rw"(v))
+#elif defined(__GNUC__) && defined(__aarch64__)
+#define cobot7_gravity_KEEP(v) __asm__("" : "+w"(v))
+#elif defined(__GNUC__)
+#define cobot7_gravity_KEEP(v) __asm__("" : "+m"(v))
+#else
+#define cobot7_gravity_KEEP(v) ((void)0)
+#endif
+#if !defined(cobot7_gravity_ORDER)
+#define cobot7_gravity_ORDER(v) ((void)0)
+#endif
 cobot7_gravity_INLINE casadi_real cobot7_gravity_sincos(casadi_real x, casadi_real *c_out) {
-  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
-   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
-   * cos of one angle */
-  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
-  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
-  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
-  const casadi_real r = sizeof(casadi_real) < sizeof(double)
-      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
-      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
-  const casadi_real z = r * r;
-  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
-      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
-      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
-  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
-      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
-      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
-      + z * (casadi_real)-1.13596475577881948265e-11)))));
-  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+  /* 0 for NaN, +-inf and |x| >= 1e6, where x is replaced by 0 so that the conversion stays in range */
+  const int ok = (x < (casadi_real)1e6) & (x > (casadi_real)-1e6);
+  const casadi_real xi = ok ? x : (casadi_real)0;
+  const casadi_real t = xi * (casadi_real)0.63661977236758134308; /* 2x/pi, |t| < 636620 */
+  const long k = (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5); /* round(t) */
+  const casadi_real kf = (casadi_real)k;
+  casadi_real r, z, sp, cp, w, d, e, s, c;
+  if (sizeof(casadi_real) < sizeof(double)) {
+    /* pi/2 = p1 (8 bits) + p2 (7 bits) + p3: k*p1 and k*p2 exact for |k| < 2^16 (|x| < 1e5) */
+    casadi_real r1 = xi - kf * (casadi_real)1.5703125, r2;
+    cobot7_gravity_KEEP(r1);
+    r2 = r1 - kf * (casadi_real)4.84466552734375e-4;
+    cobot7_gravity_KEEP(r2);
+    r = r2 + kf * (casadi_real)6.39757843146071536466e-07;
+    cobot7_gravity_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * (casadi_real)2.75573137070700676789e-06)));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * (casadi_real)-2.75573143513906633035e-07)));
+  } else {
+    /* pi/2 = p1 (33 bits) + p2: k*p1 exact for |k| < 2^20 */
+    casadi_real r1 = xi - kf * (casadi_real)1.57079632673412561417;
+    cobot7_gravity_KEEP(r1);
+    r = r1 - kf * (casadi_real)6.07710050650619224932e-11;
+    cobot7_gravity_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+        + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * ((casadi_real)-2.75573143513906633035e-07
+        + z * ((casadi_real)2.08757232129817482790e-09 + z * (casadi_real)-1.13596475577881948265e-11)))));
+  }
+  cobot7_gravity_ORDER(sp);
+  cobot7_gravity_ORDER(cp);
+  w = (casadi_real)1 - (casadi_real)0.5 * z;
+  cobot7_gravity_ORDER(w);
+  d = (casadi_real)1 - w; /* exact */
+  cobot7_gravity_ORDER(d);
+  e = d - (casadi_real)0.5 * z; /* the rounding error of w (fdlibm's __kernel_cos) */
+  cobot7_gravity_ORDER(e);
+  e = e + cp;
+  cobot7_gravity_ORDER(e);
+  s = r + sp; /* sin(r) */
+  c = w + e; /* cos(r) */
+  if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
+  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
     case 0: *c_out = c; return s;
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
@@ -99,13 +173,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49;
-  a00=0.;
+  a00=((casadi_real)0.);
   if (res[0]!=0) res[0][0]=a00;
   a00=arg[0]? arg[0][0] : 0;
   a01=cobot7_gravity_sin(a00);
-  a02=-9.8100000000000005e+00;
-  a03=3.3000000000000002e-01;
-  a04=5.9999999999999998e-02;
+  a02=-((casadi_real)9.8100000000000005e+00);
+  a03=((casadi_real)3.3000000000000002e-01);
+  a04=((casadi_real)5.9999999999999998e-02);
   a05=arg[0]? arg[0][1] : 0;
   a06=cobot7_gravity_cos(a05);
   a07=(a01*a06);
@@ -143,64 +217,64 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=(a21*a18);
   a20=(a20-a10);
   a10=(a04*a20);
-  a22=8.9999999999999997e-02;
+  a22=((casadi_real)8.9999999999999997e-02);
   a23=(a07*a16);
   a13=(a13*a15);
   a23=(a23-a13);
   a13=(a22*a23);
   a10=(a10-a13);
-  a24=1.0000000000000001e-01;
+  a24=((casadi_real)1.0000000000000001e-01);
   a25=(a24*a07);
-  a26=4.0000000000000002e-01;
+  a26=((casadi_real)4.0000000000000002e-01);
   a27=(a26*a14);
-  a28=1.2000000000000000e-01;
+  a28=((casadi_real)1.2000000000000000e-01);
   a29=(a28*a00);
   a30=(a27-a29);
   a31=(a25+a30);
-  a32=3.5999999999999999e-01;
+  a32=((casadi_real)3.5999999999999999e-01);
   a33=(a32*a21);
   a34=(a31-a33);
   a10=(a10+a34);
-  a35=7.9999999999999988e-02;
+  a35=((casadi_real)7.9999999999999988e-02);
   a17=(a17*a18);
   a36=(a21*a19);
   a17=(a17+a36);
   a36=(a35*a17);
   a36=(a10+a36);
   a36=(a03*a36);
-  a37=1.7400000000000000e+00;
-  a38=2.9999999999999999e-02;
+  a37=((casadi_real)1.7400000000000000e+00);
+  a38=((casadi_real)2.9999999999999999e-02);
   a20=(a38*a20);
-  a39=-5.9999999999999998e-02;
+  a39=-((casadi_real)5.9999999999999998e-02);
   a40=(a39*a17);
   a20=(a20-a40);
   a20=(a20-a13);
   a20=(a34+a20);
   a20=(a37*a20);
   a20=(a36+a20);
-  a13=2.7400000000000002e+00;
-  a40=-4.4999999999999998e-02;
+  a13=((casadi_real)2.7400000000000002e+00);
+  a40=-((casadi_real)4.4999999999999998e-02);
   a41=(a40*a23);
   a41=(a41-a33);
   a41=(a31+a41);
   a41=(a13*a41);
   a41=(a20+a41);
-  a33=2.4199999999999999e+00;
-  a42=-1.7999999999999999e-01;
+  a33=((casadi_real)2.4199999999999999e+00);
+  a42=-((casadi_real)1.7999999999999999e-01);
   a43=(a42*a21);
   a43=(a43+a25);
   a43=(a30+a43);
   a43=(a33*a43);
   a43=(a41+a43);
-  a25=4.1200000000000001e+00;
-  a44=-5.0000000000000003e-02;
+  a25=((casadi_real)4.1200000000000001e+00);
+  a44=-((casadi_real)5.0000000000000003e-02);
   a45=(a44*a07);
   a27=(a27-a45);
   a27=(a27-a29);
   a27=(a25*a27);
   a27=(a43+a27);
-  a45=4.1399999999999997e+00;
-  a46=-2.0000000000000001e-01;
+  a45=((casadi_real)4.1399999999999997e+00);
+  a46=-((casadi_real)2.0000000000000001e-01);
   a47=(a46*a14);
   a47=(a47+a29);
   a47=(a45*a47);
@@ -278,7 +352,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a47=(a47+a45);
   a47=(-a47);
   if (res[0]!=0) res[0][1]=a47;
-  a47=1.3620000000000001e+00;
+  a47=((casadi_real)1.3620000000000001e+00);
   a00=(a47*a00);
   a27=(a27+a00);
   a27=(a02*a27);
@@ -290,7 +364,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=(a05-a14);
   a05=(-a05);
   if (res[0]!=0) res[0][2]=a05;
-  a05=7.2300000000000004e+00;
+  a05=((casadi_real)7.2300000000000004e+00);
   a30=(a05*a30);
   a43=(a43-a30);
   a43=(a02*a43);
@@ -301,7 +375,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=(a07*a33);
   a09=(a09+a07);
   if (res[0]!=0) res[0][3]=a09;
-  a09=4.8100000000000005e+00;
+  a09=((casadi_real)4.8100000000000005e+00);
   a15=(a09*a15);
   a13=(a13-a15);
   a13=(a02*a13);
@@ -313,7 +387,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a21=(a21-a12);
   a21=(-a21);
   if (res[0]!=0) res[0][4]=a21;
-  a21=2.0699999999999998e+00;
+  a21=((casadi_real)2.0699999999999998e+00);
   a34=(a21*a34);
   a20=(a20-a34);
   a20=(a02*a20);

@@ -26,34 +26,108 @@
 #define casadi_real double
 #endif
 
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, also at -Os */
+/* the file's own math helpers (cobot_casadi/codegen/trig.py): always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define cobot7_heavy_computed_torque_INLINE static inline __attribute__((always_inline))
 #else
 #define cobot7_heavy_computed_torque_INLINE static inline
 #endif
+/* sin/cos without libm (cobot_casadi/codegen/trig.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r.
+ * Bit for bit the same results with -ffast-math, -Ofast or -fassociative-math as without (FMA
+ * contraction, e.g. -march=native with -ffp-contract=fast, aside): k = round(2x/pi) comes from an
+ * integer conversion (adding and removing 1.5*2^52 is folded away by reassociation), the quadrant
+ * from the integer k, and cobot7_heavy_computed_torque_KEEP stops the compiler from regrouping the exact steps of the
+ * reduction (it would merge the parts of pi/2 into one constant), cobot7_heavy_computed_torque_ORDER those of the polynomials.
+ * NaN, +-inf and |x| >= 1e6 rad (no joint angle) give NaN, reported downstream as a non-finite
+ * output, never a wrong number. -ffinite-math-only (part of -ffast-math) lets the compiler assume
+ * that no NaN or inf occurs: finite x are unaffected; keeping NaN/inf out is then the caller's job.
+ * The polynomial coefficients are fdlibm's __kernel_sin/__kernel_cos (float: the first four):
+ * ====================================================
+ * Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+ *
+ * Developed at SunPro, a Sun Microsystems, Inc. business.
+ * Permission to use, copy, modify, and distribute this
+ * software is freely granted, provided that this notice
+ * is preserved.
+ * ====================================================
+ */
+/* cobot7_heavy_computed_torque_KEEP(v): v is not reassociated with the arithmetic that uses it; no instruction. gcc >= 12:
+ * __builtin_assoc_barrier. Other compilers need it only when they reassociate (-ffast-math,
+ * -fassociative-math), and get an empty asm with v in a register (GNU C; the sin and the cos of one
+ * angle are then no longer computed together). cobot7_heavy_computed_torque_ORDER(v): the same where it is free
+ * (__builtin_assoc_barrier), else nothing; it keeps the last bit the same under -ffast-math */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_assoc_barrier)
+#define cobot7_heavy_computed_torque_KEEP(v) ((v) = __builtin_assoc_barrier(v))
+#define cobot7_heavy_computed_torque_ORDER(v) cobot7_heavy_computed_torque_KEEP(v)
+#endif
+#endif
+#if defined(cobot7_heavy_computed_torque_KEEP)
+#elif !defined(__FAST_MATH__) && !defined(__ASSOCIATIVE_MATH__)
+#define cobot7_heavy_computed_torque_KEEP(v) ((void)0)
+#elif defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && defined(__SSE2_MATH__)
+#define cobot7_heavy_computed_torque_KEEP(v) __asm__("" : "+x"(v))
+#elif defined(__GNUC__) && defined(__arm__)
+#define cobot7_heavy_computed_torque_KEEP(v) __asm__("" : "+rw"(v))
+#elif defined(__GNUC__) && defined(__aarch64__)
+#define cobot7_heavy_computed_torque_KEEP(v) __asm__("" : "+w"(v))
+#elif defined(__GNUC__)
+#define cobot7_heavy_computed_torque_KEEP(v) __asm__("" : "+m"(v))
+#else
+#define cobot7_heavy_computed_torque_KEEP(v) ((void)0)
+#endif
+#if !defined(cobot7_heavy_computed_torque_ORDER)
+#define cobot7_heavy_computed_torque_ORDER(v) ((void)0)
+#endif
 cobot7_heavy_computed_torque_INLINE casadi_real cobot7_heavy_computed_torque_sincos(casadi_real x, casadi_real *c_out) {
-  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
-   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
-   * cos of one angle */
-  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
-  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
-  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
-  const casadi_real r = sizeof(casadi_real) < sizeof(double)
-      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
-      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
-  const casadi_real z = r * r;
-  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
-      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
-      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
-  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
-      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
-      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
-      + z * (casadi_real)-1.13596475577881948265e-11)))));
-  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+  /* 0 for NaN, +-inf and |x| >= 1e6, where x is replaced by 0 so that the conversion stays in range */
+  const int ok = (x < (casadi_real)1e6) & (x > (casadi_real)-1e6);
+  const casadi_real xi = ok ? x : (casadi_real)0;
+  const casadi_real t = xi * (casadi_real)0.63661977236758134308; /* 2x/pi, |t| < 636620 */
+  const long k = (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5); /* round(t) */
+  const casadi_real kf = (casadi_real)k;
+  casadi_real r, z, sp, cp, w, d, e, s, c;
+  if (sizeof(casadi_real) < sizeof(double)) {
+    /* pi/2 = p1 (8 bits) + p2 (7 bits) + p3: k*p1 and k*p2 exact for |k| < 2^16 (|x| < 1e5) */
+    casadi_real r1 = xi - kf * (casadi_real)1.5703125, r2;
+    cobot7_heavy_computed_torque_KEEP(r1);
+    r2 = r1 - kf * (casadi_real)4.84466552734375e-4;
+    cobot7_heavy_computed_torque_KEEP(r2);
+    r = r2 + kf * (casadi_real)6.39757843146071536466e-07;
+    cobot7_heavy_computed_torque_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * (casadi_real)2.75573137070700676789e-06)));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * (casadi_real)-2.75573143513906633035e-07)));
+  } else {
+    /* pi/2 = p1 (33 bits) + p2: k*p1 exact for |k| < 2^20 */
+    casadi_real r1 = xi - kf * (casadi_real)1.57079632673412561417;
+    cobot7_heavy_computed_torque_KEEP(r1);
+    r = r1 - kf * (casadi_real)6.07710050650619224932e-11;
+    cobot7_heavy_computed_torque_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+        + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * ((casadi_real)-2.75573143513906633035e-07
+        + z * ((casadi_real)2.08757232129817482790e-09 + z * (casadi_real)-1.13596475577881948265e-11)))));
+  }
+  cobot7_heavy_computed_torque_ORDER(sp);
+  cobot7_heavy_computed_torque_ORDER(cp);
+  w = (casadi_real)1 - (casadi_real)0.5 * z;
+  cobot7_heavy_computed_torque_ORDER(w);
+  d = (casadi_real)1 - w; /* exact */
+  cobot7_heavy_computed_torque_ORDER(d);
+  e = d - (casadi_real)0.5 * z; /* the rounding error of w (fdlibm's __kernel_cos) */
+  cobot7_heavy_computed_torque_ORDER(e);
+  e = e + cp;
+  cobot7_heavy_computed_torque_ORDER(e);
+  s = r + sp; /* sin(r) */
+  c = w + e; /* cos(r) */
+  if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
+  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
     case 0: *c_out = c; return s;
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
@@ -112,7 +186,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a108, a109, a110, a111, a112, a113, a114, a115, a116, a117, a118, a119;
   casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
   casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140, a141;
-  a000=1.0999999999999999e-02;
+  a000=((casadi_real)1.0999999999999999e-02);
   a001=arg[4]? arg[4][0] : 0;
   a002=arg[6]? arg[6][0] : 0;
   a003=arg[3]? arg[3][0] : 0;
@@ -127,12 +201,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=(a002*a003);
   a001=(a001+a002);
   a000=(a000*a001);
-  a002=1.9364399999999997e-02;
+  a002=((casadi_real)1.9364399999999997e-02);
   a002=(a002*a001);
   a000=(a000+a002);
   a002=arg[0]? arg[0][1] : 0;
   a003=cobot7_heavy_computed_torque_sin(a002);
-  a005=1.1181500000000000e-01;
+  a005=((casadi_real)1.1181500000000000e-01);
   a006=(a003*a001);
   a007=cobot7_heavy_computed_torque_cos(a002);
   a008=(a007*a004);
@@ -140,19 +214,19 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a010=(a008*a009);
   a006=(a006+a010);
   a010=(a005*a006);
-  a011=1.1000000000000000e-01;
+  a011=((casadi_real)1.1000000000000000e-01);
   a012=(a011*a009);
   a013=(a008*a012);
-  a014=7.7000000000000002e-03;
+  a014=((casadi_real)7.7000000000000002e-03);
   a015=(a014*a008);
   a016=(a009*a015);
   a013=(a013-a016);
   a010=(a010+a013);
-  a013=-9.1080000000000005e-01;
-  a016=-2.0000000000000001e-01;
+  a013=-((casadi_real)9.1080000000000005e-01);
+  a016=-((casadi_real)2.0000000000000001e-01);
   a017=(a016*a006);
   a004=(a003*a004);
-  a018=1.2000000000000000e-01;
+  a018=((casadi_real)1.2000000000000000e-01);
   a019=(a018*a004);
   a020=(a004*a019);
   a021=(a018*a008);
@@ -162,8 +236,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a023=(a020+a023);
   a017=(a017-a023);
   a017=(a013*a017);
-  a023=5.4647999999999997e-01;
-  a024=9.8100000000000005e+00;
+  a023=((casadi_real)5.4647999999999997e-01);
+  a024=((casadi_real)9.8100000000000005e+00);
   a025=(a024*a007);
   a026=(a018*a006);
   a025=(a025-a026);
@@ -177,7 +251,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a010=(a010+a017);
   a017=arg[0]? arg[0][2] : 0;
   a022=cobot7_heavy_computed_torque_cos(a017);
-  a027=1.5675000000000001e-02;
+  a027=((casadi_real)1.5675000000000001e-02);
   a028=(a022*a006);
   a029=cobot7_heavy_computed_torque_sin(a017);
   a030=arg[4]? arg[4][1] : 0;
@@ -203,13 +277,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a033=(a032-a008);
   a034=(a014*a033);
   a035=(a031*a034);
-  a036=8.8000000000000005e-03;
+  a036=((casadi_real)8.8000000000000005e-03);
   a037=(a036*a031);
   a038=(a033*a037);
   a035=(a035-a038);
   a002=(a002+a035);
-  a035=-2.2660000000000002e-01;
-  a038=-5.0000000000000003e-02;
+  a035=-((casadi_real)2.2660000000000002e-01);
+  a038=-((casadi_real)5.0000000000000003e-02);
   a039=(a038*a028);
   a040=(a009*a021);
   a025=(a025+a040);
@@ -217,7 +291,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a022*a004);
   a041=(a029*a009);
   a040=(a040+a041);
-  a041=4.0000000000000002e-01;
+  a041=((casadi_real)4.0000000000000002e-01);
   a042=(a041*a040);
   a043=(a040*a042);
   a044=(a041*a031);
@@ -227,7 +301,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a046=(a043+a046);
   a039=(a039-a046);
   a046=(a035*a039);
-  a047=1.8128000000000002e+00;
+  a047=((casadi_real)1.8128000000000002e+00);
   a045=(a033*a045);
   a048=(a038*a040);
   a049=(a040*a048);
@@ -253,7 +327,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=(a002+a046);
   a046=arg[0]? arg[0][3] : 0;
   a021=cobot7_heavy_computed_torque_cos(a046);
-  a053=4.3999999999999997e-02;
+  a053=((casadi_real)4.3999999999999997e-02);
   a054=(a021*a028);
   a055=cobot7_heavy_computed_torque_sin(a046);
   a056=arg[4]? arg[4][2] : 0;
@@ -280,13 +354,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a060=(a017-a031);
   a061=(a053*a060);
   a062=(a058*a061);
-  a063=3.3000000000000000e-03;
+  a063=((casadi_real)3.3000000000000000e-03);
   a064=(a063*a058);
   a065=(a060*a064);
   a062=(a062-a065);
   a059=(a059+a062);
-  a062=-4.7915999999999997e-01;
-  a065=-1.7999999999999999e-01;
+  a062=-((casadi_real)4.7915999999999997e-01);
+  a065=-((casadi_real)1.7999999999999999e-01);
   a066=(a065*a054);
   a067=(a033*a044);
   a067=(a067-a052);
@@ -294,7 +368,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a052=(a021*a040);
   a068=(a055*a033);
   a052=(a052+a068);
-  a068=1.0000000000000001e-01;
+  a068=((casadi_real)1.0000000000000001e-01);
   a069=(a068*a052);
   a070=(a052*a069);
   a071=(a068*a058);
@@ -304,7 +378,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a073=(a070+a073);
   a066=(a066-a073);
   a073=(a062*a066);
-  a074=2.6619999999999999e-01;
+  a074=((casadi_real)2.6619999999999999e-01);
   a072=(a060*a072);
   a075=(a065*a052);
   a076=(a052*a075);
@@ -335,7 +409,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a059=(a059+a073);
   a073=arg[0]? arg[0][4] : 0;
   a043=cobot7_heavy_computed_torque_cos(a073);
-  a044=7.3700000000000002e-02;
+  a044=((casadi_real)7.3700000000000002e-02);
   a077=(a043*a054);
   a078=cobot7_heavy_computed_torque_sin(a073);
   a079=arg[4]? arg[4][3] : 0;
@@ -366,8 +440,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a087=(a083*a086);
   a085=(a085-a087);
   a082=(a082+a085);
-  a085=-1.3562999999999997e-01;
-  a087=-4.4999999999999998e-02;
+  a085=-((casadi_real)1.3562999999999997e-01);
+  a087=-((casadi_real)4.4999999999999998e-02);
   a088=(a087*a077);
   a089=(a060*a071);
   a089=(a089-a076);
@@ -375,7 +449,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a076=(a043*a052);
   a090=(a078*a060);
   a076=(a076+a090);
-  a090=3.5999999999999999e-01;
+  a090=((casadi_real)3.5999999999999999e-01);
   a091=(a090*a076);
   a092=(a076*a091);
   a093=(a090*a081);
@@ -385,7 +459,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a095=(a092+a095);
   a088=(a088-a095);
   a095=(a085*a088);
-  a096=1.0850399999999998e+00;
+  a096=((casadi_real)1.0850399999999998e+00);
   a094=(a083*a094);
   a097=(a087*a076);
   a098=(a076*a097);
@@ -416,7 +490,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a082=(a082+a095);
   a095=arg[0]? arg[0][5] : 0;
   a070=cobot7_heavy_computed_torque_cos(a095);
-  a071=2.0680000000000000e-03;
+  a071=((casadi_real)2.0680000000000000e-03);
   a099=(a070*a077);
   a100=cobot7_heavy_computed_torque_sin(a095);
   a101=arg[4]? arg[4][4] : 0;
@@ -443,15 +517,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a105=(a073-a081);
   a106=(a071*a105);
   a107=(a103*a106);
-  a108=2.3430000000000000e-03;
+  a108=((casadi_real)2.3430000000000000e-03);
   a109=(a108*a103);
   a110=(a105*a109);
   a107=(a107-a110);
   a104=(a104+a107);
-  a107=-1.1484000000000000e-01;
-  a110=-5.9999999999999998e-02;
+  a107=-((casadi_real)1.1484000000000000e-01);
+  a110=-((casadi_real)5.9999999999999998e-02);
   a111=(a110*a099);
-  a112=2.9999999999999999e-02;
+  a112=((casadi_real)2.9999999999999999e-02);
   a113=(a070*a102);
   a077=(a100*a077);
   a113=(a113-a077);
@@ -466,7 +540,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a114=(a114-a098);
   a111=(a111-a114);
   a098=(a112*a105);
-  a115=8.9999999999999997e-02;
+  a115=((casadi_real)8.9999999999999997e-02);
   a116=(a115*a077);
   a098=(a098-a116);
   a117=(a077*a098);
@@ -477,7 +551,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a117=(a117-a120);
   a111=(a111+a117);
   a117=(a107*a111);
-  a120=1.7226000000000000e-01;
+  a120=((casadi_real)1.7226000000000000e-01);
   a121=arg[4]? arg[4][5] : 0;
   a122=arg[6]? arg[6][5] : 0;
   a123=arg[3]? arg[3][5] : 0;
@@ -524,7 +598,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a104=(a104+a117);
   a117=arg[0]? arg[0][6] : 0;
   a119=cobot7_heavy_computed_torque_cos(a117);
-  a093=3.7290000000000001e-04;
+  a093=((casadi_real)3.7290000000000001e-04);
   a124=(a119*a099);
   a125=cobot7_heavy_computed_torque_sin(a117);
   a126=(a125*a046);
@@ -536,7 +610,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a128=(a126*a127);
   a124=(a124+a128);
   a128=(a093*a124);
-  a129=5.8080000000000002e-04;
+  a129=((casadi_real)5.8080000000000002e-04);
   a130=(a127-a103);
   a131=(a129*a130);
   a132=(a126*a131);
@@ -544,8 +618,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a134=(a130*a133);
   a132=(a132-a134);
   a128=(a128+a132);
-  a132=2.9039999999999996e-02;
-  a134=5.9999999999999998e-02;
+  a132=((casadi_real)2.9039999999999996e-02);
+  a134=((casadi_real)5.9999999999999998e-02);
   a135=(a134*a105);
   a135=(a135-a116);
   a116=(a077*a135);
@@ -567,7 +641,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a136=(a136-a138);
   a138=(a125*a136);
   a114=(a114-a138);
-  a138=7.9999999999999988e-02;
+  a138=((casadi_real)7.9999999999999988e-02);
   a124=(a138*a124);
   a114=(a114-a124);
   a124=(a138*a126);
@@ -603,7 +677,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a132=(a125*a140);
   a135=(a135-a132);
   a104=(a104+a135);
-  a135=3.2669999999999998e-02;
+  a135=((casadi_real)3.2669999999999998e-02);
   a132=(a134*a046);
   a132=(a132-a123);
   a132=(a132-a073);
@@ -632,7 +706,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a092=(a092-a105);
   a095=(a095+a092);
   a120=(a120*a095);
-  a092=5.7419999999999999e-02;
+  a092=((casadi_real)5.7419999999999999e-02);
   a105=(a092*a111);
   a120=(a120-a105);
   a108=(a108+a120);
@@ -654,7 +728,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a099=(a099-a126);
   a129=(a129+a099);
   a108=(a108-a129);
-  a099=3.6299999999999999e-01;
+  a099=((casadi_real)3.6299999999999999e-01);
   a136=(a099*a136);
   a126=(a119*a136);
   a114=(a099*a114);
@@ -670,7 +744,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a115=(a100*a108);
   a135=(a135-a115);
   a082=(a082+a135);
-  a135=1.9139999999999999e+00;
+  a135=((casadi_real)1.9139999999999999e+00);
   a111=(a135*a111);
   a111=(a111+a136);
   a136=(a090*a111);
@@ -703,7 +777,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a119=(a119*a140);
   a125=(a125+a119);
   a071=(a071+a125);
-  a125=2.1779999999999997e-02;
+  a125=((casadi_real)2.1779999999999997e-02);
   a125=(a125*a132);
   a071=(a071+a125);
   a122=(a122-a071);
@@ -720,7 +794,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a090=(a078*a122);
   a136=(a136-a090);
   a059=(a059+a136);
-  a136=3.0139999999999998e+00;
+  a136=((casadi_real)3.0139999999999998e+00);
   a088=(a136*a088);
   a095=(a100*a095);
   a135=(a070*a135);
@@ -767,7 +841,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a111=(a055*a025);
   a095=(a095-a111);
   a002=(a002+a095);
-  a095=2.6619999999999999e+00;
+  a095=((casadi_real)2.6619999999999999e+00);
   a066=(a095*a066);
   a028=(a078*a028);
   a136=(a043*a136);
@@ -814,7 +888,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a041=(a029*a036);
   a028=(a028-a041);
   a010=(a010+a028);
-  a028=4.5320000000000000e+00;
+  a028=((casadi_real)4.5320000000000000e+00);
   a039=(a028*a039);
   a006=(a055*a006);
   a095=(a021*a095);
@@ -861,7 +935,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a007*a049);
   a003=(a003+a007);
   a000=(a000+a003);
-  a003=2.0000000000000001e-01;
+  a003=((casadi_real)2.0000000000000001e-01);
   a001=(a003*a001);
   a000=(a000+a001);
   if (res[0]!=0) res[0][0]=a000;
@@ -885,7 +959,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a068=(a068*a079);
   a053=(a053+a068);
   if (res[0]!=0) res[0][3]=a053;
-  a053=5.0000000000000003e-02;
+  a053=((casadi_real)5.0000000000000003e-02);
   a101=(a053*a101);
   a063=(a063+a101);
   if (res[0]!=0) res[0][4]=a063;

@@ -21,34 +21,108 @@
 #define casadi_real double
 #endif
 
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, also at -Os */
+/* the file's own math helpers (cobot_casadi/codegen/trig.py): always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define cobot7_heavy_coriolis_INLINE static inline __attribute__((always_inline))
 #else
 #define cobot7_heavy_coriolis_INLINE static inline
 #endif
+/* sin/cos without libm (cobot_casadi/codegen/trig.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r.
+ * Bit for bit the same results with -ffast-math, -Ofast or -fassociative-math as without (FMA
+ * contraction, e.g. -march=native with -ffp-contract=fast, aside): k = round(2x/pi) comes from an
+ * integer conversion (adding and removing 1.5*2^52 is folded away by reassociation), the quadrant
+ * from the integer k, and cobot7_heavy_coriolis_KEEP stops the compiler from regrouping the exact steps of the
+ * reduction (it would merge the parts of pi/2 into one constant), cobot7_heavy_coriolis_ORDER those of the polynomials.
+ * NaN, +-inf and |x| >= 1e6 rad (no joint angle) give NaN, reported downstream as a non-finite
+ * output, never a wrong number. -ffinite-math-only (part of -ffast-math) lets the compiler assume
+ * that no NaN or inf occurs: finite x are unaffected; keeping NaN/inf out is then the caller's job.
+ * The polynomial coefficients are fdlibm's __kernel_sin/__kernel_cos (float: the first four):
+ * ====================================================
+ * Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+ *
+ * Developed at SunPro, a Sun Microsystems, Inc. business.
+ * Permission to use, copy, modify, and distribute this
+ * software is freely granted, provided that this notice
+ * is preserved.
+ * ====================================================
+ */
+/* cobot7_heavy_coriolis_KEEP(v): v is not reassociated with the arithmetic that uses it; no instruction. gcc >= 12:
+ * __builtin_assoc_barrier. Other compilers need it only when they reassociate (-ffast-math,
+ * -fassociative-math), and get an empty asm with v in a register (GNU C; the sin and the cos of one
+ * angle are then no longer computed together). cobot7_heavy_coriolis_ORDER(v): the same where it is free
+ * (__builtin_assoc_barrier), else nothing; it keeps the last bit the same under -ffast-math */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_assoc_barrier)
+#define cobot7_heavy_coriolis_KEEP(v) ((v) = __builtin_assoc_barrier(v))
+#define cobot7_heavy_coriolis_ORDER(v) cobot7_heavy_coriolis_KEEP(v)
+#endif
+#endif
+#if defined(cobot7_heavy_coriolis_KEEP)
+#elif !defined(__FAST_MATH__) && !defined(__ASSOCIATIVE_MATH__)
+#define cobot7_heavy_coriolis_KEEP(v) ((void)0)
+#elif defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && defined(__SSE2_MATH__)
+#define cobot7_heavy_coriolis_KEEP(v) __asm__("" : "+x"(v))
+#elif defined(__GNUC__) && defined(__arm__)
+#define cobot7_heavy_coriolis_KEEP(v) __asm__("" : "+rw"(v))
+#elif defined(__GNUC__) && defined(__aarch64__)
+#define cobot7_heavy_coriolis_KEEP(v) __asm__("" : "+w"(v))
+#elif defined(__GNUC__)
+#define cobot7_heavy_coriolis_KEEP(v) __asm__("" : "+m"(v))
+#else
+#define cobot7_heavy_coriolis_KEEP(v) ((void)0)
+#endif
+#if !defined(cobot7_heavy_coriolis_ORDER)
+#define cobot7_heavy_coriolis_ORDER(v) ((void)0)
+#endif
 cobot7_heavy_coriolis_INLINE casadi_real cobot7_heavy_coriolis_sincos(casadi_real x, casadi_real *c_out) {
-  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
-   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
-   * cos of one angle */
-  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
-  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
-  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
-  const casadi_real r = sizeof(casadi_real) < sizeof(double)
-      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
-      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
-  const casadi_real z = r * r;
-  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
-      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
-      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
-  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
-      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
-      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
-      + z * (casadi_real)-1.13596475577881948265e-11)))));
-  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+  /* 0 for NaN, +-inf and |x| >= 1e6, where x is replaced by 0 so that the conversion stays in range */
+  const int ok = (x < (casadi_real)1e6) & (x > (casadi_real)-1e6);
+  const casadi_real xi = ok ? x : (casadi_real)0;
+  const casadi_real t = xi * (casadi_real)0.63661977236758134308; /* 2x/pi, |t| < 636620 */
+  const long k = (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5); /* round(t) */
+  const casadi_real kf = (casadi_real)k;
+  casadi_real r, z, sp, cp, w, d, e, s, c;
+  if (sizeof(casadi_real) < sizeof(double)) {
+    /* pi/2 = p1 (8 bits) + p2 (7 bits) + p3: k*p1 and k*p2 exact for |k| < 2^16 (|x| < 1e5) */
+    casadi_real r1 = xi - kf * (casadi_real)1.5703125, r2;
+    cobot7_heavy_coriolis_KEEP(r1);
+    r2 = r1 - kf * (casadi_real)4.84466552734375e-4;
+    cobot7_heavy_coriolis_KEEP(r2);
+    r = r2 + kf * (casadi_real)6.39757843146071536466e-07;
+    cobot7_heavy_coriolis_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * (casadi_real)2.75573137070700676789e-06)));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * (casadi_real)-2.75573143513906633035e-07)));
+  } else {
+    /* pi/2 = p1 (33 bits) + p2: k*p1 exact for |k| < 2^20 */
+    casadi_real r1 = xi - kf * (casadi_real)1.57079632673412561417;
+    cobot7_heavy_coriolis_KEEP(r1);
+    r = r1 - kf * (casadi_real)6.07710050650619224932e-11;
+    cobot7_heavy_coriolis_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+        + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * ((casadi_real)-2.75573143513906633035e-07
+        + z * ((casadi_real)2.08757232129817482790e-09 + z * (casadi_real)-1.13596475577881948265e-11)))));
+  }
+  cobot7_heavy_coriolis_ORDER(sp);
+  cobot7_heavy_coriolis_ORDER(cp);
+  w = (casadi_real)1 - (casadi_real)0.5 * z;
+  cobot7_heavy_coriolis_ORDER(w);
+  d = (casadi_real)1 - w; /* exact */
+  cobot7_heavy_coriolis_ORDER(d);
+  e = d - (casadi_real)0.5 * z; /* the rounding error of w (fdlibm's __kernel_cos) */
+  cobot7_heavy_coriolis_ORDER(e);
+  e = e + cp;
+  cobot7_heavy_coriolis_ORDER(e);
+  s = r + sp; /* sin(r) */
+  c = w + e; /* cos(r) */
+  if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
+  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
     case 0: *c_out = c; return s;
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
@@ -132,7 +206,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a384, a385, a386, a387, a388, a389, a390, a391, a392, a393, a394, a395;
   casadi_real a396, a397, a398, a399, a400, a401, a402, a403, a404, a405, a406, a407;
   casadi_real a408, a409, a410;
-  a000=5.0000000000000000e-01;
+  a000=((casadi_real)5.0000000000000000e-01);
   a001=arg[0]? arg[0][0] : 0;
   a002=cobot7_heavy_coriolis_sin(a001);
   a003=arg[1]? arg[1][1] : 0;
@@ -191,7 +265,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a032=arg[1]? arg[1][6] : 0;
   a033=(a031*a032);
   a033=(a027+a033);
-  a034=3.7290000000000001e-04;
+  a034=((casadi_real)3.7290000000000001e-04);
   a035=(a002*a005);
   a036=(a035*a011);
   a037=(a001*a010);
@@ -252,7 +326,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a053=(a053+a054);
   a054=(a052*a053);
   a024=(a024+a054);
-  a054=5.8080000000000002e-04;
+  a054=((casadi_real)5.8080000000000002e-04);
   a055=(a039*a030);
   a056=(a042*a029);
   a055=(a055+a056);
@@ -262,24 +336,24 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a057=(a057-a058);
   a058=(a056*a057);
   a024=(a024-a058);
-  a058=3.6299999999999999e-01;
-  a059=5.9999999999999998e-02;
+  a058=((casadi_real)3.6299999999999999e-01);
+  a059=((casadi_real)5.9999999999999998e-02);
   a060=(a059*a050);
-  a061=8.9999999999999997e-02;
+  a061=((casadi_real)8.9999999999999997e-02);
   a062=(a061*a023);
   a060=(a060-a062);
-  a063=3.5999999999999999e-01;
+  a063=((casadi_real)3.5999999999999999e-01);
   a064=(a063*a016);
-  a065=1.0000000000000001e-01;
+  a065=((casadi_real)1.0000000000000001e-01);
   a066=(a065*a010);
-  a067=2.8000000000000003e-01;
-  a068=4.0000000000000002e-01;
+  a067=((casadi_real)2.8000000000000003e-01);
+  a068=((casadi_real)4.0000000000000002e-01);
   a069=(a068*a005);
   a070=(a067-a069);
   a071=(a066+a070);
   a072=(a064+a071);
   a060=(a060+a072);
-  a073=7.9999999999999988e-02;
+  a073=((casadi_real)7.9999999999999988e-02);
   a074=(a073*a057);
   a074=(a060-a074);
   a075=(a058*a074);
@@ -288,7 +362,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a076=(a076-a077);
   a078=(a065*a040);
   a079=(a068*a038);
-  a080=1.2000000000000000e-01;
+  a080=((casadi_real)1.2000000000000000e-01);
   a081=(a080*a001);
   a082=(a079-a081);
   a083=(a078+a082);
@@ -372,7 +446,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a112=(a112+a113);
   a113=(a112*a032);
   a113=(a111+a113);
-  a114=-3.6299999999999999e-01;
+  a114=-((casadi_real)3.6299999999999999e-01);
   a115=(a114*a086);
   a116=(a113*a115);
   a088=(a088-a116);
@@ -421,20 +495,20 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a130=(a130-a133);
   a088=(a088-a130);
   a088=(a000*a088);
-  a130=2.0680000000000000e-03;
+  a130=((casadi_real)2.0680000000000000e-03);
   a134=(a130*a041);
   a135=(a134*a050);
-  a136=2.3430000000000000e-03;
+  a136=((casadi_real)2.3430000000000000e-03);
   a137=(a136*a055);
   a138=(a137*a057);
   a135=(a135-a138);
   a138=(a130*a046);
   a139=(a138*a023);
   a135=(a135+a139);
-  a139=1.9139999999999999e+00;
-  a140=2.9999999999999999e-02;
+  a139=((casadi_real)1.9139999999999999e+00);
+  a140=((casadi_real)2.9999999999999999e-02);
   a141=(a140*a050);
-  a142=-5.9999999999999998e-02;
+  a142=-((casadi_real)5.9999999999999998e-02);
   a143=(a142*a057);
   a141=(a141+a143);
   a141=(a141-a062);
@@ -465,7 +539,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a061=(a145-a061);
   a142=(a093*a061);
   a143=(a143-a142);
-  a142=-1.9139999999999999e+00;
+  a142=-((casadi_real)1.9139999999999999e+00);
   a148=(a142*a062);
   a149=(a111*a148);
   a143=(a143-a149);
@@ -488,18 +562,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a143=(a143-a153);
   a143=(a000*a143);
   a143=(a088+a143);
-  a153=7.3700000000000002e-02;
+  a153=((casadi_real)7.3700000000000002e-02);
   a157=(a153*a039);
   a158=(a157*a049);
   a159=(a153*a046);
   a160=(a159*a023);
   a158=(a158+a160);
-  a160=3.3000000000000000e-03;
+  a160=((casadi_real)3.3000000000000000e-03);
   a161=(a160*a042);
   a162=(a161*a016);
   a158=(a158-a162);
-  a163=3.0139999999999998e+00;
-  a164=-4.4999999999999998e-02;
+  a163=((casadi_real)3.0139999999999998e+00);
+  a164=-((casadi_real)4.4999999999999998e-02);
   a165=(a164*a023);
   a165=(a165+a064);
   a071=(a071+a165);
@@ -525,7 +599,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a063=(a168-a063);
   a172=(a092*a063);
   a166=(a166-a172);
-  a172=-3.0139999999999998e+00;
+  a172=-((casadi_real)3.0139999999999998e+00);
   a173=(a172*a064);
   a174=(a109*a173);
   a166=(a166-a174);
@@ -548,15 +622,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a166=(a166-a178);
   a166=(a000*a166);
   a166=(a143+a166);
-  a178=4.3999999999999997e-02;
+  a178=((casadi_real)4.3999999999999997e-02);
   a182=(a178*a037);
   a183=(a182*a048);
   a183=(a183-a162);
   a162=(a178*a040);
   a184=(a162*a010);
   a183=(a183+a184);
-  a184=2.6619999999999999e+00;
-  a185=-1.7999999999999999e-01;
+  a184=((casadi_real)2.6619999999999999e+00);
+  a185=-((casadi_real)1.7999999999999999e-01);
   a186=(a185*a016);
   a066=(a066-a186);
   a070=(a070+a066);
@@ -580,7 +654,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a065=(a189-a065);
   a190=(a091*a065);
   a187=(a187-a190);
-  a190=-2.6619999999999999e+00;
+  a190=-((casadi_real)2.6619999999999999e+00);
   a191=(a190*a186);
   a192=(a107*a191);
   a187=(a187-a192);
@@ -603,19 +677,19 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a187=(a187-a196);
   a187=(a000*a187);
   a187=(a166+a187);
-  a196=1.5675000000000001e-02;
+  a196=((casadi_real)1.5675000000000001e-02);
   a200=(a196*a036);
   a201=(a200*a011);
-  a202=8.8000000000000005e-03;
+  a202=((casadi_real)8.8000000000000005e-03);
   a203=(a202*a040);
   a204=(a203*a010);
   a201=(a201+a204);
-  a204=7.7000000000000002e-03;
+  a204=((casadi_real)7.7000000000000002e-03);
   a205=(a204*a038);
   a206=(a205*a005);
   a201=(a201-a206);
-  a207=4.5320000000000000e+00;
-  a208=-5.0000000000000003e-02;
+  a207=((casadi_real)4.5320000000000000e+00);
+  a208=-((casadi_real)5.0000000000000003e-02);
   a209=(a208*a010);
   a209=(a209+a069);
   a209=(a067-a209);
@@ -641,7 +715,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a068=(a213-a068);
   a217=(a089*a068);
   a211=(a211-a217);
-  a217=-4.5320000000000000e+00;
+  a217=-((casadi_real)4.5320000000000000e+00);
   a218=(a217*a079);
   a219=(a105*a218);
   a211=(a211-a219);
@@ -664,12 +738,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a211=(a211-a223);
   a211=(a000*a211);
   a211=(a187+a211);
-  a223=1.1181500000000000e-01;
+  a223=((casadi_real)1.1181500000000000e-01);
   a227=(a223*a013);
   a228=(a227*a006);
   a228=(a228-a216);
-  a216=4.5540000000000003e+00;
-  a229=-2.0000000000000001e-01;
+  a216=((casadi_real)4.5540000000000003e+00);
+  a229=-((casadi_real)2.0000000000000001e-01);
   a230=(a229*a005);
   a067=(a067+a230);
   a230=(a216*a067);
@@ -687,7 +761,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a206=(a235+a206);
   a236=(a004*a206);
   a233=(a233+a236);
-  a236=-4.5540000000000003e+00;
+  a236=-((casadi_real)4.5540000000000003e+00);
   a237=(a236*a229);
   a238=(a103*a237);
   a233=(a233+a238);
@@ -1043,7 +1117,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a011=(a230*a003);
   a013=(a227*a013);
   a013=(a013+a160);
-  a160=1.1000000000000000e-01;
+  a160=((casadi_real)1.1000000000000000e-01);
   a203=(a160*a002);
   a036=(a203*a002);
   a013=(a013+a036);
@@ -2401,7 +2475,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a078=(a201+a236);
   a199=(a078*a310);
   a243=(a243-a199);
-  a199=1.7039000000000001e+01;
+  a199=((casadi_real)1.7039000000000001e+01);
   a343=(a199*a320);
   a243=(a243-a343);
   a343=(a114*a249);
@@ -2601,7 +2675,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a078=(a078+a397);
   a078=(a078*a315);
   a214=(a214+a078);
-  a078=1.2484999999999999e+01;
+  a078=((casadi_real)1.2484999999999999e+01);
   a397=(a078*a118);
   a294=(a201*a038);
   a017=(a230*a005);
@@ -2757,7 +2831,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a265=(a373*a010);
   a261=(a198*a040);
   a265=(a265-a261);
-  a261=7.9530000000000003e+00;
+  a261=((casadi_real)7.9530000000000003e+00);
   a257=(a261*a120);
   a265=(a265+a257);
   a257=(a265*a320);
@@ -2852,7 +2926,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a287=(a221*a042);
   a180=(a013*a016);
   a287=(a287+a180);
-  a180=5.2910000000000004e+00;
+  a180=((casadi_real)5.2910000000000004e+00);
   a285=(a180*a122);
   a287=(a287+a285);
   a285=(a287*a320);
@@ -2947,7 +3021,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a237=(a371*a046);
   a394=(a401*a023);
   a237=(a237-a394);
-  a394=2.2770000000000001e+00;
+  a394=((casadi_real)2.2770000000000001e+00);
   a392=(a394*a124);
   a237=(a237+a392);
   a392=(a237*a320);

@@ -20,34 +20,108 @@
 #define casadi_real double
 #endif
 
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, also at -Os */
+/* the file's own math helpers (cobot_casadi/codegen/trig.py): always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define cobot7_heavy_mass_INLINE static inline __attribute__((always_inline))
 #else
 #define cobot7_heavy_mass_INLINE static inline
 #endif
+/* sin/cos without libm (cobot_casadi/codegen/trig.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r.
+ * Bit for bit the same results with -ffast-math, -Ofast or -fassociative-math as without (FMA
+ * contraction, e.g. -march=native with -ffp-contract=fast, aside): k = round(2x/pi) comes from an
+ * integer conversion (adding and removing 1.5*2^52 is folded away by reassociation), the quadrant
+ * from the integer k, and cobot7_heavy_mass_KEEP stops the compiler from regrouping the exact steps of the
+ * reduction (it would merge the parts of pi/2 into one constant), cobot7_heavy_mass_ORDER those of the polynomials.
+ * NaN, +-inf and |x| >= 1e6 rad (no joint angle) give NaN, reported downstream as a non-finite
+ * output, never a wrong number. -ffinite-math-only (part of -ffast-math) lets the compiler assume
+ * that no NaN or inf occurs: finite x are unaffected; keeping NaN/inf out is then the caller's job.
+ * The polynomial coefficients are fdlibm's __kernel_sin/__kernel_cos (float: the first four):
+ * ====================================================
+ * Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+ *
+ * Developed at SunPro, a Sun Microsystems, Inc. business.
+ * Permission to use, copy, modify, and distribute this
+ * software is freely granted, provided that this notice
+ * is preserved.
+ * ====================================================
+ */
+/* cobot7_heavy_mass_KEEP(v): v is not reassociated with the arithmetic that uses it; no instruction. gcc >= 12:
+ * __builtin_assoc_barrier. Other compilers need it only when they reassociate (-ffast-math,
+ * -fassociative-math), and get an empty asm with v in a register (GNU C; the sin and the cos of one
+ * angle are then no longer computed together). cobot7_heavy_mass_ORDER(v): the same where it is free
+ * (__builtin_assoc_barrier), else nothing; it keeps the last bit the same under -ffast-math */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_assoc_barrier)
+#define cobot7_heavy_mass_KEEP(v) ((v) = __builtin_assoc_barrier(v))
+#define cobot7_heavy_mass_ORDER(v) cobot7_heavy_mass_KEEP(v)
+#endif
+#endif
+#if defined(cobot7_heavy_mass_KEEP)
+#elif !defined(__FAST_MATH__) && !defined(__ASSOCIATIVE_MATH__)
+#define cobot7_heavy_mass_KEEP(v) ((void)0)
+#elif defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && defined(__SSE2_MATH__)
+#define cobot7_heavy_mass_KEEP(v) __asm__("" : "+x"(v))
+#elif defined(__GNUC__) && defined(__arm__)
+#define cobot7_heavy_mass_KEEP(v) __asm__("" : "+rw"(v))
+#elif defined(__GNUC__) && defined(__aarch64__)
+#define cobot7_heavy_mass_KEEP(v) __asm__("" : "+w"(v))
+#elif defined(__GNUC__)
+#define cobot7_heavy_mass_KEEP(v) __asm__("" : "+m"(v))
+#else
+#define cobot7_heavy_mass_KEEP(v) ((void)0)
+#endif
+#if !defined(cobot7_heavy_mass_ORDER)
+#define cobot7_heavy_mass_ORDER(v) ((void)0)
+#endif
 cobot7_heavy_mass_INLINE casadi_real cobot7_heavy_mass_sincos(casadi_real x, casadi_real *c_out) {
-  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
-   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
-   * cos of one angle */
-  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
-  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
-  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
-  const casadi_real r = sizeof(casadi_real) < sizeof(double)
-      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
-      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
-  const casadi_real z = r * r;
-  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
-      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
-      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
-  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
-      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
-      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
-      + z * (casadi_real)-1.13596475577881948265e-11)))));
-  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+  /* 0 for NaN, +-inf and |x| >= 1e6, where x is replaced by 0 so that the conversion stays in range */
+  const int ok = (x < (casadi_real)1e6) & (x > (casadi_real)-1e6);
+  const casadi_real xi = ok ? x : (casadi_real)0;
+  const casadi_real t = xi * (casadi_real)0.63661977236758134308; /* 2x/pi, |t| < 636620 */
+  const long k = (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5); /* round(t) */
+  const casadi_real kf = (casadi_real)k;
+  casadi_real r, z, sp, cp, w, d, e, s, c;
+  if (sizeof(casadi_real) < sizeof(double)) {
+    /* pi/2 = p1 (8 bits) + p2 (7 bits) + p3: k*p1 and k*p2 exact for |k| < 2^16 (|x| < 1e5) */
+    casadi_real r1 = xi - kf * (casadi_real)1.5703125, r2;
+    cobot7_heavy_mass_KEEP(r1);
+    r2 = r1 - kf * (casadi_real)4.84466552734375e-4;
+    cobot7_heavy_mass_KEEP(r2);
+    r = r2 + kf * (casadi_real)6.39757843146071536466e-07;
+    cobot7_heavy_mass_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * (casadi_real)2.75573137070700676789e-06)));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * (casadi_real)-2.75573143513906633035e-07)));
+  } else {
+    /* pi/2 = p1 (33 bits) + p2: k*p1 exact for |k| < 2^20 */
+    casadi_real r1 = xi - kf * (casadi_real)1.57079632673412561417;
+    cobot7_heavy_mass_KEEP(r1);
+    r = r1 - kf * (casadi_real)6.07710050650619224932e-11;
+    cobot7_heavy_mass_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+        + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * ((casadi_real)-2.75573143513906633035e-07
+        + z * ((casadi_real)2.08757232129817482790e-09 + z * (casadi_real)-1.13596475577881948265e-11)))));
+  }
+  cobot7_heavy_mass_ORDER(sp);
+  cobot7_heavy_mass_ORDER(cp);
+  w = (casadi_real)1 - (casadi_real)0.5 * z;
+  cobot7_heavy_mass_ORDER(w);
+  d = (casadi_real)1 - w; /* exact */
+  cobot7_heavy_mass_ORDER(d);
+  e = d - (casadi_real)0.5 * z; /* the rounding error of w (fdlibm's __kernel_cos) */
+  cobot7_heavy_mass_ORDER(e);
+  e = e + cp;
+  cobot7_heavy_mass_ORDER(e);
+  s = r + sp; /* sin(r) */
+  c = w + e; /* cos(r) */
+  if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
+  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
     case 0: *c_out = c; return s;
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
@@ -101,23 +175,23 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57;
-  a00=3.0364400000000031e-02;
+  a00=((casadi_real)3.0364400000000031e-02);
   a01=arg[0]? arg[0][1] : 0;
   a02=cobot7_heavy_mass_sin(a01);
-  a03=3.5955260000000000e-01;
+  a03=((casadi_real)3.5955260000000000e-01);
   a04=arg[0]? arg[0][2] : 0;
   a05=cobot7_heavy_mass_cos(a04);
-  a06=7.5212500000000015e-01;
+  a06=((casadi_real)7.5212500000000015e-01);
   a07=arg[0]? arg[0][3] : 0;
   a08=cobot7_heavy_mass_cos(a07);
-  a09=1.5686879999999997e-01;
+  a09=((casadi_real)1.5686879999999997e-01);
   a10=arg[0]? arg[0][4] : 0;
   a11=cobot7_heavy_mass_cos(a10);
-  a12=4.7041774999999991e-01;
+  a12=((casadi_real)4.7041774999999991e-01);
   a13=arg[0]? arg[0][5] : 0;
   a14=cobot7_heavy_mass_cos(a13);
-  a15=2.4461799999999999e-02;
-  a16=2.6960999999999990e-03;
+  a15=((casadi_real)2.4461799999999999e-02);
+  a16=((casadi_real)2.6960999999999990e-03);
   a17=arg[0]? arg[0][6] : 0;
   a18=cobot7_heavy_mass_cos(a17);
   a19=(a16*a18);
@@ -126,27 +200,27 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a16*a17);
   a21=(a16*a17);
   a22=(a20+a21);
-  a23=2.9402999999999999e-03;
+  a23=((casadi_real)2.9402999999999999e-03);
   a22=(a22+a23);
   a15=(a15+a22);
   a22=(a14*a15);
-  a23=5.1875999999999997e-03;
+  a23=((casadi_real)5.1875999999999997e-03);
   a13=cobot7_heavy_mass_sin(a13);
   a24=(a23*a13);
   a22=(a22-a24);
   a25=(a22*a14);
   a23=(a23*a14);
-  a26=2.4396900000000003e-02;
+  a26=((casadi_real)2.4396900000000003e-02);
   a27=(a26*a13);
   a27=(a23-a27);
   a28=(a27*a13);
   a25=(a25-a28);
-  a28=2.9509920000000001e-01;
+  a28=((casadi_real)2.9509920000000001e-01);
   a25=(a25+a28);
-  a29=7.1999999999999997e-01;
-  a30=7.9199999999999993e-02;
+  a29=((casadi_real)7.1999999999999997e-01);
+  a30=((casadi_real)7.9199999999999993e-02);
   a31=(a30*a13);
-  a32=-1.4388000000000001e-01;
+  a32=-((casadi_real)1.4388000000000001e-01);
   a33=(a32*a14);
   a33=(a31+a33);
   a29=(a29*a33);
@@ -154,25 +228,25 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=(a12+a25);
   a25=(a11*a12);
   a10=cobot7_heavy_mass_sin(a10);
-  a34=-5.1677999999999993e-03;
+  a34=-((casadi_real)5.1677999999999993e-03);
   a19=(a19*a17);
   a16=(a16*a18);
   a19=(a19-a16);
-  a16=-1.9601999999999996e-03;
+  a16=-((casadi_real)1.9601999999999996e-03);
   a19=(a19+a16);
   a34=(a34+a19);
   a19=(a14*a34);
-  a16=1.2949199999999998e-02;
+  a16=((casadi_real)1.2949199999999998e-02);
   a18=(a16*a13);
   a19=(a19-a18);
   a18=(a10*a19);
   a25=(a25+a18);
   a17=(a25*a11);
   a19=(a11*a19);
-  a35=4.6431439999999996e-01;
-  a36=1.0681000000000001e-02;
+  a35=((casadi_real)4.6431439999999996e-01);
+  a36=((casadi_real)1.0681000000000001e-02);
   a21=(a21+a20);
-  a20=1.3067999999999997e-03;
+  a20=((casadi_real)1.3067999999999997e-03);
   a21=(a21+a20);
   a36=(a36+a21);
   a28=(a36+a28);
@@ -182,14 +256,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a28=(a19+a28);
   a21=(a28*a10);
   a17=(a17+a21);
-  a21=5.2910000000000013e-02;
+  a21=((casadi_real)5.2910000000000013e-02);
   a17=(a17+a21);
-  a20=2.0000000000000001e-01;
+  a20=((casadi_real)2.0000000000000001e-01);
   a30=(a30*a14);
   a32=(a32*a13);
   a32=(a30-a32);
   a37=(a10*a32);
-  a38=-3.4055999999999997e-01;
+  a38=-((casadi_real)3.4055999999999997e-01);
   a39=(a38*a11);
   a39=(a37+a39);
   a40=(a20*a39);
@@ -200,16 +274,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=(a22*a13);
   a27=(a27*a14);
   a22=(a22+a27);
-  a27=3.5999999999999999e-01;
+  a27=((casadi_real)3.5999999999999999e-01);
   a41=(a27*a32);
   a22=(a22-a41);
   a41=(a11*a22);
-  a42=4.8826799999999997e-02;
-  a43=-1.2949199999999998e-02;
+  a42=((casadi_real)4.8826799999999997e-02);
+  a43=-((casadi_real)1.2949199999999998e-02);
   a43=(a43*a14);
   a44=(a34*a13);
   a43=(a43-a44);
-  a44=-7.3774800000000001e-02;
+  a44=-((casadi_real)7.3774800000000001e-02);
   a43=(a43-a44);
   a42=(a42+a43);
   a43=(a10*a42);
@@ -218,8 +292,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=(a17+a43);
   a44=(a17*a08);
   a41=(a08*a41);
-  a45=2.9920000000000006e-02;
-  a46=9.4033499999999978e-03;
+  a45=((casadi_real)2.9920000000000006e-02);
+  a46=((casadi_real)9.4033499999999978e-03);
   a15=(a13*a15);
   a15=(a15+a23);
   a15=(a15*a13);
@@ -239,16 +313,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a21=(a41+a21);
   a15=(a21*a07);
   a44=(a44+a15);
-  a15=1.2724800000000003e+00;
+  a15=((casadi_real)1.2724800000000003e+00);
   a44=(a44+a15);
-  a29=8.0000000000000004e-01;
+  a29=((casadi_real)8.0000000000000004e-01);
   a32=(a11*a32);
   a38=(a38*a10);
   a38=(a32-a38);
   a24=(a07*a38);
-  a26=-4.7915999999999997e-01;
-  a23=1.0850399999999998e+00;
-  a47=8.1972000000000000e-01;
+  a26=-((casadi_real)4.7915999999999997e-01);
+  a23=((casadi_real)1.0850399999999998e+00);
+  a47=((casadi_real)8.1972000000000000e-01);
   a33=(a33+a47);
   a23=(a23+a33);
   a26=(a26-a23);
@@ -262,11 +336,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a25=(a25*a10);
   a28=(a28*a11);
   a25=(a25-a28);
-  a28=1.0000000000000001e-01;
+  a28=((casadi_real)1.0000000000000001e-01);
   a48=(a28*a38);
   a25=(a25-a48);
   a48=(a08*a25);
-  a49=4.7915999999999993e-02;
+  a49=((casadi_real)4.7915999999999993e-02);
   a23=(a28*a23);
   a50=(a22*a10);
   a51=(a42*a11);
@@ -279,8 +353,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a44=(a44+a23);
   a50=(a44*a05);
   a48=(a05*a48);
-  a51=7.3392000000000013e-01;
-  a52=1.3024880000000000e-01;
+  a51=((casadi_real)7.3392000000000013e-01);
+  a52=((casadi_real)1.3024880000000000e-01);
   a12=(a10*a12);
   a12=(a12-a19);
   a12=(a12*a10);
@@ -300,16 +374,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=(a48+a15);
   a12=(a15*a04);
   a50=(a50+a12);
-  a12=1.7978400000000000e-01;
+  a12=((casadi_real)1.7978400000000000e-01);
   a50=(a50+a12);
-  a40=2.3999999999999999e-01;
+  a40=((casadi_real)2.3999999999999999e-01);
   a38=(a08*a38);
   a26=(a07*a26);
   a38=(a38-a26);
   a26=(a04*a38);
-  a35=-2.2660000000000002e-01;
-  a53=2.6619999999999999e-01;
-  a54=5.2910000000000001e-01;
+  a35=-((casadi_real)2.2660000000000002e-01);
+  a53=((casadi_real)2.6619999999999999e-01);
+  a54=((casadi_real)5.2910000000000001e-01);
   a39=(a39+a54);
   a53=(a53+a39);
   a35=(a35-a53);
@@ -323,11 +397,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=(a17*a07);
   a21=(a21*a08);
   a17=(a17-a21);
-  a21=4.0000000000000002e-01;
+  a21=((casadi_real)4.0000000000000002e-01);
   a50=(a21*a38);
   a17=(a17-a50);
   a50=(a05*a17);
-  a55=9.0640000000000012e-02;
+  a55=((casadi_real)9.0640000000000012e-02);
   a53=(a21*a53);
   a56=(a25*a07);
   a57=(a49*a08);
@@ -339,8 +413,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a53=(a01*a50);
   a03=(a03-a53);
   a03=(a03*a02);
-  a53=7.3277599999999984e-02;
-  a56=1.9030000000000012e-02;
+  a53=((casadi_real)7.3277599999999984e-02);
+  a56=((casadi_real)1.9030000000000012e-02);
   a09=(a07*a09);
   a09=(a09-a41);
   a09=(a09*a07);
@@ -361,14 +435,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a53=(a53-a50);
   a53=(a53*a01);
   a03=(a03+a53);
-  a53=5.6000000000000005e-01;
+  a53=((casadi_real)5.6000000000000005e-01);
   a12=(a05*a38);
   a35=(a04*a35);
   a12=(a12-a35);
   a35=(a02*a12);
-  a09=-9.1080000000000005e-01;
-  a29=1.8128000000000002e+00;
-  a45=3.1812000000000005e+00;
+  a09=-((casadi_real)9.1080000000000005e-01);
+  a29=((casadi_real)1.8128000000000002e+00);
+  a45=((casadi_real)3.1812000000000005e+00);
   a47=(a47+a45);
   a29=(a29+a47);
   a09=(a09-a29);
@@ -376,7 +450,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a35=(a35+a09);
   a53=(a53*a35);
   a03=(a03+a53);
-  a53=2.8000000000000003e-01;
+  a53=((casadi_real)2.8000000000000003e-01);
   a53=(a53*a35);
   a03=(a03-a53);
   a03=(a03-a53);
@@ -386,11 +460,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a44=(a44*a04);
   a15=(a15*a05);
   a44=(a44-a15);
-  a15=1.2000000000000000e-01;
+  a15=((casadi_real)1.2000000000000000e-01);
   a12=(a15*a12);
   a44=(a44-a12);
   a44=(a02*a44);
-  a12=1.0929600000000000e-01;
+  a12=((casadi_real)1.0929600000000000e-01);
   a29=(a15*a29);
   a00=(a17*a04);
   a03=(a55*a05);
@@ -423,7 +497,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a33=(a01*a33);
   a39=(a39-a33);
   if (res[0]!=0) res[0][3]=a39;
-  a33=3.4055999999999997e-01;
+  a33=((casadi_real)3.4055999999999997e-01);
   a49=(a33*a11);
   a49=(a49-a37);
   a37=(a28*a49);
@@ -457,7 +531,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a38=(a01*a38);
   a32=(a32+a38);
   if (res[0]!=0) res[0][4]=a32;
-  a38=1.4388000000000001e-01;
+  a38=((casadi_real)1.4388000000000001e-01);
   a37=(a38*a14);
   a37=(a37-a31);
   a27=(a27*a37);
@@ -507,7 +581,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a49=(a01*a49);
   a16=(a16+a49);
   if (res[0]!=0) res[0][5]=a16;
-  a49=-5.8080000000000002e-04;
+  a49=-((casadi_real)5.8080000000000002e-04);
   a14=(a49*a14);
   a33=(a07*a14);
   a49=(a49*a13);
@@ -526,7 +600,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a02=(a02+a01);
   if (res[0]!=0) res[0][6]=a02;
   if (res[0]!=0) res[0][7]=a44;
-  a44=2.9216000000000003e-01;
+  a44=((casadi_real)2.9216000000000003e-01);
   a06=(a04*a06);
   a06=(a06-a48);
   a06=(a06*a04);
@@ -582,7 +656,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][29]=a41;
   if (res[0]!=0) res[0][30]=a43;
   if (res[0]!=0) res[0][31]=a22;
-  a22=5.0000000000000003e-02;
+  a22=((casadi_real)5.0000000000000003e-02);
   a46=(a46+a22);
   if (res[0]!=0) res[0][32]=a46;
   if (res[0]!=0) res[0][33]=a34;
@@ -594,7 +668,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][39]=a34;
   a36=(a36+a22);
   if (res[0]!=0) res[0][40]=a36;
-  a36=0.;
+  a36=((casadi_real)0.);
   if (res[0]!=0) res[0][41]=a36;
   if (res[0]!=0) res[0][42]=a02;
   if (res[0]!=0) res[0][43]=a04;
@@ -602,7 +676,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][45]=a10;
   if (res[0]!=0) res[0][46]=a14;
   if (res[0]!=0) res[0][47]=a36;
-  a36=3.0580799999999998e-02;
+  a36=((casadi_real)3.0580799999999998e-02);
   if (res[0]!=0) res[0][48]=a36;
   return 0;
 }

@@ -22,6 +22,7 @@ extern "C" {
 #define PANDA_CASADI_VERSION "3.8.2"
 #define PANDA_ROBOT_SHA256 "6d888a4529c950203baeca5db69a59534f5c80ff7807cb3008726316de8be628"  /* the robot file's bytes */
 #define PANDA_MODEL_SHA256 "0dd7ec5e6261aab506aab9dbba9b14612be028653e7c84de509f9547c34fa672"  /* the model it describes */
+#define PANDA_TRIG_LIBM 0  /* 1: sin and cos from libm, 0: the files' own (fast-math safe) */
 #define PANDA_N_FRAMES 9  /* frames of panda_fk_frames, the tool last: */
 #define PANDA_FRAME_DH0 0
 #define PANDA_FRAME_DH1 1
@@ -62,7 +63,7 @@ int panda_fk_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, cas
 int panda_fk_frames(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_fk_frames_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_fk_jac: ``<robot>_fk_jac``: q -> T (4x4) and J (6 x n), the geometric Jacobian [J_T; J_R] of the tool origin in world axes, rows [v; ω] (eqs. 4-7).
+/* panda_fk_jac: ``<robot>_fk_jac``: q -> T (4x4) and J (6 x n), the geometric Jacobian [J_T; J_R] of the tool origin in world axes, rows [v; omega] (eqs. 4-7).
  *   in  0: q             7x1  dense, column-major
  *   out 0: T             4x4  dense, column-major
  *   out 1: J             6x7  dense, column-major */
@@ -76,7 +77,7 @@ int panda_fk_frames_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_
 int panda_fk_jac(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_fk_jac_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_rpy_from_rot: ``<robot>_rpy_from_rot``: R (3x3) -> eta2 = [ψ, θ, φ] with R = Rz(ψ)Ry(θ)Rx(φ) (section 2.3).
+/* panda_rpy_from_rot: ``<robot>_rpy_from_rot``: R (3x3) -> eta2 = [psi, theta, phi] with R = Rz(psi)Ry(theta)Rx(phi) (section 2.3).
  *   in  0: R             3x3  dense, column-major
  *   out 0: eta2          3x1  dense, column-major */
 #define PANDA_RPY_FROM_ROT_SZ_ARG 1
@@ -88,7 +89,7 @@ int panda_fk_jac_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw,
 int panda_rpy_from_rot(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_rpy_from_rot_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_rpy_q: ``<robot>_rpy_q``: eta2 -> Q (3x3) of eq. (8), ω = Q η̇2.
+/* panda_rpy_q: ``<robot>_rpy_q``: eta2 -> Q (3x3) of eq. (8), omega = Q eta_dot2.
  *   in  0: eta2          3x1  dense, column-major
  *   out 0: Q             3x3  dense, column-major */
 #define PANDA_RPY_Q_SZ_ARG 1
@@ -112,7 +113,7 @@ int panda_rpy_q_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, 
 int panda_rpy_qinv(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_rpy_qinv_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_jac_rpy: ``<robot>_jac_rpy``: q -> eta (6) = [x, y, z, ψ, θ, φ] and J_rpy (6 x n) of eq. (10).
+/* panda_jac_rpy: ``<robot>_jac_rpy``: q -> eta (6) = [x, y, z, psi, theta, phi] and J_rpy (6 x n) of eq. (10).
  *   in  0: q             7x1  dense, column-major
  *   out 0: eta           6x1  dense, column-major
  *   out 1: J_rpy         6x7  dense, column-major */
@@ -164,7 +165,7 @@ int panda_gravity_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw
 int panda_coriolis(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_coriolis_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_inverse_dynamics: ``<robot>_inverse_dynamics``: q, qd, qdd -> tau (n) = M q̈ + C q̇ + g (eq. 20).
+/* panda_inverse_dynamics: ``<robot>_inverse_dynamics``: q, qd, qdd -> tau (n) = M q_ddot + C q_dot + g (eq. 20).
  *   in  0: q             7x1  dense, column-major
  *   in  1: qd            7x1  dense, column-major
  *   in  2: qdd           7x1  dense, column-major
@@ -180,7 +181,7 @@ int panda_coriolis_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_i
 int panda_inverse_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_inverse_dynamics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_forward_dynamics: ``<robot>_forward_dynamics``: q, qd, u -> qdd = M⁻¹(u − C q̇ − g) (eq. 20 solved for q̈).
+/* panda_forward_dynamics: ``<robot>_forward_dynamics``: q, qd, u -> qdd = M^-1(u - C q_dot - g) (eq. 20 solved for q_ddot).
  *   in  0: q             7x1  dense, column-major
  *   in  1: qd            7x1  dense, column-major
  *   in  2: u             7x1  dense, column-major
@@ -220,7 +221,7 @@ int panda_forward_dynamics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_i
 int panda_computed_torque(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_computed_torque_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_energy: ``<robot>_energy``: q, qd -> kinetic ½ q̇ᵀ M q̇ and potential −Σ m_i g⁽⁰⁾·c_i (J).
+/* panda_energy: ``<robot>_energy``: q, qd -> kinetic 1/2 q_dot^T M q_dot and potential -sum m_i g(0)*c_i (J).
  *   in  0: q             7x1  dense, column-major
  *   in  1: qd            7x1  dense, column-major
  *   out 0: kinetic       1x1  dense, column-major
@@ -236,7 +237,7 @@ int panda_computed_torque_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_in
 int panda_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_energy_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_plant_rk4: ``<robot>_plant_rk4``: q, qd, u, dt, gcomp -> q_next, qd_next: one classical RK4 step of the plant q̈ = M⁻¹(u − C q̇ − g) (eq. 20), torque u held over the step (zero-order hold, as a digital controller applies it). gcomp = 1 adds g(q) at every stage, i.e. an ideal gravity compensation inside the plant (used to check energy conservation); 0 for a real plant.
+/* panda_plant_rk4: ``<robot>_plant_rk4``: q, qd, u, dt, gcomp -> q_next, qd_next: one classical RK4 step of the plant q_ddot = M^-1(u - C q_dot - g) (eq. 20), torque u held over the step (zero-order hold, as a digital controller applies it). gcomp = 1 adds g(q) at every stage, i.e. an ideal gravity compensation inside the plant (used to check energy conservation); 0 for a real plant.
  *   in  0: q             7x1  dense, column-major
  *   in  1: qd            7x1  dense, column-major
  *   in  2: u             7x1  dense, column-major
@@ -258,7 +259,7 @@ int panda_energy_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw,
 int panda_plant_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_plant_rk4_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_inverse_dynamics_derivatives: ``<robot>_inverse_dynamics_derivatives``: q, qd, qdd -> dtau_dq, dtau_dqd (n x n): the partial derivatives of τ = M q̈ + C q̇ + g (eq. 20) by algorithmic differentiation of Newton-Euler (∂τ/∂q̈ is M, ``<robot>_mass``).
+/* panda_inverse_dynamics_derivatives: ``<robot>_inverse_dynamics_derivatives``: q, qd, qdd -> dtau_dq, dtau_dqd (n x n): the partial derivatives of tau = M q_ddot + C q_dot + g (eq. 20) by algorithmic differentiation of Newton-Euler (dtau/dq_ddot is M, ``<robot>_mass``).
  *   in  0: q             7x1  dense, column-major
  *   in  1: qd            7x1  dense, column-major
  *   in  2: qdd           7x1  dense, column-major
@@ -276,7 +277,7 @@ int panda_plant_rk4_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_
 int panda_inverse_dynamics_derivatives(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_inverse_dynamics_derivatives_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_forward_dynamics_derivatives: ``<robot>_forward_dynamics_derivatives``: q, qd, u -> qdd = M⁻¹(u − C q̇ − g) and dqdd_dq, dqdd_dqd (n x n), dqdd_du = M⁻¹: ∂q̈/∂x = −M⁻¹ ∂τ/∂x at the computed q̈ (Cholesky solves).
+/* panda_forward_dynamics_derivatives: ``<robot>_forward_dynamics_derivatives``: q, qd, u -> qdd = M^-1(u - C q_dot - g) and dqdd_dq, dqdd_dqd (n x n), dqdd_du = M^-1: dq_ddot/dx = -M^-1 dtau/dx at the computed q_ddot (Cholesky solves).
  *   in  0: q             7x1  dense, column-major
  *   in  1: qd            7x1  dense, column-major
  *   in  2: u             7x1  dense, column-major
@@ -298,7 +299,7 @@ int panda_inverse_dynamics_derivatives_work(casadi_int* sz_arg, casadi_int* sz_r
 int panda_forward_dynamics_derivatives(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_forward_dynamics_derivatives_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_plant_rk4_jacobian: ``<robot>_plant_rk4_jacobian``: q, qd, u, dt, gcomp -> A (2n x 2n) = ∂(q_next, qd_next)/∂(q, qd) and B (2n x n) = ∂(q_next, qd_next)/∂u of one RK4 step of ``<robot>_plant_rk4`` (u held, gcomp = 1 adds g(q) at every stage), composed from the stages' forward-dynamics derivatives (one generated stage function called four times).
+/* panda_plant_rk4_jacobian: ``<robot>_plant_rk4_jacobian``: q, qd, u, dt, gcomp -> A (2n x 2n) = d(q_next, qd_next)/d(q, qd) and B (2n x n) = d(q_next, qd_next)/du of one RK4 step of ``<robot>_plant_rk4`` (u held, gcomp = 1 adds g(q) at every stage), composed from the stages' forward-dynamics derivatives (one generated stage function called four times).
  *   in  0: q             7x1  dense, column-major
  *   in  1: qd            7x1  dense, column-major
  *   in  2: u             7x1  dense, column-major
@@ -320,7 +321,7 @@ int panda_forward_dynamics_derivatives_work(casadi_int* sz_arg, casadi_int* sz_r
 int panda_plant_rk4_jacobian(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_plant_rk4_jacobian_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_ik_step: ``<robot>_ik_step``: (q, eta_d, eta_d_dot, p) -> qdot of eq. (19), q̇ = J_W⁺(η̇_d + K(η_d − η(q))) + (I − J_W⁺J) z0, J_W⁺ of eq. (12) damped by λ² = λ0²(1 − w/w0)² when w < w0, z0 = α ∂Φ/∂q of eqs. (15)-(16); with eta = η(q), task error e, e_pos = |e1|, e_rot = angle of R_d Rᵀ, manipulability w, lambda2, cos_theta = cos(pitch), status (1 damped, 2 RPY singular, 4 bad W). p = [K (6, 1/s), W (n), c (n), alpha, lambda0, w0, mode (0 RPY error, 1 rotation-matrix error), cos_theta_min].
+/* panda_ik_step: ``<robot>_ik_step``: (q, eta_d, eta_d_dot, p) -> qdot of eq. (19), q_dot = J_W+(eta_dot_d + K(eta_d - eta(q))) + (I - J_W+J) z0, J_W+ of eq. (12) damped by lambda^2 = lambda0^2(1 - w/w0)^2 when w < w0, z0 = alpha dPhi/dq of eqs. (15)-(16); with eta = eta(q), task error e, e_pos = |e1|, e_rot = angle of R_d R^T, manipulability w, lambda2, cos_theta = cos(pitch), status (1 damped, 2 RPY singular, 4 bad W). p = [K (6, 1/s), W (n), c (n), alpha, lambda0, w0, mode (0 RPY error, 1 rotation-matrix error), cos_theta_min].
  *   in  0: q             7x1  dense, column-major
  *   in  1: eta_d         6x1  dense, column-major
  *   in  2: eta_d_dot     6x1  dense, column-major
@@ -354,7 +355,7 @@ int panda_plant_rk4_jacobian_work(casadi_int* sz_arg, casadi_int* sz_res, casadi
 int panda_ik_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_ik_step_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_ik_step_obstacle: ``<robot>_ik_step_obstacle``: as ``<robot>_ik_step`` with p extended by o (3, the obstacle point, m) and alpha_obstacle: z0 also climbs Φ of eq. (17), the distance from o to the closest point of the link segments (DH-frame origins 0..n and the tool).
+/* panda_ik_step_obstacle: ``<robot>_ik_step_obstacle``: as ``<robot>_ik_step`` with p extended by o (3, the obstacle point, m) and alpha_obstacle: z0 also climbs Phi of eq. (17), the distance from o to the closest point of the link segments (DH-frame origins 0..n and the tool).
  *   in  0: q             7x1  dense, column-major
  *   in  1: eta_d         6x1  dense, column-major
  *   in  2: eta_d_dot     6x1  dense, column-major
@@ -388,7 +389,7 @@ int panda_ik_step_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw
 int panda_ik_step_obstacle(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_ik_step_obstacle_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_ik_solve: ``<robot>_ik_solve``: (q0, eta_d, p, s) -> q, iterations, e_pos, e_rot, w, status after up to 4 (ik.SOLVE_BLOCK) damped Newton iterations q <- clamp(q + q̇) of eq. (19) with η̇_d = 0 (K = 1: Gauss-Newton), α and λ² faded as the error vanishes, steps capped at max_step, q wrapped by 2π and clamped to the limits; stops once e_pos <= tol_pos and e_rot <= tol_rot (s = [tol_pos, tol_rot, max_step, e_ref]).
+/* panda_ik_solve: ``<robot>_ik_solve``: (q0, eta_d, p, s) -> q, iterations, e_pos, e_rot, w, status after up to 4 (ik.SOLVE_BLOCK) damped Newton iterations q <- clamp(q + q_dot) of eq. (19) with eta_dot_d = 0 (K = 1: Gauss-Newton), alpha and lambda^2 faded as the error vanishes, steps capped at max_step, q wrapped by 2pi and clamped to the limits; stops once e_pos <= tol_pos and e_rot <= tol_rot (s = [tol_pos, tol_rot, max_step, e_ref]).
  *   in  0: q0            7x1  dense, column-major
  *   in  1: eta_d         6x1  dense, column-major
  *   in  2: p            25x1  dense, column-major
@@ -416,7 +417,7 @@ int panda_ik_step_obstacle_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_i
 int panda_ik_solve(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int panda_ik_solve_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* panda_ik_step_rate: ``<robot>_ik_step_rate``: q, eta_d, eta_d_dot, eta_d_ddot, p -> qdot (eq. 19), its time derivative qddot along q̇ = qdot (the q̈_d feed-forward of eq. 25), then the other outputs of ``<robot>_ik_step`` (eta, e, e_pos, e_rot, w, lambda2, cos_theta, status), so that a control tick needs one call at q_d, not an IK step and a rate. qdot is the same expression graph as ``<robot>_ik_step``'s and equal to it bit for bit (tested).
+/* panda_ik_step_rate: ``<robot>_ik_step_rate``: q, eta_d, eta_d_dot, eta_d_ddot, p -> qdot (eq. 19), its time derivative qddot along q_dot = qdot (the q_ddot_d feed-forward of eq. 25), then the other outputs of ``<robot>_ik_step`` (eta, e, e_pos, e_rot, w, lambda2, cos_theta, status), so that a control tick needs one call at q_d, not an IK step and a rate. qdot is the same expression graph as ``<robot>_ik_step``'s and equal to it bit for bit (tested).
  *   in  0: q             7x1  dense, column-major
  *   in  1: eta_d         6x1  dense, column-major
  *   in  2: eta_d_dot     6x1  dense, column-major

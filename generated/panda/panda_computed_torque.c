@@ -26,34 +26,108 @@
 #define casadi_real double
 #endif
 
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, also at -Os */
+/* the file's own math helpers (cobot_casadi/codegen/trig.py): always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define panda_computed_torque_INLINE static inline __attribute__((always_inline))
 #else
 #define panda_computed_torque_INLINE static inline
 #endif
+/* sin/cos without libm (cobot_casadi/codegen/trig.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r.
+ * Bit for bit the same results with -ffast-math, -Ofast or -fassociative-math as without (FMA
+ * contraction, e.g. -march=native with -ffp-contract=fast, aside): k = round(2x/pi) comes from an
+ * integer conversion (adding and removing 1.5*2^52 is folded away by reassociation), the quadrant
+ * from the integer k, and panda_computed_torque_KEEP stops the compiler from regrouping the exact steps of the
+ * reduction (it would merge the parts of pi/2 into one constant), panda_computed_torque_ORDER those of the polynomials.
+ * NaN, +-inf and |x| >= 1e6 rad (no joint angle) give NaN, reported downstream as a non-finite
+ * output, never a wrong number. -ffinite-math-only (part of -ffast-math) lets the compiler assume
+ * that no NaN or inf occurs: finite x are unaffected; keeping NaN/inf out is then the caller's job.
+ * The polynomial coefficients are fdlibm's __kernel_sin/__kernel_cos (float: the first four):
+ * ====================================================
+ * Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+ *
+ * Developed at SunPro, a Sun Microsystems, Inc. business.
+ * Permission to use, copy, modify, and distribute this
+ * software is freely granted, provided that this notice
+ * is preserved.
+ * ====================================================
+ */
+/* panda_computed_torque_KEEP(v): v is not reassociated with the arithmetic that uses it; no instruction. gcc >= 12:
+ * __builtin_assoc_barrier. Other compilers need it only when they reassociate (-ffast-math,
+ * -fassociative-math), and get an empty asm with v in a register (GNU C; the sin and the cos of one
+ * angle are then no longer computed together). panda_computed_torque_ORDER(v): the same where it is free
+ * (__builtin_assoc_barrier), else nothing; it keeps the last bit the same under -ffast-math */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_assoc_barrier)
+#define panda_computed_torque_KEEP(v) ((v) = __builtin_assoc_barrier(v))
+#define panda_computed_torque_ORDER(v) panda_computed_torque_KEEP(v)
+#endif
+#endif
+#if defined(panda_computed_torque_KEEP)
+#elif !defined(__FAST_MATH__) && !defined(__ASSOCIATIVE_MATH__)
+#define panda_computed_torque_KEEP(v) ((void)0)
+#elif defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && defined(__SSE2_MATH__)
+#define panda_computed_torque_KEEP(v) __asm__("" : "+x"(v))
+#elif defined(__GNUC__) && defined(__arm__)
+#define panda_computed_torque_KEEP(v) __asm__("" : "+rw"(v))
+#elif defined(__GNUC__) && defined(__aarch64__)
+#define panda_computed_torque_KEEP(v) __asm__("" : "+w"(v))
+#elif defined(__GNUC__)
+#define panda_computed_torque_KEEP(v) __asm__("" : "+m"(v))
+#else
+#define panda_computed_torque_KEEP(v) ((void)0)
+#endif
+#if !defined(panda_computed_torque_ORDER)
+#define panda_computed_torque_ORDER(v) ((void)0)
+#endif
 panda_computed_torque_INLINE casadi_real panda_computed_torque_sincos(casadi_real x, casadi_real *c_out) {
-  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
-   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
-   * cos of one angle */
-  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
-  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
-  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
-  const casadi_real r = sizeof(casadi_real) < sizeof(double)
-      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
-      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
-  const casadi_real z = r * r;
-  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
-      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
-      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
-  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
-      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
-      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
-      + z * (casadi_real)-1.13596475577881948265e-11)))));
-  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+  /* 0 for NaN, +-inf and |x| >= 1e6, where x is replaced by 0 so that the conversion stays in range */
+  const int ok = (x < (casadi_real)1e6) & (x > (casadi_real)-1e6);
+  const casadi_real xi = ok ? x : (casadi_real)0;
+  const casadi_real t = xi * (casadi_real)0.63661977236758134308; /* 2x/pi, |t| < 636620 */
+  const long k = (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5); /* round(t) */
+  const casadi_real kf = (casadi_real)k;
+  casadi_real r, z, sp, cp, w, d, e, s, c;
+  if (sizeof(casadi_real) < sizeof(double)) {
+    /* pi/2 = p1 (8 bits) + p2 (7 bits) + p3: k*p1 and k*p2 exact for |k| < 2^16 (|x| < 1e5) */
+    casadi_real r1 = xi - kf * (casadi_real)1.5703125, r2;
+    panda_computed_torque_KEEP(r1);
+    r2 = r1 - kf * (casadi_real)4.84466552734375e-4;
+    panda_computed_torque_KEEP(r2);
+    r = r2 + kf * (casadi_real)6.39757843146071536466e-07;
+    panda_computed_torque_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * (casadi_real)2.75573137070700676789e-06)));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * (casadi_real)-2.75573143513906633035e-07)));
+  } else {
+    /* pi/2 = p1 (33 bits) + p2: k*p1 exact for |k| < 2^20 */
+    casadi_real r1 = xi - kf * (casadi_real)1.57079632673412561417;
+    panda_computed_torque_KEEP(r1);
+    r = r1 - kf * (casadi_real)6.07710050650619224932e-11;
+    panda_computed_torque_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+        + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * ((casadi_real)-2.75573143513906633035e-07
+        + z * ((casadi_real)2.08757232129817482790e-09 + z * (casadi_real)-1.13596475577881948265e-11)))));
+  }
+  panda_computed_torque_ORDER(sp);
+  panda_computed_torque_ORDER(cp);
+  w = (casadi_real)1 - (casadi_real)0.5 * z;
+  panda_computed_torque_ORDER(w);
+  d = (casadi_real)1 - w; /* exact */
+  panda_computed_torque_ORDER(d);
+  e = d - (casadi_real)0.5 * z; /* the rounding error of w (fdlibm's __kernel_cos) */
+  panda_computed_torque_ORDER(e);
+  e = e + cp;
+  panda_computed_torque_ORDER(e);
+  s = r + sp; /* sin(r) */
+  c = w + e; /* cos(r) */
+  if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
+  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
     case 0: *c_out = c; return s;
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
@@ -114,7 +188,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140, a141, a142, a143;
   casadi_real a144, a145, a146, a147, a148, a149, a150, a151, a152, a153, a154, a155;
   casadi_real a156, a157, a158, a159, a160, a161, a162, a163, a164, a165, a166;
-  a000=9.1170000000000001e-03;
+  a000=((casadi_real)9.1170000000000001e-03);
   a001=arg[4]? arg[4][0] : 0;
   a002=arg[6]? arg[6][0] : 0;
   a003=arg[3]? arg[3][0] : 0;
@@ -129,15 +203,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a002=(a002*a003);
   a001=(a001+a002);
   a000=(a000*a001);
-  a002=1.9261400500000001e-02;
-  a003=3.8750000000000000e-03;
+  a002=((casadi_real)1.9261400500000001e-02);
+  a003=((casadi_real)3.8750000000000000e-03);
   a005=(a003*a001);
-  a006=2.0810000000000000e-03;
+  a006=((casadi_real)2.0810000000000000e-03);
   a007=(a006*a004);
   a007=(a004*a007);
   a005=(a005-a007);
   a002=(a002*a005);
-  a005=1.0343993404000001e-02;
+  a005=((casadi_real)1.0343993404000001e-02);
   a006=(a006*a001);
   a003=(a003*a004);
   a003=(a004*a003);
@@ -147,7 +221,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a000=(a000+a002);
   a002=arg[0]? arg[0][1] : 0;
   a005=panda_computed_torque_sin(a002);
-  a006=-3.9249999999999997e-03;
+  a006=-((casadi_real)3.9249999999999997e-03);
   a003=(a005*a004);
   a007=arg[1]? arg[1][1] : 0;
   a008=(a003*a007);
@@ -155,14 +229,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a010=(a009*a001);
   a008=(a008-a010);
   a010=(a006*a008);
-  a011=7.9620000000000003e-03;
+  a011=((casadi_real)7.9620000000000003e-03);
   a001=(a005*a001);
   a004=(a009*a004);
   a012=(a004*a007);
   a001=(a001+a012);
   a012=(a011*a001);
   a010=(a010-a012);
-  a012=1.0253999999999999e-02;
+  a012=((casadi_real)1.0253999999999999e-02);
   a013=arg[4]? arg[4][1] : 0;
   a014=arg[6]? arg[6][1] : 0;
   a015=arg[3]? arg[3][1] : 0;
@@ -176,31 +250,31 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a013=(a013+a014);
   a014=(a012*a013);
   a010=(a010+a014);
-  a014=2.5995000000000001e-02;
+  a014=((casadi_real)2.5995000000000001e-02);
   a015=(a014*a007);
   a002=(a012*a003);
-  a016=7.0399999999999998e-04;
+  a016=((casadi_real)7.0399999999999998e-04);
   a017=(a016*a004);
   a002=(a002+a017);
   a015=(a015-a002);
   a002=(a004*a015);
   a017=(a016*a007);
   a018=(a006*a003);
-  a019=2.8110000000000000e-02;
+  a019=((casadi_real)2.8110000000000000e-02);
   a020=(a019*a004);
   a018=(a018+a020);
   a017=(a017-a018);
   a018=(a007*a017);
   a002=(a002+a018);
   a010=(a010-a002);
-  a002=-1.8579714719999998e-02;
-  a018=-2.8719999999999999e-02;
+  a002=-((casadi_real)1.8579714719999998e-02);
+  a018=-((casadi_real)2.8719999999999999e-02);
   a020=(a018*a001);
-  a021=-3.1410000000000001e-03;
+  a021=-((casadi_real)3.1410000000000001e-03);
   a022=(a021*a008);
   a020=(a020+a022);
   a022=(a021*a007);
-  a023=3.4949999999999998e-03;
+  a023=((casadi_real)3.4949999999999998e-03);
   a024=(a023*a003);
   a022=(a022+a024);
   a024=(a003*a022);
@@ -211,11 +285,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a024=(a024+a026);
   a020=(a020+a024);
   a024=(a002*a020);
-  a026=2.2610063699999997e-03;
+  a026=((casadi_real)2.2610063699999997e-03);
   a027=(a021*a013);
   a028=(a023*a001);
   a027=(a027+a028);
-  a028=9.8100000000000005e+00;
+  a028=((casadi_real)9.8100000000000005e+00);
   a029=(a028*a009);
   a027=(a027-a029);
   a021=(a021*a004);
@@ -230,7 +304,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a010=(a010-a024);
   a024=arg[0]? arg[0][2] : 0;
   a030=panda_computed_torque_cos(a024);
-  a025=3.7241999999999997e-02;
+  a025=((casadi_real)3.7241999999999997e-02);
   a031=panda_computed_torque_sin(a024);
   a032=(a031*a013);
   a033=(a030*a001);
@@ -242,7 +316,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a035=(a033*a034);
   a032=(a032+a035);
   a035=(a025*a032);
-  a036=-4.7609999999999996e-03;
+  a036=-((casadi_real)4.7609999999999996e-03);
   a037=(a031*a001);
   a038=(a030*a013);
   a037=(a037+a038);
@@ -253,7 +327,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a037=(a037-a039);
   a039=(a036*a037);
   a035=(a035+a039);
-  a039=-1.1396000000000000e-02;
+  a039=-((casadi_real)1.1396000000000000e-02);
   a040=arg[4]? arg[4][2] : 0;
   a041=arg[6]? arg[6][2] : 0;
   a042=arg[3]? arg[3][2] : 0;
@@ -269,16 +343,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a041=(a039*a040);
   a035=(a035+a041);
   a041=(a039*a038);
-  a042=-1.2805000000000000e-02;
+  a042=-((casadi_real)1.2805000000000000e-02);
   a024=(a042*a033);
   a041=(a041+a024);
-  a024=1.0829999999999999e-02;
+  a024=((casadi_real)1.0829999999999999e-02);
   a034=(a004+a034);
   a043=(a024*a034);
   a041=(a041+a043);
   a043=(a033*a041);
   a044=(a036*a038);
-  a045=3.6155000000000000e-02;
+  a045=((casadi_real)3.6155000000000000e-02);
   a046=(a045*a033);
   a044=(a044+a046);
   a046=(a042*a034);
@@ -286,22 +360,22 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a046=(a034*a044);
   a043=(a043-a046);
   a035=(a035+a043);
-  a043=1.2672916420800001e-01;
-  a046=-3.1600000000000000e-01;
+  a043=((casadi_real)1.2672916420800001e-01);
+  a046=-((casadi_real)3.1600000000000000e-01);
   a047=(a046*a007);
   a048=(a007*a047);
   a049=(a046*a003);
   a050=(a003*a049);
   a048=(a048+a050);
   a029=(a029+a048);
-  a048=3.9252000000000002e-02;
+  a048=((casadi_real)3.9252000000000002e-02);
   a050=(a048*a032);
-  a051=2.7518000000000001e-02;
+  a051=((casadi_real)2.7518000000000001e-02);
   a052=(a051*a037);
   a050=(a050-a052);
   a050=(a029+a050);
   a052=(a051*a034);
-  a053=-6.6502000000000006e-02;
+  a053=-((casadi_real)6.6502000000000006e-02);
   a054=(a053*a038);
   a052=(a052-a054);
   a054=(a038*a052);
@@ -312,7 +386,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a054=(a054-a056);
   a050=(a050+a054);
   a054=(a043*a050);
-  a056=-2.1470862320799999e-01;
+  a056=-((casadi_real)2.1470862320799999e-01);
   a057=(a051*a040);
   a058=(a053*a032);
   a057=(a057-a058);
@@ -340,7 +414,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a035=(a035+a054);
   a054=arg[0]? arg[0][3] : 0;
   a055=panda_computed_torque_cos(a054);
-  a051=2.5853000000000001e-02;
+  a051=((casadi_real)2.5853000000000001e-02);
   a060=(a055*a032);
   a061=panda_computed_torque_sin(a054);
   a062=(a061*a040);
@@ -352,7 +426,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a064=(a062*a063);
   a060=(a060+a064);
   a064=(a051*a060);
-  a065=7.7960000000000000e-03;
+  a065=((casadi_real)7.7960000000000000e-03);
   a066=(a055*a040);
   a067=(a061*a032);
   a066=(a066-a067);
@@ -363,7 +437,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a066=(a066-a068);
   a068=(a065*a066);
   a064=(a064+a068);
-  a068=-1.3320000000000001e-03;
+  a068=-((casadi_real)1.3320000000000001e-03);
   a069=arg[4]? arg[4][3] : 0;
   a070=arg[6]? arg[6][3] : 0;
   a071=arg[3]? arg[3][3] : 0;
@@ -379,16 +453,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a070=(a068*a069);
   a064=(a064+a070);
   a070=(a068*a067);
-  a071=8.6409999999999994e-03;
+  a071=((casadi_real)8.6409999999999994e-03);
   a054=(a071*a062);
   a070=(a070+a054);
-  a054=2.8323000000000001e-02;
+  a054=((casadi_real)2.8323000000000001e-02);
   a063=(a063-a033);
   a072=(a054*a063);
   a070=(a070+a072);
   a072=(a062*a070);
   a073=(a065*a067);
-  a074=1.9552000000000000e-02;
+  a074=((casadi_real)1.9552000000000000e-02);
   a075=(a074*a062);
   a073=(a073+a075);
   a075=(a071*a063);
@@ -396,13 +470,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a075=(a063*a073);
   a072=(a072-a075);
   a064=(a064+a072);
-  a072=3.7464440800499998e-01;
-  a075=1.0441900000000000e-01;
+  a072=((casadi_real)3.7464440800499998e-01);
+  a075=((casadi_real)1.0441900000000000e-01);
   a076=(a075*a060);
-  a077=-5.3170000000000002e-02;
+  a077=-((casadi_real)5.3170000000000002e-02);
   a078=(a077*a066);
   a076=(a076-a078);
-  a078=8.2500000000000004e-02;
+  a078=((casadi_real)8.2500000000000004e-02);
   a079=(a078*a040);
   a079=(a079-a058);
   a058=(a078*a033);
@@ -410,7 +484,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a079=(a079+a080);
   a076=(a076-a079);
   a080=(a077*a063);
-  a081=2.7453999999999999e-02;
+  a081=((casadi_real)2.7453999999999999e-02);
   a082=(a081*a067);
   a080=(a080-a082);
   a082=(a067*a080);
@@ -421,7 +495,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a082=(a082-a084);
   a076=(a076+a082);
   a082=(a072*a076);
-  a084=9.8502069329999997e-02;
+  a084=((casadi_real)9.8502069329999997e-02);
   a085=(a078*a037);
   a029=(a029-a085);
   a085=(a078*a034);
@@ -453,7 +527,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a064=(a064+a082);
   a082=arg[0]? arg[0][4] : 0;
   a083=panda_computed_torque_cos(a082);
-  a077=3.5548999999999997e-02;
+  a077=((casadi_real)3.5548999999999997e-02);
   a087=(a083*a060);
   a088=panda_computed_torque_sin(a082);
   a089=(a088*a069);
@@ -465,7 +539,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a091=(a089*a090);
   a087=(a087-a091);
   a091=(a077*a087);
-  a092=-2.1170000000000000e-03;
+  a092=-((casadi_real)2.1170000000000000e-03);
   a093=(a088*a060);
   a094=(a083*a069);
   a093=(a093+a094);
@@ -476,7 +550,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a093=(a093+a095);
   a095=(a092*a093);
   a091=(a091-a095);
-  a095=-4.0369999999999998e-03;
+  a095=-((casadi_real)4.0369999999999998e-03);
   a096=arg[4]? arg[4][4] : 0;
   a097=arg[6]? arg[6][4] : 0;
   a098=arg[3]? arg[3][4] : 0;
@@ -492,16 +566,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a097=(a095*a096);
   a091=(a091+a097);
   a097=(a095*a094);
-  a098=2.2900000000000001e-04;
+  a098=((casadi_real)2.2900000000000001e-04);
   a082=(a098*a089);
   a097=(a097-a082);
-  a082=8.6269999999999993e-03;
+  a082=((casadi_real)8.6269999999999993e-03);
   a090=(a062+a090);
   a099=(a082*a090);
   a097=(a097+a099);
   a099=(a089*a097);
   a100=(a092*a094);
-  a101=2.9474000000000000e-02;
+  a101=((casadi_real)2.9474000000000000e-02);
   a102=(a101*a089);
   a100=(a100-a102);
   a102=(a098*a090);
@@ -509,11 +583,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a102=(a090*a100);
   a099=(a099+a102);
   a091=(a091-a099);
-  a099=5.0343472489999999e-02;
-  a102=-8.2500000000000004e-02;
+  a099=((casadi_real)5.0343472489999999e-02);
+  a102=-((casadi_real)8.2500000000000004e-02);
   a103=(a102*a069);
   a086=(a086+a103);
-  a103=3.8400000000000001e-01;
+  a103=((casadi_real)3.8400000000000001e-01);
   a104=(a103*a063);
   a105=(a063*a104);
   a106=(a103*a067);
@@ -522,14 +596,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a107=(a067*a106);
   a105=(a105+a107);
   a086=(a086-a105);
-  a105=4.1064999999999997e-02;
+  a105=((casadi_real)4.1064999999999997e-02);
   a107=(a105*a087);
-  a108=-1.1953000000000000e-02;
+  a108=-((casadi_real)1.1953000000000000e-02);
   a109=(a108*a093);
   a107=(a107+a109);
   a107=(a086+a107);
   a109=(a108*a090);
-  a110=-3.8436999999999999e-02;
+  a110=-((casadi_real)3.8436999999999999e-02);
   a111=(a110*a094);
   a109=(a109-a111);
   a111=(a094*a109);
@@ -540,7 +614,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a111=(a111-a113);
   a107=(a107+a111);
   a111=(a099*a107);
-  a113=-4.7121686401999999e-02;
+  a113=-((casadi_real)4.7121686401999999e-02);
   a114=(a108*a096);
   a115=(a110*a087);
   a114=(a114-a115);
@@ -578,7 +652,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a091=(a091+a111);
   a111=arg[0]? arg[0][5] : 0;
   a112=panda_computed_torque_cos(a111);
-  a108=1.9640000000000000e-03;
+  a108=((casadi_real)1.9640000000000000e-03);
   a104=(a112*a087);
   a079=panda_computed_torque_sin(a111);
   a117=(a079*a096);
@@ -590,7 +664,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a119=(a117*a118);
   a104=(a104+a119);
   a119=(a108*a104);
-  a120=1.0900000000000001e-04;
+  a120=((casadi_real)1.0900000000000001e-04);
   a121=(a112*a096);
   a122=(a079*a087);
   a121=(a121-a122);
@@ -601,7 +675,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a121=(a121-a123);
   a123=(a120*a121);
   a119=(a119+a123);
-  a123=-1.1580000000000000e-03;
+  a123=-((casadi_real)1.1580000000000000e-03);
   a124=arg[4]? arg[4][5] : 0;
   a125=arg[6]? arg[6][5] : 0;
   a126=arg[3]? arg[3][5] : 0;
@@ -617,16 +691,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a125=(a123*a124);
   a119=(a119+a125);
   a125=(a123*a122);
-  a126=3.4099999999999999e-04;
+  a126=((casadi_real)3.4099999999999999e-04);
   a111=(a126*a117);
   a125=(a125+a111);
-  a111=5.4330000000000003e-03;
+  a111=((casadi_real)5.4330000000000003e-03);
   a118=(a089+a118);
   a127=(a111*a118);
   a125=(a125+a127);
   a127=(a117*a125);
   a128=(a120*a122);
-  a129=4.3540000000000002e-03;
+  a129=((casadi_real)4.3540000000000002e-03);
   a130=(a129*a117);
   a128=(a128+a130);
   a130=(a126*a118);
@@ -634,15 +708,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a130=(a118*a128);
   a127=(a127-a130);
   a119=(a119+a127);
-  a127=-2.3526756935000000e-02;
-  a130=-1.4116999999999999e-02;
+  a127=-((casadi_real)2.3526756935000000e-02);
+  a130=-((casadi_real)1.4116999999999999e-02);
   a131=(a130*a104);
-  a132=6.0149000000000001e-02;
+  a132=((casadi_real)6.0149000000000001e-02);
   a133=(a132*a121);
   a131=(a131-a133);
   a131=(a106+a131);
   a133=(a132*a118);
-  a134=-1.0517000000000000e-02;
+  a134=-((casadi_real)1.0517000000000000e-02);
   a135=(a134*a122);
   a133=(a133-a135);
   a135=(a122*a133);
@@ -653,7 +727,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a135=(a135-a137);
   a131=(a131+a135);
   a135=(a127*a131);
-  a137=-1.7527158935000002e-02;
+  a137=-((casadi_real)1.7527158935000002e-02);
   a138=(a112*a086);
   a029=(a083*a029);
   a116=(a088*a116);
@@ -676,7 +750,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a119=(a119+a135);
   a135=arg[0]? arg[0][6] : 0;
   a136=panda_computed_torque_cos(a135);
-  a132=1.2515999999999999e-02;
+  a132=((casadi_real)1.2515999999999999e-02);
   a140=(a136*a104);
   a141=panda_computed_torque_sin(a135);
   a142=(a141*a124);
@@ -688,7 +762,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a144=(a142*a143);
   a140=(a140+a144);
   a144=(a132*a140);
-  a145=-4.2800000000000000e-04;
+  a145=-((casadi_real)4.2800000000000000e-04);
   a146=(a136*a124);
   a147=(a141*a104);
   a146=(a146-a147);
@@ -699,7 +773,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a146=(a146-a148);
   a148=(a145*a146);
   a144=(a144+a148);
-  a148=-1.1960000000000000e-03;
+  a148=-((casadi_real)1.1960000000000000e-03);
   a149=arg[4]? arg[4][6] : 0;
   a150=arg[6]? arg[6][6] : 0;
   a151=arg[3]? arg[3][6] : 0;
@@ -715,16 +789,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a150=(a148*a149);
   a144=(a144+a150);
   a150=(a148*a147);
-  a151=-7.4100000000000001e-04;
+  a151=-((casadi_real)7.4100000000000001e-04);
   a135=(a151*a142);
   a150=(a150+a135);
-  a135=4.8149999999999998e-03;
+  a135=((casadi_real)4.8149999999999998e-03);
   a143=(a143-a117);
   a152=(a135*a143);
   a150=(a150+a152);
   a152=(a142*a150);
   a153=(a145*a147);
-  a154=1.0026999999999999e-02;
+  a154=((casadi_real)1.0026999999999999e-02);
   a155=(a154*a142);
   a153=(a153+a155);
   a155=(a151*a143);
@@ -732,13 +806,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a155=(a143*a153);
   a152=(a152-a155);
   a144=(a144+a152);
-  a152=-3.1274395439999996e-03;
-  a155=-4.2519999999999997e-03;
+  a152=-((casadi_real)3.1274395439999996e-03);
+  a155=-((casadi_real)4.2519999999999997e-03);
   a156=(a155*a140);
-  a157=1.0517000000000000e-02;
+  a157=((casadi_real)1.0517000000000000e-02);
   a158=(a157*a146);
   a156=(a156-a158);
-  a158=8.7999999999999995e-02;
+  a158=((casadi_real)8.7999999999999995e-02);
   a159=(a158*a124);
   a138=(a138+a159);
   a159=(a158*a117);
@@ -746,7 +820,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a138=(a138+a160);
   a156=(a156-a138);
   a138=(a157*a143);
-  a160=6.1596999999999999e-02;
+  a160=((casadi_real)6.1596999999999999e-02);
   a161=(a160*a147);
   a138=(a138-a161);
   a161=(a147*a138);
@@ -757,7 +831,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a161=(a161-a163);
   a156=(a156+a161);
   a161=(a152*a156);
-  a163=4.5305948633999997e-02;
+  a163=((casadi_real)4.5305948633999997e-02);
   a164=(a158*a121);
   a106=(a106-a164);
   a164=(a158*a118);
@@ -814,7 +888,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a164=(a164-a143);
   a159=(a159+a164);
   a163=(a163*a159);
-  a164=7.7354848739999999e-03;
+  a164=((casadi_real)7.7354848739999999e-03);
   a143=(a164*a156);
   a163=(a163-a143);
   a162=(a162+a163);
@@ -845,7 +919,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a139=(a139-a118);
   a166=(a166+a139);
   a137=(a137*a166);
-  a139=1.0024161669500001e-01;
+  a139=((casadi_real)1.0024161669500001e-01);
   a118=(a139*a131);
   a137=(a137-a118);
   a163=(a163+a137);
@@ -863,7 +937,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a164=(a164-a152);
   a148=(a148+a164);
   a163=(a163-a148);
-  a164=7.3552200000000001e-01;
+  a164=((casadi_real)7.3552200000000001e-01);
   a159=(a164*a159);
   a152=(a141*a159);
   a165=(a164*a165);
@@ -898,7 +972,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a115=(a115+a090);
   a029=(a029-a115);
   a113=(a113*a029);
-  a115=-1.4653732538000000e-02;
+  a115=-((casadi_real)1.4653732538000000e-02);
   a090=(a115*a107);
   a113=(a113-a090);
   a158=(a158+a113);
@@ -919,16 +993,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a162=(a136*a162);
   a144=(a144+a162);
   a123=(a123+a144);
-  a144=6.4725935999999998e-02;
+  a144=((casadi_real)6.4725935999999998e-02);
   a144=(a144*a156);
   a123=(a123-a144);
   a158=(a158-a123);
   a144=(a088*a158);
   a161=(a161-a144);
   a064=(a064+a161);
-  a161=1.2259460000000000e+00;
+  a161=((casadi_real)1.2259460000000000e+00);
   a144=(a161*a029);
-  a162=1.6665550000000000e+00;
+  a162=((casadi_real)1.6665550000000000e+00);
   a166=(a162*a166);
   a136=(a136*a159);
   a141=(a141*a165);
@@ -974,7 +1048,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a059=(a059-a063);
   a058=(a058+a059);
   a084=(a084*a058);
-  a059=-1.9076837715000000e-01;
+  a059=-((casadi_real)1.9076837715000000e-01);
   a063=(a059*a076);
   a084=(a084-a063);
   a152=(a152+a084);
@@ -1025,7 +1099,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a047=(a047-a034);
   a049=(a049+a047);
   a056=(a056*a049);
-  a047=8.8844724872000000e-02;
+  a047=((casadi_real)8.8844724872000000e-02);
   a050=(a047*a050);
   a056=(a056-a050);
   a119=(a119+a056);
@@ -1059,7 +1133,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a102=(a102-a103);
   a068=(a068+a102);
   a119=(a119-a068);
-  a102=3.5878950000000001e+00;
+  a102=((casadi_real)3.5878950000000001e+00);
   a058=(a102*a058);
   a058=(a058+a083);
   a083=(a061*a058);
@@ -1072,7 +1146,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a083=(a031*a119);
   a162=(a162-a083);
   a010=(a010+a162);
-  a162=3.2286039999999998e+00;
+  a162=((casadi_real)3.2286039999999998e+00);
   a083=(a162*a049);
   a058=(a055*a058);
   a085=(a061*a085);
@@ -1111,7 +1185,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a021=(a021+a007);
   a023=(a023-a021);
   a026=(a026*a023);
-  a021=-2.0319945660000000e-03;
+  a021=-((casadi_real)2.0319945660000000e-03);
   a020=(a021*a020);
   a026=(a026+a020);
   a019=(a019+a026);

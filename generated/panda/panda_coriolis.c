@@ -21,34 +21,108 @@
 #define casadi_real double
 #endif
 
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, also at -Os */
+/* the file's own math helpers (cobot_casadi/codegen/trig.py): always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define panda_coriolis_INLINE static inline __attribute__((always_inline))
 #else
 #define panda_coriolis_INLINE static inline
 #endif
+/* sin/cos without libm (cobot_casadi/codegen/trig.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r.
+ * Bit for bit the same results with -ffast-math, -Ofast or -fassociative-math as without (FMA
+ * contraction, e.g. -march=native with -ffp-contract=fast, aside): k = round(2x/pi) comes from an
+ * integer conversion (adding and removing 1.5*2^52 is folded away by reassociation), the quadrant
+ * from the integer k, and panda_coriolis_KEEP stops the compiler from regrouping the exact steps of the
+ * reduction (it would merge the parts of pi/2 into one constant), panda_coriolis_ORDER those of the polynomials.
+ * NaN, +-inf and |x| >= 1e6 rad (no joint angle) give NaN, reported downstream as a non-finite
+ * output, never a wrong number. -ffinite-math-only (part of -ffast-math) lets the compiler assume
+ * that no NaN or inf occurs: finite x are unaffected; keeping NaN/inf out is then the caller's job.
+ * The polynomial coefficients are fdlibm's __kernel_sin/__kernel_cos (float: the first four):
+ * ====================================================
+ * Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+ *
+ * Developed at SunPro, a Sun Microsystems, Inc. business.
+ * Permission to use, copy, modify, and distribute this
+ * software is freely granted, provided that this notice
+ * is preserved.
+ * ====================================================
+ */
+/* panda_coriolis_KEEP(v): v is not reassociated with the arithmetic that uses it; no instruction. gcc >= 12:
+ * __builtin_assoc_barrier. Other compilers need it only when they reassociate (-ffast-math,
+ * -fassociative-math), and get an empty asm with v in a register (GNU C; the sin and the cos of one
+ * angle are then no longer computed together). panda_coriolis_ORDER(v): the same where it is free
+ * (__builtin_assoc_barrier), else nothing; it keeps the last bit the same under -ffast-math */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_assoc_barrier)
+#define panda_coriolis_KEEP(v) ((v) = __builtin_assoc_barrier(v))
+#define panda_coriolis_ORDER(v) panda_coriolis_KEEP(v)
+#endif
+#endif
+#if defined(panda_coriolis_KEEP)
+#elif !defined(__FAST_MATH__) && !defined(__ASSOCIATIVE_MATH__)
+#define panda_coriolis_KEEP(v) ((void)0)
+#elif defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && defined(__SSE2_MATH__)
+#define panda_coriolis_KEEP(v) __asm__("" : "+x"(v))
+#elif defined(__GNUC__) && defined(__arm__)
+#define panda_coriolis_KEEP(v) __asm__("" : "+rw"(v))
+#elif defined(__GNUC__) && defined(__aarch64__)
+#define panda_coriolis_KEEP(v) __asm__("" : "+w"(v))
+#elif defined(__GNUC__)
+#define panda_coriolis_KEEP(v) __asm__("" : "+m"(v))
+#else
+#define panda_coriolis_KEEP(v) ((void)0)
+#endif
+#if !defined(panda_coriolis_ORDER)
+#define panda_coriolis_ORDER(v) ((void)0)
+#endif
 panda_coriolis_INLINE casadi_real panda_coriolis_sincos(casadi_real x, casadi_real *c_out) {
-  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
-   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
-   * cos of one angle */
-  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
-  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
-  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
-  const casadi_real r = sizeof(casadi_real) < sizeof(double)
-      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
-      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
-  const casadi_real z = r * r;
-  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
-      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
-      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
-  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
-      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
-      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
-      + z * (casadi_real)-1.13596475577881948265e-11)))));
-  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+  /* 0 for NaN, +-inf and |x| >= 1e6, where x is replaced by 0 so that the conversion stays in range */
+  const int ok = (x < (casadi_real)1e6) & (x > (casadi_real)-1e6);
+  const casadi_real xi = ok ? x : (casadi_real)0;
+  const casadi_real t = xi * (casadi_real)0.63661977236758134308; /* 2x/pi, |t| < 636620 */
+  const long k = (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5); /* round(t) */
+  const casadi_real kf = (casadi_real)k;
+  casadi_real r, z, sp, cp, w, d, e, s, c;
+  if (sizeof(casadi_real) < sizeof(double)) {
+    /* pi/2 = p1 (8 bits) + p2 (7 bits) + p3: k*p1 and k*p2 exact for |k| < 2^16 (|x| < 1e5) */
+    casadi_real r1 = xi - kf * (casadi_real)1.5703125, r2;
+    panda_coriolis_KEEP(r1);
+    r2 = r1 - kf * (casadi_real)4.84466552734375e-4;
+    panda_coriolis_KEEP(r2);
+    r = r2 + kf * (casadi_real)6.39757843146071536466e-07;
+    panda_coriolis_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * (casadi_real)2.75573137070700676789e-06)));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * (casadi_real)-2.75573143513906633035e-07)));
+  } else {
+    /* pi/2 = p1 (33 bits) + p2: k*p1 exact for |k| < 2^20 */
+    casadi_real r1 = xi - kf * (casadi_real)1.57079632673412561417;
+    panda_coriolis_KEEP(r1);
+    r = r1 - kf * (casadi_real)6.07710050650619224932e-11;
+    panda_coriolis_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+        + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * ((casadi_real)-2.75573143513906633035e-07
+        + z * ((casadi_real)2.08757232129817482790e-09 + z * (casadi_real)-1.13596475577881948265e-11)))));
+  }
+  panda_coriolis_ORDER(sp);
+  panda_coriolis_ORDER(cp);
+  w = (casadi_real)1 - (casadi_real)0.5 * z;
+  panda_coriolis_ORDER(w);
+  d = (casadi_real)1 - w; /* exact */
+  panda_coriolis_ORDER(d);
+  e = d - (casadi_real)0.5 * z; /* the rounding error of w (fdlibm's __kernel_cos) */
+  panda_coriolis_ORDER(e);
+  e = e + cp;
+  panda_coriolis_ORDER(e);
+  s = r + sp; /* sin(r) */
+  c = w + e; /* cos(r) */
+  if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
+  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
     case 0: *c_out = c; return s;
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
@@ -132,7 +206,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a384, a385, a386, a387, a388, a389, a390, a391, a392, a393, a394, a395;
   casadi_real a396, a397, a398, a399, a400, a401, a402, a403, a404, a405, a406, a407;
   casadi_real a408, a409, a410, a411;
-  a000=5.0000000000000000e-01;
+  a000=((casadi_real)5.0000000000000000e-01);
   a001=arg[0]? arg[0][0] : 0;
   a002=panda_coriolis_cos(a001);
   a003=arg[0]? arg[0][1] : 0;
@@ -191,7 +265,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a032=arg[1]? arg[1][6] : 0;
   a033=(a030*a032);
   a033=(a027-a033);
-  a034=1.2515999999999999e-02;
+  a034=((casadi_real)1.2515999999999999e-02);
   a035=(a001*a003);
   a036=(a035*a011);
   a037=(a002*a012);
@@ -222,13 +296,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a047=(a046*a043);
   a045=(a045-a047);
   a047=(a034*a045);
-  a048=-4.2800000000000000e-04;
+  a048=-((casadi_real)4.2800000000000000e-04);
   a049=(a041*a043);
   a050=(a046*a044);
   a049=(a049+a050);
   a050=(a048*a049);
   a047=(a047-a050);
-  a050=-1.1960000000000000e-03;
+  a050=-((casadi_real)1.1960000000000000e-03);
   a051=(a042*a029);
   a052=(a039*a028);
   a051=(a051-a052);
@@ -256,10 +330,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a017=(a017-a024);
   a024=(a047*a017);
   a055=(a048*a045);
-  a056=1.0026999999999999e-02;
+  a056=((casadi_real)1.0026999999999999e-02);
   a057=(a056*a049);
   a055=(a055-a057);
-  a057=-7.4100000000000001e-04;
+  a057=-((casadi_real)7.4100000000000001e-04);
   a058=(a057*a051);
   a055=(a055-a058);
   a058=(a054*a043);
@@ -270,7 +344,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a059=(a050*a045);
   a060=(a057*a049);
   a059=(a059-a060);
-  a060=4.8149999999999998e-03;
+  a060=((casadi_real)4.8149999999999998e-03);
   a061=(a060*a051);
   a059=(a059-a061);
   a061=(a016*a029);
@@ -278,29 +352,29 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a061=(a061-a062);
   a062=(a059*a061);
   a024=(a024-a062);
-  a062=7.3552200000000001e-01;
-  a063=8.7999999999999995e-02;
+  a062=((casadi_real)7.3552200000000001e-01);
+  a063=((casadi_real)8.7999999999999995e-02);
   a064=(a063*a054);
-  a065=-8.2500000000000004e-02;
+  a065=-((casadi_real)8.2500000000000004e-02);
   a066=(a065*a052);
-  a067=3.8400000000000001e-01;
+  a067=((casadi_real)3.8400000000000001e-01);
   a068=(a067*a016);
   a066=(a066+a068);
-  a068=3.3300000000000002e-01;
-  a069=-3.1600000000000000e-01;
+  a068=((casadi_real)3.3300000000000002e-01);
+  a069=-((casadi_real)3.1600000000000000e-01);
   a070=(a069*a003);
   a070=(a068-a070);
-  a071=8.2500000000000004e-02;
+  a071=((casadi_real)8.2500000000000004e-02);
   a072=(a071*a011);
   a072=(a070-a072);
   a066=(a066+a072);
   a064=(a064+a066);
-  a073=1.0517000000000000e-02;
+  a073=((casadi_real)1.0517000000000000e-02);
   a074=(a073*a017);
-  a075=-4.2519999999999997e-03;
+  a075=-((casadi_real)4.2519999999999997e-03);
   a076=(a075*a058);
   a074=(a074-a076);
-  a076=6.1596999999999999e-02;
+  a076=((casadi_real)6.1596999999999999e-02);
   a077=(a076*a061);
   a074=(a074-a077);
   a074=(a064+a074);
@@ -409,7 +483,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a102=(a102-a103);
   a103=(a102*a032);
   a103=(a101+a103);
-  a104=-7.3552200000000001e-01;
+  a104=-((casadi_real)7.3552200000000001e-01);
   a105=(a104*a082);
   a106=(a103*a105);
   a084=(a084-a106);
@@ -458,20 +532,20 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a120=(a120-a123);
   a084=(a084-a120);
   a084=(a000*a084);
-  a120=1.9640000000000000e-03;
+  a120=((casadi_real)1.9640000000000000e-03);
   a124=(a120*a041);
-  a125=1.0900000000000001e-04;
+  a125=((casadi_real)1.0900000000000001e-04);
   a126=(a125*a051);
   a124=(a124+a126);
-  a126=-1.1580000000000000e-03;
+  a126=-((casadi_real)1.1580000000000000e-03);
   a127=(a126*a046);
   a124=(a124-a127);
   a127=(a124*a054);
   a128=(a125*a041);
-  a129=4.3540000000000002e-03;
+  a129=((casadi_real)4.3540000000000002e-03);
   a130=(a129*a051);
   a128=(a128+a130);
-  a130=3.4099999999999999e-04;
+  a130=((casadi_real)3.4099999999999999e-04);
   a131=(a130*a046);
   a128=(a128-a131);
   a131=(a128*a061);
@@ -479,18 +553,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a131=(a126*a041);
   a132=(a130*a051);
   a131=(a131+a132);
-  a132=5.4330000000000003e-03;
+  a132=((casadi_real)5.4330000000000003e-03);
   a133=(a132*a046);
   a131=(a131-a133);
   a133=(a131*a023);
   a127=(a127-a133);
-  a133=1.6665550000000000e+00;
-  a134=6.0149000000000001e-02;
+  a133=((casadi_real)1.6665550000000000e+00);
+  a134=((casadi_real)6.0149000000000001e-02);
   a135=(a134*a054);
-  a136=-1.4116999999999999e-02;
+  a136=-((casadi_real)1.4116999999999999e-02);
   a137=(a136*a061);
   a135=(a135+a137);
-  a137=-1.0517000000000000e-02;
+  a137=-((casadi_real)1.0517000000000000e-02);
   a138=(a137*a023);
   a135=(a135-a138);
   a135=(a066+a135);
@@ -534,7 +608,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a137=(a143-a137);
   a136=(a089*a137);
   a141=(a141-a136);
-  a136=-1.6665550000000000e+00;
+  a136=-((casadi_real)1.6665550000000000e+00);
   a146=(a136*a139);
   a147=(a101*a146);
   a141=(a141-a147);
@@ -557,20 +631,20 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a141=(a141-a151);
   a141=(a000*a141);
   a141=(a084+a141);
-  a151=3.5548999999999997e-02;
+  a151=((casadi_real)3.5548999999999997e-02);
   a155=(a151*a039);
-  a156=-2.1170000000000000e-03;
+  a156=-((casadi_real)2.1170000000000000e-03);
   a157=(a156*a046);
   a155=(a155+a157);
-  a157=-4.0369999999999998e-03;
+  a157=-((casadi_real)4.0369999999999998e-03);
   a158=(a157*a042);
   a155=(a155+a158);
   a158=(a155*a053);
   a159=(a156*a039);
-  a160=2.9474000000000000e-02;
+  a160=((casadi_real)2.9474000000000000e-02);
   a161=(a160*a046);
   a159=(a159+a161);
-  a161=2.2900000000000001e-04;
+  a161=((casadi_real)2.2900000000000001e-04);
   a162=(a161*a042);
   a159=(a159+a162);
   a162=(a159*a023);
@@ -578,18 +652,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a162=(a157*a039);
   a163=(a161*a046);
   a162=(a162+a163);
-  a163=8.6269999999999993e-03;
+  a163=((casadi_real)8.6269999999999993e-03);
   a164=(a163*a042);
   a162=(a162+a164);
   a164=(a162*a016);
   a158=(a158+a164);
-  a164=1.2259460000000000e+00;
-  a165=-1.1953000000000000e-02;
+  a164=((casadi_real)1.2259460000000000e+00);
+  a165=-((casadi_real)1.1953000000000000e-02);
   a166=(a165*a053);
-  a167=4.1064999999999997e-02;
+  a167=((casadi_real)4.1064999999999997e-02);
   a168=(a167*a023);
   a166=(a166+a168);
-  a168=-3.8436999999999999e-02;
+  a168=-((casadi_real)3.8436999999999999e-02);
   a169=(a168*a016);
   a166=(a166+a169);
   a066=(a066+a166);
@@ -633,7 +707,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a168=(a173-a168);
   a167=(a088*a168);
   a171=(a171-a167);
-  a167=-1.2259460000000000e+00;
+  a167=-((casadi_real)1.2259460000000000e+00);
   a176=(a167*a169);
   a177=(a099*a176);
   a171=(a171-a177);
@@ -656,20 +730,20 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a171=(a171-a181);
   a171=(a000*a171);
   a171=(a141+a171);
-  a181=2.5853000000000001e-02;
+  a181=((casadi_real)2.5853000000000001e-02);
   a185=(a181*a037);
-  a186=7.7960000000000000e-03;
+  a186=((casadi_real)7.7960000000000000e-03);
   a187=(a186*a042);
   a185=(a185+a187);
-  a187=-1.3320000000000001e-03;
+  a187=-((casadi_real)1.3320000000000001e-03);
   a188=(a187*a040);
   a185=(a185-a188);
   a188=(a185*a052);
   a189=(a186*a037);
-  a190=1.9552000000000000e-02;
+  a190=((casadi_real)1.9552000000000000e-02);
   a191=(a190*a042);
   a189=(a189+a191);
-  a191=8.6409999999999994e-03;
+  a191=((casadi_real)8.6409999999999994e-03);
   a192=(a191*a040);
   a189=(a189-a192);
   a192=(a189*a016);
@@ -677,18 +751,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a192=(a187*a037);
   a193=(a191*a042);
   a192=(a192+a193);
-  a193=2.8323000000000001e-02;
+  a193=((casadi_real)2.8323000000000001e-02);
   a194=(a193*a040);
   a192=(a192-a194);
   a194=(a192*a012);
   a188=(a188-a194);
-  a194=3.5878950000000001e+00;
-  a195=-5.3170000000000002e-02;
+  a194=((casadi_real)3.5878950000000001e+00);
+  a195=-((casadi_real)5.3170000000000002e-02);
   a196=(a195*a052);
-  a197=1.0441900000000000e-01;
+  a197=((casadi_real)1.0441900000000000e-01);
   a198=(a197*a016);
   a196=(a196+a198);
-  a198=2.7453999999999999e-02;
+  a198=((casadi_real)2.7453999999999999e-02);
   a199=(a198*a012);
   a196=(a196-a199);
   a072=(a072+a196);
@@ -732,7 +806,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a198=(a203-a198);
   a197=(a087*a198);
   a201=(a201-a197);
-  a197=-3.5878950000000001e+00;
+  a197=-((casadi_real)3.5878950000000001e+00);
   a206=(a197*a199);
   a207=(a097*a206);
   a201=(a201-a207);
@@ -755,20 +829,20 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a201=(a201-a211);
   a201=(a000*a201);
   a201=(a171+a201);
-  a211=-4.7609999999999996e-03;
+  a211=-((casadi_real)4.7609999999999996e-03);
   a215=(a211*a036);
-  a216=3.6155000000000000e-02;
+  a216=((casadi_real)3.6155000000000000e-02);
   a217=(a216*a040);
   a215=(a215+a217);
-  a217=-1.2805000000000000e-02;
+  a217=-((casadi_real)1.2805000000000000e-02);
   a218=(a217*a038);
   a215=(a215+a218);
   a218=(a215*a012);
-  a219=3.7241999999999997e-02;
+  a219=((casadi_real)3.7241999999999997e-02);
   a220=(a219*a036);
   a221=(a211*a040);
   a220=(a220+a221);
-  a221=-1.1396000000000000e-02;
+  a221=-((casadi_real)1.1396000000000000e-02);
   a222=(a221*a038);
   a220=(a220+a222);
   a222=(a220*a011);
@@ -776,18 +850,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a222=(a221*a036);
   a223=(a217*a040);
   a222=(a222+a223);
-  a223=1.0829999999999999e-02;
+  a223=((casadi_real)1.0829999999999999e-02);
   a224=(a223*a038);
   a222=(a222+a224);
   a224=(a222*a003);
   a218=(a218+a224);
-  a224=3.2286039999999998e+00;
-  a225=3.9252000000000002e-02;
+  a224=((casadi_real)3.2286039999999998e+00);
+  a225=((casadi_real)3.9252000000000002e-02);
   a226=(a225*a012);
-  a227=2.7518000000000001e-02;
+  a227=((casadi_real)2.7518000000000001e-02);
   a228=(a227*a011);
   a226=(a226-a228);
-  a228=-6.6502000000000006e-02;
+  a228=-((casadi_real)6.6502000000000006e-02);
   a229=(a228*a003);
   a226=(a226+a229);
   a070=(a070+a226);
@@ -831,7 +905,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a228=(a233-a228);
   a225=(a086*a228);
   a231=(a231-a225);
-  a225=-3.2286039999999998e+00;
+  a225=-((casadi_real)3.2286039999999998e+00);
   a236=(a225*a229);
   a237=(a067*a236);
   a231=(a231-a237);
@@ -854,28 +928,28 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a231=(a231-a241);
   a231=(a000*a231);
   a231=(a201+a231);
-  a241=7.9620000000000003e-03;
+  a241=((casadi_real)7.9620000000000003e-03);
   a245=(a241*a010);
-  a246=-3.9249999999999997e-03;
+  a246=-((casadi_real)3.9249999999999997e-03);
   a247=(a246*a005);
   a245=(a245-a247);
-  a247=1.0253999999999999e-02;
+  a247=((casadi_real)1.0253999999999999e-02);
   a248=(a247*a001);
   a245=(a245-a248);
   a248=(a245*a004);
   a249=(a246*a010);
-  a250=2.8110000000000000e-02;
+  a250=((casadi_real)2.8110000000000000e-02);
   a251=(a250*a005);
   a249=(a249-a251);
-  a251=7.0399999999999998e-04;
+  a251=((casadi_real)7.0399999999999998e-04);
   a252=(a251*a001);
   a249=(a249-a252);
   a252=(a249*a003);
   a248=(a248+a252);
-  a252=6.4692600000000000e-01;
-  a253=-3.1410000000000001e-03;
+  a252=((casadi_real)6.4692600000000000e-01);
+  a253=-((casadi_real)3.1410000000000001e-03);
   a254=(a253*a004);
-  a255=-2.8719999999999999e-02;
+  a255=-((casadi_real)2.8719999999999999e-02);
   a256=(a255*a003);
   a254=(a254+a256);
   a068=(a068-a254);
@@ -883,7 +957,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a256=(a253*a010);
   a257=(a255*a005);
   a256=(a256-a257);
-  a257=3.4949999999999998e-03;
+  a257=((casadi_real)3.4949999999999998e-03);
   a258=(a257*a001);
   a256=(a256-a258);
   a258=(a254*a256);
@@ -911,7 +985,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a257=(a261+a257);
   a255=(a009*a257);
   a259=(a259+a255);
-  a255=-6.4692600000000000e-01;
+  a255=-((casadi_real)6.4692600000000000e-01);
   a263=(a255*a253);
   a264=(a095*a263);
   a259=(a259+a264);
@@ -1341,7 +1415,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a217=(a247*a010);
   a235=(a251*a005);
   a217=(a217-a235);
-  a235=2.5995000000000001e-02;
+  a235=((casadi_real)2.5995000000000001e-02);
   a232=(a235*a001);
   a217=(a217-a232);
   a232=(a217*a002);
@@ -2706,7 +2780,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a213=(a191+a263);
   a213=(a213*a304);
   a228=(a228+a213);
-  a213=1.1091448000000000e+01;
+  a213=((casadi_real)1.1091448000000000e+01);
   a343=(a213*a320);
   a228=(a228+a343);
   a343=(a090*a117);
@@ -2909,7 +2983,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a161=(a191*a003);
   a344=(a267*a038);
   a161=(a161-a344);
-  a344=1.0444521999999999e+01;
+  a344=((casadi_real)1.0444521999999999e+01);
   a213=(a344*a110);
   a161=(a161-a213);
   a161=(a161*a320);
@@ -3062,7 +3136,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a053=(a269*a040);
   a186=(a229*a012);
   a053=(a053-a186);
-  a186=7.2159180000000003e+00;
+  a186=((casadi_real)7.2159180000000003e+00);
   a052=(a186*a107);
   a053=(a053+a052);
   a052=(a053*a320);
@@ -3157,7 +3231,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a224=(a214*a016);
   a362=(a350*a042);
   a224=(a224-a362);
-  a362=3.6280230000000002e+00;
+  a362=((casadi_real)3.6280230000000002e+00);
   a194=(a362*a112);
   a224=(a224+a194);
   a194=(a224*a320);
@@ -3252,7 +3326,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a241=(a401*a046);
   a294=(a237*a023);
   a241=(a241-a294);
-  a294=2.4020770000000002e+00;
+  a294=((casadi_real)2.4020770000000002e+00);
   a295=(a294*a114);
   a241=(a241+a295);
   a295=(a241*a320);

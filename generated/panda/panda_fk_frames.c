@@ -20,34 +20,108 @@
 #define casadi_real double
 #endif
 
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, also at -Os */
+/* the file's own math helpers (cobot_casadi/codegen/trig.py): always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define panda_fk_frames_INLINE static inline __attribute__((always_inline))
 #else
 #define panda_fk_frames_INLINE static inline
 #endif
+/* sin/cos without libm (cobot_casadi/codegen/trig.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r.
+ * Bit for bit the same results with -ffast-math, -Ofast or -fassociative-math as without (FMA
+ * contraction, e.g. -march=native with -ffp-contract=fast, aside): k = round(2x/pi) comes from an
+ * integer conversion (adding and removing 1.5*2^52 is folded away by reassociation), the quadrant
+ * from the integer k, and panda_fk_frames_KEEP stops the compiler from regrouping the exact steps of the
+ * reduction (it would merge the parts of pi/2 into one constant), panda_fk_frames_ORDER those of the polynomials.
+ * NaN, +-inf and |x| >= 1e6 rad (no joint angle) give NaN, reported downstream as a non-finite
+ * output, never a wrong number. -ffinite-math-only (part of -ffast-math) lets the compiler assume
+ * that no NaN or inf occurs: finite x are unaffected; keeping NaN/inf out is then the caller's job.
+ * The polynomial coefficients are fdlibm's __kernel_sin/__kernel_cos (float: the first four):
+ * ====================================================
+ * Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+ *
+ * Developed at SunPro, a Sun Microsystems, Inc. business.
+ * Permission to use, copy, modify, and distribute this
+ * software is freely granted, provided that this notice
+ * is preserved.
+ * ====================================================
+ */
+/* panda_fk_frames_KEEP(v): v is not reassociated with the arithmetic that uses it; no instruction. gcc >= 12:
+ * __builtin_assoc_barrier. Other compilers need it only when they reassociate (-ffast-math,
+ * -fassociative-math), and get an empty asm with v in a register (GNU C; the sin and the cos of one
+ * angle are then no longer computed together). panda_fk_frames_ORDER(v): the same where it is free
+ * (__builtin_assoc_barrier), else nothing; it keeps the last bit the same under -ffast-math */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_assoc_barrier)
+#define panda_fk_frames_KEEP(v) ((v) = __builtin_assoc_barrier(v))
+#define panda_fk_frames_ORDER(v) panda_fk_frames_KEEP(v)
+#endif
+#endif
+#if defined(panda_fk_frames_KEEP)
+#elif !defined(__FAST_MATH__) && !defined(__ASSOCIATIVE_MATH__)
+#define panda_fk_frames_KEEP(v) ((void)0)
+#elif defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && defined(__SSE2_MATH__)
+#define panda_fk_frames_KEEP(v) __asm__("" : "+x"(v))
+#elif defined(__GNUC__) && defined(__arm__)
+#define panda_fk_frames_KEEP(v) __asm__("" : "+rw"(v))
+#elif defined(__GNUC__) && defined(__aarch64__)
+#define panda_fk_frames_KEEP(v) __asm__("" : "+w"(v))
+#elif defined(__GNUC__)
+#define panda_fk_frames_KEEP(v) __asm__("" : "+m"(v))
+#else
+#define panda_fk_frames_KEEP(v) ((void)0)
+#endif
+#if !defined(panda_fk_frames_ORDER)
+#define panda_fk_frames_ORDER(v) ((void)0)
+#endif
 panda_fk_frames_INLINE casadi_real panda_fk_frames_sincos(casadi_real x, casadi_real *c_out) {
-  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
-   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
-   * cos of one angle */
-  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
-  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
-  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
-  const casadi_real r = sizeof(casadi_real) < sizeof(double)
-      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
-      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
-  const casadi_real z = r * r;
-  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
-      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
-      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
-  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
-      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
-      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
-      + z * (casadi_real)-1.13596475577881948265e-11)))));
-  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+  /* 0 for NaN, +-inf and |x| >= 1e6, where x is replaced by 0 so that the conversion stays in range */
+  const int ok = (x < (casadi_real)1e6) & (x > (casadi_real)-1e6);
+  const casadi_real xi = ok ? x : (casadi_real)0;
+  const casadi_real t = xi * (casadi_real)0.63661977236758134308; /* 2x/pi, |t| < 636620 */
+  const long k = (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5); /* round(t) */
+  const casadi_real kf = (casadi_real)k;
+  casadi_real r, z, sp, cp, w, d, e, s, c;
+  if (sizeof(casadi_real) < sizeof(double)) {
+    /* pi/2 = p1 (8 bits) + p2 (7 bits) + p3: k*p1 and k*p2 exact for |k| < 2^16 (|x| < 1e5) */
+    casadi_real r1 = xi - kf * (casadi_real)1.5703125, r2;
+    panda_fk_frames_KEEP(r1);
+    r2 = r1 - kf * (casadi_real)4.84466552734375e-4;
+    panda_fk_frames_KEEP(r2);
+    r = r2 + kf * (casadi_real)6.39757843146071536466e-07;
+    panda_fk_frames_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * (casadi_real)2.75573137070700676789e-06)));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * (casadi_real)-2.75573143513906633035e-07)));
+  } else {
+    /* pi/2 = p1 (33 bits) + p2: k*p1 exact for |k| < 2^20 */
+    casadi_real r1 = xi - kf * (casadi_real)1.57079632673412561417;
+    panda_fk_frames_KEEP(r1);
+    r = r1 - kf * (casadi_real)6.07710050650619224932e-11;
+    panda_fk_frames_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+        + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * ((casadi_real)-2.75573143513906633035e-07
+        + z * ((casadi_real)2.08757232129817482790e-09 + z * (casadi_real)-1.13596475577881948265e-11)))));
+  }
+  panda_fk_frames_ORDER(sp);
+  panda_fk_frames_ORDER(cp);
+  w = (casadi_real)1 - (casadi_real)0.5 * z;
+  panda_fk_frames_ORDER(w);
+  d = (casadi_real)1 - w; /* exact */
+  panda_fk_frames_ORDER(d);
+  e = d - (casadi_real)0.5 * z; /* the rounding error of w (fdlibm's __kernel_cos) */
+  panda_fk_frames_ORDER(e);
+  e = e + cp;
+  panda_fk_frames_ORDER(e);
+  s = r + sp; /* sin(r) */
+  c = w + e; /* cos(r) */
+  if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
+  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
     case 0: *c_out = c; return s;
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
@@ -98,9 +172,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
-  a00=1.;
+  a00=((casadi_real)1.);
   if (res[0]!=0) res[0][0]=a00;
-  a01=0.;
+  a01=((casadi_real)0.);
   if (res[0]!=0) res[0][1]=a01;
   if (res[0]!=0) res[0][2]=a01;
   if (res[0]!=0) res[0][3]=a01;
@@ -134,7 +208,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][27]=a01;
   if (res[0]!=0) res[0][28]=a01;
   if (res[0]!=0) res[0][29]=a01;
-  a05=3.3300000000000002e-01;
+  a05=((casadi_real)3.3300000000000002e-01);
   if (res[0]!=0) res[0][30]=a05;
   if (res[0]!=0) res[0][31]=a00;
   a06=arg[0]? arg[0][1] : 0;
@@ -195,7 +269,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][57]=a11;
   if (res[0]!=0) res[0][58]=a07;
   if (res[0]!=0) res[0][59]=a01;
-  a04=-3.1600000000000000e-01;
+  a04=-((casadi_real)3.1600000000000000e-01);
   a09=(a04*a10);
   a12=(-a09);
   if (res[0]!=0) res[0][60]=a12;
@@ -241,7 +315,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=(-a06);
   if (res[0]!=0) res[0][74]=a07;
   if (res[0]!=0) res[0][75]=a01;
-  a07=8.2500000000000004e-02;
+  a07=((casadi_real)8.2500000000000004e-02);
   a13=(a07*a13);
   a13=(a13-a09);
   if (res[0]!=0) res[0][76]=a13;
@@ -286,9 +360,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][89]=a11;
   if (res[0]!=0) res[0][90]=a04;
   if (res[0]!=0) res[0][91]=a01;
-  a07=-8.2500000000000004e-02;
+  a07=-((casadi_real)8.2500000000000004e-02);
   a16=(a07*a16);
-  a15=3.8400000000000001e-01;
+  a15=((casadi_real)3.8400000000000001e-01);
   a08=(a15*a10);
   a16=(a16+a08);
   a16=(a16+a13);
@@ -381,7 +455,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=(-a04);
   if (res[0]!=0) res[0][122]=a03;
   if (res[0]!=0) res[0][123]=a01;
-  a20=8.7999999999999995e-02;
+  a20=((casadi_real)8.7999999999999995e-02);
   a18=(a20*a18);
   a18=(a18+a16);
   if (res[0]!=0) res[0][124]=a18;
@@ -404,7 +478,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][137]=a05;
   if (res[0]!=0) res[0][138]=a03;
   if (res[0]!=0) res[0][139]=a01;
-  a01=1.0700000000000000e-01;
+  a01=((casadi_real)1.0700000000000000e-01);
   a10=(a01*a10);
   a18=(a18-a10);
   if (res[0]!=0) res[0][140]=a18;

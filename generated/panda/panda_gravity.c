@@ -20,34 +20,108 @@
 #define casadi_real double
 #endif
 
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, also at -Os */
+/* the file's own math helpers (cobot_casadi/codegen/trig.py): always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define panda_gravity_INLINE static inline __attribute__((always_inline))
 #else
 #define panda_gravity_INLINE static inline
 #endif
+/* sin/cos without libm (cobot_casadi/codegen/trig.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r.
+ * Bit for bit the same results with -ffast-math, -Ofast or -fassociative-math as without (FMA
+ * contraction, e.g. -march=native with -ffp-contract=fast, aside): k = round(2x/pi) comes from an
+ * integer conversion (adding and removing 1.5*2^52 is folded away by reassociation), the quadrant
+ * from the integer k, and panda_gravity_KEEP stops the compiler from regrouping the exact steps of the
+ * reduction (it would merge the parts of pi/2 into one constant), panda_gravity_ORDER those of the polynomials.
+ * NaN, +-inf and |x| >= 1e6 rad (no joint angle) give NaN, reported downstream as a non-finite
+ * output, never a wrong number. -ffinite-math-only (part of -ffast-math) lets the compiler assume
+ * that no NaN or inf occurs: finite x are unaffected; keeping NaN/inf out is then the caller's job.
+ * The polynomial coefficients are fdlibm's __kernel_sin/__kernel_cos (float: the first four):
+ * ====================================================
+ * Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+ *
+ * Developed at SunPro, a Sun Microsystems, Inc. business.
+ * Permission to use, copy, modify, and distribute this
+ * software is freely granted, provided that this notice
+ * is preserved.
+ * ====================================================
+ */
+/* panda_gravity_KEEP(v): v is not reassociated with the arithmetic that uses it; no instruction. gcc >= 12:
+ * __builtin_assoc_barrier. Other compilers need it only when they reassociate (-ffast-math,
+ * -fassociative-math), and get an empty asm with v in a register (GNU C; the sin and the cos of one
+ * angle are then no longer computed together). panda_gravity_ORDER(v): the same where it is free
+ * (__builtin_assoc_barrier), else nothing; it keeps the last bit the same under -ffast-math */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_assoc_barrier)
+#define panda_gravity_KEEP(v) ((v) = __builtin_assoc_barrier(v))
+#define panda_gravity_ORDER(v) panda_gravity_KEEP(v)
+#endif
+#endif
+#if defined(panda_gravity_KEEP)
+#elif !defined(__FAST_MATH__) && !defined(__ASSOCIATIVE_MATH__)
+#define panda_gravity_KEEP(v) ((void)0)
+#elif defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && defined(__SSE2_MATH__)
+#define panda_gravity_KEEP(v) __asm__("" : "+x"(v))
+#elif defined(__GNUC__) && defined(__arm__)
+#define panda_gravity_KEEP(v) __asm__("" : "+rw"(v))
+#elif defined(__GNUC__) && defined(__aarch64__)
+#define panda_gravity_KEEP(v) __asm__("" : "+w"(v))
+#elif defined(__GNUC__)
+#define panda_gravity_KEEP(v) __asm__("" : "+m"(v))
+#else
+#define panda_gravity_KEEP(v) ((void)0)
+#endif
+#if !defined(panda_gravity_ORDER)
+#define panda_gravity_ORDER(v) ((void)0)
+#endif
 panda_gravity_INLINE casadi_real panda_gravity_sincos(casadi_real x, casadi_real *c_out) {
-  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
-   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
-   * cos of one angle */
-  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
-  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
-  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
-  const casadi_real r = sizeof(casadi_real) < sizeof(double)
-      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
-      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
-  const casadi_real z = r * r;
-  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
-      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
-      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
-  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
-      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
-      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
-      + z * (casadi_real)-1.13596475577881948265e-11)))));
-  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+  /* 0 for NaN, +-inf and |x| >= 1e6, where x is replaced by 0 so that the conversion stays in range */
+  const int ok = (x < (casadi_real)1e6) & (x > (casadi_real)-1e6);
+  const casadi_real xi = ok ? x : (casadi_real)0;
+  const casadi_real t = xi * (casadi_real)0.63661977236758134308; /* 2x/pi, |t| < 636620 */
+  const long k = (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5); /* round(t) */
+  const casadi_real kf = (casadi_real)k;
+  casadi_real r, z, sp, cp, w, d, e, s, c;
+  if (sizeof(casadi_real) < sizeof(double)) {
+    /* pi/2 = p1 (8 bits) + p2 (7 bits) + p3: k*p1 and k*p2 exact for |k| < 2^16 (|x| < 1e5) */
+    casadi_real r1 = xi - kf * (casadi_real)1.5703125, r2;
+    panda_gravity_KEEP(r1);
+    r2 = r1 - kf * (casadi_real)4.84466552734375e-4;
+    panda_gravity_KEEP(r2);
+    r = r2 + kf * (casadi_real)6.39757843146071536466e-07;
+    panda_gravity_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * (casadi_real)2.75573137070700676789e-06)));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * (casadi_real)-2.75573143513906633035e-07)));
+  } else {
+    /* pi/2 = p1 (33 bits) + p2: k*p1 exact for |k| < 2^20 */
+    casadi_real r1 = xi - kf * (casadi_real)1.57079632673412561417;
+    panda_gravity_KEEP(r1);
+    r = r1 - kf * (casadi_real)6.07710050650619224932e-11;
+    panda_gravity_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+        + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * ((casadi_real)-2.75573143513906633035e-07
+        + z * ((casadi_real)2.08757232129817482790e-09 + z * (casadi_real)-1.13596475577881948265e-11)))));
+  }
+  panda_gravity_ORDER(sp);
+  panda_gravity_ORDER(cp);
+  w = (casadi_real)1 - (casadi_real)0.5 * z;
+  panda_gravity_ORDER(w);
+  d = (casadi_real)1 - w; /* exact */
+  panda_gravity_ORDER(d);
+  e = d - (casadi_real)0.5 * z; /* the rounding error of w (fdlibm's __kernel_cos) */
+  panda_gravity_ORDER(e);
+  e = e + cp;
+  panda_gravity_ORDER(e);
+  s = r + sp; /* sin(r) */
+  c = w + e; /* cos(r) */
+  if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
+  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
     case 0: *c_out = c; return s;
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
@@ -100,13 +174,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60;
-  a00=0.;
+  a00=((casadi_real)0.);
   if (res[0]!=0) res[0][0]=a00;
   a00=arg[0]? arg[0][0] : 0;
   a01=panda_gravity_sin(a00);
-  a02=-9.8100000000000005e+00;
-  a03=7.3552200000000001e-01;
-  a04=8.7999999999999995e-02;
+  a02=-((casadi_real)9.8100000000000005e+00);
+  a03=((casadi_real)7.3552200000000001e-01);
+  a04=((casadi_real)8.7999999999999995e-02);
   a05=arg[0]? arg[0][1] : 0;
   a06=panda_gravity_cos(a05);
   a07=(a01*a06);
@@ -144,19 +218,19 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a22*a19);
   a21=(a21+a23);
   a23=(a04*a21);
-  a24=-8.2500000000000004e-02;
+  a24=-((casadi_real)8.2500000000000004e-02);
   a25=(a24*a13);
-  a26=3.8400000000000001e-01;
+  a26=((casadi_real)3.8400000000000001e-01);
   a27=(a26*a22);
   a25=(a25+a27);
-  a27=8.2500000000000004e-02;
+  a27=((casadi_real)8.2500000000000004e-02);
   a28=(a27*a10);
-  a29=-3.1600000000000000e-01;
+  a29=-((casadi_real)3.1600000000000000e-01);
   a30=(a29*a14);
   a28=(a28-a30);
   a25=(a25+a28);
   a23=(a23+a25);
-  a31=1.0517000000000000e-02;
+  a31=((casadi_real)1.0517000000000000e-02);
   a32=arg[0]? arg[0][6] : 0;
   a33=panda_gravity_cos(a32);
   a34=(a21*a33);
@@ -167,13 +241,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a36=(a35*a32);
   a34=(a34-a36);
   a34=(a31*a34);
-  a36=-4.2519999999999997e-03;
+  a36=-((casadi_real)4.2519999999999997e-03);
   a37=(a21*a32);
   a38=(a35*a33);
   a37=(a37+a38);
   a37=(a36*a37);
   a34=(a34-a37);
-  a37=6.1596999999999999e-02;
+  a37=((casadi_real)6.1596999999999999e-02);
   a38=(a22*a20);
   a39=(a17*a19);
   a38=(a38-a39);
@@ -181,61 +255,61 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a34=(a34-a39);
   a34=(a23+a34);
   a34=(a03*a34);
-  a39=1.6665550000000000e+00;
-  a40=6.0149000000000001e-02;
+  a39=((casadi_real)1.6665550000000000e+00);
+  a40=((casadi_real)6.0149000000000001e-02);
   a21=(a40*a21);
-  a41=-1.4116999999999999e-02;
+  a41=-((casadi_real)1.4116999999999999e-02);
   a42=(a41*a38);
   a21=(a21+a42);
-  a42=-1.0517000000000000e-02;
+  a42=-((casadi_real)1.0517000000000000e-02);
   a43=(a42*a35);
   a21=(a21-a43);
   a21=(a25+a21);
   a21=(a39*a21);
   a21=(a34+a21);
-  a43=1.2259460000000000e+00;
-  a44=-1.1953000000000000e-02;
+  a43=((casadi_real)1.2259460000000000e+00);
+  a44=-((casadi_real)1.1953000000000000e-02);
   a17=(a44*a17);
-  a45=4.1064999999999997e-02;
+  a45=((casadi_real)4.1064999999999997e-02);
   a46=(a45*a35);
   a17=(a17+a46);
-  a46=-3.8436999999999999e-02;
+  a46=-((casadi_real)3.8436999999999999e-02);
   a47=(a46*a22);
   a17=(a17+a47);
   a17=(a25+a17);
   a17=(a43*a17);
   a17=(a21+a17);
-  a47=3.5878950000000001e+00;
-  a48=-5.3170000000000002e-02;
+  a47=((casadi_real)3.5878950000000001e+00);
+  a48=-((casadi_real)5.3170000000000002e-02);
   a13=(a48*a13);
-  a49=1.0441900000000000e-01;
+  a49=((casadi_real)1.0441900000000000e-01);
   a50=(a49*a22);
   a13=(a13+a50);
-  a50=2.7453999999999999e-02;
+  a50=((casadi_real)2.7453999999999999e-02);
   a51=(a50*a18);
   a13=(a13-a51);
   a13=(a28+a13);
   a13=(a47*a13);
   a13=(a17+a13);
-  a51=3.2286039999999998e+00;
-  a52=2.7518000000000001e-02;
+  a51=((casadi_real)3.2286039999999998e+00);
+  a52=((casadi_real)2.7518000000000001e-02);
   a10=(a52*a10);
-  a53=3.9252000000000002e-02;
+  a53=((casadi_real)3.9252000000000002e-02);
   a54=(a53*a18);
   a10=(a10+a54);
-  a54=-6.6502000000000006e-02;
+  a54=-((casadi_real)6.6502000000000006e-02);
   a55=(a54*a14);
   a10=(a10+a55);
   a10=(a10-a30);
   a10=(a51*a10);
   a10=(a13+a10);
-  a30=6.4692600000000000e-01;
-  a55=-3.1410000000000001e-03;
+  a30=((casadi_real)6.4692600000000000e-01);
+  a55=-((casadi_real)3.1410000000000001e-03);
   a07=(a55*a07);
-  a56=-2.8719999999999999e-02;
+  a56=-((casadi_real)2.8719999999999999e-02);
   a57=(a56*a14);
   a07=(a07-a57);
-  a57=3.4949999999999998e-03;
+  a57=((casadi_real)3.4949999999999998e-03);
   a58=(a57*a00);
   a07=(a07+a58);
   a07=(a30*a07);
@@ -333,7 +407,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a00=(a00*a30);
   a07=(a07+a00);
   if (res[0]!=0) res[0][1]=a07;
-  a07=-3.3004689519999997e+00;
+  a07=-((casadi_real)3.3004689519999997e+00);
   a00=(a07*a14);
   a10=(a10+a00);
   a10=(a02*a10);
@@ -345,7 +419,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=(a10-a14);
   a10=(-a10);
   if (res[0]!=0) res[0][2]=a10;
-  a10=7.2159180000000003e+00;
+  a10=((casadi_real)7.2159180000000003e+00);
   a28=(a10*a28);
   a13=(a13-a28);
   a13=(a02*a13);
@@ -357,7 +431,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a08=(a08+a18);
   a08=(-a08);
   if (res[0]!=0) res[0][3]=a08;
-  a08=3.6280230000000002e+00;
+  a08=((casadi_real)3.6280230000000002e+00);
   a18=(a08*a25);
   a17=(a17-a18);
   a17=(a02*a17);
@@ -369,7 +443,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=(a12-a22);
   a12=(-a12);
   if (res[0]!=0) res[0][4]=a12;
-  a12=2.4020770000000002e+00;
+  a12=((casadi_real)2.4020770000000002e+00);
   a25=(a12*a25);
   a21=(a21-a25);
   a21=(a02*a21);

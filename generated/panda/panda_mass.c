@@ -20,34 +20,108 @@
 #define casadi_real double
 #endif
 
-/* sin/cos without libm (gen/emit.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r;
- * always inlined where the compiler allows it, also at -Os */
+/* the file's own math helpers (cobot_casadi/codegen/trig.py): always inlined where the compiler allows it, also at -Os */
 #if defined(__GNUC__)
 #define panda_mass_INLINE static inline __attribute__((always_inline))
 #else
 #define panda_mass_INLINE static inline
 #endif
+/* sin/cos without libm (cobot_casadi/codegen/trig.py): x = k*pi/2 + r, |r| <= pi/4, minimax polynomials on r.
+ * Bit for bit the same results with -ffast-math, -Ofast or -fassociative-math as without (FMA
+ * contraction, e.g. -march=native with -ffp-contract=fast, aside): k = round(2x/pi) comes from an
+ * integer conversion (adding and removing 1.5*2^52 is folded away by reassociation), the quadrant
+ * from the integer k, and panda_mass_KEEP stops the compiler from regrouping the exact steps of the
+ * reduction (it would merge the parts of pi/2 into one constant), panda_mass_ORDER those of the polynomials.
+ * NaN, +-inf and |x| >= 1e6 rad (no joint angle) give NaN, reported downstream as a non-finite
+ * output, never a wrong number. -ffinite-math-only (part of -ffast-math) lets the compiler assume
+ * that no NaN or inf occurs: finite x are unaffected; keeping NaN/inf out is then the caller's job.
+ * The polynomial coefficients are fdlibm's __kernel_sin/__kernel_cos (float: the first four):
+ * ====================================================
+ * Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved.
+ *
+ * Developed at SunPro, a Sun Microsystems, Inc. business.
+ * Permission to use, copy, modify, and distribute this
+ * software is freely granted, provided that this notice
+ * is preserved.
+ * ====================================================
+ */
+/* panda_mass_KEEP(v): v is not reassociated with the arithmetic that uses it; no instruction. gcc >= 12:
+ * __builtin_assoc_barrier. Other compilers need it only when they reassociate (-ffast-math,
+ * -fassociative-math), and get an empty asm with v in a register (GNU C; the sin and the cos of one
+ * angle are then no longer computed together). panda_mass_ORDER(v): the same where it is free
+ * (__builtin_assoc_barrier), else nothing; it keeps the last bit the same under -ffast-math */
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_assoc_barrier)
+#define panda_mass_KEEP(v) ((v) = __builtin_assoc_barrier(v))
+#define panda_mass_ORDER(v) panda_mass_KEEP(v)
+#endif
+#endif
+#if defined(panda_mass_KEEP)
+#elif !defined(__FAST_MATH__) && !defined(__ASSOCIATIVE_MATH__)
+#define panda_mass_KEEP(v) ((void)0)
+#elif defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__)) && defined(__SSE2_MATH__)
+#define panda_mass_KEEP(v) __asm__("" : "+x"(v))
+#elif defined(__GNUC__) && defined(__arm__)
+#define panda_mass_KEEP(v) __asm__("" : "+rw"(v))
+#elif defined(__GNUC__) && defined(__aarch64__)
+#define panda_mass_KEEP(v) __asm__("" : "+w"(v))
+#elif defined(__GNUC__)
+#define panda_mass_KEEP(v) __asm__("" : "+m"(v))
+#else
+#define panda_mass_KEEP(v) ((void)0)
+#endif
+#if !defined(panda_mass_ORDER)
+#define panda_mass_ORDER(v) ((void)0)
+#endif
 panda_mass_INLINE casadi_real panda_mass_sincos(casadi_real x, casadi_real *c_out) {
-  /* outside |x| < 1e6 rad (no joint angle is) the answer is NaN, as for NaN in: reported downstream
-   * as a non-finite output, never a wrong number (x / 0 = inf, then r = inf - inf). Like the
-   * rounding below, plain arithmetic (no branch, no libm call), so that gcc merges the sin and the
-   * cos of one angle */
-  const casadi_real xx = x / (casadi_real)(fabs(x) < (casadi_real)1e6);
-  /* k = round(2x/pi): adding and removing 1.5 * 2^(mantissa bits) rounds to an integer */
-  const casadi_real big = sizeof(casadi_real) < sizeof(double) ? (casadi_real)12582912.0 : (casadi_real)6755399441055744.0;
-  const casadi_real k = (xx * (casadi_real)0.63661977236758134308 + big) - big;
-  const casadi_real r = sizeof(casadi_real) < sizeof(double)
-      ? ((xx - k * (casadi_real)1.5703125) - k * (casadi_real)4.837512969970703125e-4) - k * (casadi_real)7.549789954891882e-8
-      : (xx - k * (casadi_real)1.57079632673412561417) - k * (casadi_real)6.07710050650619224932e-11;
-  const casadi_real z = r * r;
-  const casadi_real s = r + r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
-      + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
-      + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
-  const casadi_real c = (casadi_real)1 - (casadi_real)0.5 * z + z * z * ((casadi_real)4.16666666666666019037e-02
-      + z * ((casadi_real)-1.38888888888741095749e-03 + z * ((casadi_real)2.48015872894767294178e-05
-      + z * ((casadi_real)-2.75573143513906633035e-07 + z * ((casadi_real)2.08757232129817482790e-09
-      + z * (casadi_real)-1.13596475577881948265e-11)))));
-  switch (((k > (casadi_real)-1e7 && k < (casadi_real)1e7) ? (long)k : 0L) & 3) { /* inf, NaN: s, c are NaN */
+  /* 0 for NaN, +-inf and |x| >= 1e6, where x is replaced by 0 so that the conversion stays in range */
+  const int ok = (x < (casadi_real)1e6) & (x > (casadi_real)-1e6);
+  const casadi_real xi = ok ? x : (casadi_real)0;
+  const casadi_real t = xi * (casadi_real)0.63661977236758134308; /* 2x/pi, |t| < 636620 */
+  const long k = (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5); /* round(t) */
+  const casadi_real kf = (casadi_real)k;
+  casadi_real r, z, sp, cp, w, d, e, s, c;
+  if (sizeof(casadi_real) < sizeof(double)) {
+    /* pi/2 = p1 (8 bits) + p2 (7 bits) + p3: k*p1 and k*p2 exact for |k| < 2^16 (|x| < 1e5) */
+    casadi_real r1 = xi - kf * (casadi_real)1.5703125, r2;
+    panda_mass_KEEP(r1);
+    r2 = r1 - kf * (casadi_real)4.84466552734375e-4;
+    panda_mass_KEEP(r2);
+    r = r2 + kf * (casadi_real)6.39757843146071536466e-07;
+    panda_mass_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * (casadi_real)2.75573137070700676789e-06)));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * (casadi_real)-2.75573143513906633035e-07)));
+  } else {
+    /* pi/2 = p1 (33 bits) + p2: k*p1 exact for |k| < 2^20 */
+    casadi_real r1 = xi - kf * (casadi_real)1.57079632673412561417;
+    panda_mass_KEEP(r1);
+    r = r1 - kf * (casadi_real)6.07710050650619224932e-11;
+    panda_mass_ORDER(r);
+    z = r * r;
+    sp = r * z * ((casadi_real)-1.66666666666666324348e-01 + z * ((casadi_real)8.33333333332248946124e-03
+        + z * ((casadi_real)-1.98412698298579493134e-04 + z * ((casadi_real)2.75573137070700676789e-06
+        + z * ((casadi_real)-2.50507602534068634195e-08 + z * (casadi_real)1.58969099521155010221e-10)))));
+    cp = z * z * ((casadi_real)4.16666666666666019037e-02 + z * ((casadi_real)-1.38888888888741095749e-03
+        + z * ((casadi_real)2.48015872894767294178e-05 + z * ((casadi_real)-2.75573143513906633035e-07
+        + z * ((casadi_real)2.08757232129817482790e-09 + z * (casadi_real)-1.13596475577881948265e-11)))));
+  }
+  panda_mass_ORDER(sp);
+  panda_mass_ORDER(cp);
+  w = (casadi_real)1 - (casadi_real)0.5 * z;
+  panda_mass_ORDER(w);
+  d = (casadi_real)1 - w; /* exact */
+  panda_mass_ORDER(d);
+  e = d - (casadi_real)0.5 * z; /* the rounding error of w (fdlibm's __kernel_cos) */
+  panda_mass_ORDER(e);
+  e = e + cp;
+  panda_mass_ORDER(e);
+  s = r + sp; /* sin(r) */
+  c = w + e; /* cos(r) */
+  if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
+  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
     case 0: *c_out = c; return s;
     case 1: *c_out = -s; return c;
     case 2: *c_out = -c; return -s;
@@ -102,67 +176,67 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67;
-  a00=9.2131637772112241e-03;
+  a00=((casadi_real)9.2131637772112241e-03);
   a01=arg[0]? arg[0][1] : 0;
   a02=panda_mass_sin(a01);
-  a03=8.5035116240215498e-03;
+  a03=((casadi_real)8.5035116240215498e-03);
   a04=arg[0]? arg[0][2] : 0;
   a05=panda_mass_cos(a04);
-  a06=5.6494926014070829e-02;
+  a06=((casadi_real)5.6494926014070829e-02);
   a07=arg[0]? arg[0][3] : 0;
   a08=panda_mass_cos(a07);
-  a09=6.7677270250859914e-02;
+  a09=((casadi_real)6.7677270250859914e-02);
   a10=arg[0]? arg[0][4] : 0;
   a11=panda_mass_cos(a10);
-  a12=3.9427570958035521e-02;
+  a12=((casadi_real)3.9427570958035521e-02);
   a13=arg[0]? arg[0][5] : 0;
   a14=panda_mass_cos(a13);
-  a15=2.4804603581707893e-03;
-  a16=1.5320008390949585e-02;
+  a15=((casadi_real)2.4804603581707893e-03);
+  a16=((casadi_real)1.5320008390949585e-02);
   a17=arg[0]? arg[0][6] : 0;
   a18=panda_mass_cos(a17);
   a19=(a16*a18);
-  a20=-3.9510871831575201e-04;
+  a20=-((casadi_real)3.9510871831575201e-04);
   a17=panda_mass_sin(a17);
   a21=(a20*a17);
   a19=(a19-a21);
   a22=(a19*a18);
   a20=(a20*a18);
-  a23=1.2899064612428356e-02;
+  a23=((casadi_real)1.2899064612428356e-02);
   a24=(a23*a17);
   a24=(a20-a24);
   a25=(a24*a17);
   a22=(a22-a25);
-  a25=1.7599999999999999e-01;
-  a26=7.7354848739999999e-03;
+  a25=((casadi_real)1.7599999999999999e-01);
+  a26=((casadi_real)7.7354848739999999e-03);
   a27=(a26*a18);
-  a28=-3.1274395439999996e-03;
+  a28=-((casadi_real)3.1274395439999996e-03);
   a29=(a28*a17);
   a29=(a27-a29);
   a25=(a25*a29);
   a22=(a22+a25);
-  a30=8.7999999999999995e-02;
+  a30=((casadi_real)8.7999999999999995e-02);
   a31=(a30*a29);
   a22=(a22-a31);
   a22=(a22-a31);
   a15=(a15+a22);
   a22=(a14*a15);
   a13=panda_mass_sin(a13);
-  a31=1.5241109028833149e-03;
-  a32=-1.6724826617837780e-03;
+  a31=((casadi_real)1.5241109028833149e-03);
+  a32=-((casadi_real)1.6724826617837780e-03);
   a33=(a32*a18);
-  a34=-5.4835910640823205e-04;
+  a34=-((casadi_real)5.4835910640823205e-04);
   a35=(a34*a17);
   a33=(a33-a35);
-  a35=-3.9869234797919994e-03;
+  a35=-((casadi_real)3.9869234797919994e-03);
   a35=(a33+a35);
   a31=(a31-a35);
   a35=(a13*a31);
   a22=(a22-a35);
   a36=(a22*a14);
   a31=(a14*a31);
-  a37=1.0567766133106950e-02;
-  a38=1.0605534335360945e-02;
+  a37=((casadi_real)1.0567766133106950e-02);
+  a38=((casadi_real)1.0605534335360945e-02);
   a38=(a38+a25);
   a37=(a37+a38);
   a38=(a13*a37);
@@ -172,8 +246,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=(a12+a36);
   a36=(a11*a12);
   a10=panda_mass_sin(a10);
-  a39=-1.5152444733270301e-03;
-  a40=-1.0375891721868492e-04;
+  a39=-((casadi_real)1.5152444733270301e-03);
+  a40=-((casadi_real)1.0375891721868492e-04);
   a19=(a19*a17);
   a24=(a24*a18);
   a19=(a19+a24);
@@ -184,10 +258,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a19=(a19-a24);
   a40=(a40+a19);
   a19=(a14*a40);
-  a24=9.3569097314604994e-05;
-  a41=1.6724826617837780e-03;
+  a24=((casadi_real)9.3569097314604994e-05);
+  a41=((casadi_real)1.6724826617837780e-03);
   a41=(a41*a17);
-  a42=5.4835910640823205e-04;
+  a42=((casadi_real)5.4835910640823205e-04);
   a42=(a42*a18);
   a41=(a41+a42);
   a24=(a24+a41);
@@ -198,8 +272,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a36=(a36-a41);
   a42=(a36*a11);
   a39=(a11*a39);
-  a43=3.1460372325260388e-02;
-  a44=1.1794560230238949e-02;
+  a43=((casadi_real)3.1460372325260388e-02);
+  a44=((casadi_real)1.1794560230238949e-02);
   a16=(a16*a17);
   a16=(a16+a20);
   a16=(a16*a17);
@@ -207,7 +281,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a21=(a21+a23);
   a21=(a21*a18);
   a16=(a16+a21);
-  a21=5.6958823679999996e-03;
+  a21=((casadi_real)5.6958823679999996e-03);
   a16=(a16+a21);
   a16=(a16+a25);
   a44=(a44+a16);
@@ -216,57 +290,57 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a39-a16);
   a25=(a16*a10);
   a42=(a42-a25);
-  a25=5.3497375948800008e-01;
+  a25=((casadi_real)5.3497375948800008e-01);
   a42=(a42+a25);
-  a25=-8.2500000000000004e-02;
-  a21=-1.4653732538000000e-02;
-  a23=1.0024161669500001e-01;
-  a20=6.4725935999999998e-02;
+  a25=-((casadi_real)8.2500000000000004e-02);
+  a21=-((casadi_real)1.4653732538000000e-02);
+  a23=((casadi_real)1.0024161669500001e-01);
+  a20=((casadi_real)6.4725935999999998e-02);
   a29=(a29+a20);
   a23=(a23+a29);
   a29=(a14*a23);
-  a20=-6.8832705568999994e-02;
+  a20=-((casadi_real)6.8832705568999994e-02);
   a45=(a20*a13);
   a45=(a29-a45);
   a21=(a21+a45);
   a45=(a11*a21);
-  a46=5.0343472489999999e-02;
-  a47=-1.7527158935000002e-02;
+  a46=((casadi_real)5.0343472489999999e-02);
+  a47=-((casadi_real)1.7527158935000002e-02);
   a47=(a47+a28);
   a46=(a46-a47);
   a47=(a10*a46);
   a28=(a45-a47);
   a48=(a25*a28);
-  a49=3.8400000000000001e-01;
-  a50=-4.7121686401999999e-02;
+  a49=((casadi_real)3.8400000000000001e-01);
+  a50=-((casadi_real)4.7121686401999999e-02);
   a23=(a13*a23);
   a20=(a20*a14);
   a20=(a23+a20);
   a50=(a50+a20);
   a20=(a49*a50);
   a51=(a48+a20);
-  a51=(2.*a51);
+  a51=(((casadi_real)2.)*a51);
   a42=(a42+a51);
   a42=(a42-a48);
   a42=(a42-a48);
   a09=(a09+a42);
   a42=(a08*a09);
   a07=panda_mass_sin(a07);
-  a48=2.7715843173625850e-02;
-  a52=-4.6002455175631054e-03;
+  a48=((casadi_real)2.7715843173625850e-02);
+  a52=-((casadi_real)4.6002455175631054e-03);
   a22=(a22*a13);
   a38=(a38*a14);
   a22=(a22+a38);
   a52=(a52+a22);
   a22=(a11*a52);
-  a38=2.1640520520981297e-03;
+  a38=((casadi_real)2.1640520520981297e-03);
   a53=(a40*a13);
   a54=(a24*a14);
   a53=(a53+a54);
   a38=(a38-a53);
   a53=(a10*a38);
   a22=(a22-a53);
-  a53=1.1493576864000001e-01;
+  a53=((casadi_real)1.1493576864000001e-01);
   a53=(a22+a53);
   a54=(a49*a28);
   a53=(a53-a54);
@@ -277,8 +351,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a42=(a42-a53);
   a54=(a42*a08);
   a48=(a08*a48);
-  a55=3.2399430424451321e-02;
-  a56=1.0869510762828563e-02;
+  a55=((casadi_real)3.2399430424451321e-02);
+  a56=((casadi_real)1.0869510762828563e-02);
   a15=(a13*a15);
   a15=(a15+a31);
   a15=(a15*a13);
@@ -287,7 +361,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a35=(a35*a14);
   a15=(a15+a35);
   a56=(a56+a15);
-  a15=2.4693231543750051e-02;
+  a15=((casadi_real)2.4693231543750051e-02);
   a15=(a56+a15);
   a15=(a15+a51);
   a15=(a15-a20);
@@ -297,35 +371,35 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=(a48-a15);
   a20=(a15*a07);
   a54=(a54-a20);
-  a20=1.6500000000000001e-01;
-  a35=-1.9076837715000000e-01;
-  a37=-2.9931189750000003e-01;
+  a20=((casadi_real)1.6500000000000001e-01);
+  a35=-((casadi_real)1.9076837715000000e-01);
+  a37=-((casadi_real)2.9931189750000003e-01);
   a28=(a28+a37);
   a35=(a35+a28);
   a28=(a08*a35);
-  a37=3.7464440800499998e-01;
-  a31=1.3931608320000002e+00;
+  a37=((casadi_real)3.7464440800499998e-01);
+  a31=((casadi_real)1.3931608320000002e+00);
   a50=(a50+a31);
   a37=(a37+a50);
   a50=(a07*a37);
   a28=(a28-a50);
   a20=(a20*a28);
   a54=(a54+a20);
-  a50=8.2500000000000004e-02;
+  a50=((casadi_real)8.2500000000000004e-02);
   a31=(a50*a28);
   a54=(a54-a31);
   a54=(a54-a31);
   a06=(a06+a54);
   a54=(a05*a06);
   a04=panda_mass_sin(a04);
-  a57=-8.2483331406757437e-03;
-  a58=9.8502069329999997e-02;
+  a57=-((casadi_real)8.2483331406757437e-03);
+  a58=((casadi_real)9.8502069329999997e-02);
   a21=(a10*a21);
   a46=(a11*a46);
   a59=(a21+a46);
   a58=(a58-a59);
   a60=(a50*a58);
-  a61=3.9053550262761003e-03;
+  a61=((casadi_real)3.9053550262761003e-03);
   a62=(a25*a59);
   a36=(a36*a10);
   a16=(a16*a11);
@@ -333,7 +407,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a62=(a62-a36);
   a61=(a61+a62);
   a62=(a08*a61);
-  a36=-1.6444875773692705e-03;
+  a36=-((casadi_real)1.6444875773692705e-03);
   a59=(a49*a59);
   a16=(a52*a10);
   a63=(a38*a11);
@@ -348,8 +422,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a54=(a54-a60);
   a59=(a54*a05);
   a57=(a05*a57);
-  a16=5.2878381999606108e-02;
-  a63=7.7586149052539605e-02;
+  a16=((casadi_real)5.2878381999606108e-02);
+  a63=((casadi_real)7.7586149052539605e-02);
   a12=(a10*a12);
   a12=(a12+a39);
   a12=(a12*a10);
@@ -357,11 +431,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a41=(a41+a43);
   a41=(a41*a11);
   a12=(a12+a41);
-  a41=5.5966699103175011e-01;
+  a41=((casadi_real)5.5966699103175011e-01);
   a12=(a12+a41);
   a12=(a12+a51);
   a63=(a63+a12);
-  a12=4.9113341887500009e-02;
+  a12=((casadi_real)4.9113341887500009e-02);
   a51=(a63+a12);
   a51=(a51+a20);
   a16=(a16+a51);
@@ -369,23 +443,23 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a51=(a57-a51);
   a41=(a51*a04);
   a59=(a59-a41);
-  a41=1.0429481888320000e+00;
+  a41=((casadi_real)1.0429481888320000e+00);
   a59=(a59+a41);
-  a43=-3.1600000000000000e-01;
-  a39=-2.1470862320799999e-01;
+  a43=-((casadi_real)3.1600000000000000e-01);
+  a39=-((casadi_real)2.1470862320799999e-01);
   a35=(a07*a35);
   a37=(a08*a37);
   a64=(a35+a37);
   a39=(a39+a64);
   a39=(a43*a39);
   a65=(-a39);
-  a65=(2.*a65);
+  a65=(((casadi_real)2.)*a65);
   a59=(a59+a65);
   a03=(a03+a59);
   a03=(a02*a03);
   a01=panda_mass_cos(a01);
-  a59=-3.9833588839355196e-03;
-  a66=-5.4876481065622559e-03;
+  a59=-((casadi_real)3.9833588839355196e-03);
+  a66=-((casadi_real)5.4876481065622559e-03);
   a42=(a42*a07);
   a15=(a15*a08);
   a42=(a42+a15);
@@ -393,19 +467,19 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a42=(a42-a64);
   a66=(a66+a42);
   a42=(a05*a66);
-  a64=-4.3772571218395843e-03;
+  a64=-((casadi_real)4.3772571218395843e-03);
   a15=(a61*a07);
   a67=(a36*a08);
   a15=(a15+a67);
   a64=(a64-a15);
   a15=(a04*a64);
   a42=(a42-a15);
-  a15=8.8844724872000000e-02;
-  a67=5.9531323500000000e-01;
+  a15=((casadi_real)8.8844724872000000e-02);
+  a67=((casadi_real)5.9531323500000000e-01);
   a28=(a28+a67);
   a15=(a15+a28);
   a28=(a05*a15);
-  a67=1.2672916420800001e-01;
+  a67=((casadi_real)1.2672916420800001e-01);
   a67=(a67-a58);
   a58=(a04*a67);
   a28=(a28-a58);
@@ -416,8 +490,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=(a03+a28);
   a03=(a03*a02);
   a59=(a02*a59);
-  a28=2.8124284712194955e-02;
-  a58=1.8249202292520111e-02;
+  a28=((casadi_real)2.8124284712194955e-02);
+  a58=((casadi_real)1.8249202292520111e-02);
   a09=(a07*a09);
   a09=(a09+a48);
   a09=(a09*a07);
@@ -438,13 +512,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=(a03+a59);
   a00=(a00+a03);
   if (res[0]!=0) res[0][0]=a00;
-  a00=1.0261101821008169e-02;
+  a00=((casadi_real)1.0261101821008169e-02);
   a54=(a54*a04);
   a51=(a51*a05);
   a54=(a54+a51);
   a00=(a00+a54);
   a00=(a02*a00);
-  a54=7.6893610294640001e-04;
+  a54=((casadi_real)7.6893610294640001e-04);
   a51=(a66*a04);
   a03=(a64*a05);
   a51=(a51+a03);
@@ -515,7 +589,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a42=(a11*a19);
   a52=(a10*a44);
   a42=(a42+a52);
-  a52=6.8832705568999994e-02;
+  a52=((casadi_real)6.8832705568999994e-02);
   a38=(a52*a14);
   a38=(a38-a23);
   a23=(a10*a38);
@@ -565,8 +639,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a59=(a59-a24);
   if (res[0]!=0) res[0][5]=a59;
   a24=(a14*a33);
-  a52=-4.9096519673609458e-03;
-  a19=3.1274395439999996e-03;
+  a52=-((casadi_real)4.9096519673609458e-03);
+  a19=((casadi_real)3.1274395439999996e-03);
   a09=(a19*a17);
   a09=(a09+a27);
   a30=(a30*a09);
@@ -632,7 +706,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=(a01-a02);
   if (res[0]!=0) res[0][6]=a01;
   if (res[0]!=0) res[0][7]=a00;
-  a00=2.6534991901690206e-02;
+  a00=((casadi_real)2.6534991901690206e-02);
   a06=(a04*a06);
   a06=(a06+a57);
   a06=(a06*a04);
@@ -719,7 +793,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][45]=a52;
   if (res[0]!=0) res[0][46]=a33;
   if (res[0]!=0) res[0][47]=a32;
-  a32=4.9096519673609458e-03;
+  a32=((casadi_real)4.9096519673609458e-03);
   if (res[0]!=0) res[0][48]=a32;
   return 0;
 }

@@ -1,0 +1,139 @@
+"""The generated C under the optimisation flags a firmware build uses, in double and float.
+
+Every registered function of cobot7 is compiled with each flag set of FLAG_SETS and compared on the
+same seeded inputs (a) with its CasADi Function, within the bound stated for that build below, and
+(b) with the -O2 build of the same precision: the builds without -ffast-math must give the same
+bits (C99 mode: no FMA contraction, and the generated sin/cos does not depend on the flags).
+docs/example_fk.c is built under every set too: the tool position it prints is the -O2 one
+(<= 1e-12 m in double; the README's "Generated C" section quotes the figures).
+
+CI compiles FLAG_FUNCTIONS_CI (every function but the five largest files, whose compilation under
+nine extra flag sets would take minutes); those five are compared under every set with
+COBOT_CASADI_FLAGS_ALL=1 (measured with it: the figures in the bounds' comments hold for all).
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+import subprocess
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from cobot_casadi.analysis.validation import SOLVING_FUNCTIONS, _worst_relative, function_inputs, random_states
+from cobot_casadi.runtime.compiled import CFLAGS_OBJECT, CFunction, compile_shared, generated_sources
+from cobot_casadi.symbolic.registry import SUFFIXES
+from conftest import REPO, model_of
+
+FLAG_SETS = {
+    "O0": ("-O0",),
+    "O2": ("-O2",),
+    "O3-native": ("-O3", "-march=native"),
+    "Os": ("-Os",),
+    "O2-fast-math": ("-O2", "-ffast-math"),
+    "Ofast": ("-Ofast",),
+}
+FAST_MATH = ("O2-fast-math", "Ofast")  # may reassociate: compared with CasADi, not bit for bit with -O2
+HEAVY = ("ik_solve", "forward_dynamics_derivatives", "plant_rk4_jacobian", "inverse_dynamics_derivatives", "plant_rk4")
+FLAG_FUNCTIONS_CI = tuple(s for s in SUFFIXES if s not in HEAVY)
+FLAG_FUNCTIONS = SUFFIXES if os.environ.get("COBOT_CASADI_FLAGS_ALL") == "1" else FLAG_FUNCTIONS_CI
+N_STATES = 30
+
+# C vs CasADi, worst max|c - casadi| / max(1, |casadi|) over the 30 seeded states (measured on cobot7
+# with every function, all six sets). Double without fast-math: the -O2 bits (checked separately).
+TOL_DOUBLE = 1e-13  # measured <= 3.4e-14 (forward_dynamics_derivatives, -ffast-math), 1.9e-14 without
+TOL_DOUBLE_SOLVE = 1e-10  # IK steps, forward dynamics: measured 6.8e-12 (ik_step_rate, -O2 -ffast-math), 1.1e-12 at -O2
+# Float: the inputs rounded to float and every operation in float; the damped pseudo-inverse of the
+# IK amplifies the rounding by its conditioning.
+TOL_FLOAT = 1e-4  # measured <= 1.8e-5 (forward_dynamics_derivatives), <= 5.0e-6 for the others
+TOL_FLOAT_SOLVE = 1e-2  # measured 1.4e-3 (ik_step_rate), <= 2.4e-4 for the other IK steps
+# docs/example_fk.c: the printed tool position vs the -O2 double build
+TOL_EXAMPLE_DOUBLE = 1e-12  # m; measured 0 (the same bits) under every set
+TOL_EXAMPLE_FLOAT = 1e-5  # m; the float build vs double -O2: measured 4e-7
+
+
+def _bound(real: str, suffix: str) -> float:
+    solve = suffix in SOLVING_FUNCTIONS
+    if real == "double":
+        return TOL_DOUBLE_SOLVE if solve else TOL_DOUBLE
+    return TOL_FLOAT_SOLVE if solve else TOL_FLOAT
+
+
+@pytest.fixture(scope="module")
+def reference(cobot7):
+    """The CasADi Functions, the seeded inputs of every function and the CasADi outputs on them."""
+    sx = model_of(cobot7, "casadi")
+    ref = SimpleNamespace(fk=sx.fk, fk_frames=sx.fk_frames)  # the inputs' targets from CasADi, the same for every build
+    rng = np.random.default_rng(31)
+    inputs, outputs = {}, {}
+    for suffix in FLAG_FUNCTIONS:
+        fs = sx.functions[suffix]
+        inputs[suffix] = [function_inputs(cobot7, ref, suffix, fs.function.name_in(), fs.in_shapes, st, rng)
+                          for st in random_states(cobot7, N_STATES, seed=2027)]
+        outputs[suffix] = [_as_tuple(fs(*args)) for args in inputs[suffix]]
+    return SimpleNamespace(inputs=inputs, outputs=outputs)
+
+
+def _as_tuple(out):
+    return out if isinstance(out, tuple) else (out,)
+
+
+_builds: dict = {}
+
+
+def _outputs(robot, flags: str, real: str, reference) -> dict[str, list[tuple]]:
+    """The outputs of the `flags`/`real` build of every function of FLAG_FUNCTIONS on the reference inputs."""
+    key = (flags, real)
+    if key not in _builds:
+        src = generated_sources(robot)
+        cflags = FLAG_SETS[flags] + tuple(f for f in CFLAGS_OBJECT if not f.startswith("-O"))
+        lib = ctypes.CDLL(str(compile_shared([src / f"{robot.name}_{s}.c" for s in FLAG_FUNCTIONS],
+                                             defines=("casadi_real=float",) if real == "float" else (), cflags=cflags)))
+        out = {}
+        for suffix in FLAG_FUNCTIONS:
+            fc = CFunction(lib, f"{robot.name}_{suffix}", real)
+            out[suffix] = [tuple(np.copy(o) for o in _as_tuple(fc(*args))) for args in reference.inputs[suffix]]
+        _builds[key] = out
+    return _builds[key]
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+@pytest.mark.parametrize("flags", list(FLAG_SETS))
+def test_generated_c_equals_casadi_under_flags(cobot7, reference, flags, real):
+    got = _outputs(cobot7, flags, real, reference)
+    worst = {s: max(_worst_relative(zip(g, r)) for g, r in zip(got[s], reference.outputs[s])) for s in FLAG_FUNCTIONS}
+    top = sorted(worst.items(), key=lambda kv: -kv[1])[:3]
+    print(f"\n{real} {' '.join(FLAG_SETS[flags])}: worst relative " + ", ".join(f"{s} {v:.1e}" for s, v in top))
+    failed = {s: v for s, v in worst.items() if not (np.isfinite(v) and v <= _bound(real, s))}
+    assert failed == {}, {s: (f"{v:.2e}", _bound(real, s)) for s, v in failed.items()}
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+@pytest.mark.parametrize("flags", [f for f in FLAG_SETS if f not in FAST_MATH and f != "O2"])
+def test_builds_without_fast_math_give_the_O2_bits(cobot7, reference, flags, real):
+    got, base = _outputs(cobot7, flags, real, reference), _outputs(cobot7, "O2", real, reference)
+    differ = [s for s in FLAG_FUNCTIONS if any(not np.array_equal(a, b) for ga, gb in zip(got[s], base[s]) for a, b in zip(ga, gb))]
+    assert differ == []
+
+
+def _example_position(tmp_path, flags: tuple[str, ...], real: str) -> np.ndarray:
+    exe = tmp_path / f"example-{'_'.join(flags)}-{real}"
+    gen = REPO / "generated" / "cobot7"
+    subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror", *flags, f"-Dcasadi_real={real}", "-I", str(gen),
+                    str(REPO / "docs" / "example_fk.c"), str(gen / "cobot7_fk_jac.c"), "-lm", "-o", str(exe)], check=True)
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+    return np.array([float(v) for v in out.splitlines()[0].split(":")[1].split()])
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_example_fk_prints_the_O2_tool_position_under_every_flag_set(tmp_path, cobot7, real):
+    """docs/example_fk.c under -O2 -ffast-math, -Ofast, ...: the tool position of the -O2 build
+    (before the integer-rounding trig, -O2 -ffast-math printed 0.520 -0.110 0.700)."""
+    base = _example_position(tmp_path, ("-O2",), "double")
+    q = np.array([0.3, 2.2, -0.4, 2.0, 0.5, 1.9, -0.6])  # as in docs/example_fk.c
+    assert np.max(np.abs(base - model_of(cobot7, "casadi").fk(q)[:3, 3])) <= TOL_EXAMPLE_DOUBLE
+    errs = {f: float(np.max(np.abs(_example_position(tmp_path, fl, real) - base))) for f, fl in FLAG_SETS.items()}
+    print(f"\n{real}: example_fk vs -O2 double: " + ", ".join(f"{f} {e:.1e} m" for f, e in errs.items()))
+    tol = TOL_EXAMPLE_DOUBLE if real == "double" else TOL_EXAMPLE_FLOAT
+    assert all(e <= tol for e in errs.values()), errs
