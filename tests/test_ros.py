@@ -13,7 +13,7 @@ from cobot_casadi.integrations.ros1.processes import ROS_PYTHON, RosSession, _cl
 from cobot_casadi.integrations.ros1.roundtrip import ROUND_TRIP_PLAY_RATE, export_path_bags, round_trip
 from cobot_casadi.integrations.ros1.rviz import MARKER_TOPIC, pose_indices, render_path, rviz_config
 from cobot_casadi.integrations.ros1.tf_check import read_bag
-from cobot_casadi.integrations.urdf_export import revolute_joint_names
+from cobot_casadi.integrations.urdf_export import joint_names, urdf_root
 
 # The bound for the pose ROS computes vs ours (both are double-precision chains of the
 # same transforms, so the measured error is ~1e-15).
@@ -46,7 +46,7 @@ def test_bag_holds_the_trajectory_exactly(tmp_path, robot):
     assert f.samples == 200 and f.bag.exists() and f.yaml.exists()
     stamps, names, q_bag = read_bag(f.bag)
     assert stamps == [stamp_ns(START_STAMP + tk) for tk in t] == list(f.stamps_ns)
-    assert all(n == revolute_joint_names(robot) for n in names)
+    assert all(n == joint_names(robot) for n in names)
     assert np.array_equal(q_bag, q)  # bit for bit
 
 
@@ -101,7 +101,7 @@ def test_yaml_is_a_joint_trajectory_for_genpy(tmp_path, cobot7):
     import json
 
     got = json.loads(res.stdout)
-    assert got["names"] == revolute_joint_names(cobot7) and got["frame"] == "base"
+    assert got["names"] == joint_names(cobot7) and got["frame"] == urdf_root(cobot7)
     assert np.array_equal(np.array(got["q"]), q) and np.array_equal(np.array(got["qd"]), qd)
     assert got["t"] == [stamp_ns(tk) for tk in t]
 
