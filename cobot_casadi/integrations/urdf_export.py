@@ -42,6 +42,7 @@ import numpy as np
 from ..analysis import reference_pinocchio as pref
 from ..analysis.validation import random_states
 from ..robot import Frame, Robot, RobotFileError
+from ..spatial.rotations import homogeneous, rigid_inverse, rotation_about_axis
 
 WORLD_LINK = "world"
 WORLD_JOINT = "world_joint"
@@ -242,6 +243,80 @@ def urdf_text(robot: Robot) -> str:
 def joint_names(robot: Robot) -> list[str]:
     """Names of the moving joints in order (the JointState ``name`` field)."""
     return [j.name for j in robot.joints]
+
+
+# ---- the URDF's link frames at a configuration (what robot_state_publisher puts on /tf) ------
+
+
+def _moving_origin(j, qi: float) -> np.ndarray:
+    """A joint's transform parent link -> child link at q_i: origin, then the motion about/along its axis."""
+    T = j.origin.matrix
+    axis = np.asarray(j.axis, dtype=float)
+    if j.prismatic:
+        return T @ homogeneous(np.eye(3), axis * qi)
+    return T @ homogeneous(rotation_about_axis(axis, qi), np.zeros(3))
+
+
+class TfTree:
+    """The URDF's links at a configuration, as robot_state_publisher computes them, but from the
+    generated ``<robot>_fk_frames`` (4 x 4k at q, the columns of :func:`frame_links`):
+
+    * :meth:`link_poses`: the world pose of every link. A column's link is that column. A chain
+      link (the root, each joint's link) is a frame on it with the frame's constant origin taken
+      off, ``F_f · origin_f⁻¹`` (the frame at the link's origin where there is one); only a link
+      that carries no named frame is composed from its parent and its joint (origin, then motion).
+      The URDF's root is the world (identity).
+    * :meth:`moving`: one parent -> child transform per moving URDF joint, ``inv(W_parent) · W_child``;
+    * :meth:`static`: one per fixed joint, its constant URDF origin (what goes on /tf_static).
+
+    Chaining them from the root gives the link poses back (tests/test_ros2_outputs.py).
+    """
+
+    def __init__(self, robot: Robot):
+        self.robot = robot
+        self.root = urdf_root(robot)
+        self.columns = frame_links(robot)
+        self.joints = joints(robot)
+        self._links = link_names(robot)
+        self._source = []  # per chain link: (column, inverse origin) or None (composed from the joint)
+        for i in range(len(self._links)):
+            on_link = [k for k, f in enumerate(robot.frames) if f.link == i]
+            if on_link:
+                k = next((k for k in on_link if robot.frames[k].origin == Frame()), on_link[0])
+                self._source.append((k, rigid_inverse(robot.frames[k].origin.matrix)))
+            else:
+                self._source.append(None)
+        self._base = robot.base.matrix
+        self._static = [(u.parent, u.child, u.origin.matrix) for u in self.joints if u.kind == "fixed"]
+        self._moving = [(u.parent, u.child) for u in self.joints if u.kind != "fixed"]
+
+    def link_poses(self, frames: np.ndarray, q) -> dict[str, np.ndarray]:
+        """World pose (4x4) of every URDF link at q, from one fk_frames output at q."""
+        frames = np.asarray(frames, dtype=float)
+        if frames.shape != (4, 4 * len(self.columns)):
+            raise ValueError(f"fk_frames: expected shape (4, {4 * len(self.columns)}), got {frames.shape}")
+        q = np.asarray(q, dtype=float).reshape(-1)
+        out = {self.root: np.eye(4)}
+        for i, (name, src) in enumerate(zip(self._links, self._source)):
+            if src is not None:
+                k, inv_origin = src
+                out[name] = frames[:, 4 * k:4 * k + 4] @ inv_origin
+            elif i == 0:
+                out[name] = self._base
+            else:
+                out[name] = out[self._links[i - 1]] @ _moving_origin(self.robot.joints[i - 1], q[i - 1])
+        for k, name in enumerate(self.columns):
+            out.setdefault(name, frames[:, 4 * k:4 * k + 4])
+        return out
+
+    def moving(self, frames: np.ndarray, q) -> list[tuple[str, str, np.ndarray]]:
+        """(parent, child, parent_T_child) of every moving joint at q."""
+        W = self.link_poses(frames, q)
+        return [(parent, child, rigid_inverse(W[parent]) @ W[child]) for parent, child in self._moving]
+
+    def static(self) -> list[tuple[str, str, np.ndarray]]:
+        """(parent, child, parent_T_child) of every fixed joint."""
+        return list(self._static)
 
 
 # ---- checks (the `urdf --check` command and tests/test_urdf.py) ------------------------------

@@ -96,6 +96,44 @@ def roll_pitch_yaw_from_rotation(R: np.ndarray) -> tuple[float, float, float]:
     return float(roll) + 0.0, float(pitch) + 0.0, float(yaw) + 0.0
 
 
+def quaternion_from_rotation(R: np.ndarray) -> tuple[float, float, float, float]:
+    """The unit quaternion (x, y, z, w) of a rotation matrix, w >= 0 (ROS's
+    geometry_msgs/Quaternion order). Shepperd's method: the largest of w, x, y, z is taken from
+    the diagonal, the other three from off-diagonal sums, so no branch divides by a small number.
+
+    >>> [round(v, 12) for v in quaternion_from_rotation(rotation_from_roll_pitch_yaw((0.0, 0.0, np.pi / 2)))]
+    [0.0, 0.0, 0.707106781187, 0.707106781187]
+    """
+    R = np.asarray(R, dtype=float)
+    m00, m11, m22 = R[0, 0], R[1, 1], R[2, 2]
+    tr = m00 + m11 + m22
+    if tr >= max(m00, m11, m22):
+        w = 0.5 * math.sqrt(max(0.0, 1.0 + tr))
+        f = 0.25 / w
+        x, y, z = (R[2, 1] - R[1, 2]) * f, (R[0, 2] - R[2, 0]) * f, (R[1, 0] - R[0, 1]) * f
+    elif m00 >= m11 and m00 >= m22:
+        x = 0.5 * math.sqrt(max(0.0, 1.0 + m00 - m11 - m22))
+        f = 0.25 / x
+        w, y, z = (R[2, 1] - R[1, 2]) * f, (R[0, 1] + R[1, 0]) * f, (R[0, 2] + R[2, 0]) * f
+    elif m11 >= m22:
+        y = 0.5 * math.sqrt(max(0.0, 1.0 - m00 + m11 - m22))
+        f = 0.25 / y
+        w, x, z = (R[0, 2] - R[2, 0]) * f, (R[0, 1] + R[1, 0]) * f, (R[1, 2] + R[2, 1]) * f
+    else:
+        z = 0.5 * math.sqrt(max(0.0, 1.0 - m00 - m11 + m22))
+        f = 0.25 / z
+        w, x, y = (R[1, 0] - R[0, 1]) * f, (R[0, 2] + R[2, 0]) * f, (R[1, 2] + R[2, 1]) * f
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    return float(x) + 0.0, float(y) + 0.0, float(z) + 0.0, float(w) + 0.0
+
+
+def rigid_inverse(T: np.ndarray) -> np.ndarray:
+    """The inverse of a rigid 4x4 transform: [Rᵀ, −Rᵀ p]."""
+    R, p = T[:3, :3], T[:3, 3]
+    return homogeneous(R.T, -(R.T @ p))
+
+
 def homogeneous(R, p) -> np.ndarray:
     """The 4x4 transform with rotation R and translation p."""
     T = np.eye(4)
