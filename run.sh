@@ -16,13 +16,16 @@ what="${1:-main}"
 #   liburdfdom-tools        check_urdf, the URDF parser ROS uses, on the exported URDF
 #   python3-rosmaster ... rosout, iproute2
 #                           ROS 1 from Debian's archive for the URDF/bag round trip (in a private network)
+#   chromium                headless Chromium (WebGL on its bundled SwiftShader) for the run viewer's browser
+#                           tests (tests/test_ros2_outputs.py; skipped without it) and `view --screenshot`
 MAIN_APT=(gcc)
 TEST_APT=(make cmake valgrind
   gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
   liburdfdom-tools
   python3-rosmaster python3-rospy python3-rosbag ros-robot-state-publisher python3-tf2-msgs
   python3-sensor-msgs python3-trajectory-msgs python3-roslaunch python3-rosparam python3-rostopic rosout
-  iproute2)
+  iproute2
+  chromium)
 case "$what" in
   main) APT_PACKAGES=("${MAIN_APT[@]}"); EXTRAS="reference" ;;
   test) APT_PACKAGES=("${MAIN_APT[@]}" "${TEST_APT[@]}"); EXTRAS="test" ;;
@@ -41,7 +44,7 @@ fi
 
 # --- Python packages, in a venv of the project's own (editable: the checkout is the package) ---
 #   main: cobot-casadi with casadi (pinned), numpy, matplotlib, rosbags, and PyPI `pin` (Pinocchio) for validate
-#   test: the same plus pytest, sympy, example-robot-data, import-linter
+#   test: the same plus pytest, sympy, example-robot-data, import-linter, mcap and mcap-ros2-support
 PY=.venv/bin/python
 if [ ! -x "$PY" ]; then
   python3 -m venv .venv

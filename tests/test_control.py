@@ -187,7 +187,7 @@ def test_cli_control_writes_csv_figures_and_summary(tmp_path):
     with open(out / "control.csv", newline="") as fh:
         rows = list(csv.reader(fh))
     assert len(rows) == 1 + 2001  # header + samples k = 0..steps
-    for name in ("fig5.png", "torques.png", "control.bag", "control.yaml"):
+    for name in ("fig5.png", "torques.png", "control_ros2/control_ros2.mcap", "run.json", "robot.urdf"):
         assert (out / name).stat().st_size > 0, name
 
 

@@ -7,11 +7,12 @@ from pathlib import Path
 
 from ..analysis.files import write_control_csv, write_summary
 from ..analysis.plots import control_figures
-from ..integrations.ros_bags import export_trajectory
+from ..integrations.run_folder import export_control_run
 from ..loops.control import DT_DEFAULT, KD_DEFAULT, KP_DEFAULT, run_control
 from ..loops.paths import paper_path
 from ..robot import load_robot
 from .common import UsageError, add_path_option, check_path, add_robot_argument, add_task_option, path_of, positive_number, task_of, robot_of
+from .common import add_export_options
 
 
 def run_cmd(args) -> int:
@@ -44,10 +45,10 @@ def run_cmd(args) -> int:
     summary["task"] = task.as_dict()
     write_summary(summary, out / "summary.json")
     figs = control_figures(run, out)
-    export_trajectory(plant, run.t, run.q, run.qd, out, "control")  # control.bag (JointState), control.yaml
+    written = export_control_run(plant, run, out, args.path, bag_format=args.bag_format, html=args.html)  # bag, run.json, robot.urdf
     print(json.dumps({k: summary[k] for k in ("max_position_error_m", "max_orientation_error_rad", "max_joint_error_rad",
                                                 "limit_violations", "saturated_steps", "steps")}, indent=2))
-    print(f"wrote {out}/control.csv, summary.json, control.bag, control.yaml and {len(figs)} figures")
+    print(f"wrote {out}/control.csv, summary.json, {', '.join(p.name for p in written)} and {len(figs)} figures")
     return 0
 
 
@@ -63,4 +64,5 @@ def register(sub) -> None:
     p.add_argument("--kd", type=float, default=KD_DEFAULT, help=f"K_d of eq. (25), 1/s (default {KD_DEFAULT:g})")
     p.add_argument("--saturate", action="store_true", help="clip the torque to ±tau_max of the robot file")
     p.add_argument("--out", required=True, metavar="DIR")
+    add_export_options(p)
     p.set_defaults(run=run_cmd)

@@ -12,13 +12,14 @@ from ..analysis.files import SUMMARY_KEYS, write_ik_csv, write_summary
 from ..analysis.plots import ik_figures
 from ..ik.campaign import run_campaign as campaign
 from ..ik.solver import SolveSettings
-from ..integrations.ros_bags import export_trajectory
+from ..integrations.run_folder import export_ik_run
 from ..loops import ik_loop, paths
 from ..robot.task import TF_DEFAULT
 from ..runtime import Model
 from ..symbolic.ik import IKParams
 from .common import (robot_of, UsageError, check_path, add_path_option, add_robot_argument, add_task_option, parse_vector, path_of, positive_number,
                      task_of)
+from .common import add_export_options
 
 
 def _vec(text: str, n: int, flag: str) -> np.ndarray:
@@ -82,7 +83,7 @@ def run_ik(args) -> int:
               f"alpha = 0: {summary['alpha0_min_joint_margin']:.4f} (same path, same start)", file=sys.stderr)
     write_ik_csv(run, out / "ik.csv")
     write_summary(summary, out / "summary.json")
-    export_trajectory(robot, run.t, run.q, run.qdot, out, "ik")  # ik.bag (JointState), ik.yaml (JointTrajectory)
+    export_ik_run(robot, run, out, args.path, bag_format=args.bag_format, html=args.html, model=model)  # bag, run.json, robot.urdf
     files = [] if args.no_figures else ik_figures(run, out, model)
     print(json.dumps({k: summary[k] for k in SUMMARY_KEYS + ("status",)}, indent=2))
     print(f"wrote {out / 'ik.csv'}, {out / 'summary.json'}" + (f" and {len(files)} figures" if files else ""), file=sys.stderr)
@@ -128,6 +129,7 @@ def register(sub) -> None:
     p.add_argument("--no-compare", action="store_true", help="skip the α = 0 reference run")
     p.add_argument("--no-figures", action="store_true", help="write only ik.csv and summary.json")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    add_export_options(p)
     p.set_defaults(run=run_ik)
 
     c = sub.add_parser("ik-campaign", help="single-pose IK over seeded random reachable targets; prints JSON",

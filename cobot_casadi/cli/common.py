@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 
+from ..integrations.run_folder import BAG_FORMAT_DEFAULT, BAG_FORMATS
 from ..loops.tasks import check_reachable, robot_task
 from ..robot import Robot
 from ..robot.task import PATH_KINDS, Task
@@ -108,3 +109,12 @@ def path_of(args, task: Task, default: str) -> str:
     if args.path is not None:
         return args.path
     return task.paths[0].kind if len(task.paths) == 1 else default
+
+
+def add_export_options(p) -> None:
+    """``--bag-format`` and ``--html`` of the commands that write a run folder (ik, control)."""
+    p.add_argument("--bag-format", choices=BAG_FORMATS, default=BAG_FORMAT_DEFAULT,
+                   help="ros2: rosbag2 folder <stem>_ros2/ in MCAP (/joint_states, /tf, /tf_static, /robot_description); "
+                        "ros1: <stem>.bag (/joint_states) and <stem>.yaml (JointTrajectory). Default %(default)s")
+    p.add_argument("--html", action="store_true",
+                   help="also write <stem>.html, the run in a self-contained 3D viewer (as `cobot-casadi view DIR`)")

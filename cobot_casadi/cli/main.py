@@ -11,11 +11,11 @@ import sys
 
 from ..loops.tasks import TaskNotReachable
 from ..robot import RobotFileError
-from . import cmd_compare, cmd_control, cmd_core, cmd_ik, cmd_ros, cmd_urdf_import
+from . import cmd_compare, cmd_control, cmd_core, cmd_ik, cmd_ros, cmd_urdf_import, cmd_view
 from .common import UsageError
 
 # The modules that add commands, in the order `--help` lists them.
-COMMAND_MODULES = (cmd_core, cmd_urdf_import, cmd_ik, cmd_control, cmd_ros, cmd_compare)
+COMMAND_MODULES = (cmd_core, cmd_urdf_import, cmd_ik, cmd_control, cmd_view, cmd_ros, cmd_compare)
 
 
 def build_parser() -> argparse.ArgumentParser:
