@@ -58,6 +58,9 @@ def test_wheel_installs_only_the_package(installed):
     assert (shipped / "generated" / "cobot7" / "cobot7.h").is_file()
     dist = next(site.glob("cobot_casadi-*.dist-info"))
     assert "MIT License" in (dist / "licenses" / "LICENSE").read_text()
+    vendor = site / "cobot_casadi" / "integrations" / "viewer_web" / "vendor"  # the run viewer's three.js and its licence
+    assert (vendor / "three.iife.min.js").stat().st_size > 100_000 and "three.js authors" in (vendor / "three.LICENSE").read_text()
+    assert "three.js authors" in next(dist.glob("licenses/**/three.LICENSE")).read_text()
 
 
 def test_robots_eval_by_name(installed):
@@ -81,9 +84,10 @@ def test_own_robot_generate_validate_ik(installed):
     assert (work / "out" / "mine" / "mine.h").is_file() and len(list((work / "out" / "mine").glob("*.c"))) >= 19
     res = _run(installed, "validate", "./mine.toml", "--states", "5", "--no-pinocchio")
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-2000:]
-    res = _run(installed, "ik", "./mine.toml", "--task", "./mine-task.toml", "--out", "o")  # the task's one path: line
+    res = _run(installed, "ik", "./mine.toml", "--task", "./mine-task.toml", "--out", "o", "--html")  # the task's one path: line
     assert res.returncode == 0, res.stderr[-3000:]
     assert (work / "o" / "fig4.png").is_file() and (work / "o" / "ik.csv").is_file()
+    assert (work / "o" / "ik_ros2" / "ik_ros2.mcap").is_file() and (work / "o" / "ik.html").stat().st_size > 500_000
     summary = json.loads((work / "o" / "summary.json").read_text())
     assert summary["path"] == "LinePath" and summary["task"]["source"].endswith("mine-task.toml")
     assert summary["max_position_error_m"] < 1e-6 and summary["limit_violations"] == 0
