@@ -21,7 +21,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from cobot_casadi.analysis.validation import SOLVING_FUNCTIONS, _worst_relative, function_inputs, random_states
+from cobot_casadi.analysis.validation import _worst_relative, function_inputs, random_states
 from cobot_casadi.runtime.compiled import CFLAGS_OBJECT, CFunction, compile_shared, generated_sources
 from cobot_casadi.symbolic.registry import SUFFIXES
 from conftest import REPO, model_of
@@ -43,21 +43,27 @@ N_STATES = 30
 # C vs CasADi, worst max|c - casadi| / max(1, |casadi|) over the 30 seeded states (measured on cobot7
 # with every function, all six sets). Double without fast-math: the -O2 bits (checked separately).
 TOL_DOUBLE = 1e-13  # measured <= 3.4e-14 (forward_dynamics_derivatives, -ffast-math), 1.9e-14 without
-TOL_DOUBLE_SOLVE = 1e-10  # IK steps, forward dynamics: measured 6.8e-12 (ik_step_rate, -O2 -ffast-math), 1.1e-12 at -O2
-# Float: the inputs rounded to float and every operation in float; the damped pseudo-inverse of the
-# IK amplifies the rounding by its conditioning.
-TOL_FLOAT = 1e-4  # measured <= 1.8e-5 (forward_dynamics_derivatives), <= 5.0e-6 for the others
-TOL_FLOAT_SOLVE = 1e-2  # measured 1.4e-3 (ik_step_rate), <= 2.4e-4 for the other IK steps
+TOL_DOUBLE_IK_SCALED = 1e-12  # IK steps, error * min(1, sigma_min(J)) as below: measured 1.8e-13 (ik_step_rate, -ffast-math), 1.8e-14 without
+# Float: the inputs rounded to float and every operation in float.
+TOL_FLOAT = 1e-4  # measured <= 1.8e-5 (forward_dynamics_derivatives, all functions), 1.6e-5 (jac_rpy) in CI's set
+# The IK steps' damped pseudo-inverse amplifies rounding by 1/sigma_min(J): near a singularity
+# (sigma_min(J) = 0.004 at one seeded state) float q-ddot is off by 6e-3 relative, double under
+# -ffast-math by 4e-11. The IK steps' error is therefore compared as error * min(1, sigma_min(J(q)))
+# (the error itself wherever sigma_min >= 1), in both precisions.
+TOL_FLOAT_IK_SCALED = 1e-3  # measured 1.7e-4 (ik_step_rate, -Ofast), 5.7e-5 without fast-math
 # docs/example_fk.c: the printed tool position vs the -O2 double build
-TOL_EXAMPLE_DOUBLE = 1e-12  # m; measured 0 (the same bits) under every set
-TOL_EXAMPLE_FLOAT = 1e-5  # m; the float build vs double -O2: measured 4e-7
+TOL_EXAMPLE_DOUBLE = 1e-12  # m; the issue's bound; measured 0 (the same bits) without fast-math, 1.0e-15 with
+TOL_EXAMPLE_FLOAT = 1e-6  # m; the float build vs double -O2: measured 2.9e-8, 5.9e-8 with fast-math
+
+
+def _is_ik(suffix: str) -> bool:
+    return suffix.startswith("ik_")
 
 
 def _bound(real: str, suffix: str) -> float:
-    solve = suffix in SOLVING_FUNCTIONS
     if real == "double":
-        return TOL_DOUBLE_SOLVE if solve else TOL_DOUBLE
-    return TOL_FLOAT_SOLVE if solve else TOL_FLOAT
+        return TOL_DOUBLE_IK_SCALED if _is_ik(suffix) else TOL_DOUBLE
+    return TOL_FLOAT_IK_SCALED if _is_ik(suffix) else TOL_FLOAT
 
 
 @pytest.fixture(scope="module")
@@ -66,13 +72,16 @@ def reference(cobot7):
     sx = model_of(cobot7, "casadi")
     ref = SimpleNamespace(fk=sx.fk, fk_frames=sx.fk_frames)  # the inputs' targets from CasADi, the same for every build
     rng = np.random.default_rng(31)
-    inputs, outputs = {}, {}
+    inputs, outputs, scale = {}, {}, {}
     for suffix in FLAG_FUNCTIONS:
         fs = sx.functions[suffix]
         inputs[suffix] = [function_inputs(cobot7, ref, suffix, fs.function.name_in(), fs.in_shapes, st, rng)
                           for st in random_states(cobot7, N_STATES, seed=2027)]
         outputs[suffix] = [_as_tuple(fs(*args)) for args in inputs[suffix]]
-    return SimpleNamespace(inputs=inputs, outputs=outputs)
+        # min(1, sigma_min(J(q))) at each input's q (the first input of every IK step)
+        scale[suffix] = [min(1.0, float(np.linalg.svd(sx.fk_jac(args[0])[1], compute_uv=False)[-1])) if _is_ik(suffix) else 1.0
+                         for args in inputs[suffix]]
+    return SimpleNamespace(inputs=inputs, outputs=outputs, scale=scale)
 
 
 def _as_tuple(out):
@@ -102,7 +111,8 @@ def _outputs(robot, flags: str, real: str, reference) -> dict[str, list[tuple]]:
 @pytest.mark.parametrize("flags", list(FLAG_SETS))
 def test_generated_c_equals_casadi_under_flags(cobot7, reference, flags, real):
     got = _outputs(cobot7, flags, real, reference)
-    worst = {s: max(_worst_relative(zip(g, r)) for g, r in zip(got[s], reference.outputs[s])) for s in FLAG_FUNCTIONS}
+    worst = {s: max(_worst_relative(zip(g, r)) * k
+                    for g, r, k in zip(got[s], reference.outputs[s], reference.scale[s])) for s in FLAG_FUNCTIONS}
     top = sorted(worst.items(), key=lambda kv: -kv[1])[:3]
     print(f"\n{real} {' '.join(FLAG_SETS[flags])}: worst relative " + ", ".join(f"{s} {v:.1e}" for s, v in top))
     failed = {s: v for s, v in worst.items() if not (np.isfinite(v) and v <= _bound(real, s))}

@@ -173,11 +173,13 @@ def test_gen_check_of_one_robot_checks_only_that_robot():
 MAX_ULP_DOUBLE_JOINTS = 1.0  # |x| <= 7 rad: fdlibm's kernel polynomials are within 1 ulp
 MAX_ULP_DOUBLE_LARGE = 2.0  # |x| up to 1e5 rad: plus the rounding of k·(π/2 tail) in the reduction
 MAX_ABS_DOUBLE = 2.3e-16  # one double epsilon
-MAX_ULP_FLOAT_JOINTS = 2.0  # |x| <= 7 rad: reduction and polynomial rounding in float
-MAX_ABS_FLOAT_LARGE = 2.0e-6  # |x| up to 1e5 rad in float: k up to 6e4 times the split's residue
+MAX_ULP_FLOAT_JOINTS = 1.5  # |x| <= 7 rad, in float ulp of the exact value (double libm): measured 1.29
+MAX_ABS_FLOAT_LARGE = 2.0e-7  # |x| up to 1e5 rad in float: k up to 6e4 times the split's residue; measured 6e-8
+# flag sets that may reassociate: the generated sin/cos must give the -O2 bits under them too
+FAST_MATH_SETS = (("-O2", "-ffast-math"), ("-Ofast",), ("-O2", "-fassociative-math", "-fno-signed-zeros", "-fno-trapping-math"))
 
 
-def _trig_program(tmp_path, real):
+def _trig_program(tmp_path, real, opt=("-O2",)):
     src = GENERATED / "cobot7" / "cobot7_fk.c"
     assert "=sin(" not in src.read_text() and "=cos(" not in src.read_text()
     prog = tmp_path / "trig.c"
@@ -187,13 +189,14 @@ def _trig_program(tmp_path, real):
                     "  { volatile double zero = 0.0; casadi_real c, s = cobot7_fk_sincos((casadi_real)(zero / zero), &c);"
                     " printf(\"nan: %d %d\\n\", s != s, c != c); }\n  return 0; }\n")
     flags = ["-Dcasadi_real=float"] if real == "float" else []
-    exe = tmp_path / "trig"
-    subprocess.run(["gcc", "-std=c99", "-O2", "-ffp-contract=off", *flags, str(prog), "-o", str(exe), "-lm"], check=True)
+    exe = tmp_path / ("trig" + "".join(opt))
+    subprocess.run(["gcc", "-std=c99", *opt, "-ffp-contract=off", *flags, str(prog), "-o", str(exe), "-lm"], check=True)
 
     def run(xs):
         out = subprocess.run([str(exe)], input="\n".join(repr(float(x)) for x in xs) + "\n", capture_output=True,
                              text=True, check=True).stdout.splitlines()
-        assert out[-1] == "nan: 1 1"  # NaN in, NaN out
+        if "-ffast-math" not in opt and "-Ofast" not in opt:  # -ffinite-math-only: no NaN promised
+            assert out[-1] == "nan: 1 1"  # NaN in, NaN out
         return np.array([[float(v) for v in line.split()] for line in out[:-1]])
 
     return run
@@ -225,3 +228,15 @@ def test_inline_sincos_matches_libm(tmp_path, real):
     else:
         assert worst["joint ranges"][1] <= MAX_ULP_FLOAT_JOINTS
         assert worst["large"][0] <= MAX_ABS_FLOAT_LARGE
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+@pytest.mark.parametrize("opt", FAST_MATH_SETS, ids=lambda o: " ".join(o))
+def test_inline_sincos_gives_the_O2_bits_under_fast_math(tmp_path, real, opt):
+    """-ffast-math, -Ofast and -fassociative-math may reassociate: the reduction (kept by
+    <f>_KEEP) and the integer k make the generated sin/cos give the -O2 bits all the same (the
+    former 1.5*2^52 rounding was folded away: the FK example printed 0.520 -0.110 0.700)."""
+    rng = np.random.default_rng(9)
+    xs = np.concatenate([rng.uniform(-7, 7, 3000), rng.uniform(-1e5, 1e5, 1000), np.arange(-40, 41) * np.pi / 4])
+    base, fast = _trig_program(tmp_path, real)(xs), _trig_program(tmp_path, real, opt)(xs)
+    assert np.array_equal(base, fast), int(np.sum(base != fast))

@@ -93,8 +93,10 @@ def test_own_robot_generate_validate_ik(installed):
     summary = json.loads((work / "o" / "summary.json").read_text())
     assert summary["path"] == "LinePath" and summary["task"]["source"].endswith("mine-task.toml")
     assert summary["max_position_error_m"] < 1e-6 and summary["limit_violations"] == 0
-    res = _run(installed, "ik", "./mine.toml", "--path", "line", "--out", "o2")
-    assert res.returncode == 2 and "pass --task FILE" in res.stderr and "Traceback" not in res.stderr
+    # no task file: the paths are placed from the robot itself, and the run says so
+    res = _run(installed, "ik", "./mine.toml", "--path", "line", "--out", "o2", "--bag-format", "ros1")
+    assert res.returncode == 0 and "no task file: paths placed from the robot" in res.stderr, res.stderr[-3000:]
+    assert json.loads((work / "o2" / "summary.json").read_text())["task"]["source"] == "placed for mine"
 
 
 def test_checkout_only_commands_say_so(installed):
