@@ -2,8 +2,8 @@
 
 Every registered function of cobot7 is compiled with each flag set of FLAG_SETS and compared on the
 same seeded inputs (a) with its CasADi Function, within the bound stated for that build below, and
-(b) with the -O2 build of the same precision: the builds without -ffast-math must give the same
-bits (C99 mode: no FMA contraction, and the generated sin/cos does not depend on the flags).
+(b) with the -O2 build of the same precision: the builds without -ffast-math and without FMA
+(-O0, -Os) must give the same bits (the generated sin/cos does not depend on the flags).
 docs/example_fk.c is built under every set too: the tool position it prints is the -O2 one
 (<= 1e-12 m in double; the README's "Generated C" section quotes the figures).
 
@@ -35,6 +35,10 @@ FLAG_SETS = {
     "Ofast": ("-Ofast",),
 }
 FAST_MATH = ("O2-fast-math", "Ofast")  # may reassociate: compared with CasADi, not bit for bit with -O2
+# -march=native on a CPU with FMA: gcc 12 contracts a*b + c by default (-ffp-contract=fast, also in
+# -std=c99), which changes last bits (measured: 113 entries of plant_rk4_jacobian, CasADi's
+# matrix-product loops, by <= 9.5e-18); the project's own builds pass -ffp-contract=off
+MAY_CONTRACT = ("O3-native",)
 HEAVY = ("ik_solve", "forward_dynamics_derivatives", "plant_rk4_jacobian", "inverse_dynamics_derivatives", "plant_rk4")
 FLAG_FUNCTIONS_CI = tuple(s for s in SUFFIXES if s not in HEAVY)
 FLAG_FUNCTIONS = SUFFIXES if os.environ.get("COBOT_CASADI_FLAGS_ALL") == "1" else FLAG_FUNCTIONS_CI
@@ -114,13 +118,16 @@ def test_generated_c_equals_casadi_under_flags(cobot7, reference, flags, real):
     worst = {s: max(_worst_relative(zip(g, r)) * k
                     for g, r, k in zip(got[s], reference.outputs[s], reference.scale[s])) for s in FLAG_FUNCTIONS}
     top = sorted(worst.items(), key=lambda kv: -kv[1])[:3]
-    print(f"\n{real} {' '.join(FLAG_SETS[flags])}: worst relative " + ", ".join(f"{s} {v:.1e}" for s, v in top))
+    ik = max(v for s, v in worst.items() if _is_ik(s))
+    rest = max(v for s, v in worst.items() if not _is_ik(s))
+    print(f"\n{real} {' '.join(FLAG_SETS[flags])}: non-IK {rest:.1e}, IK (scaled) {ik:.1e}; worst "
+          + ", ".join(f"{s} {v:.1e}" for s, v in top))
     failed = {s: v for s, v in worst.items() if not (np.isfinite(v) and v <= _bound(real, s))}
     assert failed == {}, {s: (f"{v:.2e}", _bound(real, s)) for s, v in failed.items()}
 
 
 @pytest.mark.parametrize("real", ["double", "float"])
-@pytest.mark.parametrize("flags", [f for f in FLAG_SETS if f not in FAST_MATH and f != "O2"])
+@pytest.mark.parametrize("flags", [f for f in FLAG_SETS if f not in FAST_MATH + MAY_CONTRACT + ("O2",)])
 def test_builds_without_fast_math_give_the_O2_bits(cobot7, reference, flags, real):
     got, base = _outputs(cobot7, flags, real, reference), _outputs(cobot7, "O2", real, reference)
     differ = [s for s in FLAG_FUNCTIONS if any(not np.array_equal(a, b) for ga, gb in zip(got[s], base[s]) for a, b in zip(ga, gb))]
