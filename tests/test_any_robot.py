@@ -9,6 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
+from cobot_casadi.integrations.c_harness import loop_args, run_program
 from cobot_casadi.integrations.urdf_export import urdf_text
 from cobot_casadi.loops.tasks import SIZE_FRACTION, TaskNotReachable, check_reachable, place_task
 from cobot_casadi.robot import load_robot
@@ -19,6 +20,7 @@ from urdf_random import random_chain_urdf
 from pinocchio_urdf import example_robot_urdf
 
 UR5 = ("ur_description/urdf/ur5_robot.urdf", "world", "tool0")
+C_HARNESS_UR5_POSITION = 1e-6  # m, the C loop's computed-torque tracking on the placed line (the Python loop's bound)
 
 
 def _cli(*args, cwd):
@@ -51,6 +53,24 @@ def test_imported_ur5_ik_circle_and_control_line_end_to_end(ur5_file):
     s = json.loads((d / "ctl" / "summary.json").read_text())
     assert s["limit_violations"] == 0 and s["max_position_error_m"] < 1e-6
     assert (d / "ctl" / "fig5.png").is_file() and (d / "ctl" / "torques.png").is_file()
+
+
+def test_imported_ur5_runs_in_the_c_harness(ur5_file):
+    """A robot of the user's own in the firmware-style C loop: its generated folder and scenario
+    file outside the repository (make -C c_harness ROBOT=ur5 GEN=... SCENARIO=...)."""
+    d = ur5_file.parent
+    res = _cli("generate", ur5_file, "--out", d / "gen", cwd=d)
+    assert res.returncode == 0, res.stderr
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    res = subprocess.run([PYTHON, "-m", "cobot_casadi.integrations.c_harness", "scenario", "--robot", str(ur5_file),
+                          "--out", str(d / "scenario_ur5.c")], cwd=d, capture_output=True, text=True, env=env)
+    assert res.returncode == 0, res.stderr
+    build = d / "harness-build"
+    subprocess.run(["make", "-s", "-C", str(REPO / "c_harness"), "host", "ROBOT=ur5", f"GEN={d / 'gen' / 'ur5'}",
+                    f"SCENARIO={d / 'scenario_ur5.c'}", f"BUILD={build}"], check=True, capture_output=True)
+    cols, err = run_program(build / "host" / "loop", loop_args("line"))
+    assert "faulted ticks 0" in err, err
+    assert np.max(cols["e_pos_m"]) < C_HARNESS_UR5_POSITION, np.max(cols["e_pos_m"])
 
 
 def test_commands_take_the_urdf_directly(ur5_file, tmp_path):
