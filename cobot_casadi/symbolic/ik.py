@@ -168,7 +168,11 @@ def obstacle_distance(robot: Robot, ch, q, o) -> ca.SX:
 
 @dataclass(frozen=True)
 class StepExpr:
-    """The outputs of one IK step at symbolic inputs (see :func:`step_expressions`)."""
+    """The outputs of one IK step at symbolic inputs (see :func:`step_expressions`), and the data
+    of eq. (19) it is formed from (used by the bounded QP step, :mod:`.ik_qp`): J the 6 x n
+    geometric Jacobian, W_inv = W⁻¹ (the diagonal, n), JW = J W⁻¹, A = J W⁻¹ Jᵀ, v = [v; ω] the
+    commanded task velocity, z0 the null-space vector, y the task multiplier with
+    q̇ = z0 + W⁻¹Jᵀ y, and valid = 1 unless some W_i <= 0."""
 
     qdot: ca.SX
     eta: ca.SX
@@ -179,6 +183,14 @@ class StepExpr:
     lambda2: ca.SX
     cos_theta: ca.SX
     status: ca.SX
+    J: ca.SX
+    W_inv: ca.SX
+    JW: ca.SX
+    A: ca.SX
+    v: ca.SX
+    z0: ca.SX
+    y: ca.SX
+    valid: ca.SX
 
 
 def step_expressions(robot: Robot, q, eta_d, eta_d_dot, p, obstacle_p=None, fade=None) -> StepExpr:
@@ -248,7 +260,8 @@ def step_expressions(robot: Robot, q, eta_d, eta_d_dot, p, obstacle_p=None, fade
     status = (lambda2 > 0) * STATUS_DAMPED + (1 - use_rot) * (cos_theta < cos_min) * STATUS_RPY_SINGULAR
     status = status + (1 - valid) * STATUS_BAD_PARAMS
     return StepExpr(qdot=qdot, eta=eta, e=ca.vertcat(e1, e2), e_pos=e_pos, e_rot=e_rot, w=w, lambda2=lambda2,
-                    cos_theta=cos_theta, status=status)
+                    cos_theta=cos_theta, status=status, J=J, W_inv=W_inv, JW=JW, A=A, v=v, z0=z0, y=y,
+                    valid=ca.SX(valid))
 
 
 def _step_outputs(s: StepExpr) -> dict:

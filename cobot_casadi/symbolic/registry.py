@@ -13,7 +13,7 @@ from typing import Callable
 import casadi as ca
 
 from ..robot import Robot
-from . import dynamics, ik, kinematics
+from . import dynamics, ik, ik_qp, kinematics
 
 Builder = Callable[[Robot], ca.Function]
 
@@ -36,12 +36,14 @@ FUNCTIONS: list[tuple[str, Builder]] = [
     ("plant_rk4", dynamics.build_plant_rk4),
 ]
 
-# Inverse kinematics (eqs. 11-19): the step, its eq. (17) obstacle variant, the single-pose solve.
+# Inverse kinematics (eqs. 11-19): the step, its eq. (17) obstacle variant, the single-pose solve,
+# the step with its time derivative, and the step as a QP with hard joint bounds.
 FUNCTIONS += [
     ("ik_step", ik.build_ik_step),
     ("ik_step_obstacle", ik.build_ik_step_obstacle),
     ("ik_solve", ik.build_ik_solve),
     ("ik_step_rate", ik.build_ik_step_rate),
+    ("ik_step_qp", ik_qp.build_ik_step_qp),
 ]
 
 SUFFIXES = tuple(s for s, _ in FUNCTIONS)

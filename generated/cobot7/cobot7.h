@@ -392,6 +392,54 @@ int cobot7_ik_solve_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_
 int cobot7_ik_step_rate(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int cobot7_ik_step_rate_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
+/* cobot7_ik_step_qp: ``<robot>_ik_step_qp``: (q, eta_d, eta_d_dot, p, q_ref, y_warm) -> qdot, the bounded QP of eq. (19): min ½‖q̇ − z0‖²_W + ‖Jq̇ − v‖²/(2μ) s.t. lo ≤ q̇ ≤ hi (speed limits and γ(q_lim − q_ref)), μ = λ² (eq. 19 exactly when no bound is active), else max(λ², λ_task²) when the task is proved infeasible in the box; 3 dual Newton iterations with an exact line search. Also qdot_ns (eq. 19), eta, e, e_pos, e_rot, w, lambda2, cos_theta, status (8 iteration cap, 16 task infeasible, 32 bound active), active, task_residual, iterations, y. p = [ik_step's p, q_min, q_max, qd_max, gamma, lambda_task, tol, warm].
+ *   in  0: q             7x1  dense, column-major
+ *   in  1: eta_d         6x1  dense, column-major
+ *   in  2: eta_d_dot     6x1  dense, column-major
+ *   in  3: p            50x1  dense, column-major
+ *   in  4: q_ref         7x1  dense, column-major
+ *   in  5: y_warm        6x1  dense, column-major
+ *   out 0: qdot          7x1  dense, column-major
+ *   out 1: qdot_ns       7x1  dense, column-major
+ *   out 2: eta           6x1  dense, column-major
+ *   out 3: e             6x1  dense, column-major
+ *   out 4: e_pos         1x1  dense, column-major
+ *   out 5: e_rot         1x1  dense, column-major
+ *   out 6: w             1x1  dense, column-major
+ *   out 7: lambda2       1x1  dense, column-major
+ *   out 8: cos_theta     1x1  dense, column-major
+ *   out 9: status        1x1  dense, column-major
+ *   out 10: active        7x1  dense, column-major
+ *   out 11: task_residual    6x1  dense, column-major
+ *   out 12: iterations    1x1  dense, column-major
+ *   out 13: y             6x1  dense, column-major */
+#define COBOT7_IK_STEP_QP_SZ_ARG 6
+#define COBOT7_IK_STEP_QP_SZ_RES 14
+#define COBOT7_IK_STEP_QP_SZ_IW 0
+#define COBOT7_IK_STEP_QP_SZ_W 0
+#define COBOT7_IK_STEP_QP_IN_Q 0  /* 7x1 */
+#define COBOT7_IK_STEP_QP_IN_ETA_D 1  /* 6x1 */
+#define COBOT7_IK_STEP_QP_IN_ETA_D_DOT 2  /* 6x1 */
+#define COBOT7_IK_STEP_QP_IN_P 3  /* 50x1 */
+#define COBOT7_IK_STEP_QP_IN_Q_REF 4  /* 7x1 */
+#define COBOT7_IK_STEP_QP_IN_Y_WARM 5  /* 6x1 */
+#define COBOT7_IK_STEP_QP_OUT_QDOT 0  /* 7x1 */
+#define COBOT7_IK_STEP_QP_OUT_QDOT_NS 1  /* 7x1 */
+#define COBOT7_IK_STEP_QP_OUT_ETA 2  /* 6x1 */
+#define COBOT7_IK_STEP_QP_OUT_E 3  /* 6x1 */
+#define COBOT7_IK_STEP_QP_OUT_E_POS 4  /* 1x1 */
+#define COBOT7_IK_STEP_QP_OUT_E_ROT 5  /* 1x1 */
+#define COBOT7_IK_STEP_QP_OUT_W 6  /* 1x1 */
+#define COBOT7_IK_STEP_QP_OUT_LAMBDA2 7  /* 1x1 */
+#define COBOT7_IK_STEP_QP_OUT_COS_THETA 8  /* 1x1 */
+#define COBOT7_IK_STEP_QP_OUT_STATUS 9  /* 1x1 */
+#define COBOT7_IK_STEP_QP_OUT_ACTIVE 10  /* 7x1 */
+#define COBOT7_IK_STEP_QP_OUT_TASK_RESIDUAL 11  /* 6x1 */
+#define COBOT7_IK_STEP_QP_OUT_ITERATIONS 12  /* 1x1 */
+#define COBOT7_IK_STEP_QP_OUT_Y 13  /* 6x1 */
+int cobot7_ik_step_qp(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int cobot7_ik_step_qp_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+
 #ifdef __cplusplus
 }
 #endif
