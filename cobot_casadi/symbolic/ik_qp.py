@@ -124,6 +124,22 @@ def _gt(a, b):
     return ca.if_else(a > b, a, b)
 
 
+def _max_abs(x):
+    """max_i |x_i| by comparisons (mmax would call libm's fmax in the generated C)."""
+    m = ca.fabs(x[0])
+    for i in range(1, x.numel()):
+        m = _gt(m, ca.fabs(x[i]))
+    return m
+
+
+def _all_within(x, tol):
+    """1 when every |x_i| <= tol (‖x‖∞ <= tol; 0 when some x_i is NaN)."""
+    ok = 1
+    for i in range(x.numel()):
+        ok = ok * (ca.fabs(x[i]) <= tol)
+    return ok
+
+
 def _clip(u, lo, hi):
     return ca.vertcat(*[_gt(_lt(u[i], hi[i]), lo[i]) for i in range(u.size1())])
 
@@ -156,8 +172,8 @@ class _Box:
     def __post_init__(self):
         n = self.lo.size1()
         bmax = ca.vertcat(*[_gt(ca.fabs(self.lo[i]), ca.fabs(self.hi[i])) for i in range(n)])
-        jmax = ca.vertcat(*[ca.mmax(ca.fabs(self.J[:, i])) for i in range(n)])
-        self.scale = ca.mmax(ca.fabs(self.v)) + ca.dot(jmax, bmax)
+        jmax = ca.vertcat(*[_max_abs(self.J[:, i]) for i in range(n)])
+        self.scale = _max_abs(self.v) + ca.dot(jmax, bmax)
 
     def certificate(self, u, a):
         """> 0 proves J q̇ = v infeasible in the box (Farkas: uᵀJq̇ ≤ Σ max(a_i lo_i, a_i hi_i) with
@@ -165,7 +181,7 @@ class _Box:
         c = ca.dot(u, self.v)
         for i in range(self.lo.size1()):
             c = c - _gt(a[i] * self.lo[i], a[i] * self.hi[i])
-        return c - CERT_TOL * ca.mmax(ca.fabs(u)) * self.scale
+        return c - CERT_TOL * _max_abs(u) * self.scale
 
 
 def exact_line_search(box: _Box, mu, y, u, dy):
@@ -267,7 +283,7 @@ def qp_expressions(robot: Robot, q, eta_d, eta_d_dot, p, q_ref, y_warm, iteratio
     y0 = s.y
     b0 = J.T @ y0
     x0 = _clip(z0 + JW.T @ y0, lo, hi)  # eq. (19)'s q̇ (s.qdot before its validity select), clipped
-    done0 = ca.mmax(ca.fabs(v - J @ x0 - lambda2 * y0)) <= tol
+    done0 = _all_within(v - J @ x0 - lambda2 * y0, tol)
     # stage-2 start: eq. (19) damped with μ_s (one more 6x6 Cholesky)
     y_s0 = cholesky_solve_factored(cholesky(s.A + lam2_s * ca.SX.eye(6)), v - J @ z0)
     b_s0 = J.T @ y_s0
@@ -281,13 +297,13 @@ def qp_expressions(robot: Robot, q, eta_d, eta_d_dot, p, q_ref, y_warm, iteratio
     b = ca.if_else(use_warm, b_w, ca.if_else(infeasible, b_s0, b0))  # b = Jᵀy, kept along
     # restart point when stage 1 is proved infeasible inside the loop
     y_r, b_r = ca.if_else(warm, y_warm, y_s0), ca.if_else(warm, b_w, b_s0)
-    its = ca.SX(0)
+    its, done = ca.SX(0), ca.SX(0)
     for _ in range(iterations):
         mu = ca.if_else(infeasible, lam2_s, lambda2)
         u = z0 + W_inv * b
         x = _clip(u, lo, hi)
         g = v - J @ x - mu * y
-        done = ca.mmax(ca.fabs(g)) <= tol  # once converged, y stays (and so does done)
+        done = _all_within(g, tol)  # once converged, y stays (and so does done)
         free = [(u[i] > lo[i]) * (u[i] < hi[i]) for i in range(n)]
         H = ca.SX(6, 6)
         for r in range(6):
@@ -309,9 +325,12 @@ def qp_expressions(robot: Robot, q, eta_d, eta_d_dot, p, q_ref, y_warm, iteratio
     mu = ca.if_else(infeasible, lam2_s, lambda2)
     u = z0 + JW.T @ y  # from y afresh (not the b kept along): eq. (19)'s q̇ exactly when y = y0
     x = _clip(u, lo, hi)
-    converged = ca.mmax(ca.fabs(v - J @ x - mu * y)) <= tol
+    # converged: the loop found ‖∇d‖∞ ≤ tol (y has not moved since), or the last iterate has it; the
+    # two evaluations of ∇d differ in rounding (Jᵀy kept along vs formed afresh), so the loop's own
+    # verdict stands, consistent with `iterations`
+    converged = (done + _all_within(v - J @ x - mu * y, tol)) > 0
     active = ca.vertcat(*[(u[i] >= hi[i]) - (u[i] <= lo[i]) * (u[i] < hi[i]) for i in range(n)])
-    any_active = ca.mmax(ca.fabs(active)) > 0
+    any_active = _max_abs(active) > 0
     qdot = ca.if_else(valid, x, ca.DM.zeros(n))
     status = s.status + (s.valid - valid) * STATUS_BAD_PARAMS  # s.status has bit 4 already when some W_i <= 0
     status = status + (1 - converged) * STATUS_ITERATION_CAP + infeasible * STATUS_TASK_INFEASIBLE
