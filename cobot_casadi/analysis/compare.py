@@ -1,25 +1,29 @@
-"""Side-by-side comparison on one path: the plain pseudoinverse, the paper's null-space method and
-the Ipopt trajectory optimisation with hard bounds.
+"""Side-by-side comparison on one path: the plain pseudoinverse, the paper's null-space method, the
+bounded QP step and the Ipopt trajectory optimisation with hard bounds.
 
 Methods (keys of ``compare.json``):
 
 ``pinv``       eq. (19) with α = 0 (z0 = 0): the minimum-norm q̇, no limit avoidance;
 ``nullspace``  eq. (19) with the IK loop's default α (:data:`~cobot_casadi.loops.ik_loop.ALPHA_DEFAULT`) and
                Φ of eq. (16) on the limits of the run (c_i = 1/F², see below);
+``qp``         ``<robot>_ik_step_qp`` with the same eq. (19) parameters as ``nullspace`` and the box of
+               the limits of the run (position limits through γ = :data:`~cobot_casadi.symbolic.ik_qp.GAMMA_DEFAULT`,
+               the robot's speed limits): hard bounds tick by tick;
 ``ipopt``      :class:`~cobot_casadi.analysis.trajopt.TrajOpt` on the knots, warm-started from ``nullspace``.
 
-Both IK-loop methods run the loop of :mod:`cobot_casadi.loops.ik_loop` (compiled C, RK4, dt = 1 ms, K =
-50/s) over the whole path; Ipopt solves on ``knots`` intervals. Every figure of the table is computed
-here the same way for the three methods from their joint samples: the pose errors by forward
+The three IK-loop methods run the loop of :mod:`cobot_casadi.loops.ik_loop` (compiled C, RK4, dt = 1 ms,
+K = 20/s) over the whole path; Ipopt solves on ``knots`` intervals. Every figure of the table is computed
+here the same way for the four methods from their joint samples: the pose errors by forward
 kinematics (|p_d − p| and the rotation angle of R_d Rᵀ), the normalised margin min(q − q_min,
 q_max − q)/(q_max − q_min) against the limits *of the run*, and a limit violation = a sample with a
-joint outside them. q̇ is the loop's commanded q̇ of eq. (19), and (q_k − q_{k−1})/h for Ipopt.
+joint outside them. q̇ is the loop's commanded q̇ (eq. 19, or the QP's), and (q_k − q_{k−1})/h for Ipopt.
 
 Shrunk limits (``shrink`` = F < 1): every range is scaled by F about its middle. The null-space
 method then climbs Φ of eq. (16) on the shrunk ranges, which is eq. (16) on the robot's ranges with
-c_i = 1/F² (the mid-points are the same), so the compiled robot functions are reused unchanged.
+c_i = 1/F² (the mid-points are the same), so the compiled robot functions are reused unchanged (the
+QP's box is a parameter of its step).
 
-Start: all three methods start from one configuration q_start at η_d(0). It is the IK loop's own
+Start: all four methods start from one configuration q_start at η_d(0). It is the IK loop's own
 start (:func:`~cobot_casadi.loops.ik_loop.path_start`, as the ``ik`` command: single-pose IK of η_d(0) from
 the robot's stated seed, with ``relax_start`` also the null-space self-motion to the optimum of
 eq. (16)) when that lies inside the limits of the run; otherwise the single-pose program of
@@ -42,13 +46,16 @@ from ..spatial.rotations import rotation_angle, rotation_from_yaw_pitch_roll
 from ..robot import Robot
 from ..runtime import Model
 from ..symbolic.ik import IKParams
+from ..symbolic.ik_qp import QPParams
 from ..symbolic.kinematics import build_fk
 from .plots import pyplot
 from .trajopt import KNOTS_DEFAULT, W_MARGIN_DEFAULT, Limits, StartProblem, TrajOpt, robot_limits
 
-METHODS = ("pinv", "nullspace", "ipopt")
-LABELS = {"pinv": "pseudoinverse (α = 0)", "nullspace": f"null space (α = {ALPHA_DEFAULT:g})", "ipopt": "Ipopt, hard bounds"}
-COLORS = {"pinv": "tab:orange", "nullspace": "tab:blue", "ipopt": "tab:green"}
+LOOP_METHODS = ("pinv", "nullspace", "qp")
+METHODS = LOOP_METHODS + ("ipopt",)
+LABELS = {"pinv": "pseudoinverse (α = 0)", "nullspace": f"null space (α = {ALPHA_DEFAULT:g})",
+          "qp": f"QP step, hard bounds (α = {ALPHA_DEFAULT:g})", "ipopt": "Ipopt, hard bounds"}
+COLORS = {"pinv": "tab:orange", "nullspace": "tab:blue", "qp": "tab:purple", "ipopt": "tab:green"}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -95,7 +102,7 @@ def measure(fk, limits: Limits, t, q, qdot, eta_d) -> dict:
 
 @dataclass
 class Comparison:
-    """The three runs on one path: ``results[method]`` is the table row (a dict, as in compare.json);
+    """The four runs on one path: ``results[method]`` is the table row (a dict, as in compare.json);
     ``t[method]``, ``q[method]`` the joint samples; ``scenario`` the common settings and the start."""
 
     robot: Robot
@@ -108,13 +115,16 @@ class Comparison:
     def table(self) -> str:
         """The table as Markdown (one row per method)."""
         head = ["method", "max pos. err. [m]", "max orient. err. [rad]", "min margin", "max abs(q̇) [rad/s]",
-                "limit viol.", "q̇ viol.", "wall [s]", "per sample [µs]", "samples", "Ipopt status", "iter."]
+                "limit viol.", "q̇ viol.", "task infeas.", "wall [s]", "per sample [µs]", "samples", "Ipopt status",
+                "iter."]
         rows = []
         for m in METHODS:
             r = self.results[m]
+            infeasible = r.get("task_infeasible_samples")
             rows.append([m, f"{r['max_position_error_m']:.1e}", f"{r['max_orientation_error_rad']:.1e}",
                          f"{r['min_joint_margin']:+.4f}", f"{r['max_abs_qdot_rad_s']:.3f}",
-                         str(r["limit_violations"]), str(r["qdot_limit_violations"]), f"{r['wall_time_s']:.3f}",
+                         str(r["limit_violations"]), str(r["qdot_limit_violations"]),
+                         "—" if infeasible is None else str(infeasible), f"{r['wall_time_s']:.3f}",
                          f"{r['wall_time_per_knot_s'] * 1e6:.1f}", str(r["samples"]),
                          r["ipopt_status"] or "—", "—" if r["ipopt_iterations"] is None else str(r["ipopt_iterations"])])
         w = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(head)]
@@ -137,26 +147,45 @@ def choose_start(robot: Robot, path, limits: Limits, nullspace: IKParams, model,
     return q, {**info, "start": "max_min_margin", "min_margin": s, "start_status": status}
 
 
-def compare(robot: Robot, path, shrink: float = 1.0, knots: int = KNOTS_DEFAULT, w_margin: float = W_MARGIN_DEFAULT,
-            dt: float = DT_DEFAULT, relax_start: bool = False, model=None, progress: bool = False, seed_q=None) -> Comparison:
-    """Run ``pinv``, ``nullspace`` and ``ipopt`` on `path` within the robot's limits shrunk by `shrink`."""
+def loop_params(robot: Robot, limits: Limits, shrink: float) -> dict:
+    """The parameters of the three IK-loop methods within `limits` (the robot's shrunk by `shrink`)."""
+    c = tuple(np.full(robot.n, 1.0 / shrink ** 2).tolist())
+    nullspace = IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT, c=c)
+    qp = QPParams(nullspace, q_min=tuple(limits.q_min), q_max=tuple(limits.q_max), qd_max=tuple(limits.qd_max))
+    return {"pinv": IKParams(K=K_DEFAULT, alpha=0.0), "nullspace": nullspace, "qp": qp}
+
+
+def run_loops(robot: Robot, path, shrink: float = 1.0, dt: float = DT_DEFAULT, relax_start: bool = False, model=None,
+              progress: bool = False, seed_q=None, methods=LOOP_METHODS) -> tuple[Limits, np.ndarray, dict, dict]:
+    """The IK-loop `methods` on `path` within the robot's limits shrunk by `shrink`, from the common
+    start: (limits, q_start, how the start was found, {method: PathRun})."""
     model = model if model is not None else Model(robot, "c")
     limits = robot_limits(robot, shrink)
-    fk = build_fk(robot)
-    c = tuple(np.full(robot.n, 1.0 / shrink ** 2).tolist())
-    params = {"pinv": IKParams(K=K_DEFAULT, alpha=0.0), "nullspace": IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT, c=c)}
-
+    params = loop_params(robot, limits, shrink)
     q_start, start_info = choose_start(robot, path, limits, params["nullspace"], model, relax_start, seed_q)
-    results, T, Q, runs = {}, {}, {}, {}
-    for m in ("pinv", "nullspace"):
+    runs = {}
+    for m in methods:
         if progress:
             print(f"{m}: IK loop, dt = {dt:g} s ...", flush=True)
-        run = run_path(robot, path, params[m], dt=dt, q0=q_start, model=model)
-        runs[m] = run
+        runs[m] = run_path(robot, path, params[m], dt=dt, q0=q_start, model=model)
+    return limits, q_start, start_info, runs
+
+
+def compare(robot: Robot, path, shrink: float = 1.0, knots: int = KNOTS_DEFAULT, w_margin: float = W_MARGIN_DEFAULT,
+            dt: float = DT_DEFAULT, relax_start: bool = False, model=None, progress: bool = False, seed_q=None) -> Comparison:
+    """Run ``pinv``, ``nullspace``, ``qp`` and ``ipopt`` on `path` within the robot's limits shrunk by `shrink`."""
+    model = model if model is not None else Model(robot, "c")
+    fk = build_fk(robot)
+    limits, q_start, start_info, runs = run_loops(robot, path, shrink, dt, relax_start, model, progress, seed_q)
+    results, T, Q = {}, {}, {}
+    for m, run in runs.items():
         r = measure(fk, limits, run.t, run.q, run.qdot, run.eta_d)
+        s = run.summary()
         r.update({"wall_time_s": run.seconds, "wall_time_per_knot_s": run.seconds / run.steps,
-                  "ipopt_status": None, "ipopt_iterations": None, "dt_s": dt, "alpha": params[m].alpha,
-                  "c": list(params[m].c) if params[m].c else None, "K": K_DEFAULT, "integrator": run.integrator})
+                  "ipopt_status": None, "ipopt_iterations": None, "dt_s": dt, "alpha": run.params.alpha,
+                  "c": list(run.params.c) if run.params.c else None, "K": K_DEFAULT, "integrator": run.integrator,
+                  "qp_iterations_max": s["qp_iterations_max"], "task_infeasible_samples": s["task_infeasible_samples"],
+                  **({"qp": s["qp"]} if m == "qp" else {})})
         results[m], T[m], Q[m] = r, run.t, run.q
 
     if progress:
@@ -181,6 +210,7 @@ def compare(robot: Robot, path, shrink: float = 1.0, knots: int = KNOTS_DEFAULT,
               "max_position_error_between_knots_m": float(np.max(e_pos_f)),
               "max_orientation_error_between_knots_rad": float(np.max(e_rot_f)),
               "max_deviation_from_warm_start_rad": float(np.max(np.abs(sol.q - warm)))})
+    r.update({"qp_iterations_max": None, "task_infeasible_samples": None})
     results["ipopt"], T["ipopt"], Q["ipopt"] = r, t_k, sol.q
 
     scenario = {"robot": robot.name, "robot_file": robot.source, "path": type(path).__name__, "tf_s": float(path.tf),
@@ -198,7 +228,7 @@ def compare(robot: Robot, path, shrink: float = 1.0, knots: int = KNOTS_DEFAULT,
 
 
 def figure(cmp: Comparison, path_png: Path, dpi: int = 80) -> Path:
-    """Joint trajectories of the three methods, one panel per joint, with the limits of the run
+    """Joint trajectories of the four methods, one panel per joint, with the limits of the run
     (dashed; outside shaded) and, if shrunk, the robot's own limits (dotted)."""
     plt = pyplot()
     robot, lim = cmp.robot, cmp.limits
@@ -222,6 +252,8 @@ def figure(cmp: Comparison, path_png: Path, dpi: int = 80) -> Path:
             style = {"lw": 1.3, "color": COLORS[m], "label": LABELS[m]}
             if m == "ipopt":
                 style.update(lw=1.0, ls="-", marker=".", ms=2.5)
+            elif m == "qp":  # dashed: it lies on the null-space curve wherever no bound is active
+                style.update(ls="--", lw=1.5)
             ax.plot(cmp.t[m], cmp.q[m][:, i], **style)
         ax.axhspan(lim.q_max[i], max(hi, lim.q_max[i]), color="red", alpha=0.08, lw=0)
         ax.axhspan(min(lo, lim.q_min[i]), lim.q_min[i], color="red", alpha=0.08, lw=0)
@@ -257,7 +289,7 @@ def figure(cmp: Comparison, path_png: Path, dpi: int = 80) -> Path:
 
 
 def write_outputs(cmp: Comparison, out: Path) -> list[Path]:
-    """compare.json (keyed pinv, nullspace, ipopt), scenario.json, compare.md (the table),
+    """compare.json (keyed pinv, nullspace, qp, ipopt), scenario.json, compare.md (the table),
     q_<method>.csv (t, q1..qn) and compare.png; returns the files written."""
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "compare.json", out / "scenario.json", out / "compare.md"]

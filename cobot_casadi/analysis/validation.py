@@ -20,6 +20,7 @@ from ..robot import Robot
 from ..runtime import Model
 from ..spatial.rotations import rotation_from_yaw_pitch_roll, yaw_pitch_roll_from_rotation
 from ..symbolic.ik import IKParams
+from ..symbolic.ik_qp import QPParams
 from . import reference_pinocchio as pref
 
 # Same expression graph evaluated by CasADi's VM and by compiled C (relative to max(1, |value|)):
@@ -28,7 +29,8 @@ TOL_SAME_GRAPH = 1e-12
 # The same for the functions that solve a linear system (the IK steps and solve, forward dynamics,
 # the plant): the solve amplifies those last bits by its condition number (near-singular IK states).
 TOL_SAME_GRAPH_SOLVE = 1e-9
-SOLVING_FUNCTIONS = ("ik_step", "ik_step_obstacle", "ik_solve", "ik_step_rate", "forward_dynamics", "plant_rk4")
+SOLVING_FUNCTIONS = ("ik_step", "ik_step_obstacle", "ik_solve", "ik_step_rate", "ik_step_qp", "forward_dynamics",
+                     "plant_rk4")
 # A different formulation (NumPy RNEA, Pinocchio) of the same model: rounding of O(100) flops on O(1) values.
 TOL_INDEPENDENT = 1e-9
 # Central differences with step FD_STEP: truncation O(h²) ~ 1e-10 plus cancellation ~ 1e-16/h.
@@ -76,6 +78,8 @@ def _worst_relative(pairs) -> float:
 IK_TRACKING_ERROR = 1e-2  # m and rad
 IK_SOLVE_START_OFFSET = 0.2  # rad per joint between the solve's start and the target's configuration
 OBSTACLE_OFFSET = 0.15  # m, obstacle point beside the arm's middle frame
+# The QP step at the robot's limits (its speed limits, else this one, rad/s or m/s), γ in [5, 50] 1/s.
+QP_QD_MAX_FALLBACK = 2.0
 QDOT_OUTPUTS = ("qdot",)  # outputs whose norm `validate` reports, to show the IK rows compare non-zero q̇
 
 
@@ -121,8 +125,16 @@ def function_inputs(robot: Robot, c: Model, suffix: str, names: list[str], shape
             k = robot.skeleton[len(robot.skeleton) // 2]
             mid = frames[:, 4 * k : 4 * k + 4]
             values[name] = _ik_params(robot, rng, mid[:3, 3] + OBSTACLE_OFFSET * mid[:3, 0]).vector(robot.n)
+        elif name == "p" and suffix == "ik_step_qp":
+            qp = QPParams(_ik_params(robot, rng), qd_max=None if robot.qd_max is not None else QP_QD_MAX_FALLBACK,
+                          gamma=float(rng.uniform(5.0, 50.0)), warm=bool(rng.integers(0, 2)))
+            values[name] = qp.vector(robot)
         elif name == "p":
             values[name] = _ik_params(robot, rng).vector(robot.n)
+        elif name == "q_ref":  # the QP's box at the state itself (explicit Euler)
+            values[name] = st.q
+        elif name == "y_warm":
+            values[name] = rng.uniform(-0.5, 0.5, 6)
         elif name == "s":
             values[name] = SolveSettings().vector()
         elif name == "q0":

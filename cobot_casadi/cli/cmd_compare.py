@@ -1,5 +1,5 @@
-"""Command ``compare``: pseudoinverse vs the paper's null-space method vs Ipopt with hard bounds on
-one paper path, optionally with every joint range shrunk by F about its middle."""
+"""Command ``compare``: pseudoinverse vs the paper's null-space method vs the bounded QP step vs
+Ipopt with hard bounds on one paper path, optionally with every joint range shrunk by F about its middle."""
 from __future__ import annotations
 
 import json
@@ -28,7 +28,7 @@ def run_cmd(args) -> int:
     args.path = path_of(args, task, "circle")
     check_path(robot, task, args.path)
     if robot.qd_max is None:
-        raise UsageError(f"{args.robot}: the optimisation bounds |q̇| by qd_max, which the file does not give for every joint")
+        raise UsageError(f"{args.robot}: the QP step and the optimisation bound |q̇| by qd_max, which the file does not give for every joint")
     if not (0.0 < args.shrink_limits <= 1.0):
         raise UsageError(f"--shrink-limits must be in (0, 1], got {args.shrink_limits:g}")
     if args.knots < 1:
@@ -60,7 +60,7 @@ def run_cmd(args) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("compare", help="pseudoinverse vs null-space IK vs Ipopt with hard joint bounds on a paper path")
+    p = sub.add_parser("compare", help="pseudoinverse vs null-space IK vs the QP step vs Ipopt with hard joint bounds on a paper path")
     add_robot_argument(p)
     add_task_option(p)
     add_path_option(p, "circle")

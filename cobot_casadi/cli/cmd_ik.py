@@ -1,5 +1,5 @@
-"""Commands ``ik`` (track a section-4 path with eq. 19 through the generated C; Fig. 4) and
-``ik-campaign`` (single-pose IK over seeded random reachable targets)."""
+"""Commands ``ik`` (track a section-4 path with eq. 19, or its bounded QP, through the generated C;
+Fig. 4) and ``ik-campaign`` (single-pose IK over seeded random reachable targets)."""
 from __future__ import annotations
 
 import json
@@ -17,6 +17,7 @@ from ..loops import ik_loop, paths
 from ..robot.task import TF_DEFAULT
 from ..runtime import Model
 from ..symbolic.ik import IKParams
+from ..symbolic.ik_qp import GAMMA_DEFAULT, QPParams
 from .common import (robot_of, UsageError, check_path, add_path_option, add_robot_argument, add_task_option, parse_vector, path_of, positive_number,
                      task_of)
 
@@ -35,9 +36,23 @@ def run_ik(args) -> int:
     steps = round(tf / dt)
     if steps < 1 or abs(steps * dt - tf) > 1e-9 * tf:
         raise UsageError(f"--tf {tf:g} is not a whole number of steps --dt {dt:g}")
+    if args.method == "pinv":
+        if args.alpha not in (None, 0.0):
+            raise UsageError(f"--method pinv is eq. (19) with alpha = 0; got --alpha {args.alpha:g}")
+        args.alpha = 0.0
+    elif args.alpha is None:
+        args.alpha = ik_loop.ALPHA_DEFAULT
     if args.alpha < 0 or not np.isfinite(args.alpha):
         raise UsageError(f"--alpha: must be >= 0, got {args.alpha!r}")
     K = positive_number("--K", args.K)
+    gamma = positive_number("--gamma", args.gamma)
+    if args.method == "qp":
+        if robot.qd_max is None:
+            raise UsageError(f"{args.robot}: --method qp bounds |q̇| by qd_max, which the robot file does not give for every joint")
+        if args.obstacle is not None:
+            raise UsageError("--obstacle applies to --method pinv or nullspace (the QP step has no obstacle objective)")
+        if gamma * dt > 1.0:
+            raise UsageError(f"--method qp keeps the joints inside only for gamma * dt <= 1, got {gamma:g} * {dt:g}")
     kw = {}
     if args.eta2_start is not None:
         kw["eta2_start"] = _vec(args.eta2_start, 3, "--eta2-start")
@@ -68,7 +83,8 @@ def run_ik(args) -> int:
         return 1
     print(f"{robot.name}: start q = {np.round(q0, 6).tolist()} (IK of η_d(0) from seed "
           f"{np.round(start_info['seed_q'], 4).tolist()}, {start_info['ik_iterations']} iterations)", file=sys.stderr)
-    run = ik_loop.run_path(robot, path, params, dt=dt, integrator=args.integrator, q0=q0, model=model,
+    step_params = QPParams(params, gamma=gamma) if args.method == "qp" else params
+    run = ik_loop.run_path(robot, path, step_params, dt=dt, integrator=args.integrator, q0=q0, model=model,
                            progress=True, obstacle=obstacle)
     summary = run.summary()
     summary["start"] = start_info
@@ -84,7 +100,8 @@ def run_ik(args) -> int:
     write_summary(summary, out / "summary.json")
     export_trajectory(robot, run.t, run.q, run.qdot, out, "ik")  # ik.bag (JointState), ik.yaml (JointTrajectory)
     files = [] if args.no_figures else ik_figures(run, out, model)
-    print(json.dumps({k: summary[k] for k in SUMMARY_KEYS + ("status",)}, indent=2))
+    print(json.dumps({k: summary[k] for k in SUMMARY_KEYS + ("qp_iterations_max", "task_infeasible_samples", "status")},
+                     indent=2))
     print(f"wrote {out / 'ik.csv'}, {out / 'summary.json'}" + (f" and {len(files)} figures" if files else ""), file=sys.stderr)
     return 0 if summary["status"] in ("ok", "damped") else 1
 
@@ -96,7 +113,7 @@ def run_campaign(args) -> int:
     if args.max_restarts < 0:
         raise UsageError(f"--max-restarts: must be >= 0, got {args.max_restarts}")
     settings = SolveSettings(seed=args.seed + 1, max_restarts=args.max_restarts)
-    res = campaign(robot, n=args.n, seed=args.seed, settings=settings, progress=not args.quiet)
+    res = campaign(robot, n=args.n, seed=args.seed, settings=settings, progress=not args.quiet, method=args.method)
     print(json.dumps(res, indent=2))
     return 0
 
@@ -104,14 +121,22 @@ def run_campaign(args) -> int:
 def register(sub) -> None:
     p = sub.add_parser("ik", help="track the paper's circle or line with eq. (19) in the generated C (Fig. 4)",
                        description="Velocity-level IK with null-space joint-limit avoidance along a section-4 path: "
-                                   "fixed-step loop through the generated <robot>_ik_step; writes ik.csv, summary.json "
+                                   "fixed-step loop through the generated <robot>_ik_step (--method qp: <robot>_ik_step_qp, hard joint "
+                                   "bounds); writes ik.csv, summary.json "
                                    "and the Fig. 4 (a)-(f) PNGs into --out.")
     add_robot_argument(p)
     add_task_option(p)
     add_path_option(p, "circle")
     p.add_argument("--dt", type=float, default=ik_loop.DT_DEFAULT, help="fixed step (s), default %(default)g")
     p.add_argument("--tf", type=float, help=f"duration t_f (s), default: the task's (task files default to {TF_DEFAULT:g})")
-    p.add_argument("--alpha", type=float, default=ik_loop.ALPHA_DEFAULT, help="α of eq. (15), default %(default)g")
+    p.add_argument("--method", choices=ik_loop.METHODS, default=ik_loop.METHOD_DEFAULT,
+                   help="the step: pinv = eq. (19) with alpha 0, nullspace = eq. (19) (the paper's), qp = the bounded "
+                        "QP <robot>_ik_step_qp with the robot's position and speed limits; default %(default)s")
+    p.add_argument("--alpha", type=float, default=None,
+                   help=f"α of eq. (15), default {ik_loop.ALPHA_DEFAULT:g} (0 with --method pinv)")
+    p.add_argument("--gamma", type=float, default=GAMMA_DEFAULT,
+                   help="--method qp: gain (1/s) turning the position limits into velocity bounds, gamma * dt <= 1; "
+                        "default %(default)g")
     p.add_argument("--K", type=float, default=ik_loop.K_DEFAULT, help="feedback gain (1/s) on all task rows, default %(default)g")
     p.add_argument("--integrator", choices=ik_loop.INTEGRATORS, default=ik_loop.INTEGRATOR_DEFAULT,
                    help="eq. (18) integration, default %(default)s (euler = the paper's)")
@@ -137,5 +162,10 @@ def register(sub) -> None:
     c.add_argument("--n", type=int, default=10000, help="number of targets, default %(default)d")
     c.add_argument("--seed", type=int, default=0, help="seed of targets and restarts, default %(default)d")
     c.add_argument("--max-restarts", type=int, default=20, help="restarts per target, default %(default)d")
+    c.add_argument("--method", choices=ik_loop.METHODS, default=ik_loop.METHOD_DEFAULT,
+                   help="the solve's step: pinv = eq. (19) with alpha 0, nullspace = eq. (19) with the solve's alpha "
+                        "(the generated <robot>_ik_solve, steps clamped to the limits), qp = Gauss-Newton steps "
+                        "q <- q + qdot of <robot>_ik_step_qp (dt = 1, gamma = 1: never outside the limits); "
+                        "default %(default)s")
     c.add_argument("--quiet", action="store_true", help="no progress on stderr")
     c.set_defaults(run=run_campaign)

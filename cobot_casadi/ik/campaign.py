@@ -1,5 +1,8 @@
 """The IK campaign: the single-pose IK over seeded random reachable targets (FK of random in-limit q),
-with success checked independently by the generated FK."""
+with success checked independently by the generated FK. ``method`` is the solve's step
+(:class:`~cobot_casadi.ik.solver.IKSolver`): ``nullspace`` (default) and ``pinv`` iterate the generated
+``<robot>_ik_solve`` (steps clamped to the limits), ``qp`` takes Gauss-Newton steps of the bounded QP
+``<robot>_ik_step_qp``, whose iterates never leave the limits."""
 from __future__ import annotations
 
 import math
@@ -36,16 +39,16 @@ def campaign_targets(robot: Robot, n: int, seed: int, model) -> tuple[np.ndarray
 
 
 def run_campaign(robot: Robot, n: int = 10000, seed: int = 0, model=None, settings: SolveSettings | None = None,
-                 params: IKParams = SOLVE_PARAMS, progress: bool = False) -> dict:
+                 params: IKParams = SOLVE_PARAMS, progress: bool = False, method: str = "nullspace") -> dict:
     """Solve n random reachable targets from the stated start (:meth:`Robot.start_configuration`),
-    restarting from seeded random starts; returns the statistics (JSON-ready)."""
+    restarting from seeded random starts, with the solve's step `method`; returns the statistics (JSON-ready)."""
     model = model if model is not None else Model(robot, "c")
     settings = settings if settings is not None else SolveSettings(seed=seed + 1)
-    solver = IKSolver(robot, model, params=params, settings=settings)
+    solver = IKSolver(robot, model, params=params, settings=settings, method=method)
     q_start = robot.start_configuration()
     etas, _ = campaign_targets(robot, n, seed, model)
     its, restarts, reasons = [], [], {}
-    successes = violations = first_ok = 0
+    successes = violations = first_ok = infeasible_calls = qp_its_max = 0
     worst_pos = worst_rot = 0.0
     prog = Progress(f"{robot.name} campaign", progress)
     for k, eta in enumerate(etas):
@@ -61,13 +64,17 @@ def run_campaign(robot: Robot, n: int = 10000, seed: int = 0, model=None, settin
         else:
             reason = res.reason if res.reason != "converged" else ("limit" if not inside else "max_iterations")
             reasons[reason] = reasons.get(reason, 0) + 1
+        infeasible_calls += res.task_infeasible_calls
+        qp_its_max = max(qp_its_max, res.qp_iterations_max)
         its.append(res.iterations)
         restarts.append(res.restarts)
         prog.update(f"{k + 1}/{n} targets, {successes} solved")
     seconds = prog.elapsed
     prog.done(f"{n} targets in {seconds:.1f} s")
     its_a, rs = np.array(its), np.array(restarts)
+    qp = method == "qp"
     return {
+        "method": method,
         "success_rate": successes / n,
         "limit_violations": violations,
         "median_iterations": float(np.median(its_a)),
@@ -81,11 +88,15 @@ def run_campaign(robot: Robot, n: int = 10000, seed: int = 0, model=None, settin
         "targets_needing_restarts": int(np.count_nonzero(rs)),
         "first_attempt_success_rate": first_ok / n,
         "max_iterations_any": int(its_a.max()),
+        # method qp (None otherwise): the most Newton iterations of one QP call, and the QP calls (solve
+        # iterations) whose task was infeasible in the box (the stage-2 least-squares step)
+        "qp_iterations_max": qp_its_max if qp else None,
+        "task_infeasible_samples": infeasible_calls if qp else None,
         "max_position_error_m": worst_pos,
         "max_orientation_error_rad": worst_rot,
         "success_tolerances": {"position_m": CAMPAIGN_TOL_POS, "orientation_rad": CAMPAIGN_TOL_ROT},
         "start_q": q_start.tolist(),
-        "solver": {"K": 1.0, "alpha": params.alpha, "mode": params.mode, "lambda0": params.lambda0, "w0": params.w0,
+        "solver": {"method": method, "K": 1.0, "alpha": solver.params.alpha, "mode": params.mode, "lambda0": params.lambda0, "w0": params.w0,
                    "tol_pos": settings.tol_pos, "tol_rot": settings.tol_rot, "max_step": settings.max_step,
                    "e_ref": settings.e_ref, "max_iterations_per_attempt": settings.max_iterations,
                    "max_restarts": settings.max_restarts},

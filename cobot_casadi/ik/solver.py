@@ -1,6 +1,13 @@
 """The single-pose IK: the generated ``<robot>_ik_solve`` (damped Newton iterations of eq. 19)
 iterated to convergence from a start q, with seeded random restarts and a stated reason when it fails.
 
+Methods (``IKSolver(method=...)``): ``nullspace`` (default) the solve's α of :data:`SOLVE_PARAMS`,
+``pinv`` the same with α = 0, both through ``<robot>_ik_solve`` (each step clamped to the limits);
+``qp`` Gauss-Newton steps q ← q + s q̇ with q̇ from the bounded QP ``<robot>_ik_step_qp`` at dt = 1,
+γ = :data:`QP_SOLVE_GAMMA` (= 1 to within 4 ulp) on the position limits and s = min(1, max_step/|q̇|∞),
+so every iterate lies inside the limits by construction (docs/ik.md); α and λ0² are faded by
+min(1, (e_pos + e_rot)/e_ref) of the previous iterate.
+
 >>> from cobot_casadi.robot import load_robot
 >>> solver = IKSolver(load_robot("cobot7"))
 >>> res = solver.solve([0.35, -0.45, 0.30, -1.2, 0.3, 2.6])
@@ -17,7 +24,18 @@ import numpy as np
 from ..spatial.rotations import eta_from_transform
 from ..robot import Robot
 from ..runtime import Model
-from ..symbolic.ik import SOLVE_FIELDS, IKParams
+from ..symbolic.ik import SOLVE_FIELDS, IKParams, param_fields, param_slices, wrap_angle
+from ..symbolic.ik_qp import GAMMA_DT_MAX, STATUS_TASK_INFEASIBLE, QPParams
+
+METHODS = ("pinv", "nullspace", "qp")
+# γ of the QP solve (dt = 1): the largest with which a step keeps q inside in floating point (γ = 0.5
+# or 0.8 converge no better: a joint then only approaches a limit it has to reach).
+QP_SOLVE_GAMMA = GAMMA_DT_MAX
+# The QP solve's speed bound, per iteration (rad or m): in effect none. The step is capped at max_step
+# by scaling it afterwards, as <robot>_ik_solve caps it (the scaled step stays in the box, which is
+# convex and holds 0); a box of max_step itself gives bang-bang steps that wander (64 % of 300
+# cobot7 targets solved without a restart, against 84 %).
+QP_SOLVE_SPEED_BOUND = 100.0
 
 @dataclass(frozen=True)
 class SolveSettings:
@@ -64,6 +82,8 @@ class IKResult:
     position_error: float
     orientation_error: float
     reason: str
+    qp_iterations_max: int = 0  # method qp: the most Newton iterations of one QP call
+    task_infeasible_calls: int = 0  # method qp: QP calls whose step was the stage-2 compromise
 
 
 class IKSolver:
@@ -76,19 +96,34 @@ class IKSolver:
     'unreachable'
     """
 
-    def __init__(self, robot: Robot, model=None, params: IKParams = SOLVE_PARAMS, settings: SolveSettings = SolveSettings()):
+    def __init__(self, robot: Robot, model=None, params: IKParams = SOLVE_PARAMS, settings: SolveSettings = SolveSettings(),
+                 method: str = "nullspace"):
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {method!r}")
         self.robot = robot
         self.model = model if model is not None else Model(robot, "c")
-        self.params = params
+        self.method = method
+        self.params = params.with_(alpha=0.0) if method == "pinv" else params
         self.settings = settings
-        self._p = params.vector(robot.n)
+        self._p = self.params.vector(robot.n)
         self._s = settings.vector()
         self._bound = robot.reach_bound
         self._o0 = np.asarray(robot.base.xyz, dtype=float)
         self.rng = np.random.default_rng(settings.seed)
+        self._qp_stats = [0, 0]  # of the current solve: max QP iterations, task-infeasible calls
+        if method == "qp":
+            box = QPParams(self.params, qd_max=QP_SOLVE_SPEED_BOUND, gamma=QP_SOLVE_GAMMA, warm=True)
+            self._p_qp = box.vector(robot)
+            self._qp = self.model.raw("ik_step_qp")
+            outs = self.model.functions["ik_step_qp"].out_names
+            self._qp_at = {k: outs.index(k) for k in ("qdot", "e_pos", "e_rot", "w", "status", "iterations", "y")}
+            sl = param_slices(param_fields(robot.n))
+            self._i_alpha, self._i_lambda0 = sl["alpha"].start, sl["lambda0"].start
 
     def _attempt(self, q: np.ndarray, eta_d: np.ndarray):
         """One attempt from q: (q, iterations, e_pos, e_rot, w, converged)."""
+        if self.method == "qp":
+            return self._attempt_qp(q, eta_d)
         st, total = self.settings, 0
         e_pos = e_rot = w = math.inf
         while total < st.max_iterations:
@@ -99,6 +134,38 @@ class IKSolver:
             if e_pos <= st.tol_pos and e_rot <= st.tol_rot:
                 return q, total, float(e_pos), float(e_rot), float(w), True
         return q, total, float(e_pos), float(e_rot), float(w), False
+
+    def _attempt_qp(self, q: np.ndarray, eta_d: np.ndarray):
+        """One attempt of the QP solve from q (inside the limits): at most max_iterations steps
+        q ← q + s q̇ of ``<robot>_ik_step_qp`` (η̇_d = 0, q_ref = q, s = min(1, max_step/|q̇|∞)),
+        continuous joints wrapped to (−π, π]."""
+        st, at, f = self.settings, self._qp_at, self._qp
+        p = self._p_qp.copy()
+        alpha, lambda0 = p[self._i_alpha], p[self._i_lambda0]
+        zero, y = np.zeros(6), np.zeros(6)
+        cont = self.robot.continuous
+        q = np.asarray(q, dtype=float).copy()
+        fade = 1.0
+        for k in range(st.max_iterations + 1):
+            p[self._i_alpha], p[self._i_lambda0] = alpha * fade, lambda0 * math.sqrt(fade)
+            out = f(q, eta_d, zero, p, q, y)
+            e_pos, e_rot, w = out[at["e_pos"]][0], out[at["e_rot"]][0], out[at["w"]][0]
+            if not (np.all(np.isfinite(out[at["qdot"]])) and math.isfinite(e_pos) and math.isfinite(e_rot)):
+                return q, k, math.nan, math.nan, w, False
+            if e_pos <= st.tol_pos and e_rot <= st.tol_rot:
+                return q, k, float(e_pos), float(e_rot), float(w), True
+            if k == st.max_iterations:
+                break
+            self._qp_stats[0] = max(self._qp_stats[0], int(out[at["iterations"]][0]))
+            self._qp_stats[1] += bool(int(out[at["status"]][0]) & STATUS_TASK_INFEASIBLE)
+            y[:] = out[at["y"]]
+            dq = out[at["qdot"]]
+            big = float(np.max(np.abs(dq)))
+            q = q + (dq if big <= st.max_step else (st.max_step / big) * dq)
+            if cont.any():
+                q[cont] = wrap_angle(q[cont])
+            fade = min(1.0, (e_pos + e_rot) / st.e_ref)
+        return q, st.max_iterations, float(e_pos), float(e_rot), float(w), False
 
     def target_eta(self, target) -> np.ndarray:
         t = np.asarray(target, dtype=float)
@@ -117,6 +184,7 @@ class IKSolver:
         if np.linalg.norm(eta_d[:3] - self._o0) > self._bound:
             return IKResult(q0.copy(), False, 0, 0, math.inf, math.inf, "unreachable")
         best, total, restarts = None, 0, 0
+        self._qp_stats = [0, 0]
         q_start = q0
         for attempt in range(self.settings.max_restarts + 1):
             if attempt > 0:
@@ -128,9 +196,9 @@ class IKSolver:
             if best is None or score < best[0]:
                 best = (score, q, e_pos, e_rot, w)
             if ok:
-                return IKResult(q, True, total, restarts, e_pos, e_rot, "converged")
+                return IKResult(q, True, total, restarts, e_pos, e_rot, "converged", *self._qp_stats)
         _, q, e_pos, e_rot, w = best
-        return IKResult(q, False, total, restarts, e_pos, e_rot, self._reason(q, e_pos, e_rot, w))
+        return IKResult(q, False, total, restarts, e_pos, e_rot, self._reason(q, e_pos, e_rot, w), *self._qp_stats)
 
     def _reason(self, q, e_pos, e_rot, w) -> str:
         if not (np.all(np.isfinite(q)) and math.isfinite(e_pos) and math.isfinite(e_rot)):
