@@ -50,6 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
     pin.add_argument("--pinocchio", action="store_true",
                      help="also with --quick, compare with Pinocchio C++ (an error when it cannot be built)")
     ap.add_argument("--seed", type=int, default=1, help="seed of the pseudo-random inputs (default: %(default)s)")
+    ap.add_argument("--inputs", action="append", metavar="SUFFIX=VARIANT", default=[],
+                    help="draw a function's inputs from a named variant of its input models (bench/harness.py "
+                    "FUNCTION_INPUTS, e.g. ik_step_qp=cap: a call at the QP's iteration cap); repeatable")
     sc = ap.add_argument_group("scaling study")
     sc.add_argument("--scaling", action="store_true",
                     help="instead: the scaling study over synthetic DH chains n = 2..14 (writes bench/scaling.json "
@@ -60,6 +63,19 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--build-dir", type=Path, default=measure.DEFAULT_BUILD_DIR,
                     help="where the harness and objects are built (default: build/bench/)")
     return ap
+
+
+def _variants(items: list[str]) -> dict[str, str]:
+    from .harness import FUNCTION_INPUTS
+
+    out = {}
+    for item in items:
+        suffix, _, variant = item.partition("=")
+        if f"{suffix}@{variant}" not in FUNCTION_INPUTS:
+            known = sorted(k.replace("@", "=") for k in FUNCTION_INPUTS if "@" in k)
+            raise measure.BenchError(f"--inputs {item}: no such input variant (known: {', '.join(known)})")
+        out[suffix] = variant
+    return out
 
 
 def main(argv=None) -> int:
@@ -88,6 +104,7 @@ def main(argv=None) -> int:
             cpu=None if args.no_pin else args.cpu, functions=args.function, seed=args.seed,
             callgrind=not args.no_callgrind,
             implementations=["ours"] if args.no_pinocchio else (["ours", "pinocchio"] if args.pinocchio else None),
+            input_variants=_variants(args.inputs),
         )
     except (measure.BenchError, RobotFileError) as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -40,6 +40,7 @@ from cobot_casadi.numeric.reference import tool_transform
 from cobot_casadi.spatial.rotations import yaw_pitch_roll_from_rotation as rpy_from_matrix
 from cobot_casadi.symbolic.ik import IKParams
 from cobot_casadi.symbolic.ik import n_params
+from cobot_casadi.symbolic.ik_qp import STATUS_ITERATION_CAP, QPParams, build_ik_step_qp, n_params_qp
 
 TEMPLATE = Path(__file__).resolve().parent / "harness_template.c"
 
@@ -334,6 +335,73 @@ def _six(r):
     return (6, 1)
 
 
+# ---- inputs of the QP step <robot>_ik_step_qp ----------------------------------------------------
+# As the path loop calls it (loops/ik_loop.py): p of QPParams(IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT))
+# with the robot's limits, q_ref = q (the box at the drawn q; perturbed with it), y_warm = 0. Inside
+# the limits with a small tracking error no bound is active: eq. (19)'s y is optimal at once. The
+# generated C is straight-line code (every call executes all ik_qp.ITERATIONS iterations), so the
+# variant "cap" (``--inputs ik_step_qp=cap``) measures a call at the iteration cap: a seeded state
+# with the limits shrunk by QP_CAP_SHRINK about their middle (joints outside), speed limits ×
+# QP_CAP_SPEED, a fast task, a cold start, found by evaluating the CasADi Function until status
+# bit 8 is set; nothing is perturbed there (every call is that state).
+QP_CAP_SHRINK = 0.6
+QP_CAP_SPEED = 0.1
+QP_CAP_TRIES = 500
+_QP_CAP_STATES: dict = {}  # (robot name, q bytes) -> the cap state whose q was drawn
+
+
+def _qp_loop_params(robot, io: IOSpec, rng, drawn=None):
+    """p of the path loop's QP step (QPParams of the loop's eq. 19 parameters); never perturbed."""
+    p = QPParams(IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT), qd_max=None if robot.qd_max is not None else 1.0).vector(robot)
+    return p, np.zeros_like(p)
+
+
+def _qp_ref(robot, io: IOSpec, rng, drawn=None):
+    """q_ref = the drawn q, perturbed with it (the box of explicit Euler)."""
+    q = _q_of(robot, drawn, rng)
+    return q.copy(), np.ones_like(q)
+
+
+def _zeros_fixed(robot, io: IOSpec, rng, drawn=None):
+    return np.zeros(io.size), np.zeros(io.size)
+
+
+def _qp_cap_state(robot, rng) -> dict:
+    """A seeded state at which <robot>_ik_step_qp ends at its iteration cap (see above)."""
+    f = build_ik_step_qp(robot)
+    mid, half = robot.q_mid, 0.5 * (robot.q_max - robot.q_min)
+    qd = (robot.qd_max if robot.qd_max is not None else np.ones(robot.n)) * QP_CAP_SPEED
+    c = tuple(np.full(robot.n, 1.0 / QP_CAP_SHRINK ** 2))
+    box = QPParams(IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT, c=c), q_min=mid - QP_CAP_SHRINK * half,
+                   q_max=mid + QP_CAP_SHRINK * half, qd_max=qd, gamma=50.0, warm=False)
+    p = box.vector(robot)
+    for _ in range(QP_CAP_TRIES):
+        q = _q(robot, None, rng)[0]
+        eta_d = _pose_eta(robot, q) + np.concatenate([rng.normal(0, 0.01, 3), rng.normal(0, 0.02, 3)])
+        eta_d_dot = 5.0 * np.concatenate([rng.normal(0, 0.1, 3), rng.normal(0, 0.2, 3)])
+        out = f(q=q, eta_d=eta_d, eta_d_dot=eta_d_dot, p=p, q_ref=q, y_warm=np.zeros(6))
+        if int(out["status"]) & STATUS_ITERATION_CAP:
+            state = {"q": q, "eta_d": eta_d, "eta_d_dot": eta_d_dot, "p": p, "q_ref": q, "y_warm": np.zeros(6)}
+            _QP_CAP_STATES[robot.name, q.tobytes()] = state
+            return state
+    raise RuntimeError(f"{robot.name}: no state at the QP step's iteration cap in {QP_CAP_TRIES} draws")
+
+
+def _qp_cap_input(name: str):
+    def model(robot, io: IOSpec, rng, drawn=None):
+        if name == "q":
+            v = _qp_cap_state(robot, rng)["q"]
+        else:
+            v = _QP_CAP_STATES[robot.name, drawn["q"].tobytes()][name]
+        return np.array(v, dtype=float), np.zeros(io.size)
+
+    return model
+
+
+def _n_params_qp(r):
+    return (n_params_qp(r.n), 1)
+
+
 # Per function (by suffix), models that take precedence over INPUT_MODELS: for inputs whose
 # meaning depends on the function, e.g. a packed parameter vector ``p``. Inputs without any model
 # get uniform(-0.5, 0.5) and are listed in the results ("generic_inputs"), since figures measured
@@ -344,11 +412,21 @@ FUNCTION_INPUTS: dict[str, dict[str, tuple[Callable, InputModel]]] = {
     "ik_step_obstacle": {"eta_d": (_six, _ik_target), "p": (_n_params(obstacle=True), _loop_params_obstacle)},
     "ik_solve": {"eta_d": (_six, _ik_solve_target), "p": (_n_params(), _solve_params),
                  "s": (lambda r: (4, 1), _solve_settings)},
+    "ik_step_qp": {"eta_d": (_six, _ik_target), "p": (_n_params_qp, _qp_loop_params),
+                   "q_ref": (lambda r: (r.n, 1), _qp_ref), "y_warm": (_six, _zeros_fixed)},
 }
+# Named input variants of a function ("<suffix>@<variant>", chosen by ``--inputs SUFFIX=VARIANT``): a
+# model for every input.
+FUNCTION_INPUTS["ik_step_qp@cap"] = {
+    name: (shape, _qp_cap_input(name)) for name, shape in (
+        ("q", lambda r: (r.n, 1)), ("eta_d", _six), ("eta_d_dot", _six), ("p", _n_params_qp),
+        ("q_ref", lambda r: (r.n, 1)), ("y_warm", _six))}
 
 
-def _model_of(robot, spec: FunctionSpec, io: IOSpec):
-    own = FUNCTION_INPUTS.get(spec.name[len(robot.name) + 1 :], {})
+def _model_of(robot, spec: FunctionSpec, io: IOSpec, variants: dict | None = None):
+    suffix = spec.name[len(robot.name) + 1 :]
+    variant = (variants or {}).get(suffix)
+    own = FUNCTION_INPUTS[f"{suffix}@{variant}"] if variant else FUNCTION_INPUTS.get(suffix, {})
     for key in (io.name, io.name.removesuffix("_d")):
         for table in (own, INPUT_MODELS):
             if key in table:
@@ -358,14 +436,16 @@ def _model_of(robot, spec: FunctionSpec, io: IOSpec):
     return None
 
 
-def draw_inputs(robot, spec: FunctionSpec, seed: int, warn=True) -> tuple[list[np.ndarray], list[np.ndarray], list[str]]:
+def draw_inputs(robot, spec: FunctionSpec, seed: int, warn=True,
+                variants: dict | None = None) -> tuple[list[np.ndarray], list[np.ndarray], list[str]]:
     """Seeded values and perturbation scales of every input of `spec` (flat, column-major), and
-    the names of the inputs drawn by the generic fallback."""
+    the names of the inputs drawn by the generic fallback; `variants` = {suffix: variant} selects
+    the input models ``FUNCTION_INPUTS["<suffix>@<variant>"]``."""
     rng = np.random.default_rng([seed, zlib.crc32(spec.name.encode())])
     values, scales, generic = [], [], []
     drawn: dict[str, np.ndarray] = {}
     for io in spec.inputs:
-        model = _model_of(robot, spec, io)
+        model = _model_of(robot, spec, io, variants)
         if model is None:
             model = _generic
             generic.append(io.name)
@@ -439,13 +519,14 @@ def _empty_declarations() -> str:
     ])
 
 
-def harness_source(robot, header: Path, specs: list[FunctionSpec], seed: int) -> tuple[str, dict, dict]:
+def harness_source(robot, header: Path, specs: list[FunctionSpec], seed: int,
+                   variants: dict | None = None) -> tuple[str, dict, dict]:
     """The harness C of `specs` (and of the empty function ``bench_empty``, see EMPTY_SOURCE), the
     base inputs it uses ({function: [flat input arrays]}) and the inputs drawn generically
-    ({function: [input names]})."""
+    ({function: [input names]}); `variants` as for :func:`draw_inputs`."""
     blocks, table, inputs, generic = [_empty_declarations()], [], {}, {}
     for spec in [*specs, empty_spec(robot)]:
-        values, scales, generic[spec.name] = draw_inputs(robot, spec, seed)
+        values, scales, generic[spec.name] = draw_inputs(robot, spec, seed, variants=variants)
         inputs[spec.name] = values
         blocks.append(function_block(spec, values, scales))
         table.append(f'    {{"{spec.name}", {spec.name}_setup, {spec.name}_loop, {spec.name}_dump}},')

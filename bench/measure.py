@@ -85,6 +85,7 @@ class Config:
     callgrind: bool
     settings: Settings
     pinning: str = ""
+    input_variants: dict = field(default_factory=dict)  # {suffix: variant} of the harness inputs
 
 
 @dataclass
@@ -172,7 +173,7 @@ def time_generation(robot: Robot) -> float:
 def link_harness(ctx, cfg, objects, log) -> Path:
     """Write the timing harness of ctx.specs, compile it with the empty reference function and
     link it with the generated objects; records binary and inputs in ctx.extra, returns the binary."""
-    src, inputs, generic = harness_source(ctx.robot, ctx.header, ctx.specs, cfg.seed)
+    src, inputs, generic = harness_source(ctx.robot, ctx.header, ctx.specs, cfg.seed, cfg.input_variants)
     harness_c, harness_o = ctx.build_dir / "harness.c", ctx.build_dir / "harness.o"
     harness_c.write_text(src, encoding="utf-8")
     empty_c, empty_o = ctx.build_dir / f"{EMPTY}.c", ctx.build_dir / f"{EMPTY}.o"
@@ -486,7 +487,8 @@ def prepare_pinocchio(ctx: RobotContext, build: dict) -> Harness | None:
         suffix = ctx.suffix(spec.name)
         if suffix not in pn.CALLS:
             continue
-        values, scales, _ = draw_inputs(ctx.robot, spec, ctx.config.seed, warn=False)  # the same as our harness's
+        values, scales, _ = draw_inputs(ctx.robot, spec, ctx.config.seed, warn=False,
+                                        variants=ctx.config.input_variants)  # the same as our harness's
         entries.append((suffix, pn.CALLS[suffix][1], values, scales))
     if not entries:
         return None
@@ -539,12 +541,14 @@ def add_ratios(per_fn: dict[str, dict]) -> None:
 def run(robots: list[str] | None = None, quick: bool = False, *, cflags: list[str] | tuple[str, ...] | None = None,
         cc: str | None = None, build_dir: str | Path | None = None, cpu: int | None = -2,
         functions: list[str] | None = None, seed: int = 1, callgrind: bool = True,
-        implementations: list[str] | None = None, log: Callable[[str], None] = _log) -> dict:
+        implementations: list[str] | None = None, input_variants: dict | None = None,
+        log: Callable[[str], None] = _log) -> dict:
     """Benchmark `robots` (names or robot-file paths; default: cobot7 and panda) and
     return the results dict (see the module docstring). `quick` uses tiny repeat counts and no
     Pinocchio (CI smoke test); `functions` limits the run to these suffixes; `cpu` pins to a core
     (-2: choose, None: no pinning); `implementations` defaults to ours and, unless quick,
-    Pinocchio (skipped with a note when its headers are missing)."""
+    Pinocchio (skipped with a note when its headers are missing); `input_variants` = {suffix:
+    variant} selects other input models for a function (bench/harness.py FUNCTION_INPUTS)."""
     t_start = time.perf_counter()
     load_start = _loadavg()
     settings = QUICK if quick else FULL
@@ -556,6 +560,7 @@ def run(robots: list[str] | None = None, quick: bool = False, *, cflags: list[st
         seed=seed,
         callgrind=callgrind,
         settings=settings,
+        input_variants=dict(input_variants or {}),
     )
     if shutil.which(cfg.cc) is None:
         raise BenchError(f"C compiler '{cfg.cc}' not found")
@@ -636,7 +641,7 @@ def run(robots: list[str] | None = None, quick: bool = False, *, cflags: list[st
     results["settings"] = {
         **asdict(settings), "quick": quick, "seed": seed, "pinning": cfg.pinning, "cc": cfg.cc,
         "harness_cflags": " ".join(HARNESS_CFLAGS), "harness_ldflags": " ".join(HARNESS_LDFLAGS),
-        "implementations": impls, "wall_s": time.perf_counter() - t_start,
+        "implementations": impls, "input_variants": cfg.input_variants, "wall_s": time.perf_counter() - t_start,
     }
     return results
 
