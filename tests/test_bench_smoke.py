@@ -26,7 +26,7 @@ def test_bench_quick_runs(tmp_path):
 def test_ik_inputs_are_modelled():
     robot = resolve_robot("cobot7")
     specs = {s.name: s for s in harness.parse_header((bench.measure.GENERATED_DIR / "cobot7" / "cobot7.h").read_text())}
-    for suffix in ("ik_step", "ik_step_obstacle", "ik_solve", "ik_step_rate"):
+    for suffix in ("ik_step", "ik_step_obstacle", "ik_solve", "ik_step_rate", "ik_step_qp"):
         spec = specs.get(f"cobot7_{suffix}")
         if spec is None:
             continue
