@@ -34,7 +34,7 @@ QP_SOLVE_GAMMA = GAMMA_DT_MAX
 # The QP solve's speed bound, per iteration (rad or m): in effect none. The step is capped at max_step
 # by scaling it afterwards, as <robot>_ik_solve caps it (the scaled step stays in the box, which is
 # convex and holds 0); a box of max_step itself gives bang-bang steps that wander (64 % of 300
-# cobot7 targets solved without a restart, against 84 %).
+# cobot7 targets solved without a restart, against 83 %).
 QP_SOLVE_SPEED_BOUND = 100.0
 
 @dataclass(frozen=True)
