@@ -41,6 +41,7 @@ add_library(cobot_cobot7 STATIC
     cobot7_ik_solve.c
     cobot7_ik_step.c
     cobot7_ik_step_obstacle.c
+    cobot7_ik_step_qp.c
     cobot7_ik_step_rate.c
     cobot7_inverse_dynamics.c
     cobot7_inverse_dynamics_derivatives.c

@@ -41,6 +41,7 @@ add_library(cobot_panda STATIC
     panda_ik_solve.c
     panda_ik_step.c
     panda_ik_step_obstacle.c
+    panda_ik_step_qp.c
     panda_ik_step_rate.c
     panda_inverse_dynamics.c
     panda_inverse_dynamics_derivatives.c
