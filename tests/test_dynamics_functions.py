@@ -59,17 +59,25 @@ def test_armature_adds_to_the_diagonal_and_to_tau(cobot7):
 
 def test_fast_forms_equal_the_papers_literal_sums(robot, c_model, states):
     """M by the link-frame composite recursion = eq. (21) as printed (Σ J_Tᵀ m J_T + J_Rᵀ R I Rᵀ J_R);
+    g by the link-frame first-moment recursion = eq. (22) as printed (−Σ J_Tᵀ m g⁽⁰⁾) and = the exact
+    gradient of the potential energy (CasADi's symbolic derivative);
     C from per-link closed forms = eq. (23) from the n³ Christoffel symbols of that literal M."""
     import casadi as ca
 
-    from cobot_casadi.symbolic.dynamics import build_christoffel_literal, links, mass_matrix_literal
+    from cobot_casadi.symbolic.dynamics import (build_christoffel_literal, gravity_vector_literal, links,
+                                                mass_matrix_literal, potential_energy)
     from cobot_casadi.symbolic.kinematics import chain
 
     q = ca.SX.sym("q", robot.n)
     ch = chain(robot, q)
-    m_literal = ca.Function("m_literal", [q], [mass_matrix_literal(robot, ch, links(robot, ch))])
+    lk = links(robot, ch)
+    m_literal = ca.Function("m_literal", [q], [mass_matrix_literal(robot, ch, lk)])
+    g_literal = ca.Function("g_literal", [q], [gravity_vector_literal(robot, ch, lk), ca.gradient(potential_energy(robot, lk), q)])
     c_literal = build_christoffel_literal(robot)
     for st in states[:20]:
+        g = c_model.gravity(st.q)
+        for g_lit in map(np.ravel, map(np.array, g_literal(st.q))):
+            assert np.allclose(g, g_lit, atol=TOL_REFORMULATION, rtol=0), np.abs(g - g_lit).max()
         M_lit = np.array(m_literal(st.q))
         assert np.allclose(c_model.mass(st.q), M_lit, atol=TOL_REFORMULATION, rtol=0), np.abs(c_model.mass(st.q) - M_lit).max()
         C_lit = np.array(c_literal(st.q, st.qd))

@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from ..robot import Robot
-from .kinematics import Chain, chain, constant, dense_function, joint_step, point_jacobian
+from .kinematics import Chain, chain, constant, dense_function, joint_motion, joint_step, point_jacobian
 from .linalg import cholesky_solve
 
 Z = ca.SX([0.0, 0.0, 1.0])  # every joint's axis in its own body frame
@@ -138,21 +138,42 @@ def mass_matrix_literal(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
     return _with_armature(robot, M)
 
 
-def gravity_vector(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
-    """g(q) of eq. (22), −Σ_i m_i J_Tiᵀ g⁽⁰⁾, regrouped per joint with the subtree mass m̂_j and
-    first moment ĥ_j: g_j = −z_j · ((ĥ_j − m̂_j p_j) × g⁽⁰⁾) for a revolute joint (the weight's
-    moment about its axis), g_j = −z_j · (m̂_j g⁽⁰⁾) for a prismatic one."""
-    g0 = ca.SX(list(world_gravity(robot)))
-    out = []
-    m_hat, h_hat = 0.0, ca.SX.zeros(3, 1)
+def gravity_vector(robot: Robot, q: ca.SX) -> ca.SX:
+    """g(q) of eq. (22), −Σ_i m_i J_Tiᵀ g⁽⁰⁾, regrouped per joint in its own body frame B_j: with
+    the subtree's mass m̂_j and first moment ĥ_j about the origin o_j (both in B_j) and gravity γ_j
+    in B_j, g_j = −e_z · (ĥ_j × γ_j) for a revolute joint (the weight's moment about its axis) and
+    g_j = −m̂_j e_z · γ_j for a prismatic one. Outward γ_j = R_jᵀ γ_(j−1) (γ_0 the file's gravity,
+    root link frame); inward ĥ_j = m_j c_j + m̂_(j+1) p_(j+1) + R_(j+1) ĥ_(j+1) (one joint step each,
+    :class:`~cobot_casadi.symbolic.kinematics.Step`). No world rotation is formed, and a joint whose
+    turning cannot change the potential (the first, when gravity is along its axis) gets no sin/cos.
+    """
+    steps = [joint_motion(b, q[i]) for i, b in enumerate(robot.bodies)]
+    gamma, gammas = constant(robot.gravity), []
+    for st in steps:
+        gamma = st.rot_t(gamma)
+        gammas.append(gamma)
+    out: list = [None] * robot.n
+    m_hat, h_hat = 0.0, None
     for j in reversed(range(robot.n)):
-        m_hat += lk.mass[j]
-        h_hat = h_hat + lk.mass[j] * lk.com[j]
-        if ch.prismatic[j]:
-            out.append(-m_hat * ca.dot(ch.axes[j], g0))
-        else:
-            out.append(-ca.dot(ch.axes[j], ca.cross(h_hat - m_hat * ch.axis_points[j], g0)))
-    return ca.vertcat(*reversed(out))
+        body = robot.bodies[j]
+        h = body.mass * constant(body.com)
+        if h_hat is not None:  # the subtree j+1..n, moved into B_j by joint j+1's step
+            st = steps[j + 1]
+            h = h + m_hat * st.p + st.rot(h_hat)
+        m_hat, h_hat = m_hat + body.mass, h
+        g = gammas[j]
+        out[j] = -m_hat * g[2] if body.prismatic else -(h[0] * g[1] - h[1] * g[0])
+    return ca.vertcat(*out)
+
+
+def gravity_vector_literal(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
+    """g(q) exactly as printed in eq. (22): −Σ_i J_Tiᵀ m_i g⁽⁰⁾, world frame (reference)."""
+    g0 = ca.SX(list(world_gravity(robot)))
+    g = ca.SX.zeros(robot.n)
+    for i in range(robot.n):
+        JT, _ = point_jacobian(ch, lk.com[i], i + 1)
+        g -= lk.mass[i] * JT.T @ g0
+    return g
 
 
 def _skew(v: ca.SX) -> ca.SX:
@@ -285,8 +306,7 @@ def build_mass_matrix(robot: Robot) -> ca.Function:
 def build_gravity(robot: Robot) -> ca.Function:
     """``<robot>_gravity``: q -> g (n), the generalised gravity force of eq. (22)."""
     q = ca.SX.sym("q", robot.n)
-    ch = chain(robot, q)
-    return dense_function(f"{robot.name}_gravity", {"q": q}, {"g": gravity_vector(robot, ch, links(robot, ch))})
+    return dense_function(f"{robot.name}_gravity", {"q": q}, {"g": gravity_vector(robot, q)})
 
 
 def build_coriolis(robot: Robot) -> ca.Function:

@@ -56,6 +56,45 @@ def joint_step(body: Body, q) -> tuple[ca.SX, ca.SX]:
 
 
 @dataclass(frozen=True)
+class Step:
+    """The joint step of :func:`joint_step` applied to vectors without forming R = R0 Rz(q):
+    R v = R0 (Rz(q) v) and Rᵀ v = Rz(q)ᵀ (R0ᵀ v). Rz mixes two components (4 products), and
+    R0, a constant with its exact zeros structural, costs nothing for the right angles of a DH
+    table (a signed permutation). ``p`` is the origin of the body frame in its parent's."""
+
+    R0: ca.SX
+    p: ca.SX
+    c: object  # cos q (revolute), None for a prismatic joint
+    s: object
+
+    def rz(self, v: ca.SX) -> ca.SX:
+        if self.c is None:
+            return v
+        return ca.vertcat(self.c * v[0] - self.s * v[1], self.s * v[0] + self.c * v[1], v[2])
+
+    def rz_t(self, v: ca.SX) -> ca.SX:
+        if self.c is None:
+            return v
+        return ca.vertcat(self.c * v[0] + self.s * v[1], self.c * v[1] - self.s * v[0], v[2])
+
+    def rot(self, v: ca.SX) -> ca.SX:
+        """R v: a child-frame vector in the parent frame."""
+        return self.R0 @ self.rz(v)
+
+    def rot_t(self, v: ca.SX) -> ca.SX:
+        """Rᵀ v: a parent-frame vector in the child frame."""
+        return self.rz_t(self.R0.T @ v)
+
+
+def joint_motion(body: Body, q) -> Step:
+    """:func:`joint_step` of `body` at joint value q as a :class:`Step`."""
+    R0, p0 = constant(body.R), constant(body.p)
+    if body.prismatic:
+        return Step(R0, p0 + q * R0[:, 2], None, None)
+    return Step(R0, p0, ca.cos(q), ca.sin(q))
+
+
+@dataclass(frozen=True)
 class Chain:
     """World-frame quantities of the kinematic chain at symbolic q.
 
