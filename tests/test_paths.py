@@ -15,10 +15,11 @@ from cobot_casadi.robot.task import load_task
 COBOT7_TASK = load_task(TASKS_DIR / "cobot7.toml")
 
 # Central differences with step FD_H on O(1) smooth signals: truncation ~h² ~ 1e-10, rounding ~1e-16/h.
+# Deterministic (fixed paths and sample times), so ~40x the measured worst.
 FD_H = 1e-5
-TOL_FD = 1e-7
+TOL_FD = 1e-8  # measured 2.3e-10 (the user helix), 1.9e-11 (the paper's line/circle), 1.7e-11 (eq. 26)
 # End points and radii are sums of a few O(1) floating-point terms.
-TOL_EXACT = 1e-14
+TOL_EXACT = 1e-14  # measured 1.1e-16 (eq. 26 as printed), 5.6e-17 (path ends, circle radius)
 
 
 def fd(f, t):
