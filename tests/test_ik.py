@@ -15,34 +15,42 @@ from cobot_casadi.loops import ik_loop, paths
 from cobot_casadi.spatial import rotations
 from cobot_casadi.symbolic import ik
 from cobot_casadi.numeric import reference as ref
-from cobot_casadi.analysis.validation import TOL_SAME_GRAPH, random_states
+from cobot_casadi.analysis.validation import random_states
 from conftest import model_of, task_path
 
 # Generated C vs CasADi's own evaluation of the same IK graph: the C's sin/cos differ from libm's
 # by <= 1 ulp (tests/test_generated.py), and the damped pseudoinverse at these near-singular random
-# states (manipulability ~2e-3, |q̇| up to ~3e2 rad/s) amplifies that ~1e6-fold, the 4 Newton
-# iterations of ik_solve more (measured 1.0e-11 there, 1.6e-12 for the steps); relative to max(1, |value|).
-TOL_C_VS_CASADI_IK = 1e-9
+# states (manipulability ~2e-3, |q̇| up to ~3e2 rad/s) amplifies that ~1e6-fold; relative to max(1, |value|).
+# Deterministic (shipped robots, seeded states, gcc -O2): ~100x the measured worst (issue #12).
+TOL_C_VS_CASADI_IK = 1e-10  # measured 1.6e-12 (cobot7, ik_step / ik_step_obstacle), 1.1e-12 (cobot7, ik_solve), 1.3e-12 (panda)
 # An independent formulation of eq. (19) (NumPy, analytic Jacobian, explicit inverses): rounding of
 # a 6x6 solve with condition numbers up to ~1e3 on O(1) values.
-TOL_INDEPENDENT = 1e-9
+TOL_INDEPENDENT = 1e-10  # relative to max(1, |q̇|); measured 2.9e-12 (panda, rotation), 1.5e-13 (cobot7)
 # J q̇_null: the null-space projector applied to O(1) vectors, rounding only.
-TOL_NULL = 1e-12
-# Pose drift of a pure self-motion integrated by RK4 (dt = 5 ms, no feedback): truncation only.
-TOL_SELF_MOTION = 1e-8
-# The issue's accuracy demand on the circle (the paper's 1e-10 m), and for the orientation.
+TOL_NULL = 1e-13  # relative to max(1, |z0|); measured 3.9e-15 (cobot7), 3.5e-15 (panda)
+# Pose drift of a pure self-motion integrated by RK4 (dt = 5 ms, 400 steps, no feedback): truncation
+# only, but deterministic, so ~25x the measured worst.
+TOL_SELF_MOTION = 1e-9  # m and rad; measured 4.2e-11 rad (cobot7), 1.3e-11 rad (panda), 1.0e-11 m (cobot7)
+# The issue's accuracy demand on the circle (the paper's 1e-10 m), and for the orientation: a spec
+# bound, kept as it is.
 TOL_CIRCLE_POS = 1e-10
 TOL_CIRCLE_ROT = 1e-10
+# What the default run measures (RK4, dt = 1 ms, K = 20: truncation and feedback, deterministic), well
+# inside the demand: a tracking regression shows here long before it breaks the 1e-10.
+TOL_CIRCLE_MEASURED = 1e-11  # m and rad; measured 2.4e-13 m, 1.9e-13 rad (cobot7 circle)
+# The C loop's q̇ vs the CasADi step at the same states (absolute, |q̇| ~ 1): the same graph.
+TOL_CIRCLE_C_VS_CASADI = 5e-13  # rad/s; measured 8.2e-15 (cobot7 circle, every 250th step)
 # Success target of the campaign (the issue's 99.5 %).
 CAMPAIGN_SUCCESS = 0.995
 CAMPAIGN_N = 300
-# Explicit Euler is first order: ~1.5e-6 m measured on the paths at dt = 1 ms, K = 20.
+# Explicit Euler is first order (a truncation bound): measured 3.5e-7 m (cobot7 line, dt = 1 ms, K = 20;
+# 1.4e-6 rad in orientation, not asserted).
 TOL_EULER = 1e-5
-# J_rpy = [J_T; Q⁻¹ J_R] has entries up to ~1e2 (1/cos θ) on these states: rounding of J_G q̇_null
-# (1e-12) amplified by Q⁻¹, with margin.
-TOL_NULL_RPY = 1e-9
-# Coarse loop runs (dt = 10 ms, RK4) used where only the objective matters, not the accuracy.
-TOL_COARSE = 1e-6
+# J_rpy = [J_T; Q⁻¹ J_R] (entries up to ~11 on these states, 1/cos θ): rounding of J_G q̇_null
+# amplified by Q⁻¹.
+TOL_NULL_RPY = 5e-13  # absolute; measured 1.2e-14 (panda), 4.3e-15 (cobot7)
+# Coarse loop runs (dt = 10 ms, RK4) used where only the objective matters, not the accuracy; deterministic.
+TOL_COARSE = 1e-7  # m; measured 2.6e-9 (cobot7 circle with the obstacle)
 # A self-motion must move the joints by at least this (rad) to be a real test of pose invariance.
 MIN_SELF_MOTION = 0.04
 # Bounded means well below what a 1/cos θ at |cos θ| < 1e-3 would give (> 1e3 rad/s here).
@@ -245,6 +253,7 @@ def test_circle_meets_the_accuracy_with_joints_inside(circle_runs):
     assert s["steps"] == 10000 and s["integrator"] == "rk4" and s["dt_s"] == 1e-3
     assert s["max_position_error_m"] <= TOL_CIRCLE_POS
     assert s["max_orientation_error_rad"] <= TOL_CIRCLE_ROT and s["max_rpy_error_rad"] <= TOL_CIRCLE_ROT
+    assert max(s["max_position_error_m"], s["max_orientation_error_rad"], s["max_rpy_error_rad"]) <= TOL_CIRCLE_MEASURED, s
     assert s["limit_violations"] == 0 and s["min_joint_margin"] > 0.1 and s["status"] == "ok"
 
 
@@ -265,7 +274,7 @@ def test_c_step_agrees_with_casadi_along_the_circle(circle_runs, c7):
     for k in range(0, run.steps + 1, 250):
         qdot = sx.ik_step(run.q[k], run.eta_d[k], run.path(run.t[k])[1], p)[0]
         worst = max(worst, float(np.max(np.abs(qdot - run.qdot[k]))))
-    assert worst <= TOL_SAME_GRAPH, worst
+    assert worst <= TOL_CIRCLE_C_VS_CASADI, worst
 
 
 def test_euler_as_in_the_paper_also_tracks(c7):
