@@ -4,10 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from cobot_casadi.analysis.validation import TOL_SAME_GRAPH
 
-# Same model, different operation order (Newton-Euler vs M y + C q̇ + g; Cholesky vs solve).
-TOL_REFORMULATION = 1e-10
+# Same model, different operation order (Newton-Euler vs M y + C q̇ + g; Cholesky vs solve): rounding
+# only, deterministic on the shipped robots and seeded states, so ~10-100x the measured worst (issue #12).
+# Forward dynamics vs np.linalg.solve(M, ·): rounding amplified by cond(M).
+TOL_FORWARD_DYNAMICS = 1e-10  # rad/s²; measured 3.3e-12 (panda), 1.7e-13 (cobot7)
+TOL_INVERSE_OF_FORWARD = 1e-11  # N m, τ(q̈(u)) vs u (|u| <= 20); measured 2.7e-13 (panda), 5.7e-14 (cobot7)
+TOL_COMPUTED_TORQUE = 1e-11  # N m, eq. (25) vs M y + C q̇ + g (|u| up to ~5e2); measured 1.7e-13 (cobot7), 1.1e-13 (panda)
+TOL_LITERAL_SUMS = 1e-12  # M, g, C vs eqs. (21)-(23) as printed; measured 2.8e-14 (cobot7 g), 4.4e-15 (M), 3.1e-15 (panda C)
+TOL_KINETIC_REL = 1e-14  # ½ q̇ᵀMq̇, relative to max(1, KE); measured 2.6e-16 (panda)
+# Central differences (h = 1e-6) of the potential energy (O(10 J)): rounding eps·V/h dominates.
+TOL_GRAVITY_FD = 1e-6  # N m; measured 1.9e-8 (cobot7), 1.6e-8 (panda)
+TOL_ARMATURE_M = 1e-14  # M - M_links - diag(armature); measured 1.7e-16 (cobot7)
+TOL_ARMATURE_TAU = 1e-13  # N m, τ - τ_links - armature ∘ q̈; measured 1.9e-15 (cobot7)
 
 
 def test_forward_dynamics_inverts_inverse_dynamics(robot, c_model, states):
@@ -16,8 +25,8 @@ def test_forward_dynamics_inverts_inverse_dynamics(robot, c_model, states):
         u = rng.uniform(-20, 20, robot.n)
         qdd = c_model.forward_dynamics(st.q, st.qd, u)
         M, C, g = c_model.mass(st.q), c_model.coriolis(st.q, st.qd), c_model.gravity(st.q)
-        assert np.allclose(qdd, np.linalg.solve(M, u - C @ st.qd - g), atol=TOL_REFORMULATION, rtol=0)
-        assert np.allclose(c_model.inverse_dynamics(st.q, st.qd, qdd), u, atol=TOL_REFORMULATION, rtol=0)
+        assert np.allclose(qdd, np.linalg.solve(M, u - C @ st.qd - g), atol=TOL_FORWARD_DYNAMICS, rtol=0)
+        assert np.allclose(c_model.inverse_dynamics(st.q, st.qd, qdd), u, atol=TOL_INVERSE_OF_FORWARD, rtol=0)
 
 
 def test_computed_torque_equals_literal_eq25(robot, c_model, states):
@@ -28,7 +37,7 @@ def test_computed_torque_equals_literal_eq25(robot, c_model, states):
         u = c_model.computed_torque(st.q, st.qd, q_d, qd_d, qdd_d, Kp, Kd)
         y = qdd_d + Kd * (qd_d - st.qd) + Kp * (q_d - st.q)
         literal = c_model.mass(st.q) @ y + c_model.coriolis(st.q, st.qd) @ st.qd + c_model.gravity(st.q)
-        assert np.allclose(u, literal, atol=TOL_REFORMULATION * 100, rtol=TOL_REFORMULATION), np.abs(u - literal).max()
+        assert np.allclose(u, literal, atol=TOL_COMPUTED_TORQUE, rtol=0), np.abs(u - literal).max()
 
 
 def test_energy_matches_mass_and_gravity(robot, c_model, states):
@@ -36,9 +45,9 @@ def test_energy_matches_mass_and_gravity(robot, c_model, states):
     h = 1e-6
     for st in states[:20]:
         ke, pe = c_model.energy(st.q, st.qd)
-        assert abs(ke - 0.5 * st.qd @ c_model.mass(st.q) @ st.qd) <= TOL_SAME_GRAPH * max(1.0, ke)
+        assert abs(ke - 0.5 * st.qd @ c_model.mass(st.q) @ st.qd) <= TOL_KINETIC_REL * max(1.0, ke)
         grad = np.array([(c_model.energy(st.q + h * e, st.qd)[1] - c_model.energy(st.q - h * e, st.qd)[1]) / (2 * h) for e in np.eye(robot.n)])
-        assert np.allclose(grad, c_model.gravity(st.q), atol=1e-6, rtol=0)  # FD of O(10 J) values, h = 1e-6
+        assert np.allclose(grad, c_model.gravity(st.q), atol=TOL_GRAVITY_FD, rtol=0)
 
 
 def test_armature_adds_to_the_diagonal_and_to_tau(cobot7):
@@ -50,9 +59,9 @@ def test_armature_adds_to_the_diagonal_and_to_tau(cobot7):
     bare = cobot7.links_only()
     with_arm, without = model_of(cobot7, "casadi"), model_of(bare, "casadi")
     for st in random_states(cobot7, 10, seed=31):
-        assert np.allclose(with_arm.mass(st.q) - without.mass(st.q), np.diag(cobot7.armature), atol=TOL_SAME_GRAPH, rtol=0)
+        assert np.allclose(with_arm.mass(st.q) - without.mass(st.q), np.diag(cobot7.armature), atol=TOL_ARMATURE_M, rtol=0)
         tau_diff = with_arm.inverse_dynamics(st.q, st.qd, st.qdd) - without.inverse_dynamics(st.q, st.qd, st.qdd)
-        assert np.allclose(tau_diff, cobot7.armature * st.qdd, atol=TOL_SAME_GRAPH * 100, rtol=0)
+        assert np.allclose(tau_diff, cobot7.armature * st.qdd, atol=TOL_ARMATURE_TAU, rtol=0)
         assert np.array_equal(with_arm.coriolis(st.q, st.qd), without.coriolis(st.q, st.qd))
         assert np.array_equal(with_arm.gravity(st.q), without.gravity(st.q))
 
@@ -77,8 +86,8 @@ def test_fast_forms_equal_the_papers_literal_sums(robot, c_model, states):
     for st in states[:20]:
         g = c_model.gravity(st.q)
         for g_lit in map(np.ravel, map(np.array, g_literal(st.q))):
-            assert np.allclose(g, g_lit, atol=TOL_REFORMULATION, rtol=0), np.abs(g - g_lit).max()
+            assert np.allclose(g, g_lit, atol=TOL_LITERAL_SUMS, rtol=0), np.abs(g - g_lit).max()
         M_lit = np.array(m_literal(st.q))
-        assert np.allclose(c_model.mass(st.q), M_lit, atol=TOL_REFORMULATION, rtol=0), np.abs(c_model.mass(st.q) - M_lit).max()
+        assert np.allclose(c_model.mass(st.q), M_lit, atol=TOL_LITERAL_SUMS, rtol=0), np.abs(c_model.mass(st.q) - M_lit).max()
         C_lit = np.array(c_literal(st.q, st.qd))
-        assert np.allclose(c_model.coriolis(st.q, st.qd), C_lit, atol=TOL_REFORMULATION, rtol=0)
+        assert np.allclose(c_model.coriolis(st.q, st.qd), C_lit, atol=TOL_LITERAL_SUMS, rtol=0)
