@@ -15,12 +15,15 @@ from cobot_casadi.spatial.rotations import rotation_from_yaw_pitch_roll, yaw_pit
 from cobot_casadi.symbolic.kinematics import build_fk
 from cobot_casadi.robot import ROBOTS_DIR
 from cobot_casadi.symbolic.ik import IKParams
-from cobot_casadi.analysis.trajopt import (Limits, StartProblem, TrajOpt, build_pose_residual, orientation_residual,
+from cobot_casadi.analysis.trajopt import (IPOPT_OPTIONS, Limits, StartProblem, TrajOpt, build_pose_residual, orientation_residual,
                                   robot_limits)
 from conftest import model_of, task_path
 
-# The pose tolerance at every knot (m and rad); Ipopt is asked for 1e-10.
+# The pose tolerance at every knot (m and rad): a spec bound, kept.
 POSE_TOL = 1e-8
+# What Ipopt is asked for on the pose equalities (constr_viol_tol, m and sin ϑ): every solved knot
+# meets it too. Measured 6.6e-13 (speed-bounded solve), 2.5e-15 (small / joint-bounded solves), 5.2e-16 (compare).
+TOL_KNOT_SOLVED = IPOPT_OPTIONS["constr_viol_tol"]
 # Small case: a 1 s line with 8 intervals (each solve takes milliseconds).
 TF_SMALL, KNOTS_SMALL = 1.0, 8
 
@@ -74,6 +77,7 @@ def test_small_solve_holds_pose_and_bounds(small):
     assert sol.q.shape == (KNOTS_SMALL + 1, robot.n) and np.array_equal(sol.q[0], q0)
     e_pos, e_rot = knot_errors(robot, opt, path, sol.q)
     assert e_pos.max() <= POSE_TOL and e_rot.max() <= POSE_TOL
+    assert max(e_pos.max(), e_rot.max()) <= TOL_KNOT_SOLVED, (e_pos.max(), e_rot.max())
     assert np.all(lim.margins(sol.q) >= 0.0)
     assert np.all(np.abs(sol.qdot) <= lim.qd_max)
 
@@ -106,6 +110,7 @@ def test_bound_becomes_active_on_resolve(small):
     assert np.min(tight.margins(sol.q)[:, i]) < 1e-6  # the bound is active
     e_pos, e_rot = knot_errors(robot, opt, path, sol.q)
     assert e_pos.max() <= POSE_TOL and e_rot.max() <= POSE_TOL
+    assert max(e_pos.max(), e_rot.max()) <= TOL_KNOT_SOLVED, (e_pos.max(), e_rot.max())
 
 
 def test_speed_bound_is_enforced(small):
@@ -127,6 +132,7 @@ def test_speed_bound_is_enforced(small):
     assert np.abs(sol.qdot[:, i]).max() > 0.9 * qd[i]  # active (or nearly)
     e_pos, e_rot = knot_errors(robot, opt, path, sol.q)
     assert e_pos.max() <= POSE_TOL and e_rot.max() <= POSE_TOL
+    assert max(e_pos.max(), e_rot.max()) <= TOL_KNOT_SOLVED, (e_pos.max(), e_rot.max())
 
 
 def test_margin_term_moves_joints_towards_mid_range(small):
@@ -156,6 +162,7 @@ def test_start_problem_finds_a_start_inside_shrunk_limits(cobot7):
     assert np.min(lim.margins(q)) == pytest.approx(s, abs=1e-9)
     e_pos, e_rot = pose_errors_many(build_fk(cobot7), q[None, :], eta0[None, :])
     assert e_pos[0] <= POSE_TOL and e_rot[0] <= POSE_TOL
+    assert max(e_pos[0], e_rot[0]) <= TOL_KNOT_SOLVED, (e_pos[0], e_rot[0])
 
 
 def test_no_start_inside_tiny_limits_is_a_clear_error(cobot7):
@@ -185,6 +192,7 @@ def test_compare_short_path_outputs(cobot7, tmp_path):
     ip = cmp.results["ipopt"]
     assert ip["ipopt_status"] == "Solve_Succeeded" and ip["limit_violations"] == 0
     assert ip["max_position_error_m"] <= POSE_TOL and ip["max_orientation_error_rad"] <= POSE_TOL
+    assert max(ip["max_position_error_m"], ip["max_orientation_error_rad"]) <= TOL_KNOT_SOLVED, ip
     assert cmp.results["pinv"]["ipopt_status"] is None
     files = write_outputs(cmp, tmp_path)
     data = json.loads((tmp_path / "compare.json").read_text())
