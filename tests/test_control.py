@@ -11,13 +11,20 @@ from cobot_casadi.robot import ROBOTS_DIR, load_robot
 from cobot_casadi.symbolic.ik import IKParams
 from conftest import model_of, task_path
 
-# RK4 energy drift over 2 s at dt = 1 ms, relative to the initial total energy (issue target).
+# RK4 energy drift over 2 s at dt = 1 ms, relative to the initial total energy (issue target, kept):
+# measured 2.1e-7 (cobot7, u = 0 from rest), 1.6e-7 (panda); 1.4e-13 with gravity cancelled (below).
 ENERGY_DRIFT_REL = 1e-6
+# With u = g(q) at every stage ½ q̇ᵀMq̇ is exactly conserved, so what drifts is RK4 truncation of a
+# smooth, slow motion plus any mismatch between the plant's gravity and g(q): deterministic (cobot7,
+# seeded q̇0), ~70x the measured value.
+KINETIC_DRIFT_GCOMP_REL = 1e-11  # measured 1.4e-13 (cobot7)
 # Fourth order: halving dt divides the error by 16 in theory; the issue asks for at least 10.
 MIN_ORDER_RATIO = 10.0
-# ik_step_rate vs central differences of q̇_d at the IK step dt: O(dt²) truncation of a smooth path.
+# ik_step_rate vs central differences of q̇_d at the IK step dt: O(dt²) truncation of a smooth path
+# (a truncation bound, kept): measured 3.3e-6 rad/s² (cobot7 line, dt = 1 ms).
 TOL_QDD_FD = 1e-5
-# The paper reports 1e-4 m; the issue demands 1e-6 m with the exact model at a 1 ms period.
+# The paper reports 1e-4 m; the issue demands 1e-6 m with the exact model at a 1 ms period (a spec
+# bound, kept): measured 3.2e-8 m (cobot7 line), 9.0e-8 m (the `control` command's run).
 MAX_POSITION_ERROR_EXACT = 1e-6
 
 
@@ -37,6 +44,7 @@ def test_plant_conserves_kinetic_energy_with_gravity_cancelled(cobot7):
     drift = simulate_energy(cobot7, start_state(cobot7), qd0, 1e-3, 2.0, gcomp=True)
     print(f"kinetic energy drift (relative) over 2 s at 1 ms: {drift:.3e}")
     assert drift < ENERGY_DRIFT_REL
+    assert drift < KINETIC_DRIFT_GCOMP_REL
 
 
 def seeded_starts(robot, count, seed=7):
