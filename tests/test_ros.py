@@ -15,10 +15,12 @@ from cobot_casadi.integrations.ros1.rviz import MARKER_TOPIC, pose_indices, rend
 from cobot_casadi.integrations.ros1.tf_check import read_bag
 from cobot_casadi.integrations.urdf_export import joint_names, urdf_root
 
-# The issue's bound for the pose ROS computes vs ours (both are double-precision chains of the
-# same transforms, so the measured error is ~1e-15).
-TOL_POSITION_M = 1e-6
-TOL_ROTATION_RAD = 1e-6
+# The pose ROS computes (robot_state_publisher/KDL from our URDF) vs our FK: both are double-precision
+# chains of the same transforms, so only rounding separates them (the original issue's bound was 1e-6;
+# issue #12: ~100x the measured value). Deterministic: shipped robots, seeded motions, one bag.
+TOL_POSITION_M = 5e-14  # m; measured 7.0e-16 (cobot7 line), 6.8e-16 (panda, cobot7 circle/dense)
+TOL_ROTATION_RAD = 1e-13  # rad; measured 1.5e-15 (cobot7 circle), 1.4e-15 (panda)
+TOL_LINK_FRAME = 1e-13  # every link frame, max element error; measured 1.8e-15 (cobot7 line), 1.3e-15 (panda)
 
 ROS_MISSING = ros_missing()
 needs_ros = pytest.mark.skipif(ROS_MISSING is not None, reason=ROS_MISSING or "")
@@ -119,7 +121,7 @@ def _assert_round_trip(rt, expected_samples: dict):
         assert r.every_sample, f"robot_state_publisher published no /tf for {r.samples - r.compared} samples (first stamps {r.missing_stamps[:10]}): {msg}"
         assert r.max_position_error_m <= TOL_POSITION_M, msg
         assert r.max_rotation_error_rad <= TOL_ROTATION_RAD, msg
-        assert r.max_link_frame_error <= TOL_POSITION_M, msg
+        assert r.max_link_frame_error <= TOL_LINK_FRAME, msg
     # everything it started is gone
     alive = [pid for pid in rt.pids if os.path.exists(f"/proc/{pid}") and "zombie" not in _state(pid)]
     assert not alive, f"processes still running: {alive}"
