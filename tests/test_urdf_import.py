@@ -1,7 +1,7 @@
 """URDF import (issue 13): every bad URDF is one line on stderr with exit code 2 and nothing written;
 the lumped chain equals Pinocchio's buildReducedModel (joint placements, inertias, frames, tool,
-FK at random q) to 1e-12 for the Panda, TIAGo and UR5 of example-robot-data and for seeded random
-trees; the robot file written parses as TOML, reads back every float exactly and records the sha256."""
+FK at random q) to 1e-12 for the Panda, TIAGo and UR5 of example-robot-data and to 5e-13 for seeded
+random trees; the robot file written parses as TOML, reads back every float exactly and records the sha256."""
 from __future__ import annotations
 
 import hashlib
@@ -25,7 +25,11 @@ from cobot_casadi.spatial.inertia import inertia_matrix, joint_motion
 from cobot_casadi.spatial.rotations import rotation_from_roll_pitch_yaw as rotation_from_rpy
 from conftest import REPO, needs_pinocchio
 
-TOL = 1e-12
+# The lumped chain vs Pinocchio's buildReducedModel (absolute; rounding only, deterministic: fixed files,
+# seeded trees and q). The real robots' worst is a frame far out in the tree (the same 2.1e-13 as
+# tests/test_urdf_exact.py's UR5 frames); the seeded random trees stay at ~1e-14.
+TOL = 1e-12  # measured 2.1e-13 (TIAGo, UR5: frames and tool), 7.2e-16 (Panda)
+TOL_RANDOM_TREES = 5e-13  # measured 7.5e-15 (fk), 4.9e-15 (inertia) over seeds 0..59
 ERD_ROBOTS = "cmeel.prefix/share/example-robot-data/robots"
 
 
@@ -481,7 +485,7 @@ def test_random_trees_equal_pinocchio_reduced_model():
         text = tree.text()
         chain = parse_urdf(text, tip=tree.tip, base=tree.base, locks=tree.locks, source=f"random-{seed}.urdf")
         err = compare_with_pinocchio(text, chain, tree.locks, np.random.default_rng(seed))
-        assert max(err.values()) < TOL, (seed, err)
+        assert max(err.values()) < TOL_RANDOM_TREES, (seed, err)
         worst = {k: max(worst[k], err[k]) for k in worst}
         n_lumped += len(chain.lumped)
         n_held += len(chain.locked)

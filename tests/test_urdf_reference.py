@@ -22,9 +22,11 @@ SEEDS = range(N_RANDOM_CHAINS)
 # Bounds of the reference's self-consistency (measured worst over UR5, Panda and seeds 0..49 in the
 # commit message of this file): the central difference (h = 1e-5) is good to ~1e-10 (truncation h^2,
 # rounding eps/h); the identities between Pinocchio's algorithms hold to rounding (~1e-13; aba_rnea
-# carries the condition number of M, up to ~6e4 on these chains).
-TOL_FD = 1e-8
-TOL_IDENTITY = 1e-11
+# carries the condition number of M, up to ~6e4 on these chains). Deterministic (fixed files, seeded
+# chains and states): ~100x the measured worst (issue #12).
+TOL_FD = 5e-9  # measured 6.4e-11 (J vs central differences of T)
+TOL_IDENTITY = 1e-11  # measured 9.8e-14 (aba(rnea(q̈)) vs q̈), 6.6e-14 (C q̇ vs nle - g)
+TOL_BASE_CUT = 5e-13  # base below the root vs the same file cut at the base: measured 7.7e-15
 
 
 def _reference(name_or_seed):
@@ -109,7 +111,7 @@ def test_base_below_root_same_as_base_as_root(seed):
         for a, b in pairs:
             worst = max(worst, float(np.max(np.abs(a - b)) / max(1.0, float(np.max(np.abs(b))))))
     print(f"seed {seed}: base below root vs cut at base {worst:.1e}")
-    assert worst <= TOL_IDENTITY
+    assert worst <= TOL_BASE_CUT
 
 
 def test_urdf_text_and_path_agree(tmp_path):
