@@ -18,6 +18,20 @@ from conftest import PYTHON, REPO
 from cobot_casadi.codegen.emit import robot_files
 
 GENERATED = REPO / "generated"
+# `validate`'s C-vs-CasADi tiers (TOL_SAME_GRAPH 1e-12, TOL_SAME_GRAPH_SOLVE 1e-9) are the generic ones
+# for users' robots. On the shipped robots at test_c_equals_casadi's seeded states (deterministic, gcc -O2)
+# each function is also held to a shipped tier, ~20-100x its measured worst (relative to max(1, |value|)):
+TOL_C_VS_CASADI_SHIPPED = 1e-13  # every function not listed below: measured <= 4.7e-15 (cobot7 computed_torque), 3.0e-15 (panda inverse_dynamics)
+TOL_C_VS_CASADI_SHIPPED_BY_FUNCTION = {
+    "forward_dynamics": 1e-12,  # measured 1.2e-14 (panda)
+    "inverse_dynamics_derivatives": 1e-12,  # measured 1.6e-14 (cobot7)
+    "forward_dynamics_derivatives": 5e-12,  # measured 9.6e-14 (panda)
+    "ik_step": 1e-10,  # measured 1.1e-12 (panda), 1.5e-13 (cobot7)
+    "ik_step_obstacle": 5e-11,  # measured 7.4e-13 (panda)
+    "ik_solve": 1e-11,  # measured 1.4e-13 (cobot7)
+    "ik_step_rate": 1e-10,  # measured 2.2e-12 (panda), 1.1e-12 (cobot7)
+    "ik_step_qp": 5e-11,  # measured 4.4e-13 (panda)
+}
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
 
 
@@ -119,8 +133,10 @@ def test_right_angles_give_exact_zeros(robot):
 def test_c_equals_casadi(robot, c_model, sx_model, states):
     checks = c_vs_casadi(robot, c_model, sx_model, states[:30], seed=7)
     assert len(checks) == len(FUNCTIONS)
-    for chk in checks:
+    for chk, suffix in zip(checks, c_model.functions):
+        assert chk.name == f"C vs CasADi: {robot.name}_{suffix} (relative)"
         assert chk.passed, chk
+        assert chk.worst <= TOL_C_VS_CASADI_SHIPPED_BY_FUNCTION.get(suffix, TOL_C_VS_CASADI_SHIPPED), chk
 
 
 def test_generate_command_for_user_robot(tmp_path, robot):

@@ -139,22 +139,41 @@ def test_cli_urdf(tmp_path, capsys):
     assert "cannot read" in capsys.readouterr().err
 
 
+# TOL_URDF (1e-12, absolute) is the `urdf --check` bound for any robot; on the shipped robots and the
+# variants below (deterministic: seeded states) each quantity is also held to ~30-100x its measured worst.
+TOL_URDF_SHIPPED = {
+    "T": 5e-14,  # measured 9.4e-16 (shipped), 1.6e-15 (variants)
+    "J": 5e-14,  # measured 8.5e-16 (shipped), 1.7e-15 (variants)
+    "link frames": 5e-14,  # measured 9.4e-16 (shipped), 1.7e-15 (variants)
+    "M": 5e-13,  # measured 3.6e-15 (shipped), 4.4e-15 (variants)
+    "C": 5e-13,  # measured 5.8e-15 (shipped), 1.2e-14 (variants)
+    "g": TOL_URDF,  # N m, values ~1e2: measured 2.8e-14 (shipped), 8.5e-14 (variants)
+    "tau": TOL_URDF,  # N m: measured 2.8e-14 (shipped), 1.3e-13 (variants)
+    "q limits": 0.0,  # the limits are written with repr and read back: measured 0
+}
+
+
 def _assert_within(worst, tol):
-    bad = {k: v for k, v in worst.items() if not v <= tol}
-    assert not bad, ", ".join(f"{k}: {v:.3e} > {tol:.0e}" for k, v in bad.items())
+    tol_of = tol if isinstance(tol, dict) else dict.fromkeys(worst, tol)
+    bad = {k: v for k, v in worst.items() if not v <= tol_of[k]}
+    assert not bad, ", ".join(f"{k}: {v:.3e} > {tol_of[k]:.0e}" for k, v in bad.items())
 
 
 @needs_pinocchio
 @pytest.mark.parametrize("backend", ["c", "casadi"])
 def test_pinocchio_on_urdf_matches_robot_file(robot, backend):
     """FK, J, M, g, C, tau and every link frame, 100 seeded states, vs the generated C and CasADi."""
-    _assert_within(compare_with_pinocchio(robot, model_of(robot, backend), 100, seed=11), TOL_URDF)
+    worst = compare_with_pinocchio(robot, model_of(robot, backend), 100, seed=11)
+    _assert_within(worst, TOL_URDF)
+    _assert_within(worst, TOL_URDF_SHIPPED)
 
 
 @needs_pinocchio
 def test_pinocchio_on_urdf_matches_variants(variant):
     """Offsets, twist angles off π/2, a_n != 0, base and tool transforms, both conventions."""
-    _assert_within(compare_with_pinocchio(variant, Model(variant, "casadi"), 50, seed=12), TOL_URDF)
+    worst = compare_with_pinocchio(variant, Model(variant, "casadi"), 50, seed=12)
+    _assert_within(worst, TOL_URDF)
+    _assert_within(worst, TOL_URDF_SHIPPED)
 
 
 @needs_pinocchio
