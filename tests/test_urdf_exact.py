@@ -5,7 +5,7 @@ PyPI example-robot-data and for the random chains of tests/urdf_random.py (seeds
 ``load_urdf(path, base, tip, locks)`` then our model, against tests/pinocchio_urdf.py on the FULL
 file (Pinocchio parses it, buildReducedModel locks every joint off the base -> tip chain), at 100
 seeded states (q inside the limits, every |q_i| >= 0.05; q̇, q̈, u random): T, J, M, g, C, τ, forward
-dynamics and every named link frame Pinocchio also has, each to TOL_URDF_EXACT relative to
+dynamics and every named link frame Pinocchio also has, each to its TOL_URDF_EXACT entry, relative to
 max(1, |value|). Skipped until cobot_casadi.robot.urdf_import.load_urdf exists.
 
 Backends, to keep this file near a minute on a loaded 2-core machine: the compiled C for two one-joint
@@ -33,10 +33,20 @@ pytestmark = pytest.mark.pinocchio
 # Both sides evaluate the same rigid-body model in double precision from the same decimal strings
 # (parsed to the same doubles); they differ only in the order of operations: ~1e-16 relative per
 # operation, grown over up to 10 composed joints (~1e-14 measured for T, J, M, g, C, τ) and, for forward
-# dynamics, by the condition number of M (up to ~6e4 on these chains: <= ~1e-12). 1e-10 leaves two orders
-# of margin, while any modelling difference (a dropped or mis-lumped 0.1 kg body, an axis sign, an rpy
-# order, an inertia not rotated into link axes, gravity in the wrong frame) shows at 1e-6 or more.
-TOL_URDF_EXACT = 1e-10
+# dynamics, by the condition number of M (up to ~6e4 on these chains), while any modelling difference
+# (a dropped or mis-lumped 0.1 kg body, an axis sign, an rpy order, an inertia not rotated into link
+# axes, gravity in the wrong frame) shows at 1e-6 or more. Deterministic (fixed files, seeded chains and
+# states): per quantity ~50-100x the measured worst over UR5, Panda and chains 0..49 (issue #12).
+TOL_URDF_EXACT = {
+    "T": 5e-13,  # measured 4.3e-15 (chain 37)
+    "J": 5e-13,  # measured 5.4e-15 (chain 37)
+    "M": 5e-13,  # measured 2.6e-15 (chain 37)
+    "g": 1e-12,  # measured 2.5e-14 (chain 21)
+    "C": 1e-12,  # measured 1.5e-14 (chain 16)
+    "tau": 1e-12,  # measured 2.0e-14 (chain 12)
+    "qdd": 2e-12,  # measured 4.5e-14 (chain 28): cond(M) carried
+    "frames": 1e-11,  # measured 2.1e-13 (ur5: every named frame, tool0 and the world included)
+}
 N_STATES = 100
 # the compiled C backend: two one-joint chains, the base below the root through a fixed joint (10) and
 # through a locked revolute mount (20); the C of every registered function (IK and RK4 plant included)
@@ -65,8 +75,8 @@ def _summary(request):
     yield
     if not any(w for w, _ in WORST.values()):
         return
-    lines = [f"URDF exact vs Pinocchio, worst relative error (tolerance {TOL_URDF_EXACT:.0e}) over {N_STATES} states each:"]
-    lines += [f"  {q:6s} {w:.2e}  ({where})" for q, (w, where) in WORST.items()]
+    lines = [f"URDF exact vs Pinocchio, worst relative error over {N_STATES} states each:"]
+    lines += [f"  {q:6s} {w:.2e}  (tolerance {TOL_URDF_EXACT[q]:.0e}; {where})" for q, (w, where) in WORST.items()]
     lines.append(f"  time: {CLOCK.report()}")
     capture = request.config.pluginmanager.getplugin("capturemanager")
     with capture.global_and_fixture_disabled():  # shown without -s too
@@ -162,8 +172,8 @@ def _run(label, load_urdf, path, base, tip, locks, backend, seed):
         ours = _ours_by_map(functions, states) if backend == "casadi-map" else _ours_by_call(model, states)
     with CLOCK("compare"):
         worst = _check(label, robot, ours, ref, states)
-    bad = {k: v for k, v in worst.items() if not v <= TOL_URDF_EXACT}
-    assert not bad, f"{label}: beyond {TOL_URDF_EXACT:.0e}: {bad}"
+    bad = {k: f"{v:.2e} > {TOL_URDF_EXACT[k]:.0e}" for k, v in worst.items() if not v <= TOL_URDF_EXACT[k]}
+    assert not bad, f"{label}: beyond the tolerance: {bad}"
 
 
 @pytest.mark.parametrize("name,backend", [("ur5", "casadi"), ("panda", "casadi")])
