@@ -42,8 +42,9 @@ from cobot_casadi.numeric import reference as ref
 from cobot_casadi.robot.urdf_import import load_urdf
 from cobot_casadi.spatial.rotations import quaternion_from_rotation, rotation_from_yaw_pitch_roll
 
-TOL_TF = 1e-12  # /tf chained vs the generated FK (both double-precision chains of the same transforms)
-TOL_PAGE = 1e-9  # the drawn tool (three.js scene graph, doubles) vs FK(q(t))
+# Both rounding only and deterministic (the shipped cobot7, fixed runs): ~40-70x the measured worst (issue #12).
+TOL_TF = 1e-13  # /tf chained vs the generated FK (both double-precision chains of the same transforms): measured 2.3e-15 (ik run, frames), 6.7e-16 (Pinocchio on /robot_description)
+TOL_PAGE = 2e-14  # m; the drawn tool (three.js scene graph, doubles, V8's sin/cos) vs FK(q(t)): measured 2.8e-16 (cobot7 circle; continuous joint)
 LATCHED = ("/robot_description", "/tf_static")
 CHROMIUM = find_chromium()
 needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason=f"Chromium not installed ({INSTALL_HINT})")
@@ -191,7 +192,7 @@ def test_mcap_layout_counts_and_stamps(kind, ik_dir, control_dir, cobot7):
 @pytest.mark.parametrize("kind", ["ik", "control"])
 def test_tf_chain_equals_fk_at_every_sample(kind, ik_dir, control_dir, cobot7):
     """/tf + /tf_static chained from the URDF's root: the tool and every fk_frames column equal the
-    generated FK of the sample's q to 1e-12, the desired frame the path's η_d."""
+    generated FK of the sample's q to TOL_TF, the desired frame the path's η_d."""
     run_dir = ik_dir if kind == "ik" else control_dir
     js, tf, static, _ = _samples(_read_mcap(run_dir / f"{kind}_ros2"))
     cols = _csv(run_dir / f"{kind}.csv")
