@@ -44,10 +44,12 @@ C_HARNESS = REPO / "c_harness"
 GENERATED = REPO / "generated"
 # q_i = 0.2 + 0.15 i, as tests/fixtures/cmake_consumer/main.c
 Q_STEP = (0.2, 0.15)
-# tool position of the consumer vs Model(robot, "c").fk, double: the same generated C
-TOL_DOUBLE = 1e-13
+# tool position of the consumer vs Model(robot, "c").fk, double: the same generated C (the consumer's
+# Debug build vs the -O2 module), printed with %.17g: measured 0 (the same bits) for cobot7, panda and
+# arm3; the bound allows a few ulp of a ~1 m coordinate (issue #12; was 1e-13)
+TOL_DOUBLE = 1e-15
 # float: q rounded to float, then about 20 float operations per coordinate on a ~1 m arm, each
-# within half an ulp (6e-8 m): measured 7e-8 m (cobot7); the bound leaves 10x
+# within half an ulp (6e-8 m): measured 8.6e-8 m (panda), 5.3e-8 m (cobot7); the bound leaves 10x
 TOL_FLOAT = 1e-6
 ROBOTS = ("cobot7", "panda", "arm3")
 
