@@ -23,6 +23,7 @@ import pytest
 
 from cobot_casadi.analysis.validation import _worst_relative, function_inputs, random_states
 from cobot_casadi.runtime.compiled import CFLAGS_OBJECT, CFunction, compile_shared, generated_sources
+from cobot_casadi.symbolic.ik_qp import qp_param_fields
 from cobot_casadi.symbolic.registry import SUFFIXES
 from conftest import REPO, model_of
 
@@ -43,6 +44,16 @@ HEAVY = ("ik_solve", "forward_dynamics_derivatives", "plant_rk4_jacobian", "inve
 FLAG_FUNCTIONS_CI = tuple(s for s in SUFFIXES if s not in HEAVY)
 FLAG_FUNCTIONS = SUFFIXES if os.environ.get("COBOT_CASADI_FLAGS_ALL") == "1" else FLAG_FUNCTIONS_CI
 N_STATES = 30
+# The QP step's convergence tolerance (its `tol` parameter, m/s and rad/s) in the float build's
+# inputs: the default 1e-12 is below float's resolution, so a float build would report the iteration
+# cap on every call. Measured on these inputs: status equal to CasADi's on 30 of 30 at 1e-5 and 1e-4,
+# 29 of 30 at 1e-6. The double build keeps the default.
+QP_TOL_FLOAT = 1e-5
+# The float QP step vs CasADi (double), scaled as the other IK steps: its outputs include the dual y
+# and the unbounded eq. (19) rate, which at a damped near-singular input (sigma_min 0.27, |y| ~ 6e4)
+# carry float's rounding amplified by the conditioning of J W^-1 J^T + mu I. Measured 1.7e-2 (-O2),
+# 1.8e-2 (-Ofast), from that input's y; its q-dot differs by 2.3e-3 relative.
+TOL_FLOAT_QP_SCALED = 5e-2
 
 # C vs CasADi, worst max|c - casadi| / max(1, |casadi|) over the 30 seeded states (measured on cobot7
 # with every function, all six sets). Double without fast-math: the -O2 bits (checked separately).
@@ -67,6 +78,8 @@ def _is_ik(suffix: str) -> bool:
 def _bound(real: str, suffix: str) -> float:
     if real == "double":
         return TOL_DOUBLE_IK_SCALED if _is_ik(suffix) else TOL_DOUBLE
+    if suffix == "ik_step_qp":
+        return TOL_FLOAT_QP_SCALED
     return TOL_FLOAT_IK_SCALED if _is_ik(suffix) else TOL_FLOAT
 
 
@@ -82,10 +95,33 @@ def reference(cobot7):
         inputs[suffix] = [function_inputs(cobot7, ref, suffix, fs.function.name_in(), fs.in_shapes, st, rng)
                           for st in random_states(cobot7, N_STATES, seed=2027)]
         outputs[suffix] = [_as_tuple(fs(*args)) for args in inputs[suffix]]
+        if suffix == "ik_step_qp":  # the float build's inputs: a tolerance float can reach
+            key = (suffix, "float")
+            inputs[key] = [_with_qp_tol(cobot7, fs.function.name_in(), args, QP_TOL_FLOAT) for args in inputs[suffix]]
+            outputs[key] = [_as_tuple(fs(*args)) for args in inputs[key]]
         # min(1, sigma_min(J(q))) at each input's q (the first input of every IK step)
         scale[suffix] = [min(1.0, float(np.linalg.svd(sx.fk_jac(args[0])[1], compute_uv=False)[-1])) if _is_ik(suffix) else 1.0
                          for args in inputs[suffix]]
     return SimpleNamespace(inputs=inputs, outputs=outputs, scale=scale)
+
+
+def _with_qp_tol(robot, names, args, tol: float) -> list:
+    """`args` of <robot>_ik_step_qp with the `tol` entry of its parameter vector p set to `tol`."""
+    offset = 0
+    for field, size in qp_param_fields(robot.n):
+        if field == "tol":
+            break
+        offset += size
+    args = list(args)
+    p = np.array(args[names.index("p")], dtype=float).ravel().copy()
+    p[offset] = tol
+    args[names.index("p")] = p
+    return args
+
+
+def _key(suffix: str, real: str, table: dict):
+    """The key of `suffix`'s inputs and outputs for a `real` build (its own where it has one)."""
+    return (suffix, real) if (suffix, real) in table else suffix
 
 
 def _as_tuple(out):
@@ -106,7 +142,8 @@ def _outputs(robot, flags: str, real: str, reference) -> dict[str, list[tuple]]:
         out = {}
         for suffix in FLAG_FUNCTIONS:
             fc = CFunction(lib, f"{robot.name}_{suffix}", real)
-            out[suffix] = [tuple(np.copy(o) for o in _as_tuple(fc(*args))) for args in reference.inputs[suffix]]
+            out[suffix] = [tuple(np.copy(o) for o in _as_tuple(fc(*args)))
+                           for args in reference.inputs[_key(suffix, real, reference.inputs)]]
         _builds[key] = out
     return _builds[key]
 
@@ -116,7 +153,8 @@ def _outputs(robot, flags: str, real: str, reference) -> dict[str, list[tuple]]:
 def test_generated_c_equals_casadi_under_flags(cobot7, reference, flags, real):
     got = _outputs(cobot7, flags, real, reference)
     worst = {s: max(_worst_relative(zip(g, r)) * k
-                    for g, r, k in zip(got[s], reference.outputs[s], reference.scale[s])) for s in FLAG_FUNCTIONS}
+                    for g, r, k in zip(got[s], reference.outputs[_key(s, real, reference.outputs)], reference.scale[s]))
+             for s in FLAG_FUNCTIONS}
     top = sorted(worst.items(), key=lambda kv: -kv[1])[:3]
     ik = max(v for s, v in worst.items() if _is_ik(s))
     rest = max(v for s, v in worst.items() if not _is_ik(s))
