@@ -139,6 +139,38 @@ def test_c_equals_casadi(robot, c_model, sx_model, states):
         assert chk.worst <= TOL_C_VS_CASADI_SHIPPED_BY_FUNCTION.get(suffix, TOL_C_VS_CASADI_SHIPPED), chk
 
 
+# Today's C vs the C generated before the general joint model (ed90983, DH matrices), on the seeded
+# inputs stored by tests/fixtures/dh_golden.py: only the grouping of the same arithmetic changed.
+TOL_DH_UNCHANGED = 1e-13  # measured <= 2.1e-14 (cobot7 forward_dynamics), 1.6e-14 (panda forward_dynamics)
+# The IK functions solve with J W^-1 J^T (near-singular inputs amplify the last bits): measured
+# 3.5e-13 (cobot7 ik_step_rate), 1.95e-12 (panda ik_solve), 1.4e-12 (panda ik_step_rate).
+TOL_DH_UNCHANGED_IK = 2e-11
+
+
+@pytest.mark.parametrize("name", ["cobot7", "panda"])
+def test_dh_robots_compute_what_they_computed_before_the_general_model(name):
+    from conftest import model_of
+    from cobot_casadi.analysis.validation import _worst_relative
+    from cobot_casadi.robot import load_robot
+
+    golden = np.load(REPO / "tests" / "fixtures" / f"dh_golden_{name}.npz")
+    model = model_of(load_robot(name), "c")
+    suffixes = sorted({k.split("/")[0] for k in golden.files if "/" in k})
+    assert len(suffixes) == 19  # every function of the DH-only generator
+    worst = {}
+    for s in suffixes:
+        n_in = sum(k.startswith(f"{s}/in") for k in golden.files)
+        n_out = sum(k.startswith(f"{s}/out") for k in golden.files)
+        w = 0.0
+        for k in range(golden[f"{s}/in0"].shape[0]):
+            res = model.functions[s](*[golden[f"{s}/in{i}"][k] for i in range(n_in)])
+            res = res if isinstance(res, tuple) else (res,)
+            w = max(w, _worst_relative([(np.asarray(res[i], dtype=float), golden[f"{s}/out{i}"][k]) for i in range(n_out)]))
+        worst[s] = w
+    bad = {s: w for s, w in worst.items() if w > (TOL_DH_UNCHANGED_IK if s.startswith("ik_") else TOL_DH_UNCHANGED)}
+    assert bad == {}, bad
+
+
 def test_generate_command_for_user_robot(tmp_path, robot):
     out = tmp_path / "out"
     res = subprocess.run([PYTHON, "-m", "cobot_casadi.cli", "generate", robot.source, "--out", str(out)], capture_output=True, text=True)
