@@ -16,7 +16,9 @@
 #             compiled with its own COBOT_ROBOT, linked into one program that runs both
 #
 # Variables: ROBOT (cobot7), LOOP_ARGS (arguments of the loop for run-host, run-float and qemu),
-# SCENARIO (the scenario source, default scenario_$(ROBOT).c), BUILD (build), FUZZ_CASES, TWO_ROBOTS.
+# SCENARIO (the scenario source, default scenario_$(ROBOT).c), BUILD (build), FUZZ_CASES, TWO_ROBOTS,
+# IK_METHOD (nullspace, qp or pinv: the IK method of run-host, run-float, qemu and bench; the loop's
+# --ik-method), IK_QP (1: the QP method compiled in, the default; 0: left out, -DCOBOT_IK_QP_ENABLED=0).
 
 ROBOT ?= cobot7
 ROBOT_UPPER := $(shell echo $(ROBOT) | tr a-z A-Z)
@@ -25,6 +27,8 @@ BUILD ?= build
 SCENARIO ?= scenario_$(ROBOT).c
 LOOP_ARGS ?= --path line
 FUZZ_CASES ?= 100000
+IK_METHOD ?= nullspace
+IK_QP ?= 1
 PYTHON ?= python3
 
 ARM_CC ?= arm-none-eabi-gcc
@@ -35,7 +39,8 @@ QEMU_FLAGS := -machine mps2-an386 -cpu cortex-m4 -nographic -monitor none -seria
 VALGRIND ?= valgrind
 
 STRICT := -std=c99 -Wall -Wextra -Wpedantic -Werror
-COMMON := $(STRICT) -ffp-contract=off -MMD -MP -DCOBOT_ROBOT=$(ROBOT) -DCOBOT_ROBOT_UPPER=$(ROBOT_UPPER) -I. -I$(GEN)
+COMMON0 := $(STRICT) -ffp-contract=off -MMD -MP -DCOBOT_ROBOT=$(ROBOT) -DCOBOT_ROBOT_UPPER=$(ROBOT_UPPER) -I. -I$(GEN)
+COMMON := $(COMMON0) -DCOBOT_IK_QP_ENABLED=$(IK_QP)
 HOST_OPT ?= -O2
 # the float build: casadi_real = float and nothing else (the generated code and the harness write every
 # constant as (casadi_real)... and call math.h through their own float/double wrappers); the two
@@ -48,10 +53,12 @@ ARM_FLAGS := -Iarm $(ARM_CPU) $(ARM_OPT) -fno-math-errno -ffunction-sections -fd
 ARM_LINK := $(ARM_CPU) -nostartfiles -T arm/mps2_an386.ld -Wl,--gc-sections
 
 LIB := cobot_path.c cobot_ctrl.c
-GEN_CTRL := $(addprefix $(ROBOT)_,ik_step.c ik_step_rate.c computed_torque.c gravity.c)
+GEN_CTRL_NOQP := $(addprefix $(ROBOT)_,ik_step.c ik_step_rate.c computed_torque.c gravity.c)
+GEN_CTRL := $(GEN_CTRL_NOQP) $(if $(filter 1,$(IK_QP)),$(ROBOT)_ik_step_qp.c)
 GEN_SIM := $(addprefix $(ROBOT)_,plant_rk4.c fk.c)
 LOOP := loop_main.c cobot_sim.c
 CTRL_OBJ = $(addprefix $(BUILD)/$(1)/,$(LIB:.c=.o) $(GEN_CTRL:.c=.o))
+NOQP_OBJ = $(addprefix $(BUILD)/$(1)/,$(LIB:.c=.o) $(GEN_CTRL_NOQP:.c=.o))
 LOOP_OBJ = $(call CTRL_OBJ,$(1)) $(addprefix $(BUILD)/$(1)/,$(LOOP:.c=.o) $(GEN_SIM:.c=.o) scenario.o)
 
 .DELETE_ON_ERROR:
@@ -76,6 +83,9 @@ $(eval $(call variant,float,$(CC),$(COMMON) $(HOST_OPT) $(FLOAT)))
 $(eval $(call variant,asan,$(CC),$(COMMON) $(SAN)))
 $(eval $(call variant,arm,$(ARM_CC),$(COMMON) $(ARM_FLAGS)))
 $(eval $(call variant,arm-float,$(ARM_CC),$(COMMON) $(ARM_FLAGS) $(FLOAT)))
+# the library without the QP (make sizes: what the QP costs)
+$(eval $(call variant,arm-noqp,$(ARM_CC),$(COMMON0) -DCOBOT_IK_QP_ENABLED=0 $(ARM_FLAGS)))
+$(eval $(call variant,arm-float-noqp,$(ARM_CC),$(COMMON0) -DCOBOT_IK_QP_ENABLED=0 $(ARM_FLAGS) $(FLOAT)))
 
 $(BUILD)/%/:
 	mkdir -p $@
@@ -87,14 +97,14 @@ $(BUILD)/host/loop: $(call LOOP_OBJ,host)
 $(BUILD)/host/bench: $(call CTRL_OBJ,host) $(BUILD)/host/bench_tick.o $(BUILD)/host/scenario.o
 	$(CC) $(HOST_OPT) -o $@ $^ -lm
 run-host: $(BUILD)/host/loop
-	$(BUILD)/host/loop $(LOOP_ARGS)
+	$(BUILD)/host/loop $(LOOP_ARGS) --ik-method $(IK_METHOD)
 
 # --- float ---
 float: $(BUILD)/float/loop
 $(BUILD)/float/loop: $(call LOOP_OBJ,float)
 	$(CC) $(HOST_OPT) -o $@ $^ -lm
 run-float: $(BUILD)/float/loop
-	$(BUILD)/float/loop $(LOOP_ARGS)
+	$(BUILD)/float/loop $(LOOP_ARGS) --ik-method $(IK_METHOD)
 
 # --- sanitizers, valgrind, fuzz ---
 $(BUILD)/asan/loop: $(call LOOP_OBJ,asan)
@@ -135,12 +145,18 @@ $(BUILD)/arm/ctrl_lib.o: $(call CTRL_OBJ,arm)
 	$(ARM_CC) $(ARM_CPU) -nostdlib -r -Wl,--gc-sections $(LIB_ROOT_FLAGS) -o $@ $^
 $(BUILD)/arm-float/ctrl_lib.o: $(call CTRL_OBJ,arm-float)
 	$(ARM_CC) $(ARM_CPU) -nostdlib -r -Wl,--gc-sections $(LIB_ROOT_FLAGS) -o $@ $^
+$(BUILD)/arm-noqp/ctrl_lib.o: $(call NOQP_OBJ,arm-noqp)
+	$(ARM_CC) $(ARM_CPU) -nostdlib -r -Wl,--gc-sections $(LIB_ROOT_FLAGS) -o $@ $^
+$(BUILD)/arm-float-noqp/ctrl_lib.o: $(call NOQP_OBJ,arm-float-noqp)
+	$(ARM_CC) $(ARM_CPU) -nostdlib -r -Wl,--gc-sections $(LIB_ROOT_FLAGS) -o $@ $^
 
 # the smallest firmware: library + libm + startup (make sizes)
 $(BUILD)/%/firmware.elf: $(BUILD)/%/firmware_main.o $(BUILD)/%/startup.o $(BUILD)/%/scenario.o arm/mps2_an386.ld
 	$(ARM_CC) $(ARM_LINK) -Wl,-Map=$(BUILD)/$*/firmware.map -o $@ $(filter %.o,$^) -lm -lc -lgcc
 $(BUILD)/arm/firmware.elf: $(call CTRL_OBJ,arm)
 $(BUILD)/arm-float/firmware.elf: $(call CTRL_OBJ,arm-float)
+$(BUILD)/arm-noqp/firmware.elf: $(call NOQP_OBJ,arm-noqp)
+$(BUILD)/arm-float-noqp/firmware.elf: $(call NOQP_OBJ,arm-float-noqp)
 
 # --- every fault reaction's command (tests/test_c_harness.py runs both) ---
 $(BUILD)/host/fault_check: $(call CTRL_OBJ,host) $(BUILD)/host/fault_check.o $(BUILD)/host/scenario.o
@@ -161,7 +177,7 @@ $(BUILD)/two/$(1)/%.o: ../generated/$(1)/%.c | $(BUILD)/two/$(1)/
 	$(CC) $(STRICT) -ffp-contract=off -MMD -MP -DCOBOT_ROBOT=$(1) -DCOBOT_ROBOT_UPPER=$(2) -I. -I../generated/$(1) $(HOST_OPT) -c $$< -o $$@
 -include $(wildcard $(BUILD)/two/$(1)/*.d)
 TWO_OBJ += $(addprefix $(BUILD)/two/$(1)/,$(TWO_LIB:.c=.o) scenario_$(1).o \
-	$(addprefix $(1)_,ik_step.o ik_step_rate.o computed_torque.o gravity.o plant_rk4.o fk.o))
+	$(addprefix $(1)_,ik_step.o ik_step_rate.o ik_step_qp.o computed_torque.o gravity.o plant_rk4.o fk.o))
 endef
 $(foreach r,$(TWO_ROBOTS),$(eval $(call two_robot,$(r),$(shell echo $(r) | tr a-z A-Z))))
 $(BUILD)/two/two_robots_main.o: two_robots_main.c | $(BUILD)/two/
@@ -173,14 +189,14 @@ two-robots: $(BUILD)/two/two_robots
 
 qemu: $(BUILD)/arm/loop.elf
 	$(QEMU) $(QEMU_FLAGS) -semihosting-config \
-	  enable=on,target=native$(subst $(space),,$(foreach a,loop $(LOOP_ARGS),$(comma)arg=$(subst $(comma),$(comma)$(comma),$(a)))) \
+	  enable=on,target=native$(subst $(space),,$(foreach a,loop $(LOOP_ARGS) --ik-method $(IK_METHOD),$(comma)arg=$(subst $(comma),$(comma)$(comma),$(a)))) \
 	  -kernel $<
 
 comma := ,
 space := $(subst ,, )
 ARM_BENCH_FLAGS = $(ARM_CC) $(ARM_CPU) $(ARM_OPT) -fno-math-errno -ffp-contract=off
 
-SIZE_VARIANTS := arm-float arm
+SIZE_VARIANTS := arm-float arm arm-float-noqp arm-noqp
 sizes: $(foreach v,$(SIZE_VARIANTS),$(BUILD)/$(v)/ctrl_lib.o $(BUILD)/$(v)/firmware.elf $(BUILD)/$(v)/sizes_probe.o)
 	$(PYTHON) sizes.py --size $(ARM_SIZE) --nm $(ARM_NM) --build $(BUILD) --robot $(ROBOT) $(SIZE_VARIANTS)
 

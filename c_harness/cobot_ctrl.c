@@ -14,6 +14,7 @@
 #define IK_RATE CC_FN(ik_step_rate)
 #define CT_LAW CC_FN(computed_torque)
 #define GRAVITY CC_FN(gravity)
+#define IK_QP CC_FN(ik_step_qp)
 
 const char *cobot_status_name(cobot_status bit)
 {
@@ -21,6 +22,9 @@ const char *cobot_status_name(cobot_status bit)
     case COBOT_OK: return "ok";
     case COBOT_DAMPED: return "damped";
     case COBOT_SATURATED: return "saturated";
+    case COBOT_QP_BOUND_ACTIVE: return "qp_bound_active";
+    case COBOT_QP_TASK_INFEASIBLE: return "qp_task_infeasible";
+    case COBOT_QP_ITERATION_CAP: return "qp_iteration_cap";
     case COBOT_GRAVITY_HOLD: return "gravity_hold";
     case COBOT_ZERO_TORQUE: return "zero_torque";
     case COBOT_HELD: return "held";
@@ -43,6 +47,7 @@ const char *cobot_status_name(cobot_status bit)
     case COBOT_BAD_LAYOUT: return "bad_layout";
     case COBOT_WORK_TOO_SMALL: return "work_too_small";
     case COBOT_BAD_TICK: return "bad_tick";
+    case COBOT_BAD_IK_METHOD: return "bad_ik_method";
     default: return "unknown";
     }
 }
@@ -132,6 +137,13 @@ static cobot_status check_layout(void)
         !dense_input(CC_FN(gravity_sparsity_in)(0), NJ, 1)) {
         return COBOT_BAD_LAYOUT;
     }
+#if COBOT_IK_QP_ENABLED
+    if (CC_FN(ik_step_qp_casadi_real_size)() != (int)sizeof(casadi_real) || CC_FN(ik_step_qp_n_in)() != 6 ||
+        CC_FN(ik_step_qp_n_out)() != 14 || !dense_input(CC_FN(ik_step_qp_sparsity_in)(3), COBOT_N_PQP, 1) ||
+        !dense_input(CC_FN(ik_step_qp_sparsity_in)(4), NJ, 1) || !dense_input(CC_FN(ik_step_qp_sparsity_in)(5), 6, 1)) {
+        return COBOT_BAD_LAYOUT;
+    }
+#endif
     return COBOT_OK;
 }
 
@@ -164,22 +176,84 @@ static cobot_status check_params(const cobot_params *p)
         p->fault_reaction != COBOT_REACT_HOLD) {
         st |= COBOT_BAD_REACTION;
     }
+    if (p->ik_method == COBOT_IK_QP) {
+        /* the QP's own parameters (docs/ik.md); gamma dt > 1 would let the frozen box leave the limits */
+        if (!COBOT_IK_QP_ENABLED || !(isfinite(p->qp_gamma) && p->qp_gamma > 0) ||
+            !(isfinite(p->dt) && p->qp_gamma * p->dt <= COBOT_QP_GAMMA_DT_MAX) ||
+            !(isfinite(p->qp_lambda_task) && p->qp_lambda_task > 0) || !(isfinite(p->qp_tol) && p->qp_tol >= 0) ||
+            (p->qp_warm != 0 && p->qp_warm != 1)) {
+            st |= COBOT_BAD_IK_METHOD;
+        }
+        for (i = 0; i < NJ; ++i) {
+            if (!(isfinite(p->qd_max[i]) && p->qd_max[i] > 0)) st |= COBOT_BAD_IK_METHOD;
+        }
+    } else if (p->ik_method != COBOT_IK_NULLSPACE && p->ik_method != COBOT_IK_PINV) {
+        st |= COBOT_BAD_IK_METHOD;
+    }
     return st;
 }
 
-/* the parameter vector p of <robot>_ik_step, in the layout of IKParams.vector (cobot_casadi/ik.py) */
+/* the parameter vector p of <robot>_ik_step, in the layout of IKParams.vector (cobot_casadi/ik.py);
+ * COBOT_IK_PINV is eq. (19) with alpha = 0 */
 static void pack_ik_params(const cobot_params *p, casadi_real *v)
 {
     int i, k = 0;
     for (i = 0; i < 6; ++i) v[k++] = p->K[i];
     for (i = 0; i < NJ; ++i) v[k++] = p->W[i];
     for (i = 0; i < NJ; ++i) v[k++] = p->c[i];
-    v[k++] = p->alpha;
+    v[k++] = p->ik_method == COBOT_IK_PINV ? (casadi_real)0 : p->alpha;
     v[k++] = p->lambda0;
     v[k++] = p->w0;
     v[k++] = (casadi_real)p->orientation_mode;
     v[k++] = p->cos_theta_min;
 }
+
+#if COBOT_IK_QP_ENABLED
+/* the parameter vector p of <robot>_ik_step_qp (QPParams.vector, cobot_casadi/symbolic/ik_qp.py):
+ * ik_step's p, the box [q_min, q_max], qd_max, gamma, lambda_task, tol, warm */
+static void pack_qp_params(const cobot_params *p, const casadi_real *p_ik, casadi_real *v)
+{
+    int i, k = 0;
+    for (i = 0; i < COBOT_N_P; ++i) v[k++] = p_ik[i];
+    for (i = 0; i < NJ; ++i) v[k++] = p->q_min[i];
+    for (i = 0; i < NJ; ++i) v[k++] = p->q_max[i];
+    for (i = 0; i < NJ; ++i) v[k++] = p->qd_max[i];
+    v[k++] = p->qp_gamma;
+    v[k++] = p->qp_lambda_task;
+    v[k++] = p->qp_tol;
+    v[k++] = (casadi_real)p->qp_warm;
+}
+
+/* one QP step (<robot>_ik_step_qp) at q with the box at q_ref, warm start y_in: qdot, y_out, the
+ * status output and, if `diag` != 0, the diagnostics of the tick record */
+static int qp_step(cobot_ctrl *c, const casadi_real *q, const casadi_real *eta_d, const casadi_real *eta_d_dot,
+                   const casadi_real *q_ref, const casadi_real *y_in, casadi_real *y_out, casadi_real *qdot,
+                   cobot_tick *diag, casadi_real *status, casadi_real *iterations)
+{
+    cobot_work *w = &c->work;
+    int i;
+    w->arg[0] = q;
+    w->arg[1] = eta_d;
+    w->arg[2] = eta_d_dot;
+    w->arg[3] = c->p_qp;
+    w->arg[4] = q_ref;
+    w->arg[5] = y_in;
+    for (i = 0; i < 14; ++i) w->res[i] = 0; /* qdot_ns, e, active, task_residual: not needed */
+    w->res[0] = qdot;
+    if (diag != 0) {
+        w->res[2] = diag->eta;
+        w->res[4] = &diag->e_pos;
+        w->res[5] = &diag->e_rot;
+        w->res[6] = &diag->w;
+        w->res[7] = &diag->lambda2;
+        w->res[8] = &diag->cos_theta;
+    }
+    w->res[9] = status;
+    w->res[12] = iterations;
+    w->res[13] = y_out;
+    return IK_QP(w->arg, w->res, w->iw, w->w, 0);
+}
+#endif
 
 /* IK step at (q, eta_d, eta_d_dot): qdot and, if `status` != 0, the status output */
 static int ik_step(cobot_ctrl *c, const casadi_real *q, const casadi_real *eta_d, const casadi_real *eta_d_dot,
@@ -212,6 +286,27 @@ static cobot_status ik_bits(casadi_real s)
     b = (unsigned int)(s + (casadi_real)0.5);
     return ((b & 1u) ? COBOT_DAMPED : 0u) | ((b & 2u) ? COBOT_RPY_SINGULAR : 0u) | ((b & 4u) ? COBOT_BAD_WEIGHTS : 0u);
 }
+
+#if COBOT_IK_QP_ENABLED
+/* the QP's status output as status bits: 1, 2, 4 as ik_bits, 8 iteration cap, 16 task infeasible,
+ * 32 bound active; with `all` 0 only the QP's own bits (8, 16, 32: the RK4 stage calls) */
+static cobot_status qp_bits(casadi_real s, int all)
+{
+    unsigned int b;
+    if (!(s >= 0 && s <= 63)) {
+        return COBOT_NOT_FINITE;
+    }
+    b = (unsigned int)(s + (casadi_real)0.5);
+    return (all ? ik_bits((casadi_real)(b & 7u)) : 0u) | ((b & 8u) ? COBOT_QP_ITERATION_CAP : 0u) |
+           ((b & 16u) ? COBOT_QP_TASK_INFEASIBLE : 0u) | ((b & 32u) ? COBOT_QP_BOUND_ACTIVE : 0u);
+}
+
+/* the QP's iteration count output (a real) as an int, 0 when not a count (the status then faults) */
+static int qp_count(casadi_real it)
+{
+    return (it >= 0 && it <= 1000) ? (int)(it + (casadi_real)0.5) : 0;
+}
+#endif
 
 /* g(q) of the generated <robot>_gravity into u; 0 if it ran and every element is finite */
 static int gravity(cobot_ctrl *c, const casadi_real *q, casadi_real *u)
@@ -285,6 +380,9 @@ cobot_status cobot_ctrl_init(cobot_ctrl *c, const cobot_params *prm, const casad
     st |= CHECK_WORK(&c->work, ik_step_rate_work);
     st |= CHECK_WORK(&c->work, computed_torque_work);
     st |= CHECK_WORK(&c->work, gravity_work);
+#if COBOT_IK_QP_ENABLED
+    st |= CHECK_WORK(&c->work, ik_step_qp_work);
+#endif
     if (st == COBOT_OK) st = check_layout();
     if (st == COBOT_OK) {
         st = check_params(prm);
@@ -306,6 +404,10 @@ cobot_status cobot_ctrl_init(cobot_ctrl *c, const cobot_params *prm, const casad
     }
     c->prm = *prm;
     pack_ik_params(&c->prm, c->p_ik);
+#if COBOT_IK_QP_ENABLED
+    pack_qp_params(&c->prm, c->p_ik, c->p_qp);
+    zero(c->qp_y, 6);
+#endif
     c->k = 0;
     copy(c->q_d, q0, NJ);
     /* the command held until the first fault-free tick (COBOT_REACT_HOLD): g(q0), the torque that holds q0 */
@@ -337,6 +439,9 @@ cobot_status cobot_ctrl_reset(cobot_ctrl *c, const casadi_real q0[NJ], long k)
     }
     copy(c->q_d, q0, NJ);
     c->k = k;
+#if COBOT_IK_QP_ENABLED
+    zero(c->qp_y, 6);
+#endif
     return COBOT_OK;
 }
 
@@ -354,6 +459,18 @@ cobot_status cobot_ctrl_desired_rate(cobot_ctrl *c, casadi_real qd_d[NJ])
         return COBOT_NO_PATH;
     }
     cobot_path_eval(&c->path, path_time(c, c->k, 0), eta_d, eta_d_dot, 0);
+#if COBOT_IK_QP_ENABLED
+    if (c->prm.ik_method == COBOT_IK_QP) {
+        /* the first QP call of the next tick, to the bit (its y is not kept: nothing changes) */
+        casadi_real y[6], it = 0;
+        if (qp_step(c, c->q_d, eta_d, eta_d_dot, c->q_d, c->qp_y, y, qd_d, 0, &ik_status, &it) != 0 ||
+            !all_finite(qd_d, NJ)) {
+            zero(qd_d, NJ);
+            return COBOT_NOT_FINITE;
+        }
+        return qp_bits(ik_status, 1);
+    }
+#endif
     if (ik_step(c, c->q_d, eta_d, eta_d_dot, qd_d, &ik_status) != 0 || !all_finite(qd_d, NJ)) {
         zero(qd_d, NJ);
         return COBOT_NOT_FINITE;
@@ -385,6 +502,66 @@ static int ik_rate(cobot_ctrl *c, const casadi_real *q, const casadi_real *eta_d
     w->res[9] = status;
     return IK_RATE(w->arg, w->res, w->iw, w->w, 0);
 }
+
+#if COBOT_IK_QP_ENABLED
+/* qdd_d alone from <robot>_ik_step_rate at q (the QP tick takes qd_d and the diagnostics from the QP) */
+static int ik_qdd(cobot_ctrl *c, const casadi_real *q, const casadi_real *eta_d, const casadi_real *eta_d_dot,
+                  const casadi_real *eta_d_ddot, casadi_real *qddot)
+{
+    cobot_work *w = &c->work;
+    int i;
+    w->arg[0] = q;
+    w->arg[1] = eta_d;
+    w->arg[2] = eta_d_dot;
+    w->arg[3] = eta_d_ddot;
+    w->arg[4] = c->p_ik;
+    for (i = 0; i < 10; ++i) w->res[i] = 0;
+    w->res[1] = qddot;
+    return IK_RATE(w->arg, w->res, w->iw, w->w, 0);
+}
+
+/* The QP tick's IK (ik_method COBOT_IK_QP): qd_d, the diagnostics and the status bits from the QP at
+ * q_d, qdd_d from ik_step_rate, and q_next by Euler or RK4 with every QP call's box at q_d (frozen)
+ * and each call warm-started from the previous one's y (y_next: the last call's), in the operation
+ * order of ik_loop.run_path. Returns nonzero if a generated function failed. */
+static int qp_tick(cobot_ctrl *c, const cobot_setpoint *sp, cobot_tick *tk, casadi_real *q_next,
+                   casadi_real *y_next, cobot_status *st)
+{
+    casadi_real dt = c->prm.dt, h, k2[NJ], k3[NJ], k4[NJ], qs[NJ], ya[6], yb[6], s = 0, it = 0;
+    const casadi_real *qd = c->q_d;
+    int i, fail, n;
+    fail = qp_step(c, qd, sp->eta_d, sp->eta_d_dot, qd, c->qp_y, ya, tk->qd_d, tk, &s, &it);
+    *st |= qp_bits(s, 1);
+    tk->qp_iterations = qp_count(it);
+    fail |= ik_qdd(c, qd, sp->eta_d, sp->eta_d_dot, sp->eta_d_ddot, tk->qdd_d);
+    if (c->prm.integrator == COBOT_EULER) {
+        for (i = 0; i < NJ; ++i) q_next[i] = qd[i] + dt * tk->qd_d[i];
+        copy(y_next, ya, 6);
+        return fail;
+    }
+    h = (casadi_real)0.5 * dt;
+    for (i = 0; i < NJ; ++i) qs[i] = qd[i] + h * tk->qd_d[i];
+    fail |= qp_step(c, qs, sp->eta_mid, sp->eta_mid_dot, qd, ya, yb, k2, 0, &s, &it);
+    *st |= qp_bits(s, 0);
+    n = qp_count(it);
+    if (n > tk->qp_iterations) tk->qp_iterations = n;
+    for (i = 0; i < NJ; ++i) qs[i] = qd[i] + h * k2[i];
+    fail |= qp_step(c, qs, sp->eta_mid, sp->eta_mid_dot, qd, yb, ya, k3, 0, &s, &it);
+    *st |= qp_bits(s, 0);
+    n = qp_count(it);
+    if (n > tk->qp_iterations) tk->qp_iterations = n;
+    for (i = 0; i < NJ; ++i) qs[i] = qd[i] + dt * k3[i];
+    fail |= qp_step(c, qs, sp->eta_next, sp->eta_next_dot, qd, ya, y_next, k4, 0, &s, &it);
+    *st |= qp_bits(s, 0);
+    n = qp_count(it);
+    if (n > tk->qp_iterations) tk->qp_iterations = n;
+    h = dt / (casadi_real)6;
+    for (i = 0; i < NJ; ++i) {
+        q_next[i] = qd[i] + h * (tk->qd_d[i] + (casadi_real)2 * k2[i] + (casadi_real)2 * k3[i] + k4[i]);
+    }
+    return fail;
+}
+#endif
 
 /* u of eq. (25) (<robot>_computed_torque) */
 static int law(cobot_ctrl *c, const casadi_real *q, const casadi_real *qd, const cobot_tick *tk, casadi_real *u)
@@ -422,8 +599,14 @@ static cobot_status tick(cobot_ctrl *c, const cobot_setpoint *sp, int check_sp, 
     cobot_tick *tk = &c->last;
     cobot_status st = given;
     casadi_real dt = c->prm.dt, k2[NJ], k3[NJ], k4[NJ], qs[NJ], q_next[NJ], u_new[NJ], ik_status = 0, h;
-    int i, fail = 0, meas_ok;
+    int i, fail = 0, meas_ok, qp = 0;
+#if COBOT_IK_QP_ENABLED
+    casadi_real y_next[6];
+    qp = c->prm.ik_method == COBOT_IK_QP;
+    zero(y_next, 6);
+#endif
     tk->k = c->k;
+    tk->qp_iterations = 0;
 
     /* 1. the measurement and the setpoint */
     if (q == 0 || qd == 0) {
@@ -449,11 +632,18 @@ static cobot_status tick(cobot_ctrl *c, const cobot_setpoint *sp, int check_sp, 
         zero(tk->eta, 6);
         tk->e_pos = tk->e_rot = tk->w = tk->lambda2 = tk->cos_theta = 0;
     } else {
-        /* 2. IK at q_d: qd_d = qdot(q_d, t_k) and qdd_d */
+        /* 2. IK at q_d: qd_d = qdot(q_d, t_k) and qdd_d (the QP: also 4., in qp_tick) */
         copy(tk->eta_d, sp->eta_d, 6);
         copy(tk->eta_d_dot, sp->eta_d_dot, 6);
-        fail |= ik_rate(c, c->q_d, sp->eta_d, sp->eta_d_dot, sp->eta_d_ddot, tk->qd_d, tk->qdd_d, tk, &ik_status);
-        st |= ik_bits(ik_status);
+#if COBOT_IK_QP_ENABLED
+        if (qp) {
+            fail |= qp_tick(c, sp, tk, q_next, y_next, &st);
+        } else
+#endif
+        {
+            fail |= ik_rate(c, c->q_d, sp->eta_d, sp->eta_d_dot, sp->eta_d_ddot, tk->qd_d, tk->qdd_d, tk, &ik_status);
+            st |= ik_bits(ik_status);
+        }
 
         /* 3. the command of eq. (25) */
         zero(u_new, NJ);
@@ -462,8 +652,10 @@ static cobot_status tick(cobot_ctrl *c, const cobot_setpoint *sp, int check_sp, 
             if (c->prm.saturate && clip(&c->prm, u_new)) st |= COBOT_SATURATED;
         }
 
-        /* 4. q_d to t_{k+1}, eq. (18), as ik_loop.run_path */
-        if (c->prm.integrator == COBOT_EULER) {
+        /* 4. q_d to t_{k+1}, eq. (18), as ik_loop.run_path (the QP: done in qp_tick) */
+        if (qp) {
+            /* q_next from qp_tick */
+        } else if (c->prm.integrator == COBOT_EULER) {
             for (i = 0; i < NJ; ++i) q_next[i] = c->q_d[i] + dt * tk->qd_d[i];
         } else {
             h = (casadi_real)0.5 * dt;
@@ -485,6 +677,9 @@ static cobot_status tick(cobot_ctrl *c, const cobot_setpoint *sp, int check_sp, 
             !isfinite(tk->lambda2) || !isfinite(tk->cos_theta)) {
             st |= COBOT_NOT_FINITE;
         }
+#if COBOT_IK_QP_ENABLED
+        if (qp && !all_finite(y_next, 6)) st |= COBOT_NOT_FINITE; /* never a NaN into the next warm start */
+#endif
         if (!(st & COBOT_NOT_FINITE) && !inside_limits(&c->prm, q_next)) {
             st |= COBOT_DESIRED_LIMIT;
         }
@@ -496,6 +691,9 @@ static cobot_status tick(cobot_ctrl *c, const cobot_setpoint *sp, int check_sp, 
         copy(u, u_new, NJ);
         copy(c->u_last, u_new, NJ);
         copy(c->q_d, q_next, NJ);
+#if COBOT_IK_QP_ENABLED
+        if (qp) copy(c->qp_y, y_next, 6);
+#endif
         if (c->k < COBOT_TICK_MAX) {
             c->k += 1; /* past COBOT_TICK_MAX (24.8 days at 1 kHz) the time stops */
         }

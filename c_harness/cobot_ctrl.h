@@ -12,6 +12,14 @@
  * The path generator is an optional layer above it: cobot_ctrl_step evaluates the built-in path
  * (eq. 26; cobot_path.h) at t_k, t_k + dt/2 and t_k + dt and runs the same core, so the two are
  * the same arithmetic (bit for bit).
+ * The IK method (params.ik_method): COBOT_IK_NULLSPACE (default, the value 0: eq. 19, the paper's),
+ * COBOT_IK_PINV (eq. 19 with alpha = 0) or COBOT_IK_QP (<robot>_ik_step_qp: eq. 19 as a QP with the
+ * joint limits as hard bounds). With the QP, 1. is one QP call at q_d (qd_d, the diagnostics, the
+ * status) plus one <robot>_ik_step_rate call for qdd_d (the time derivative of eq. 19's q-dot: the
+ * QP's own where no bound is active), and the RK4 stages of 3. are QP calls too, all four with the
+ * box evaluated at q_d (the frozen box, q_ref = q_k) and each warm-started from the previous call's
+ * task multiplier y (kept in cobot_ctrl across ticks), as ik_loop.run_path with a QPParams; with
+ * qp_gamma * dt <= 1 every stage state and q_d(t_{k+1}) stay inside [q_min, q_max].
  * Then the checks: on any fault (COBOT_FAULTS) the command is the fault reaction chosen in the
  * parameters (COBOT_REACT_*; exactly one of the COBOT_REACTION bits says which) and the state (q_d,
  * k) stays unchanged: the desired motion pauses until the fault clears (or cobot_ctrl_reset
@@ -65,6 +73,20 @@
 #define COBOT_REACT_ZERO 1    /* u = 0 */
 #define COBOT_REACT_HOLD 2    /* u = the last command of a fault-free tick */
 
+#define COBOT_IK_NULLSPACE 0 /* default: eq. (19), the paper's null-space method */
+#define COBOT_IK_QP 1        /* <robot>_ik_step_qp: eq. (19) as a QP with hard joint bounds */
+#define COBOT_IK_PINV 2      /* eq. (19) with alpha = 0: the damped pseudoinverse alone */
+
+/* The QP method is compiled in unless the build says -DCOBOT_IK_QP_ENABLED=0 (a firmware that does
+ * not need it saves its flash; ik_method COBOT_IK_QP is then refused with COBOT_BAD_IK_METHOD). */
+#ifndef COBOT_IK_QP_ENABLED
+#define COBOT_IK_QP_ENABLED 1
+#endif
+/* the largest qp_gamma * dt: 1 less 4 units in the last place of casadi_real (the room the proof of
+ * the frozen box needs for its roundings, docs/ik.md; ik_qp.GAMMA_DT_MAX = 1 - 2^-50 in double) */
+#define COBOT_QP_GAMMA_DT_MAX \
+    (sizeof(casadi_real) < sizeof(double) ? (casadi_real)0.99999952316284180 : (casadi_real)0.99999999999999911)
+
 /* the short names of the types and functions: macros of the robot-prefixed ones */
 #define cobot_params COBOT_SYM(params)
 #define cobot_work COBOT_SYM(work)
@@ -100,6 +122,14 @@ typedef struct {
     casadi_real tau_max[COBOT_N]; /* N m (used when saturate != 0) */
     int saturate;                 /* clip the command to +-tau_max */
     int fault_reaction;           /* COBOT_REACT_GRAVITY (default, 0), COBOT_REACT_ZERO or COBOT_REACT_HOLD */
+    /* the IK method and the QP's parameters (read only with COBOT_IK_QP; the QP's box is
+     * [q_min, q_max] above and the speed limits qd_max) */
+    int ik_method;                /* COBOT_IK_NULLSPACE (default, 0), COBOT_IK_QP or COBOT_IK_PINV */
+    casadi_real qd_max[COBOT_N];  /* speed limits, rad/s (> 0) */
+    casadi_real qp_gamma;         /* 1/s: position limits -> velocity bounds; 0 < qp_gamma dt <= COBOT_QP_GAMMA_DT_MAX */
+    casadi_real qp_lambda_task;   /* slack of the QP's stage 2 when the task is infeasible in the box (> 0) */
+    casadi_real qp_tol;           /* convergence tolerance of the QP's dual gradient (>= 0) */
+    int qp_warm;                  /* 1: warm-start each QP call from the previous call's y; 0: not */
     cobot_path_spec path;         /* the built-in path (kind COBOT_PATH_NONE: none) */
 } cobot_params;
 
@@ -109,15 +139,22 @@ typedef struct {
 #ifdef COBOT_SZ_RES_OVERRIDE
 #define COBOT_SZ_RES COBOT_SZ_RES_OVERRIDE
 #else
+#if COBOT_IK_QP_ENABLED
+#define CC_QP_SZ(what) CC_MAC(CC_CAT(IK_STEP_QP_SZ_, what))
+#else
+#define CC_QP_SZ(what) 0
+#endif
 #define COBOT_SZ_RES \
-    CC_MAX4(CC_MAC(IK_STEP_SZ_RES), CC_MAC(IK_STEP_RATE_SZ_RES), CC_MAC(COMPUTED_TORQUE_SZ_RES), CC_MAC(GRAVITY_SZ_RES))
+    CC_MAX(CC_MAX4(CC_MAC(IK_STEP_SZ_RES), CC_MAC(IK_STEP_RATE_SZ_RES), CC_MAC(COMPUTED_TORQUE_SZ_RES), \
+                   CC_MAC(GRAVITY_SZ_RES)), CC_QP_SZ(RES))
 #endif
 #define COBOT_SZ_ARG \
-    CC_MAX4(CC_MAC(IK_STEP_SZ_ARG), CC_MAC(IK_STEP_RATE_SZ_ARG), CC_MAC(COMPUTED_TORQUE_SZ_ARG), CC_MAC(GRAVITY_SZ_ARG))
-#define COBOT_SZ_IW CC_MAX(CC_MAX4(CC_MAC(IK_STEP_SZ_IW), CC_MAC(IK_STEP_RATE_SZ_IW), CC_MAC(COMPUTED_TORQUE_SZ_IW), \
-                                   CC_MAC(GRAVITY_SZ_IW)), 1)
-#define COBOT_SZ_W CC_MAX(CC_MAX4(CC_MAC(IK_STEP_SZ_W), CC_MAC(IK_STEP_RATE_SZ_W), CC_MAC(COMPUTED_TORQUE_SZ_W), \
-                                  CC_MAC(GRAVITY_SZ_W)), 1)
+    CC_MAX(CC_MAX4(CC_MAC(IK_STEP_SZ_ARG), CC_MAC(IK_STEP_RATE_SZ_ARG), CC_MAC(COMPUTED_TORQUE_SZ_ARG), \
+                   CC_MAC(GRAVITY_SZ_ARG)), CC_QP_SZ(ARG))
+#define COBOT_SZ_IW CC_MAX(CC_MAX(CC_MAX4(CC_MAC(IK_STEP_SZ_IW), CC_MAC(IK_STEP_RATE_SZ_IW), \
+                                          CC_MAC(COMPUTED_TORQUE_SZ_IW), CC_MAC(GRAVITY_SZ_IW)), CC_QP_SZ(IW)), 1)
+#define COBOT_SZ_W CC_MAX(CC_MAX(CC_MAX4(CC_MAC(IK_STEP_SZ_W), CC_MAC(IK_STEP_RATE_SZ_W), \
+                                         CC_MAC(COMPUTED_TORQUE_SZ_W), CC_MAC(GRAVITY_SZ_W)), CC_QP_SZ(W)), 1)
 
 typedef struct {
     const casadi_real *arg[COBOT_SZ_ARG];
@@ -154,6 +191,7 @@ typedef struct {
     casadi_real w;                 /* weighted manipulability at q_d */
     casadi_real lambda2;           /* damping used */
     casadi_real cos_theta;         /* cos of the pitch at q_d */
+    int qp_iterations;             /* COBOT_IK_QP: the most Newton iterations of the tick's QP calls (else 0) */
     cobot_status status;
 } cobot_tick;
 
@@ -164,6 +202,10 @@ typedef struct {
     long k_end;                    /* the first tick with k dt >= tf: the path has ended */
     long k_mid_end;                /* the first tick with k dt + dt/2 >= tf */
     casadi_real p_ik[COBOT_N_P];   /* the parameter vector of <robot>_ik_step */
+#if COBOT_IK_QP_ENABLED
+    casadi_real p_qp[COBOT_N_PQP]; /* the parameter vector of <robot>_ik_step_qp (COBOT_IK_QP) */
+    casadi_real qp_y[6];           /* the last QP call's task multiplier y of a fault-free tick (the warm start) */
+#endif
     long k;                        /* ticks done */
     casadi_real q_d[COBOT_N];      /* desired joints at t_k */
     casadi_real u_last[COBOT_N];   /* last command of a fault-free tick (init: g(q0)) */
@@ -181,7 +223,7 @@ cobot_status cobot_ctrl_init(cobot_ctrl *ctrl, const cobot_params *prm, const ca
 /* Restart the desired motion at q_d = q0 and tick k in [0, COBOT_TICK_MAX] (keeps the parameters
  * and the last command): the way out of a latched fault such as an RPY singularity at q_d.
  * COBOT_OK, or COBOT_NOT_INITIALISED, COBOT_NULL_POINTER, COBOT_Q_NOT_FINITE, COBOT_JOINT_LIMIT,
- * COBOT_BAD_TICK (nothing changed). */
+ * COBOT_BAD_TICK (nothing changed). The QP's warm start restarts from y = 0. */
 cobot_status cobot_ctrl_reset(cobot_ctrl *ctrl, const casadi_real q0[COBOT_N], long k);
 
 /* The desired joint velocity qd_d = qdot(q_d, t_k) the next cobot_ctrl_step will use (eq. 19 at the

@@ -40,6 +40,9 @@
 /* length of the parameter vector p of <robot>_ik_step (layout: cobot_casadi/ik.py): K (6), W (n),
  * c (n), alpha, lambda0, w0, mode, cos_theta_min; checked against the generated sparsity at init */
 #define COBOT_N_P (6 + 2 * COBOT_N + 5)
+/* length of the parameter vector p of <robot>_ik_step_qp (layout: cobot_casadi/symbolic/ik_qp.py
+ * QPParams.vector): ik_step's p, q_min (n), q_max (n), qd_max (n), gamma, lambda_task, tol, warm */
+#define COBOT_N_PQP (COBOT_N_P + 3 * COBOT_N + 4)
 
 /* introspection entry points that CasADi exports from every generated file (not in the index
  * header); the harness checks the layout it was written for with them at init */
@@ -51,6 +54,7 @@
     const casadi_int *CC_FN(CC_CAT(fn, _sparsity_out))(casadi_int i);
 CC_DECLARE_INTROSPECTION(ik_step)
 CC_DECLARE_INTROSPECTION(ik_step_rate)
+CC_DECLARE_INTROSPECTION(ik_step_qp)
 CC_DECLARE_INTROSPECTION(computed_torque)
 CC_DECLARE_INTROSPECTION(gravity)
 CC_DECLARE_INTROSPECTION(plant_rk4)

@@ -23,6 +23,12 @@ typedef unsigned long cobot_status;
 #define COBOT_DAMPED 0x00000001ul
 /* the command was clipped to +-tau_max (only when saturation is switched on) */
 #define COBOT_SATURATED 0x00000002ul
+/* ik_method COBOT_IK_QP: a bound of the QP's box was active in one of the tick's QP calls (status 32
+ * of <robot>_ik_step_qp): the joint motion differs from eq. (19) there, the joints stay inside */
+#define COBOT_QP_BOUND_ACTIVE 0x00000004ul
+/* ik_method COBOT_IK_QP: the task was infeasible inside the box in one of the tick's QP calls
+ * (status 16): the least-squares compromise was used, the pose error grows, the joints stay inside */
+#define COBOT_QP_TASK_INFEASIBLE 0x00000008ul
 
 /* --- reaction: what the command of a faulted step is (params.fault_reaction) --- */
 /* u = g(q), the generated <robot>_gravity at the measured q (clipped when saturating) */
@@ -31,6 +37,11 @@ typedef unsigned long cobot_status;
 #define COBOT_ZERO_TORQUE 0x00000020ul
 /* u = the last command of a fault-free tick (init: g(q0)) */
 #define COBOT_HELD 0x00000040ul
+
+/* --- info (continued) --- */
+/* ik_method COBOT_IK_QP: a QP call ended at its iteration cap (status 8; its q-dot is still inside
+ * the box, an unconverged iterate) */
+#define COBOT_QP_ITERATION_CAP 0x00000080ul
 
 /* --- faults of a tick --- */
 /* a measured joint position q_i is NaN or +-Inf */
@@ -76,18 +87,25 @@ typedef unsigned long cobot_status;
 #define COBOT_WORK_TOO_SMALL 0x08000000ul
 /* reset: the tick index is outside [0, COBOT_TICK_MAX] */
 #define COBOT_BAD_TICK 0x10000000ul
+/* params.ik_method is not one of COBOT_IK_*, or (COBOT_IK_QP) a QP parameter is bad: qd_max_i not
+ * finite or <= 0, qp_gamma not finite or <= 0, qp_gamma * dt above COBOT_QP_GAMMA_DT_MAX,
+ * qp_lambda_task not finite or <= 0, qp_tol not finite or < 0, qp_warm not 0 or 1, or the QP
+ * method not compiled in (COBOT_IK_QP_ENABLED 0) */
+#define COBOT_BAD_IK_METHOD 0x20000000ul
 
-#define COBOT_INFO (COBOT_DAMPED | COBOT_SATURATED)
+#define COBOT_INFO \
+    (COBOT_DAMPED | COBOT_SATURATED | COBOT_QP_BOUND_ACTIVE | COBOT_QP_TASK_INFEASIBLE | COBOT_QP_ITERATION_CAP)
 #define COBOT_REACTION (COBOT_GRAVITY_HOLD | COBOT_ZERO_TORQUE | COBOT_HELD)
 #define COBOT_FAULTS (COBOT_Q_NOT_FINITE | COBOT_QD_NOT_FINITE | COBOT_JOINT_LIMIT | COBOT_DESIRED_LIMIT | \
                       COBOT_RPY_SINGULAR | COBOT_NOT_FINITE | COBOT_BAD_TARGET | COBOT_NULL_POINTER | \
                       COBOT_NOT_INITIALISED | COBOT_NO_PATH | COBOT_BAD_WEIGHTS)
 #define COBOT_CONFIG (COBOT_BAD_DT | COBOT_BAD_GAINS | COBOT_BAD_LIMITS | COBOT_BAD_WEIGHTS | COBOT_BAD_PATH | \
-                      COBOT_BAD_REACTION | COBOT_BAD_LAYOUT | COBOT_WORK_TOO_SMALL | COBOT_BAD_TICK)
+                      COBOT_BAD_REACTION | COBOT_BAD_LAYOUT | COBOT_WORK_TOO_SMALL | COBOT_BAD_TICK | \
+                      COBOT_BAD_IK_METHOD)
 /* every bit a status can have */
 #define COBOT_ALL_BITS (COBOT_INFO | COBOT_REACTION | COBOT_FAULTS | COBOT_CONFIG)
 /* the highest bit (for loops over the bits) */
-#define COBOT_LAST_BIT COBOT_BAD_TICK
+#define COBOT_LAST_BIT COBOT_BAD_IK_METHOD
 
 /* Name of one status bit ("ok" for 0, "unknown" for anything else). */
 #define cobot_status_name COBOT_SYM(status_name)

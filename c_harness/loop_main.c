@@ -10,6 +10,11 @@
  *        [--A x,y,z] [--B x,y,z] [--bulge x,y,z] [--eta2-start r,p,y] [--eta2-end r,p,y]
  *        [--integrator rk4|euler] [--mode rpy|rotation] [--saturate] [--no-rows] [--csv control|ik]
  *        [--drive path|setpoint|target] [--start-tick K] [--fault-reaction gravity|zero|hold]
+ *        [--ik-method nullspace|qp|pinv] [--gamma G] [--shrink-limits F]
+ * --ik-method: the IK step (params.ik_method; default the scenario's, nullspace); --gamma: the QP's
+ * gain qp_gamma (1/s); --shrink-limits F (0 < F <= 1): every finite joint range scaled by F about its
+ * middle and the weights c_i of eq. (16) divided by F^2 (analysis/compare.py: Phi on the shrunk
+ * ranges), applied after --q0 and before init (the QP's box is then the shrunk limits).
  * --csv ik prints the columns of the Python IK loop instead (cobot_casadi/analysis/files.py write_ik_csv: the
  * desired motion q_d, its rate, eta_d, eta(q_d), errors, joint margins, w, lambda2, cos pitch, the
  * IK status bits 1 damped / 2 RPY singular).
@@ -260,7 +265,8 @@ int main(int argc, char **argv)
     cobot_params prm;
     casadi_real q0[NJ], qd0[NJ], u[NJ], tf = -1;
     const char *path_name = "line";
-    long steps = -1, every = 1, k, start_tick = -1, counts[32] = {0};
+    long steps = -1, every = 1, k, start_tick = -1, counts[32] = {0}, outside = 0;
+    casadi_real shrink = 1;
     int i, rows = 1, faults = 0, ik_csv = 0, drive = DRIVE_PATH;
     cobot_status st;
 
@@ -299,6 +305,16 @@ int main(int argc, char **argv)
                 prm.fault_reaction = strcmp(v, "gravity") == 0 ? COBOT_REACT_GRAVITY
                                                                : (strcmp(v, "zero") == 0 ? COBOT_REACT_ZERO : COBOT_REACT_HOLD);
             }
+        } else if (strcmp(a, "--ik-method") == 0) {
+            ok = v && (strcmp(v, "nullspace") == 0 || strcmp(v, "qp") == 0 || strcmp(v, "pinv") == 0);
+            if (ok) {
+                prm.ik_method = strcmp(v, "nullspace") == 0 ? COBOT_IK_NULLSPACE
+                                                             : (strcmp(v, "qp") == 0 ? COBOT_IK_QP : COBOT_IK_PINV);
+            }
+        } else if (strcmp(a, "--gamma") == 0) {
+            ok = v && parse_real(v, &prm.qp_gamma);
+        } else if (strcmp(a, "--shrink-limits") == 0) {
+            ok = v && parse_real(v, &shrink) && shrink > 0 && shrink <= 1;
         } else if (strcmp(a, "--integrator") == 0) {
             ok = v && (strcmp(v, "rk4") == 0 || strcmp(v, "euler") == 0);
             if (ok) prm.integrator = strcmp(v, "rk4") == 0 ? COBOT_RK4 : COBOT_EULER;
@@ -321,6 +337,17 @@ int main(int argc, char **argv)
         i += takes;
     }
     if (tf > 0) prm.path.tf = tf;
+    if (shrink < 1) { /* as analysis/trajopt.robot_limits and compare.loop_params */
+        for (i = 0; i < NJ; ++i) {
+            casadi_real mid = (casadi_real)0.5 * (prm.q_min[i] + prm.q_max[i]);
+            casadi_real half = (casadi_real)0.5 * (prm.q_max[i] - prm.q_min[i]);
+            if (isfinite(mid) && isfinite(half)) {
+                prm.q_min[i] = mid - shrink * half;
+                prm.q_max[i] = mid + shrink * half;
+            }
+            prm.c[i] = prm.c[i] / (shrink * shrink);
+        }
+    }
     if (steps < 0) {
         double ratio = (double)prm.path.tf / (double)prm.dt, miss;
         if (!(ratio >= 0.5 && ratio < 1e9)) {
@@ -376,6 +403,12 @@ int main(int argc, char **argv)
             print_status(k, st);
             faults += 1;
         }
+        for (j = 0; j < NJ; ++j) { /* desired joints outside the limits (the fault check refuses them) */
+            if (!(ctrl.last.q_d[j] >= prm.q_min[j] && ctrl.last.q_d[j] <= prm.q_max[j])) {
+                outside += 1;
+                break;
+            }
+        }
         if (rows && (k % every == 0 || k == steps)) {
             if (ik_csv) ik_row(&prm, &ctrl.last);
             else row(&sim, &ctrl.last, prm.dt, k == steps, (st & COBOT_SATURATED) != 0);
@@ -388,8 +421,10 @@ int main(int argc, char **argv)
             return 1;
         }
     }
-    fprintf(stderr, "loop: %s, %ld steps of %g s, casadi_real = %s, faulted ticks %d", path_name, steps, (double)prm.dt,
-            sizeof(casadi_real) == sizeof(double) ? "double" : "float", faults);
+    fprintf(stderr, "loop: %s, %ld steps of %g s, casadi_real = %s, ik_method %s, faulted ticks %d, q_d outside %ld",
+            path_name, steps, (double)prm.dt, sizeof(casadi_real) == sizeof(double) ? "double" : "float",
+            prm.ik_method == COBOT_IK_QP ? "qp" : (prm.ik_method == COBOT_IK_PINV ? "pinv" : "nullspace"), faults,
+            outside);
     {
         cobot_status b;
         int j;

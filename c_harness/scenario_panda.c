@@ -19,6 +19,7 @@ void cobot_scenario_params(cobot_params *p)
     static const casadi_real q_min[7] = {(casadi_real)-2.8973, (casadi_real)-1.7628, (casadi_real)-2.8973, (casadi_real)-3.0718, (casadi_real)-2.8973, (casadi_real)-0.0175, (casadi_real)-2.8973};
     static const casadi_real q_max[7] = {(casadi_real)2.8973, (casadi_real)1.7628, (casadi_real)2.8973, (casadi_real)-0.0698, (casadi_real)2.8973, (casadi_real)3.7525, (casadi_real)2.8973};
     static const casadi_real tau_max[7] = {(casadi_real)87.0, (casadi_real)87.0, (casadi_real)87.0, (casadi_real)87.0, (casadi_real)12.0, (casadi_real)12.0, (casadi_real)12.0};
+    static const casadi_real qd_max[7] = {(casadi_real)2.175, (casadi_real)2.175, (casadi_real)2.175, (casadi_real)2.175, (casadi_real)2.61, (casadi_real)2.61, (casadi_real)2.61};
     memset(p, 0, sizeof *p);
     p->dt = (casadi_real)0.001;
     p->integrator = COBOT_RK4;
@@ -31,6 +32,7 @@ void cobot_scenario_params(cobot_params *p)
         p->q_min[i] = q_min[i];
         p->q_max[i] = q_max[i];
         p->tau_max[i] = tau_max[i];
+        p->qd_max[i] = qd_max[i];
     }
     p->alpha = (casadi_real)10.0;
     p->lambda0 = (casadi_real)0.05;
@@ -39,6 +41,11 @@ void cobot_scenario_params(cobot_params *p)
     p->cos_theta_min = (casadi_real)0.001;
     p->saturate = 0;
     p->fault_reaction = COBOT_REACT_GRAVITY; /* cobot_ctrl.h: u = g(q) on a fault */
+    p->ik_method = COBOT_IK_NULLSPACE; /* the paper's; COBOT_IK_QP: the QP below (symbolic/ik_qp.py defaults) */
+    p->qp_gamma = (casadi_real)20.0;
+    p->qp_lambda_task = (casadi_real)0.05;
+    p->qp_tol = (casadi_real)1e-12;
+    p->qp_warm = 1;
 }
 
 int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[COBOT_N])

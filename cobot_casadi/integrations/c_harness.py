@@ -28,6 +28,7 @@ from ..robot import Robot, RobotFileError, load_robot
 from ..robot.shipped import checkout_root, label
 from ..runtime import Model
 from ..symbolic.ik import IKParams
+from ..symbolic import ik_qp
 
 _CHECKOUT = checkout_root()
 C_HARNESS_DIR = _CHECKOUT / "c_harness" if _CHECKOUT is not None else None
@@ -90,6 +91,8 @@ def scenario_source(robot: Robot) -> str:
     params = IKParams(K=ik_loop.K_DEFAULT, alpha=ik_loop.ALPHA_DEFAULT)
     model = Model(robot, "c")
     tau = robot.tau_max if robot.tau_max is not None else np.zeros(n)
+    # the QP's speed limits: the robot file's (0 when it has none: ik_method COBOT_IK_QP is then refused)
+    qd_max = robot.qd_max if robot.qd_max is not None else np.zeros(n)
     K = np.broadcast_to(np.asarray(params.K, dtype=float), (6,))
     W = np.ones(n) if params.W is None else np.broadcast_to(params.W, (n,))
     c = np.ones(n) if params.c is None else np.broadcast_to(params.c, (n,))
@@ -115,6 +118,7 @@ def scenario_source(robot: Robot) -> str:
         f"    static const casadi_real q_min[{n}] = {_arr(robot.q_min)};",
         f"    static const casadi_real q_max[{n}] = {_arr(robot.q_max)};",
         f"    static const casadi_real tau_max[{n}] = {_arr(tau)};",
+        f"    static const casadi_real qd_max[{n}] = {_arr(qd_max)};",
         "    memset(p, 0, sizeof *p);",
         f"    p->dt = {_c(ik_loop.DT_DEFAULT)};",
         f"    p->integrator = {'COBOT_RK4' if ik_loop.INTEGRATOR_DEFAULT == 'rk4' else 'COBOT_EULER'};",
@@ -127,6 +131,7 @@ def scenario_source(robot: Robot) -> str:
         "        p->q_min[i] = q_min[i];",
         "        p->q_max[i] = q_max[i];",
         "        p->tau_max[i] = tau_max[i];",
+        "        p->qd_max[i] = qd_max[i];",
         "    }",
         f"    p->alpha = {_c(params.alpha)};",
         f"    p->lambda0 = {_c(params.lambda0)};",
@@ -135,6 +140,11 @@ def scenario_source(robot: Robot) -> str:
         f"    p->cos_theta_min = {_c(params.cos_theta_min)};",
         "    p->saturate = 0;",
         "    p->fault_reaction = COBOT_REACT_GRAVITY; /* cobot_ctrl.h: u = g(q) on a fault */",
+        "    p->ik_method = COBOT_IK_NULLSPACE; /* the paper's; COBOT_IK_QP: the QP below (symbolic/ik_qp.py defaults) */",
+        f"    p->qp_gamma = {_c(ik_qp.GAMMA_DEFAULT)};",
+        f"    p->qp_lambda_task = {_c(ik_qp.LAMBDA_TASK_DEFAULT)};",
+        f"    p->qp_tol = {_c(ik_qp.TOL_DEFAULT)};",
+        "    p->qp_warm = 1;",
         "}",
         "",
         "int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[COBOT_N])",
