@@ -29,6 +29,8 @@ LOOP_ARGS ?= --path line
 FUZZ_CASES ?= 100000
 IK_METHOD ?= nullspace
 IK_QP ?= 1
+# the methods make bench measures
+BENCH_METHODS ?= nullspace qp
 PYTHON ?= python3
 
 ARM_CC ?= arm-none-eabi-gcc
@@ -201,13 +203,13 @@ sizes: $(foreach v,$(SIZE_VARIANTS),$(BUILD)/$(v)/ctrl_lib.o $(BUILD)/$(v)/firmw
 	$(PYTHON) sizes.py --size $(ARM_SIZE) --nm $(ARM_NM) --build $(BUILD) --robot $(ROBOT) $(SIZE_VARIANTS)
 
 bench: $(BUILD)/host/bench $(BUILD)/arm/bench.elf $(BUILD)/arm-float/bench.elf
-	$(BUILD)/host/bench --ticks 2000 --flags "$(CC) $(HOST_OPT) -std=c99 -ffp-contract=off"
-	$(QEMU) $(QEMU_FLAGS) -icount shift=0 -semihosting-config \
-	  enable=on,target=native,arg=bench,arg=--ticks,arg=20,arg=--flags,arg=$(subst $(space),+,$(ARM_BENCH_FLAGS)) \
-	  -kernel $(BUILD)/arm/bench.elf
-	$(QEMU) $(QEMU_FLAGS) -icount shift=0 -semihosting-config \
-	  enable=on,target=native,arg=bench,arg=--ticks,arg=20,arg=--flags,arg=$(subst $(space),+,$(ARM_BENCH_FLAGS)+float) \
-	  -kernel $(BUILD)/arm-float/bench.elf
+	for m in $(BENCH_METHODS); do $(BUILD)/host/bench --ticks 2000 --ik-method $$m --flags "$(CC) $(HOST_OPT) -std=c99 -ffp-contract=off" || exit 1; done
+	for m in $(BENCH_METHODS); do $(QEMU) $(QEMU_FLAGS) -icount shift=0 -semihosting-config \
+	  enable=on,target=native,arg=bench,arg=--ticks,arg=20,arg=--ik-method,arg=$$m,arg=--flags,arg=$(subst $(space),+,$(ARM_BENCH_FLAGS)) \
+	  -kernel $(BUILD)/arm/bench.elf || exit 1; done
+	for m in $(BENCH_METHODS); do $(QEMU) $(QEMU_FLAGS) -icount shift=0 -semihosting-config \
+	  enable=on,target=native,arg=bench,arg=--ticks,arg=20,arg=--ik-method,arg=$$m,arg=--flags,arg=$(subst $(space),+,$(ARM_BENCH_FLAGS)+float) \
+	  -kernel $(BUILD)/arm-float/bench.elf || exit 1; done
 
 clean:
 	rm -rf $(BUILD)

@@ -1,6 +1,6 @@
 /* bench_tick.c - the cost of one full controller tick (path + IK + integration + control law).
  *
- *   bench [--ticks N] [--flags "compiler flags to print"]
+ *   bench [--ticks N] [--flags "compiler flags to print"] [--ik-method nullspace|qp|pinv]
  *
  * The controller tracks the line path of scenario_<robot>.c with the measurement equal to its own
  * desired state (perfect tracking: no plant in the loop, the tick is the controller alone).
@@ -80,7 +80,7 @@ int main(int argc, char **argv)
     cobot_params prm;
     casadi_real q0[NJ], q[NJ], qd[NJ], u[NJ];
     long ticks = 2000, k;
-    const char *flags = "(not given)";
+    const char *flags = "(not given)", *method = "nullspace";
     cobot_status st, all = 0;
     int i;
 #ifdef __arm__
@@ -89,10 +89,12 @@ int main(int argc, char **argv)
     for (i = 1; i + 1 < argc; i += 2) {
         if (strcmp(argv[i], "--ticks") == 0) ticks = strtol(argv[i + 1], 0, 10);
         else if (strcmp(argv[i], "--flags") == 0) flags = argv[i + 1];
+        else if (strcmp(argv[i], "--ik-method") == 0) method = argv[i + 1];
     }
     if (ticks < 1 || ticks > MAX_TICKS) ticks = MAX_TICKS;
     cobot_scenario_params(&prm);
     cobot_scenario_path("line", &prm.path, q0);
+    prm.ik_method = strcmp(method, "qp") == 0 ? COBOT_IK_QP : (strcmp(method, "pinv") == 0 ? COBOT_IK_PINV : COBOT_IK_NULLSPACE);
     st = cobot_ctrl_init(&ctrl, &prm, q0);
     if (st != COBOT_OK) {
         fprintf(stderr, "bench: init failed 0x%lx\n", st);
@@ -122,15 +124,15 @@ int main(int argc, char **argv)
     }
     qsort(cost, (size_t)ticks, sizeof cost[0], cmp_ul);
 #ifdef __arm__
-    printf("bench cortex-m4f (qemu -icount shift=0), casadi_real = %s, flags: %s: %ld ticks, instructions per tick: median %lu, "
+    printf("bench cortex-m4f (qemu -icount shift=0), casadi_real = %s, ik_method %s, flags: %s: %ld ticks, instructions per tick: median %lu, "
            "min %lu, max %lu; stack of one tick %u bytes; calibration loop 2000000 instructions measured %lu; "
            "status bits seen 0x%lx\n",
-           sizeof(casadi_real) == sizeof(double) ? "double" : "float", flags, ticks, cost[ticks / 2], cost[0],
+           sizeof(casadi_real) == sizeof(double) ? "double" : "float", method, flags, ticks, cost[ticks / 2], cost[0],
            cost[ticks - 1], stack_max, calibrate(), all);
 #else
-    printf("bench host, casadi_real = %s, flags: %s: %ld ticks, ns per tick: median %lu, min %lu, p90 %lu; "
+    printf("bench host, casadi_real = %s, ik_method %s, flags: %s: %ld ticks, ns per tick: median %lu, min %lu, p90 %lu; "
            "status bits seen 0x%lx\n",
-           sizeof(casadi_real) == sizeof(double) ? "double" : "float", flags, ticks, cost[ticks / 2], cost[0],
+           sizeof(casadi_real) == sizeof(double) ? "double" : "float", method, flags, ticks, cost[ticks / 2], cost[0],
            cost[(ticks * 9) / 10], all);
 #endif
     return 0;

@@ -1,6 +1,6 @@
 /* fuzz_step.c - seeded random and adversarial inputs to the controller's steps and init.
  *
- *   fuzz [--cases N] [--seed S]
+ *   fuzz [--cases N] [--seed S] [--qp-cases M]
  *
  * Each case sets the desired state (cobot_ctrl_reset: q_d, tick), the fault reaction (gravity,
  * zero or hold, at random) and a measurement (q, qd), drawn from: random in-limit values, exact
@@ -14,6 +14,16 @@
  * exactly that reaction's (g(q) of the generated <robot>_gravity at the measured q, clipped when
  * saturating, or 0 when q is not finite; 0; the previous command), q_d and k unchanged; no fault
  * means no reaction bit and the returned command becomes the last one.
+ * Each case runs one of three controllers, ik_method nullspace, qp (<robot>_ik_step_qp, the frozen
+ * box and the warm start) or pinv, chosen at random; the init cases also corrupt the method and the
+ * QP's parameters.
+ * Then M (default 100000) direct calls of the generated <robot>_ik_step_qp as the harness makes them
+ * (fuzz_qp below): states on and beyond the limits, near singularities, random valid and invalid
+ * parameters, random warm starts; with finite inputs the status must be an integer in [0, 63] (the
+ * harness's defined bits), qdot finite and inside the box computed here independently (0 with
+ * status bit 4 exactly when the parameters are invalid), the iteration count in [0, 3], y finite;
+ * with non-finite elements in the inputs the harness's reading of the outputs must be defined
+ * (NaN status or qdot -> COBOT_NOT_FINITE, a fault).
  * Built with ASan + UBSan (make sanitize), any undefined behaviour aborts the run.
  * Prints the count of every status bit; exits 1 on the first contract violation.
  */
@@ -121,6 +131,7 @@ static int finite_vec(const casadi_real *x, int n)
 }
 
 static long counts[32], cases_run, steps_run, resets_rejected, inits_rejected;
+static long method_cases[3];
 
 static void count_bits(cobot_status st)
 {
@@ -242,7 +253,7 @@ static int fuzz_init(const cobot_params *base, const casadi_real *q0, long id)
     cobot_status st;
     casadi_real v = pick(3) ? adversarial() : (casadi_real)(uniform() * 4 - 2);
     int i = pick(NJ);
-    switch (pick(16)) {
+    switch (pick(18)) {
     case 0: p.dt = v; break;
     case 1: p.K[pick(6)] = v; break;
     case 2: p.W[i] = v; break;
@@ -257,6 +268,18 @@ static int fuzz_init(const cobot_params *base, const casadi_real *q0, long id)
     case 11: p.path.tf = v; break;
     case 12: p.integrator = pick(4) - 1; p.orientation_mode = pick(4) - 1; p.saturate = pick(2); break;
     case 13: p.fault_reaction = pick(5) - 1; p.Kd[i] = v; break;
+    case 16: p.ik_method = pick(5) - 1; break;
+    case 17: /* the QP's parameters */
+        p.ik_method = COBOT_IK_QP;
+        switch (pick(6)) {
+        case 0: p.qd_max[i] = v; break;
+        case 1: p.qp_gamma = v; break;
+        case 2: p.qp_gamma = (casadi_real)(1 + pick(3)) / p.dt; break; /* gamma dt = 1, 2, 3: 1 is refused too */
+        case 3: p.qp_lambda_task = v; break;
+        case 4: p.qp_tol = v; break;
+        default: p.qp_warm = pick(4) - 1; break;
+        }
+        break;
     case 14: p.tau_max[i] = v; p.saturate = 1; p.q_max[i] = p.q_min[i] + v; break;
     default: p.path.kind = pick(3); p.path.bulge[0] = p.path.B[0] - p.path.A[0];
         p.path.bulge[1] = p.path.B[1] - p.path.A[1]; p.path.bulge[2] = p.path.B[2] - p.path.A[2]; break;
@@ -293,20 +316,226 @@ static int fuzz_init(const cobot_params *base, const casadi_real *q0, long id)
     return check_step(&c2, q, qd, id);
 }
 
+/* --- direct calls of <robot>_ik_step_qp ------------------------------------------------------ */
+
+#define QP_NP COBOT_N_PQP
+static long qp_calls, qp_nonfinite_inputs, qp_invalid_params, qp_status_bits[6], qp_iter_hist[4];
+
+/* the parameter vector of one QP call: the scenario's (as cobot_ctrl_init packs it), then random
+ * valid changes, and with probability 1/4 one invalid value; returns 1 if it is valid per docs/ik.md
+ * (W_i > 0, qd_max_i >= 0, q_min_i <= q_max_i, gamma > 0, lambda_task > 0) */
+static int qp_params(const cobot_params *base, casadi_real *v, int *finite)
+{
+    cobot_params p = *base;
+    int i, k = 0, valid = 1;
+    casadi_real F = (casadi_real)(0.05 + 0.95 * uniform());
+    if (pick(2)) { /* shrink the box about the middle */
+        for (i = 0; i < NJ; ++i) {
+            casadi_real mid = (casadi_real)0.5 * (p.q_min[i] + p.q_max[i]), half = (casadi_real)0.5 * (p.q_max[i] - p.q_min[i]);
+            p.q_min[i] = mid - F * half;
+            p.q_max[i] = mid + F * half;
+        }
+    }
+    if (pick(2)) {
+        for (i = 0; i < NJ; ++i) p.W[i] = (casadi_real)(1e-3 * pow(1e6, uniform()));
+    }
+    if (pick(2)) p.alpha = (casadi_real)(uniform() * 200 - 100);
+    if (pick(4) == 0) p.lambda0 = (casadi_real)uniform();
+    if (pick(4) == 0) p.orientation_mode = pick(2);
+    if (pick(4) == 0) for (i = 0; i < 6; ++i) p.K[i] = (casadi_real)(100 * uniform());
+    if (pick(2)) for (i = 0; i < NJ; ++i) p.qd_max[i] = pick(16) == 0 ? 0 : (casadi_real)(1e-3 + 10 * uniform());
+    if (pick(2)) p.qp_gamma = (casadi_real)(1e-3 + 1000 * uniform());
+    if (pick(4) == 0) p.qp_lambda_task = (casadi_real)(1e-6 + uniform());
+    if (pick(4) == 0) p.qp_tol = pick(2) ? 0 : (casadi_real)(1e-3 * uniform());
+    p.qp_warm = pick(2);
+    if (pick(4) == 0) { /* one invalid value */
+        i = pick(NJ);
+        switch (pick(5)) {
+        case 0: p.W[i] = pick(2) ? 0 : (casadi_real)-uniform(); break;
+        case 1: p.qd_max[i] = (casadi_real)-(1e-6 + uniform()); break;
+        case 2: p.q_min[i] = p.q_max[i] + (casadi_real)(1e-6 + uniform()); break;
+        case 3: p.qp_gamma = pick(2) ? 0 : (casadi_real)-uniform(); break;
+        default: p.qp_lambda_task = pick(2) ? 0 : (casadi_real)-uniform(); break;
+        }
+    }
+    for (i = 0; i < NJ; ++i) {
+        if (!(p.W[i] > 0) || !(p.qd_max[i] >= 0) || !(p.q_min[i] <= p.q_max[i])) valid = 0;
+    }
+    if (!(p.qp_gamma > 0) || !(p.qp_lambda_task > 0)) valid = 0;
+    for (i = 0; i < 6; ++i) v[k++] = p.K[i];
+    for (i = 0; i < NJ; ++i) v[k++] = p.W[i];
+    for (i = 0; i < NJ; ++i) v[k++] = p.c[i];
+    v[k++] = p.alpha;
+    v[k++] = p.lambda0;
+    v[k++] = p.w0;
+    v[k++] = (casadi_real)p.orientation_mode;
+    v[k++] = p.cos_theta_min;
+    for (i = 0; i < NJ; ++i) v[k++] = p.q_min[i];
+    for (i = 0; i < NJ; ++i) v[k++] = p.q_max[i];
+    for (i = 0; i < NJ; ++i) v[k++] = p.qd_max[i];
+    v[k++] = p.qp_gamma;
+    v[k++] = p.qp_lambda_task;
+    v[k++] = p.qp_tol;
+    v[k++] = (casadi_real)p.qp_warm;
+    *finite = 1;
+    if (pick(32) == 0) { /* adversarial elements in p */
+        int m = 1 + pick(3);
+        while (m--) v[pick(QP_NP)] = adversarial();
+        *finite = finite_vec(v, QP_NP);
+        valid = 0; /* no claim about the box */
+    }
+    return valid;
+}
+
+/* joints for the QP: in limits, on them, beyond them by up to 1 rad (a joint the box drives back),
+ * singular, or adversarial elements */
+static void qp_joints(const cobot_params *p, casadi_real *q)
+{
+    int kind = pick(6), i;
+    if (kind == 5) {
+        joints(p, q, 0);
+        i = pick(NJ);
+        q[i] = pick(2) ? p->q_min[i] - (casadi_real)uniform() : p->q_max[i] + (casadi_real)uniform();
+    } else {
+        joints(p, q, kind);
+    }
+}
+
+/* one call as cobot_ctrl.c's qp_step makes it; 0 on a contract violation */
+static int fuzz_qp(const cobot_params *base, const cobot_path *path, casadi_real *y_prev, long id)
+{
+    static const casadi_real *arg[CC_MAC(IK_STEP_QP_SZ_ARG)];
+    static casadi_real *res[CC_MAC(IK_STEP_QP_SZ_RES)];
+    static casadi_int iw[CC_MAX(CC_MAC(IK_STEP_QP_SZ_IW), 1)];
+    static casadi_real w[CC_MAX(CC_MAC(IK_STEP_QP_SZ_W), 1)];
+    casadi_real pv[QP_NP], q[NJ], q_ref[NJ], eta[6], eta_dot[6], y_in[6], qdot[NJ], y[6], status = -1, it = -1;
+    casadi_real scale;
+    int i, valid, p_finite, finite_in, ret, b;
+    valid = qp_params(base, pv, &p_finite);
+    qp_joints(base, q);
+    if (pick(2)) memcpy(q_ref, q, sizeof q); /* the frozen box at the state itself (the k1 call) */
+    else qp_joints(base, q_ref);
+    cobot_path_eval(path, (casadi_real)(uniform() * 12 - 1), eta, eta_dot, 0);
+    if (pick(2)) for (i = 0; i < 6; ++i) eta[i] += (casadi_real)(uniform() - 0.5) * (i < 3 ? (casadi_real)0.5 : (casadi_real)6.3);
+    scale = (casadi_real)(pick(4) == 0 ? 0.0 : (pick(2) ? 1.0 : 30.0));
+    for (i = 0; i < 6; ++i) eta_dot[i] += scale * (casadi_real)(uniform() * 2 - 1);
+    switch (pick(4)) {
+    case 0: for (i = 0; i < 6; ++i) y_in[i] = 0; break;
+    case 1: memcpy(y_in, y_prev, sizeof y_in); break;
+    case 2: for (i = 0; i < 6; ++i) y_in[i] = (casadi_real)((uniform() * 2 - 1) * pow(10.0, uniform() * 8 - 4)); break;
+    default: for (i = 0; i < 6; ++i) y_in[i] = (casadi_real)((uniform() * 2 - 1) * 1e-3); break;
+    }
+    if (pick(32) == 0) { /* adversarial elements in a state input */
+        casadi_real *pick_in[4];
+        pick_in[0] = q;
+        pick_in[1] = q_ref;
+        pick_in[2] = eta;
+        pick_in[3] = y_in;
+        i = pick(4);
+        pick_in[i][pick(i < 2 ? NJ : 6)] = adversarial();
+    }
+    finite_in = p_finite && finite_vec(q, NJ) && finite_vec(q_ref, NJ) && finite_vec(eta, 6) && finite_vec(eta_dot, 6) &&
+                finite_vec(y_in, 6);
+    for (i = 0; i < CC_MAC(IK_STEP_QP_SZ_RES); ++i) res[i] = 0;
+    arg[0] = q;
+    arg[1] = eta;
+    arg[2] = eta_dot;
+    arg[3] = pv;
+    arg[4] = q_ref;
+    arg[5] = y_in;
+    for (i = 0; i < NJ; ++i) qdot[i] = (casadi_real)NAN;
+    res[0] = qdot;
+    res[9] = &status;
+    res[12] = &it;
+    res[13] = y;
+    ret = CC_FN(ik_step_qp)(arg, res, iw, w, 0);
+    qp_calls += 1;
+    if (ret != 0) {
+        fprintf(stderr, "qp case %ld: ik_step_qp returned %d\n", id, ret);
+        return 0;
+    }
+    if (!finite_in) {
+        /* the harness reads a NaN/out-of-range status or a non-finite qdot as COBOT_NOT_FINITE (a
+         * fault, the command is the fault reaction's); a finite, integral status in [0, 63] with a
+         * finite qdot is a defined result too: nothing else can come out */
+        qp_nonfinite_inputs += 1;
+        return 1;
+    }
+    if (!(status >= 0 && status <= 63 && status == (casadi_real)(int)status)) {
+        fprintf(stderr, "qp case %ld: status %g is not a defined value\n", id, (double)status);
+        return 0;
+    }
+    b = (int)status;
+    for (i = 0; i < 6; ++i) {
+        if (b & (1 << i)) qp_status_bits[i] += 1;
+    }
+    if (!finite_vec(qdot, NJ) || !finite_vec(y, 6)) {
+        fprintf(stderr, "qp case %ld: finite inputs gave a non-finite qdot or y (status %d)\n", id, b);
+        return 0;
+    }
+    if (!(it >= 0 && it <= 3 && it == (casadi_real)(int)it)) {
+        fprintf(stderr, "qp case %ld: iterations %g\n", id, (double)it);
+        return 0;
+    }
+    qp_iter_hist[(int)it] += 1;
+    if (!valid) {
+        int invalid = 0;
+        for (i = 0; i < NJ; ++i) {
+            if (!(pv[6 + i] > 0) || !(pv[COBOT_N_P + 2 * NJ + i] >= 0) || !(pv[COBOT_N_P + i] <= pv[COBOT_N_P + NJ + i])) invalid = 1;
+        }
+        if (!(pv[COBOT_N_P + 3 * NJ] > 0) || !(pv[COBOT_N_P + 3 * NJ + 1] > 0)) invalid = 1;
+        if (invalid) {
+            qp_invalid_params += 1;
+            if (!(b & 4)) {
+                fprintf(stderr, "qp case %ld: invalid parameters without status bit 4 (%d)\n", id, b);
+                return 0;
+            }
+            for (i = 0; i < NJ; ++i) {
+                if (qdot[i] != 0) {
+                    fprintf(stderr, "qp case %ld: invalid parameters but qdot != 0\n", id);
+                    return 0;
+                }
+            }
+        }
+    } else {
+        if (b & 4) {
+            fprintf(stderr, "qp case %ld: valid parameters but status bit 4 (%d)\n", id, b);
+            return 0;
+        }
+        for (i = 0; i < NJ; ++i) { /* the box of docs/ik.md, computed here */
+            casadi_real qmin = pv[COBOT_N_P + i], qmax = pv[COBOT_N_P + NJ + i], vmax = pv[COBOT_N_P + 2 * NJ + i];
+            casadi_real g = pv[COBOT_N_P + 3 * NJ], a = g * (qmin - q_ref[i]), c = g * (qmax - q_ref[i]);
+            casadi_real lo = a > -vmax ? a : -vmax, hi = c < vmax ? c : vmax;
+            lo = lo < vmax ? lo : vmax;
+            hi = hi > -vmax ? hi : -vmax;
+            if (!(qdot[i] >= lo && qdot[i] <= hi)) {
+                fprintf(stderr, "qp case %ld: qdot_%d = %.17g outside the box [%.17g, %.17g]\n", id, i + 1, (double)qdot[i],
+                        (double)lo, (double)hi);
+                return 0;
+            }
+        }
+    }
+    memcpy(y_prev, y, sizeof y);
+    return 1;
+}
+
 int main(int argc, char **argv)
 {
-    static cobot_ctrl ctrl;
+    static cobot_ctrl ctrls[3];
+    cobot_ctrl *cp;
     cobot_params prm;
     casadi_real q0[NJ], q[NJ], qd[NJ];
-    long n_cases = 100000, id;
+    long n_cases = 100000, n_qp = 100000, id;
+    casadi_real y_prev[6] = {0, 0, 0, 0, 0, 0};
     unsigned long long seed = 1;
     int i, kinds_seen = 0, dummy;
     cobot_status st, b;
     for (i = 1; i + 1 < argc; i += 2) {
         if (strcmp(argv[i], "--cases") == 0) n_cases = strtol(argv[i + 1], 0, 10);
         else if (strcmp(argv[i], "--seed") == 0) seed = strtoull(argv[i + 1], 0, 10);
+        else if (strcmp(argv[i], "--qp-cases") == 0) n_qp = strtol(argv[i + 1], 0, 10);
         else {
-            fprintf(stderr, "usage: fuzz [--cases N] [--seed S]\n");
+            fprintf(stderr, "usage: fuzz [--cases N] [--seed S] [--qp-cases M]\n");
             return 2;
         }
     }
@@ -314,10 +543,14 @@ int main(int argc, char **argv)
     cobot_scenario_params(&prm);
     if (!cobot_scenario_path("line", &prm.path, q0)) return 2;
     prm.saturate = 1; /* as a firmware would run it; the init cases also try it off */
-    st = cobot_ctrl_init(&ctrl, &prm, q0);
-    if (st != COBOT_OK) {
-        fprintf(stderr, "fuzz: init failed 0x%lx\n", st);
-        return 1;
+    for (i = 0; i < 3; ++i) { /* one controller per IK method */
+        cobot_params pm = prm;
+        pm.ik_method = i == 0 ? COBOT_IK_NULLSPACE : (i == 1 ? COBOT_IK_QP : COBOT_IK_PINV);
+        st = cobot_ctrl_init(&ctrls[i], &pm, q0);
+        if (st != COBOT_OK) {
+            fprintf(stderr, "fuzz: init (ik_method %d) failed 0x%lx\n", pm.ik_method, st);
+            return 1;
+        }
     }
     while (cobot_scenario_singular(kinds_seen, q, &dummy)) ++kinds_seen;
 
@@ -327,10 +560,13 @@ int main(int argc, char **argv)
         if (pick(64) == 0) {
             ok = fuzz_init(&prm, q0, id);
         } else {
+            int m = pick(3);
             long k = pick(4) == 0 ? (long)pick(20000) : (pick(8) == 0 ? COBOT_TICK_MAX - pick(3) : (long)pick(10001));
             joints(&prm, q, pick(5));
             if (pick(16) == 0) k = -1 - pick(5); /* rejected */
-            st = cobot_ctrl_reset(&ctrl, q, k);
+            cp = &ctrls[m];
+            method_cases[m] += 1;
+            st = cobot_ctrl_reset(cp, q, k);
             count_bits(st);
             if (st & ~COBOT_ALL_BITS) {
                 fprintf(stderr, "case %ld: reset returned undefined bits 0x%lx\n", id, st);
@@ -339,19 +575,19 @@ int main(int argc, char **argv)
             if (st != COBOT_OK) resets_rejected += 1;
             /* the reaction of this case (the fuzzer sets the validated copy directly: the same as
              * three controllers with the three reactions) */
-            ctrl.prm.fault_reaction = pick(3);
+            cp->prm.fault_reaction = pick(3);
             if (pick(16) == 0) { /* a stretch of consecutive ticks from the last state */
                 int t, n = 2 + pick(30);
                 for (t = 0; t < n && ok; ++t) {
-                    memcpy(q, ctrl.q_d, sizeof q);
+                    memcpy(q, cp->q_d, sizeof q);
                     velocities(qd);
                     if (pick(8) == 0) q[pick(NJ)] = adversarial();
-                    ok = check_step(&ctrl, q, qd, id);
+                    ok = check_step(cp, q, qd, id);
                 }
             } else {
                 joints(&prm, q, pick(5));
                 velocities(qd);
-                ok = check_step(&ctrl, pick(64) == 0 ? 0 : q, qd, id);
+                ok = check_step(cp, pick(64) == 0 ? 0 : q, qd, id);
             }
         }
         if (!ok) {
@@ -359,9 +595,22 @@ int main(int argc, char **argv)
             return 1;
         }
     }
+    for (id = 0; id < n_qp; ++id) {
+        if (!fuzz_qp(&prm, &ctrls[0].path, y_prev, id)) {
+            fprintf(stderr, "fuzz: ik_step_qp contract violated (seed %llu, qp case %ld)\n", seed, id);
+            return 1;
+        }
+    }
     printf("fuzz: %ld cases, %ld steps (seed %llu, casadi_real = %s), %ld resets and %ld inits refused, 0 violations\n",
            cases_run, steps_run, seed, sizeof(casadi_real) == sizeof(double) ? "double" : "float", resets_rejected,
            inits_rejected);
+    printf("fuzz: cases by ik_method: nullspace %ld, qp %ld, pinv %ld\n", method_cases[0], method_cases[1], method_cases[2]);
+    printf("fuzz qp: %ld ik_step_qp calls, %ld with non-finite inputs, %ld with invalid parameters, 0 violations; "
+           "status bits damped=%ld rpy_singular=%ld bad_params=%ld iteration_cap=%ld task_infeasible=%ld bound_active=%ld; "
+           "iterations 0/1/2/3: %ld/%ld/%ld/%ld\n",
+           qp_calls, qp_nonfinite_inputs, qp_invalid_params, qp_status_bits[0], qp_status_bits[1], qp_status_bits[2],
+           qp_status_bits[3], qp_status_bits[4], qp_status_bits[5], qp_iter_hist[0], qp_iter_hist[1], qp_iter_hist[2],
+           qp_iter_hist[3]);
     printf("status bits:");
     for (b = 1, i = 0; b != 0 && b <= COBOT_LAST_BIT; b <<= 1, ++i) {
         if (b & COBOT_ALL_BITS) printf(" %s=%ld", cobot_status_name(b), counts[i]);
