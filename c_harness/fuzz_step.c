@@ -319,7 +319,7 @@ static int fuzz_init(const cobot_params *base, const casadi_real *q0, long id)
 /* --- direct calls of <robot>_ik_step_qp ------------------------------------------------------ */
 
 #define QP_NP COBOT_N_PQP
-static long qp_calls, qp_nonfinite_inputs, qp_invalid_params, qp_status_bits[6], qp_iter_hist[4];
+static long qp_calls, qp_nonfinite_inputs, qp_refused, qp_invalid_params, qp_status_bits[6], qp_iter_hist[4];
 
 /* the parameter vector of one QP call: the scenario's (as cobot_ctrl_init packs it), then random
  * valid changes, and with probability 1/4 one invalid value; returns 1 if it is valid per docs/ik.md
@@ -381,15 +381,16 @@ static int qp_params(const cobot_params *base, casadi_real *v, int *finite)
     if (pick(32) == 0) { /* adversarial elements in p */
         int m = 1 + pick(3);
         while (m--) v[pick(QP_NP)] = adversarial();
-        *finite = finite_vec(v, QP_NP);
-        valid = 0; /* no claim about the box */
+        *finite = 0; /* outside the domain: no claim about the box */
+        valid = 0;
     }
     return valid;
 }
 
-/* joints for the QP: in limits, on them, beyond them by up to 1 rad (a joint the box drives back),
- * singular, or adversarial elements */
-static void qp_joints(const cobot_params *p, casadi_real *q)
+/* joints for the QP: in limits, on them, just beyond, singular, beyond by up to 1 rad (a joint the
+ * box drives back), or adversarial elements (kind 4: the only one outside the function's domain,
+ * which ends at non-finite values and |q| >= 1e6 rad, where its sin/cos give NaN); 1 for kind 4 */
+static int qp_joints(const cobot_params *p, casadi_real *q)
 {
     int kind = pick(6), i;
     if (kind == 5) {
@@ -399,6 +400,15 @@ static void qp_joints(const cobot_params *p, casadi_real *q)
     } else {
         joints(p, q, kind);
     }
+    return kind == 4;
+}
+
+static void dump(const char *name, const casadi_real *x, int n)
+{
+    int i;
+    fprintf(stderr, "  %s", name);
+    for (i = 0; i < n; ++i) fprintf(stderr, " %.17g", (double)x[i]);
+    fprintf(stderr, "\n");
 }
 
 /* one call as cobot_ctrl.c's qp_step makes it; 0 on a contract violation */
@@ -409,12 +419,12 @@ static int fuzz_qp(const cobot_params *base, const cobot_path *path, casadi_real
     static casadi_int iw[CC_MAX(CC_MAC(IK_STEP_QP_SZ_IW), 1)];
     static casadi_real w[CC_MAX(CC_MAC(IK_STEP_QP_SZ_W), 1)];
     casadi_real pv[QP_NP], q[NJ], q_ref[NJ], eta[6], eta_dot[6], y_in[6], qdot[NJ], y[6], status = -1, it = -1;
-    casadi_real scale;
-    int i, valid, p_finite, finite_in, ret, b;
+    casadi_real scale, eta_out[6], diag[5];
+    int i, valid, p_finite, in_domain, accepted, ret, b, adv;
     valid = qp_params(base, pv, &p_finite);
-    qp_joints(base, q);
+    adv = qp_joints(base, q);
     if (pick(2)) memcpy(q_ref, q, sizeof q); /* the frozen box at the state itself (the k1 call) */
-    else qp_joints(base, q_ref);
+    else adv |= qp_joints(base, q_ref);
     cobot_path_eval(path, (casadi_real)(uniform() * 12 - 1), eta, eta_dot, 0);
     if (pick(2)) for (i = 0; i < 6; ++i) eta[i] += (casadi_real)(uniform() - 0.5) * (i < 3 ? (casadi_real)0.5 : (casadi_real)6.3);
     scale = (casadi_real)(pick(4) == 0 ? 0.0 : (pick(2) ? 1.0 : 30.0));
@@ -433,9 +443,9 @@ static int fuzz_qp(const cobot_params *base, const cobot_path *path, casadi_real
         pick_in[3] = y_in;
         i = pick(4);
         pick_in[i][pick(i < 2 ? NJ : 6)] = adversarial();
+        adv = 1;
     }
-    finite_in = p_finite && finite_vec(q, NJ) && finite_vec(q_ref, NJ) && finite_vec(eta, 6) && finite_vec(eta_dot, 6) &&
-                finite_vec(y_in, 6);
+    in_domain = !adv && p_finite;
     for (i = 0; i < CC_MAC(IK_STEP_QP_SZ_RES); ++i) res[i] = 0;
     arg[0] = q;
     arg[1] = eta;
@@ -445,6 +455,8 @@ static int fuzz_qp(const cobot_params *base, const cobot_path *path, casadi_real
     arg[5] = y_in;
     for (i = 0; i < NJ; ++i) qdot[i] = (casadi_real)NAN;
     res[0] = qdot;
+    res[2] = eta_out;
+    for (i = 0; i < 5; ++i) res[4 + i] = &diag[i]; /* e_pos, e_rot, w, lambda2, cos_theta */
     res[9] = &status;
     res[12] = &it;
     res[13] = y;
@@ -454,31 +466,47 @@ static int fuzz_qp(const cobot_params *base, const cobot_path *path, casadi_real
         fprintf(stderr, "qp case %ld: ik_step_qp returned %d\n", id, ret);
         return 0;
     }
-    if (!finite_in) {
-        /* the harness reads a NaN/out-of-range status or a non-finite qdot as COBOT_NOT_FINITE (a
-         * fault, the command is the fault reaction's); a finite, integral status in [0, 63] with a
-         * finite qdot is a defined result too: nothing else can come out */
+    /* what the harness accepts (cobot_ctrl.c: qp_bits, the tick's checks): a status in [0, 63] and
+     * finite qdot, y and diagnostics (y may be NaN with status bit 4); anything else is COBOT_NOT_FINITE, a fault whose command is
+     * the fault reaction's: defined too. Inside the domain everything must be accepted. */
+    accepted = status >= 0 && status <= 63 && finite_vec(qdot, NJ) && finite_vec(eta_out, 6) && finite_vec(diag, 5) &&
+               (finite_vec(y, 6) || ((int)status & 4)); /* with bad parameters (bit 4, a fault) y means nothing */
+    if (!in_domain) {
         qp_nonfinite_inputs += 1;
-        return 1;
+        if (!accepted) {
+            qp_refused += 1;
+            return 1;
+        }
+    } else if (!accepted) {
+        fprintf(stderr, "qp case %ld: inputs in the domain but status %g, qdot finite %d, y finite %d, diagnostics finite %d\n",
+                id, (double)status, finite_vec(qdot, NJ), finite_vec(y, 6), finite_vec(diag, 5) && finite_vec(eta_out, 6));
+        dump("q", q, NJ);
+        dump("eta_d", eta, 6);
+        dump("eta_d_dot", eta_dot, 6);
+        dump("p", pv, QP_NP);
+        dump("q_ref", q_ref, NJ);
+        dump("y_warm", y_in, 6);
+        dump("qdot", qdot, NJ);
+        dump("y", y, 6);
+        dump("e_pos e_rot w lambda2 cos_theta", diag, 5);
+        return 0;
     }
-    if (!(status >= 0 && status <= 63 && status == (casadi_real)(int)status)) {
-        fprintf(stderr, "qp case %ld: status %g is not a defined value\n", id, (double)status);
+    if (status != (casadi_real)(int)status) {
+        fprintf(stderr, "qp case %ld: status %g is not an integer\n", id, (double)status);
         return 0;
     }
     b = (int)status;
     for (i = 0; i < 6; ++i) {
         if (b & (1 << i)) qp_status_bits[i] += 1;
     }
-    if (!finite_vec(qdot, NJ) || !finite_vec(y, 6)) {
-        fprintf(stderr, "qp case %ld: finite inputs gave a non-finite qdot or y (status %d)\n", id, b);
-        return 0;
-    }
     if (!(it >= 0 && it <= 3 && it == (casadi_real)(int)it)) {
         fprintf(stderr, "qp case %ld: iterations %g\n", id, (double)it);
         return 0;
     }
     qp_iter_hist[(int)it] += 1;
-    if (!valid) {
+    if (!in_domain) {
+        /* accepted although outside the domain: a defined status and finite outputs, nothing more to claim */
+    } else if (!valid) {
         int invalid = 0;
         for (i = 0; i < NJ; ++i) {
             if (!(pv[6 + i] > 0) || !(pv[COBOT_N_P + 2 * NJ + i] >= 0) || !(pv[COBOT_N_P + i] <= pv[COBOT_N_P + NJ + i])) invalid = 1;
@@ -515,7 +543,7 @@ static int fuzz_qp(const cobot_params *base, const cobot_path *path, casadi_real
             }
         }
     }
-    memcpy(y_prev, y, sizeof y);
+    if (finite_vec(y, 6)) memcpy(y_prev, y, sizeof y); /* the harness keeps only a finite y */
     return 1;
 }
 
@@ -605,10 +633,11 @@ int main(int argc, char **argv)
            cases_run, steps_run, seed, sizeof(casadi_real) == sizeof(double) ? "double" : "float", resets_rejected,
            inits_rejected);
     printf("fuzz: cases by ik_method: nullspace %ld, qp %ld, pinv %ld\n", method_cases[0], method_cases[1], method_cases[2]);
-    printf("fuzz qp: %ld ik_step_qp calls, %ld with non-finite inputs, %ld with invalid parameters, 0 violations; "
+    printf("fuzz qp: %ld ik_step_qp calls, %ld with inputs outside the domain (%ld of them refused as not_finite), "
+           "%ld with invalid parameters, 0 violations; "
            "status bits damped=%ld rpy_singular=%ld bad_params=%ld iteration_cap=%ld task_infeasible=%ld bound_active=%ld; "
            "iterations 0/1/2/3: %ld/%ld/%ld/%ld\n",
-           qp_calls, qp_nonfinite_inputs, qp_invalid_params, qp_status_bits[0], qp_status_bits[1], qp_status_bits[2],
+           qp_calls, qp_nonfinite_inputs, qp_refused, qp_invalid_params, qp_status_bits[0], qp_status_bits[1], qp_status_bits[2],
            qp_status_bits[3], qp_status_bits[4], qp_status_bits[5], qp_iter_hist[0], qp_iter_hist[1], qp_iter_hist[2],
            qp_iter_hist[3]);
     printf("status bits:");
