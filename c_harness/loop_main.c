@@ -10,9 +10,9 @@
  *        [--A x,y,z] [--B x,y,z] [--bulge x,y,z] [--eta2-start r,p,y] [--eta2-end r,p,y]
  *        [--integrator rk4|euler] [--mode rpy|rotation] [--saturate] [--no-rows] [--csv control|ik]
  *        [--drive path|setpoint|target] [--start-tick K] [--fault-reaction gravity|zero|hold]
- *        [--ik-method nullspace|qp|pinv] [--gamma G] [--shrink-limits F]
+ *        [--ik-method nullspace|qp|pinv] [--gamma G] [--qp-tol T] [--shrink-limits F]
  * --ik-method: the IK step (params.ik_method; default the scenario's, nullspace); --gamma: the QP's
- * gain qp_gamma (1/s); --shrink-limits F (0 < F <= 1): every finite joint range scaled by F about its
+ * gain qp_gamma (1/s); --qp-tol: its convergence tolerance qp_tol; --shrink-limits F (0 < F <= 1): every finite joint range scaled by F about its
  * middle and the weights c_i of eq. (16) divided by F^2 (analysis/compare.py: Phi on the shrunk
  * ranges), applied after --q0 and before init (the QP's box is then the shrunk limits).
  * --csv ik prints the columns of the Python IK loop instead (cobot_casadi/analysis/files.py write_ik_csv: the
@@ -313,6 +313,8 @@ int main(int argc, char **argv)
             }
         } else if (strcmp(a, "--gamma") == 0) {
             ok = v && parse_real(v, &prm.qp_gamma);
+        } else if (strcmp(a, "--qp-tol") == 0) {
+            ok = v && parse_real(v, &prm.qp_tol);
         } else if (strcmp(a, "--shrink-limits") == 0) {
             ok = v && parse_real(v, &shrink) && shrink > 0 && shrink <= 1;
         } else if (strcmp(a, "--integrator") == 0) {

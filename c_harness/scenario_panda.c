@@ -44,7 +44,9 @@ void cobot_scenario_params(cobot_params *p)
     p->ik_method = COBOT_IK_NULLSPACE; /* the paper's; COBOT_IK_QP: the QP below (symbolic/ik_qp.py defaults) */
     p->qp_gamma = (casadi_real)20.0;
     p->qp_lambda_task = (casadi_real)0.05;
-    p->qp_tol = (casadi_real)1e-12;
+    /* the QP's tol: ik_qp.TOL_DEFAULT in double; float rounds the dual gradient at ~1e-7, so 1e-12 would
+     * end every call at the iteration cap (QP_TOL_FLOAT, c_harness.py) */
+    p->qp_tol = sizeof(casadi_real) < sizeof(double) ? (casadi_real)1e-06 : (casadi_real)1e-12;
     p->qp_warm = 1;
 }
 

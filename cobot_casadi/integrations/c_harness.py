@@ -143,7 +143,9 @@ def scenario_source(robot: Robot) -> str:
         "    p->ik_method = COBOT_IK_NULLSPACE; /* the paper's; COBOT_IK_QP: the QP below (symbolic/ik_qp.py defaults) */",
         f"    p->qp_gamma = {_c(ik_qp.GAMMA_DEFAULT)};",
         f"    p->qp_lambda_task = {_c(ik_qp.LAMBDA_TASK_DEFAULT)};",
-        f"    p->qp_tol = {_c(ik_qp.TOL_DEFAULT)};",
+        "    /* the QP's tol: ik_qp.TOL_DEFAULT in double; float rounds the dual gradient at ~1e-7, so 1e-12 would",
+        "     * end every call at the iteration cap (QP_TOL_FLOAT, c_harness.py) */",
+        f"    p->qp_tol = sizeof(casadi_real) < sizeof(double) ? {_c(QP_TOL_FLOAT)} : {_c(ik_qp.TOL_DEFAULT)};",
         "    p->qp_warm = 1;",
         "}",
         "",
@@ -190,6 +192,10 @@ def scenario_source(robot: Robot) -> str:
     return "\n".join(out)
 
 
+# the QP's convergence tolerance in the float build (m/s, rad/s): float rounds the QP's dual gradient at
+# ~1e-7; 1e-6 is the smallest decade whose calls never end at the iteration cap on cobot7's circle
+# with the limits shrunk to 0.57 (1e-7: 1768 of 10001 ticks capped; measured with the loop's --qp-tol)
+QP_TOL_FLOAT = 1e-6
 SINGULAR_W = 1e-4
 SINGULAR_COS = 1e-5
 SINGULAR_COUNT = 4
