@@ -3,7 +3,8 @@
 For each build variant (arm-float, arm = double) it prints, in bytes:
 
 * the control library (path + IK + control law + fault reaction: cobot_path, cobot_ctrl and the
-  generated ik_step, ik_step_rate, computed_torque, gravity; the plant is not in it) linked as a
+  generated ik_step, ik_step_rate, computed_torque, gravity and, unless the variant's name ends in
+  ``-noqp`` (built with -DCOBOT_IK_QP_ENABLED=0), ik_step_qp; the plant is not in it) linked as a
   firmware links it (``ld -r --gc-sections`` rooted at the public functions): .text (code +
   read-only data), .data, .bss;
 * the smallest firmware image (library + libm + startup, ``firmware.elf``): .text, .data, .bss, and
@@ -13,7 +14,9 @@ For each build variant (arm-float, arm = double) it prints, in bytes:
   the ``-fstack-usage`` frames (from ``-fcallgraph-info=su``), libm leaf calls not included (their
   measured total is in ``make bench``);
 * flash = library .text + .data, RAM = sizeof(cobot_ctrl) + .data + .bss + worst-case stack, against
-  the targets 64 KiB and 8 KiB.
+  the targets 64 KiB and 8 KiB. The exit status gates the float build without the QP (the firmware
+  that needs only the paper's method); the float build with the QP is reported against the same
+  targets.
 """
 from __future__ import annotations
 
@@ -109,7 +112,8 @@ def report(variant: str, build: Path, robot: str, size_tool: str, nm_tool: str) 
     fw_syms = symbol_sizes(nm_tool, d / "firmware.elf")
     libm = sum(s for name, s in fw_syms.items() if LIBM.match(name))
     probe = symbol_sizes(nm_tool, d / "sizes_probe.o")
-    ci = [d / f"{s}.ci" for s in LIB_SOURCES] + [d / f"{robot}_{g}.ci" for g in GEN_CTRL]
+    gen = GEN_CTRL if variant.endswith("-noqp") else GEN_CTRL + ("ik_step_qp",)
+    ci = [d / f"{s}.ci" for s in LIB_SOURCES] + [d / f"{robot}_{g}.ci" for g in gen]
     frames, edges, kinds = call_graph(ci)
     stacks = {}
     for name in ROOTS:
@@ -145,12 +149,13 @@ def main(argv=None) -> int:
         r = report(v, args.build, args.robot, args.size, args.nm)
         rows.append(r)
         real = "float" if "float" in v else "double"
+        label = real + (", no QP" if v.endswith("-noqp") else ", with QP")
         s = r["stacks"]
         flash_ok = r["flash"] <= FLASH_TARGET
         ram_ok = r["ram"] <= RAM_TARGET
-        if real == "float":
+        if real == "float" and v.endswith("-noqp"):
             ok = ok and flash_ok and ram_ok
-        print(f"| Cortex-M4F, {real} | {r['lib']['text']} | {r['lib']['data']} | {r['lib']['bss']} | "
+        print(f"| Cortex-M4F, {label} | {r['lib']['text']} | {r['lib']['data']} | {r['lib']['bss']} | "
               f"{s['ctrl_step']['bytes']} / {s['ctrl_init']['bytes']} | {r['sizeof_ctrl']} | "
               f"{r['flash']} ({'ok' if flash_ok else 'over'}) | {r['ram']} ({'ok' if ram_ok else 'over'}) | "
               f"{r['firmware']['text']} ({r['libm_text']}) | {r['firmware']['data']} + {r['firmware']['bss']} |")
@@ -160,7 +165,7 @@ def main(argv=None) -> int:
               f"not counted (libm/library leaves): {', '.join(s['not_counted']) or 'none'}"
               f"{'; dynamic frames: ' + ', '.join(s['dynamic']) if s['dynamic'] else ''}")
     print("sizes: flash = library .text + .data; RAM = sizeof(cobot_ctrl) + library .data + .bss + worst-case stack; "
-          f"float build {'within' if ok else 'OVER'} the targets (flash <= {FLASH_TARGET}, RAM <= {RAM_TARGET})")
+          f"float build without the QP {'within' if ok else 'OVER'} the targets (flash <= {FLASH_TARGET}, RAM <= {RAM_TARGET})")
     return 0 if ok else 1
 
 
