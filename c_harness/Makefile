@@ -7,7 +7,8 @@
 #   arm       build/arm/loop.elf      Cortex-M4F bare metal (double; build/arm-float/loop.elf: float)
 #   qemu      runs build/arm/loop.elf under qemu-system-arm -machine mps2-an386: the CSV on stdout
 #   sizes     .text/.data/.bss and the worst-case stack of the control library for the Cortex-M4F
-#   sanitize  ASan + UBSan build of the loop and the fuzzer, run on both paths and 100000 fuzz cases
+#   sanitize  ASan + UBSan build of the loop and the fuzzer, run on both paths, the QP on the circle with
+#             the ranges x 0.57, 100000 fuzz cases and 100000 direct ik_step_qp calls
 #   valgrind  memcheck run of the host loop (both paths)
 #   fuzz      the fuzzer (build/asan/fuzz) run alone
 #   bench     host tick timing (build/host/bench) and Cortex-M4F instruction counts (QEMU -icount)
@@ -118,6 +119,8 @@ sanitize: $(BUILD)/asan/loop $(BUILD)/asan/fuzz
 	  $(BUILD)/asan/loop --path line --no-rows
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:halt_on_error=1 \
 	  $(BUILD)/asan/loop --path circle --no-rows
+	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:halt_on_error=1 \
+	  $(BUILD)/asan/loop --path circle --no-rows --ik-method qp --shrink-limits 0.57
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:halt_on_error=1 \
 	  $(BUILD)/asan/fuzz --cases $(FUZZ_CASES) --seed 1
 fuzz: $(BUILD)/asan/fuzz

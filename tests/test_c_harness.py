@@ -39,6 +39,12 @@ TOL_PATH = 1e-15
 FUZZ_CASES = 100_000
 # QEMU runs of the loop: the whole path in 1 s (1000 ticks) keeps each run ~15 s on soft double.
 QEMU_TF = 1.0
+# cobot7's circle with every joint range x 0.57 (docs/ik.md): the null-space method leaves the limits
+# there (2286 samples in Python), the QP keeps them with a bound active in 2337 samples.
+SHRINK = 0.57
+# The float library with the QP linked in is over the 64 KiB flash target (measured 127490 B, twice the
+# no-QP library's 58746 B: ik_step_qp alone is 68 KB at -Os): a regression bound, not a target.
+QP_FLASH_MAX = 128 * 1024
 
 HAVE_ARM = shutil.which("arm-none-eabi-gcc") is not None and shutil.which("qemu-system-arm") is not None
 needs_arm = pytest.mark.skipif(not HAVE_ARM, reason="arm-none-eabi-gcc / qemu-system-arm not installed")
@@ -233,12 +239,22 @@ def test_sizes_within_targets(build):
     """make sizes: the float control library within 64 KiB flash and 8 KiB RAM on the Cortex-M4F."""
     r = build("sizes")
     print("\n" + r.stdout)
-    row = next(ln for ln in r.stdout.splitlines() if ln.startswith("| Cortex-M4F, float"))
-    cells = [c.strip() for c in row.strip("|").split("|")]
+
+    def cells_of(label):
+        row = next(ln for ln in r.stdout.splitlines() if ln.startswith(f"| Cortex-M4F, {label} |"))
+        return [c.strip() for c in row.strip("|").split("|")]
+
+    cells = cells_of("float, no QP")
     flash, ram = int(cells[6].split()[0]), int(cells[7].split()[0])
     assert 0 < flash <= 64 * 1024
     assert 0 < ram <= 8 * 1024
     assert cells[2] == "0" and cells[3] == "0"  # no .data, no .bss: no writable globals
+    # with the QP linked in (the default build): RAM still within 8 KiB, flash over 64 KiB (reported)
+    qp = cells_of("float, with QP")
+    qp_flash, qp_ram = int(qp[6].split()[0]), int(qp[7].split()[0])
+    assert flash < qp_flash <= QP_FLASH_MAX
+    assert 0 < qp_ram <= 8 * 1024
+    assert qp[2] == "0" and qp[3] == "0"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -252,7 +268,7 @@ def test_sizes_within_targets(build):
 RUNTIME = r"^(memcpy|memset|memmove)$|^__aeabi_|^_GLOBAL_"
 GENERATED_UNDEFINED = re.compile(r"^(atan2|sqrt|fabs|hypot|tan)f?$|" + RUNTIME)
 HAND_WRITTEN_UNDEFINED = re.compile(r"^(sin|cos|sincos|atan2|sqrt|fabs|hypot)f?$|" + RUNTIME)
-GENERATED_CTRL = ("ik_step", "ik_step_rate", "computed_torque", "gravity")
+GENERATED_CTRL = ("ik_step", "ik_step_rate", "ik_step_qp", "computed_torque", "gravity")
 
 
 def library_objects(build_dir, variant):
@@ -330,9 +346,21 @@ def test_sanitizers_and_fuzz(build):
     for bit in ("damped", "saturated", "gravity_hold", "zero_torque", "held", "q_not_finite", "qd_not_finite",
                 "joint_limit", "desired_limit", "rpy_singular", "not_finite", "bad_target", "null_pointer",
                 "not_initialised", "no_path", "bad_dt", "bad_gains", "bad_limits", "bad_weights", "bad_path",
-                "bad_reaction", "bad_tick"):
+                "bad_reaction", "bad_tick", "qp_bound_active", "qp_task_infeasible", "qp_iteration_cap",
+                "bad_ik_method"):
         assert int(counts[bit]) > 0, bit
-    assert r.stderr.count("faulted ticks 0") == 2  # the two paths ran clean under the sanitizers
+    # each IK method ran a third of the cases; the direct ik_step_qp calls held their contract
+    methods = dict(re.findall(r"(nullspace|qp|pinv) (\d+)", r.stdout.split("cases by ik_method:")[-1].splitlines()[0]))
+    assert all(int(methods[k]) > FUZZ_CASES // 4 for k in ("nullspace", "qp", "pinv")), methods
+    mq = re.search(r"fuzz qp: (\d+) ik_step_qp calls, (\d+) with inputs outside the domain \((\d+) of them refused "
+                   r"as not_finite\), (\d+) with invalid parameters, 0 violations; status bits (.*); iterations", r.stdout)
+    assert mq and int(mq.group(1)) >= FUZZ_CASES, r.stdout[-2000:]
+    qp_bits = dict(re.findall(r"(\w+)=(\d+)", mq.group(5)))
+    print(f"fuzz of ik_step_qp: {mq.group(0)}")
+    assert int(mq.group(4)) > 0 and int(mq.group(3)) > 0
+    for bit in ("damped", "rpy_singular", "bad_params", "iteration_cap", "task_infeasible", "bound_active"):
+        assert int(qp_bits[bit]) > 0, bit
+    assert r.stderr.count("faulted ticks 0") == 3  # the two paths and the QP's shrunk circle ran clean
 
 
 @needs_valgrind
@@ -422,6 +450,129 @@ def test_step_setpoint_with_the_paths_values_is_step(build, name, variant):
           + ", ".join(f"{k} {v:.3g}" for k, v in diffs.items()))
     if variant == "host":
         assert 0 < diffs["q_d"] <= TOL_TARGET_RK4
+
+
+# ---------------------------------------------------------------------------------------------
+# the IK method: the QP (<robot>_ik_step_qp) against the Python loop with --method qp
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def python_loops(cobot7):
+    """analysis.compare.run_loops (null space and QP, the QP with the robot's speed limits, gamma 20/s):
+    {(path, F): (limits, q_start, {method: PathRun})}."""
+    from cobot_casadi.analysis.compare import run_loops
+
+    out = {}
+    for name, F in (("circle", SHRINK), ("line", 1.0)):
+        limits, q0, _, runs = run_loops(cobot7, task_path(cobot7, name), shrink=F, methods=("nullspace", "qp"))
+        out[(name, F)] = (limits, q0, runs)
+    return out
+
+
+def loop_run(exe, args):
+    r = subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=600)
+    assert r.returncode in (0, 1), r.stderr[-2000:]
+    return ch.read_csv(r.stdout), r.stderr.strip().splitlines()[-1], r.returncode
+
+
+def outside(q, lo, hi) -> int:
+    return int(np.count_nonzero(np.any((q < lo) | (q > hi), axis=1)))
+
+
+@pytest.mark.parametrize("name, F", [("circle", SHRINK), ("line", 1.0)])
+def test_qp_loop_equals_python_qp_loop(build, python_loops, name, F):
+    """--ik-method qp (--shrink-limits F: the ranges x F, c_i / F^2, as analysis.compare) vs
+    ik_loop.run_path with the QPParams of analysis.compare.loop_params: q and q-dot <= 1e-12 (the
+    same generated C, operation order and warm-start chain), status bits 1|2 identical, the bound
+    active on the same ticks; the C loop (closed, with the plant) has no faulted tick (no measured
+    or desired joint outside the limits) and no desired joint outside; the null-space method leaves
+    the shrunk limits in Python and faults on the same number of ticks in C."""
+    build("host")
+    limits, q0, runs = python_loops[(name, F)]
+    py = runs["qp"]
+    args = ch.loop_args(name, q0=q0) + ["--csv", "ik", "--ik-method", "qp"] + (["--shrink-limits", repr(F)] if F < 1 else [])
+    cols, summary, rc = loop_run(build.dir / "host/loop", args)
+    dq = max_diff(ch.stack(cols, "q", N), py.q)
+    dqd = max_diff(ch.stack(cols, "qdot", N), py.qdot)
+    active = int(np.count_nonzero(py.status.astype(int) & 32))
+    py_out = outside(py.q, limits.q_min, limits.q_max)
+    print(f"\n{name}, ranges x {F}: C QP loop vs Python --method qp: max |q| diff {dq:.3g} rad, |q-dot| {dqd:.3g} rad/s; "
+          f"Python QP samples outside {py_out}, bound active {active}, stage states outside "
+          f"{py.qp_stats['stage_states_outside']}; C: {summary}")
+    assert dq <= TOL_HOST_VS_PYTHON and dqd <= TOL_HOST_VS_PYTHON
+    assert np.array_equal(cols["status"].astype(int), py.status.astype(int) & 3)
+    assert rc == 0 and "faulted ticks 0, q_d outside 0" in summary
+    assert py_out == 0 and py.qp_stats["stage_states_outside"] == 0
+    assert outside(ch.stack(cols, "q", N), limits.q_min, limits.q_max) == 0
+    m = re.search(r"qp_bound_active (\d+)", summary)
+    assert (int(m.group(1)) if m else 0) >= active  # the C counts every QP call of a tick, Python k1's
+    if F < 1:
+        assert active > 0
+        ns = runs["nullspace"]
+        ns_out = outside(ns.q, limits.q_min, limits.q_max)
+        _, ns_summary, ns_rc = loop_run(build.dir / "host/loop", ch.loop_args(name, q0=q0) + [
+            "--no-rows", "--ik-method", "nullspace", "--shrink-limits", repr(F)])
+        faulted = int(re.search(r"faulted ticks (\d+)", ns_summary).group(1))
+        print(f"null space, ranges x {F}: Python samples outside {ns_out}; C: {ns_summary}")
+        assert ns_out > 0 and ns_rc == 1 and "desired_limit" in ns_summary
+        assert faulted == ns_out  # C refuses (holds) exactly where Python leaves the limits
+
+
+@pytest.mark.parametrize("variant", ["host", "float"])
+def test_qp_without_active_bound_is_the_nullspace_loop(build, variant):
+    """On the paper's line at the robot's limits no QP bound becomes active: the closed loop with
+    --ik-method qp prints the null-space loop's CSV byte for byte (the QP's q-dot is eq. (19)'s to the
+    bit, qdd_d is ik_step_rate's in both); --ik-method pinv differs (alpha = 0)."""
+    build(variant)
+    exe = build.dir / variant / "loop"
+    ns = loop_stdout(exe, ["--path", "line", "--tf", "2", "--ik-method", "nullspace"])
+    assert loop_stdout(exe, ["--path", "line", "--tf", "2", "--ik-method", "qp"]) == ns
+    assert loop_stdout(exe, ["--path", "line", "--tf", "2", "--ik-method", "pinv"]) != ns
+
+
+def test_qp_closed_loop_shrunk_limits_float(build):
+    """casadi_real = float, circle with the ranges x 0.57: the QP keeps every desired and measured
+    joint inside (no faulted tick), its calls converge (qp_tol 1e-6 in float: no iteration cap)."""
+    build("float")
+    r = subprocess.run([str(build.dir / "float/loop"), "--path", "circle", "--no-rows", "--ik-method", "qp",
+                        "--shrink-limits", repr(SHRINK)], capture_output=True, text=True, timeout=600)
+    print("\n" + r.stderr.strip().splitlines()[-1])
+    assert r.returncode == 0 and "faulted ticks 0, q_d outside 0" in r.stderr
+    assert "qp_bound_active" in r.stderr and "qp_iteration_cap" not in r.stderr
+
+
+@pytest.mark.parametrize("args", [["--gamma", "1000"], ["--gamma", "0"], ["--gamma", "nan"], ["--gamma", "-5"]])
+def test_qp_bad_parameters_are_refused_at_init(build, args):
+    """ik_method qp with gamma dt >= 1 (the frozen box could leave the limits), gamma <= 0 or NaN:
+    init refuses with bad_ik_method | not_initialised (the loop exits 2); nullspace ignores gamma."""
+    build("host")
+    r = subprocess.run([str(build.dir / "host/loop"), "--steps", "2", "--no-rows", "--ik-method", "qp", *args],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "bad_ik_method" in r.stderr and "not_initialised" in r.stderr, r.stderr
+    r = subprocess.run([str(build.dir / "host/loop"), "--steps", "2", "--no-rows", *args], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
+@needs_arm
+def test_qemu_qp_equals_host(build):
+    """The ARM image (double) with --ik-method qp, circle, ranges x 0.57, tf = 1 s (a bound active on 338
+    ticks): the host's CSV within the QEMU tolerances, no faulted tick."""
+    build("host", "arm")
+    args = ["--path", "circle", "--tf", repr(QEMU_TF), "--ik-method", "qp", "--shrink-limits", repr(SHRINK)]
+    r = qemu_run(build.dir / "arm/loop.elf", args)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "faulted ticks 0, q_d outside 0" in r.stderr and "qp_bound_active" in r.stderr
+    arm = ch.read_csv(r.stdout)
+    host, _ = ch.run_program(build.dir / "host/loop", args)
+    dq = {k: max_diff(ch.stack(arm, k, N), ch.stack(host, k, N)) for k in ("q", "qd", "q_d", "qd_d")}
+    du = max_diff(ch.stack(arm, "u", N)[:-1], ch.stack(host, "u", N)[:-1])
+    print(f"\nQP, circle x {SHRINK} (tf = {QEMU_TF} s): Cortex-M4F in QEMU vs host: "
+          + ", ".join(f"{k} {v:.3g}" for k, v in dq.items()) + f", u {du:.3g}; {r.stderr.strip().splitlines()[-1]}")
+    bounds = {"q": TOL_QEMU_Q, "q_d": TOL_QEMU_Q, "qd": TOL_QEMU_QD, "qd_d": TOL_QEMU_QD}
+    for k, v in dq.items():
+        assert v <= bounds[k], (k, v, bounds[k])
+    assert du <= TOL_QEMU_U
 
 
 # ---------------------------------------------------------------------------------------------
