@@ -130,7 +130,7 @@ $(BUILD)/host/fuzz: $(call CTRL_OBJ,host) $(BUILD)/host/fuzz_step.o $(BUILD)/hos
 valgrind: $(BUILD)/host/loop $(BUILD)/host/fuzz
 	$(VALGRIND) --tool=memcheck --error-exitcode=99 --leak-check=full -q $(BUILD)/host/loop --path line --no-rows
 	$(VALGRIND) --tool=memcheck --error-exitcode=99 --leak-check=full -q $(BUILD)/host/loop --path circle --no-rows
-	$(VALGRIND) --tool=memcheck --error-exitcode=99 --leak-check=full -q $(BUILD)/host/fuzz --cases 5000 --seed 2
+	$(VALGRIND) --tool=memcheck --error-exitcode=99 --leak-check=full -q $(BUILD)/host/fuzz --cases 5000 --qp-cases 5000 --seed 2
 
 # --- Cortex-M4F ---
 arm: $(BUILD)/arm/loop.elf $(BUILD)/arm-float/loop.elf

@@ -473,7 +473,7 @@ def python_loops(cobot7):
 def loop_run(exe, args):
     r = subprocess.run([str(exe), *args], capture_output=True, text=True, timeout=600)
     assert r.returncode in (0, 1), r.stderr[-2000:]
-    return ch.read_csv(r.stdout), r.stderr.strip().splitlines()[-1], r.returncode
+    return (ch.read_csv(r.stdout) if r.stdout.strip() else None), r.stderr.strip().splitlines()[-1], r.returncode
 
 
 def outside(q, lo, hi) -> int:
