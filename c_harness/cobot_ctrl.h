@@ -136,14 +136,14 @@ typedef struct {
 /* work arrays of the generated functions called by a tick, sized from the generated macros */
 /* (COBOT_SZ_*_OVERRIDE: a test builds a too-small work struct to see init refuse it) */
 #define CC_MAX4(a, b, c, d) CC_MAX(CC_MAX(a, b), CC_MAX(c, d))
-#ifdef COBOT_SZ_RES_OVERRIDE
-#define COBOT_SZ_RES COBOT_SZ_RES_OVERRIDE
-#else
 #if COBOT_IK_QP_ENABLED
 #define CC_QP_SZ(what) CC_MAC(CC_CAT(IK_STEP_QP_SZ_, what))
 #else
 #define CC_QP_SZ(what) 0
 #endif
+#ifdef COBOT_SZ_RES_OVERRIDE
+#define COBOT_SZ_RES COBOT_SZ_RES_OVERRIDE
+#else
 #define COBOT_SZ_RES \
     CC_MAX(CC_MAX4(CC_MAC(IK_STEP_SZ_RES), CC_MAC(IK_STEP_RATE_SZ_RES), CC_MAC(COMPUTED_TORQUE_SZ_RES), \
                    CC_MAC(GRAVITY_SZ_RES)), CC_QP_SZ(RES))

@@ -320,7 +320,7 @@ def test_work_too_small_is_refused_at_init(build, tmp_path):
         subprocess.run(["cc", *flags, "-c", str(ch.C_HARNESS_DIR / src), "-o", str(o)], check=True)
         objs.append(str(o))
     others = [d / f for f in ("cobot_path.o", "cobot_sim.o", "scenario.o", "cobot7_ik_step.o", "cobot7_ik_step_rate.o",
-                              "cobot7_computed_torque.o", "cobot7_gravity.o", "cobot7_plant_rk4.o", "cobot7_fk.o")]
+                              "cobot7_ik_step_qp.o", "cobot7_computed_torque.o", "cobot7_gravity.o", "cobot7_plant_rk4.o", "cobot7_fk.o")]
     exe = tmp_path / "loop_small"
     subprocess.run(["cc", "-o", str(exe), *objs, *map(str, others), "-lm"], check=True)
     r = subprocess.run([str(exe), "--steps", "3"], capture_output=True, text=True)
