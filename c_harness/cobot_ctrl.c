@@ -238,7 +238,7 @@ static int qp_step(cobot_ctrl *c, const casadi_real *q, const casadi_real *eta_d
     w->arg[3] = c->p_qp;
     w->arg[4] = q_ref;
     w->arg[5] = y_in;
-    for (i = 0; i < 14; ++i) w->res[i] = 0; /* qdot_ns, e, active, task_residual: not needed */
+    for (i = 0; i < 14 && i < COUNT(w->res); ++i) w->res[i] = 0; /* qdot_ns, e, active, task_residual: not needed */
     w->res[0] = qdot;
     if (diag != 0) {
         w->res[2] = diag->eta;
@@ -515,7 +515,7 @@ static int ik_qdd(cobot_ctrl *c, const casadi_real *q, const casadi_real *eta_d,
     w->arg[2] = eta_d_dot;
     w->arg[3] = eta_d_ddot;
     w->arg[4] = c->p_ik;
-    for (i = 0; i < 10; ++i) w->res[i] = 0;
+    for (i = 0; i < 10 && i < COUNT(w->res); ++i) w->res[i] = 0; /* (init checked the size) */
     w->res[1] = qddot;
     return IK_RATE(w->arg, w->res, w->iw, w->w, 0);
 }
