@@ -41,6 +41,10 @@ TOL_C_VS_CASADI_QP = 1e-11
 TOL_C_VS_CASADI_IK = 1e-9
 TOL_C_VS_CASADI_CAP = 1e-7
 N_STRESS = 1000
+# The same C built with --trig libm (sin/cos from libm as CasADi's evaluation calls them): then
+# only the operation order could differ, and it does not: measured 0.0 (bit-identical) on every
+# output of all 1000 stress states, converged, damped and at the cap, on both robots.
+TOL_C_LIBM_VS_CASADI = 1e-14
 # The campaign with --method qp: the issue's success rate, on a seeded subset (the full 10,000
 # targets per robot are a measured figure in docs/ik.md).
 CAMPAIGN_SUCCESS = 0.995
@@ -257,6 +261,33 @@ def test_generated_c_equals_casadi_and_stays_in_the_box(robot):
     assert max(worst["converged"].values()) <= TOL_C_VS_CASADI_IK  # qdot_ns: eq. (19) as <robot>_ik_step
     assert max(worst["damped"].values(), default=0.0) <= TOL_C_VS_CASADI_IK
     assert max(worst["cap"].values()) <= TOL_C_VS_CASADI_CAP
+
+
+def test_generated_c_with_libm_trig_equals_casadi_on_every_stress_state(robot, tmp_path):
+    """What the inline trig's ulp becomes above is the state's conditioning, not the C: built with
+    libm's sin/cos the generated step equals CasADi's evaluation on all 1000 stress states."""
+    import ctypes
+
+    from cobot_casadi.codegen.emit import write_robot
+    from cobot_casadi.runtime.compiled import CFunction, compile_shared
+
+    folder = write_robot(robot, tmp_path, trig="libm")
+    lib = ctypes.CDLL(str(compile_shared([folder / f"{robot.name}_ik_step_qp.c"])))
+    c = CFunction(lib, f"{robot.name}_ik_step_qp")
+    states = stress_states(robot, N_STRESS, seed=0)
+    f = ik_qp.build_ik_step_qp(robot)
+    names = f.name_in()
+    batch = f.map(len(states))(*[np.column_stack([st[k] for st in states]) for k in names])
+    worst, at_cap = 0.0, 0
+    for j, st in enumerate(states):
+        oc = dict(zip(c.out_names, c(*[st[k] for k in names])))
+        at_cap += bool(int(oc["status"]) & ik_qp.STATUS_ITERATION_CAP)
+        for i, name in enumerate(f.name_out()):
+            w = f.size_out(i)[1]
+            b = np.array(batch[i][:, j * w:(j + 1) * w]).ravel(order="F")
+            worst = max(worst, float(np.max(np.abs(np.ravel(oc[name]) - b) / np.maximum(1.0, np.abs(b)))))
+    assert at_cap >= 10  # the unconverged iterates are compared too
+    assert worst <= TOL_C_LIBM_VS_CASADI, worst
 
 
 def test_invalid_parameters_and_continuous_joints(cobot7):
