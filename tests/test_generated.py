@@ -79,11 +79,15 @@ def test_one_file_per_function_index_header_and_cmake(robot):
 
 @pytest.mark.parametrize("real", ["double", "float"])
 def test_strict_c99_compile_and_no_writable_globals(tmp_path, robot, real):
-    objs = []
-    for src in sorted((GENERATED / robot.name).glob("*.c")):
+    from concurrent.futures import ThreadPoolExecutor
+
+    def compile_one(src):
         obj = tmp_path / (src.stem + ".o")
         subprocess.run(["gcc", *STRICT, "-O2", f"-Dcasadi_real={real}", "-I", str(src.parent), "-c", str(src), "-o", str(obj)], check=True)
-        objs.append(obj)
+        return obj
+
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:  # one gcc per core
+        objs = list(pool.map(compile_one, sorted((GENERATED / robot.name).glob("*.c"))))
     # the index header compiles on its own and in C++ would be extern "C"
     hdr = tmp_path / "use.c"
     hdr.write_text(f'#include "{robot.name}.h"\nint main(void) {{ return {robot.name.upper()}_N == {robot.n} ? 0 : 1; }}\n')
