@@ -3,6 +3,7 @@
 #   bash run.sh        the main job: regenerate generated/, evaluate and validate the paper's robot,
 #                      then its IK on the circle (Fig. 4) and computed-torque tracking on the line (Fig. 5)
 #   bash run.sh test   the whole test suite (what CI runs)
+#   bash run.sh bench  every figure of BENCHMARKS.md, re-measured: python -m bench --all (hours on a small machine)
 set -euo pipefail
 cd "$(dirname "$0")"
 what="${1:-main}"
@@ -18,6 +19,8 @@ what="${1:-main}"
 #                           ROS 1 from Debian's archive for the URDF/bag round trip (in a private network)
 #   chromium                headless Chromium (WebGL on its bundled SwiftShader) for the run viewer's browser
 #                           tests (tests/test_ros2_outputs.py; skipped without it) and `view --screenshot`
+# bench only:
+#   g++ valgrind            the Pinocchio C++ harness and the peers' generators, callgrind instruction counts
 MAIN_APT=(gcc)
 TEST_APT=(make cmake valgrind
   gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
@@ -29,7 +32,8 @@ TEST_APT=(make cmake valgrind
 case "$what" in
   main) APT_PACKAGES=("${MAIN_APT[@]}"); EXTRAS="reference" ;;
   test) APT_PACKAGES=("${MAIN_APT[@]}" "${TEST_APT[@]}"); EXTRAS="test" ;;
-  *) echo "usage: bash run.sh [main|test]" >&2; exit 2 ;;
+  bench) APT_PACKAGES=("${MAIN_APT[@]}" g++ valgrind); EXTRAS="bench" ;;
+  *) echo "usage: bash run.sh [main|test|bench]" >&2; exit 2 ;;
 esac
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
@@ -45,6 +49,8 @@ fi
 # --- Python packages, in a venv of the project's own (editable: the checkout is the package) ---
 #   main: cobot-casadi with casadi (pinned), numpy, matplotlib, rosbags, and PyPI `pin` (Pinocchio) for validate
 #   test: the same plus pytest, sympy, example-robot-data, import-linter, mcap and mcap-ros2-support
+#   bench: pin, example-robot-data and the peers of python -m bench --peers: adam-robotics[casadi],
+#          cmeel-cppad, cmeel-cppadcodegen
 PY=.venv/bin/python
 if [ ! -x "$PY" ]; then
   python3 -m venv .venv
@@ -69,5 +75,8 @@ case "$what" in
   test)
     "$PY" -m gen --check
     "$PY" -m pytest -q
+    ;;
+  bench)
+    "$PY" -m bench --all      # writes bench/results*.json, bench/scaling.json, docs/img/scaling.png, BENCHMARKS.md's tables
     ;;
 esac

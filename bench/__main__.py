@@ -1,5 +1,6 @@
 """``python -m bench [--robot NAME]... [--cflags FLAGS] [--quick] [--markdown] [--output PATH]``;
-``python -m bench --scaling [--quick]``. See BENCHMARKS.md."""
+``python -m bench --peers [--peer NAME]... [--flag-sets 'F;F']``; ``python -m bench --scaling [--quick]``;
+``python -m bench --all`` (everything BENCHMARKS.md shows). See BENCHMARKS.md."""
 from __future__ import annotations
 
 import argparse
@@ -11,7 +12,8 @@ from pathlib import Path
 
 from cobot_casadi.robot import RobotFileError
 
-from . import measure, report
+from . import cxx, measure, report, scaling, suite
+from . import peers as pr
 
 DEFAULT_OUTPUT = Path(__file__).resolve().parent / "results.json"
 
@@ -52,22 +54,54 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--seed", type=int, default=1, help="seed of the pseudo-random inputs (default: %(default)s)")
     sc = ap.add_argument_group("scaling study")
     sc.add_argument("--scaling", action="store_true",
-                    help="instead: the scaling study over synthetic DH chains n = 2..14 (writes bench/scaling.json "
+                    help="instead: the scaling study over synthetic DH chains n = 2..30 (writes bench/scaling.json "
                     "and docs/img/scaling.png; with --quick n = 2..4 and nothing written unless asked)")
     sc.add_argument("--scaling-n", type=lambda s: [int(x) for x in s.split(",")], metavar="N,N,...",
-                    help="the chain lengths of the scaling study (default 2,3,...,14)")
+                    help="the chain lengths of the scaling study (default 2,...,10,12,14,17,20,24,30)")
     sc.add_argument("--figure", type=Path, default=None, help="where the scaling figure goes (default docs/img/scaling.png)")
     ap.add_argument("--build-dir", type=Path, default=measure.DEFAULT_BUILD_DIR,
                     help="where the harness and objects are built (default: build/bench/)")
+    pg = ap.add_argument_group("peers (other routes to C on the same model; needs the bench extra: pip install -e '.[bench]')")
+    pg.add_argument("--peers", action="store_true",
+                    help="also build, check (<= 1e-12 against our C) and measure the peers: Pinocchio on casadi::SX, "
+                    "ADAM's CasADi backend, Pinocchio's CppADCodeGen (natural and same-trig C)")
+    pg.add_argument("--peer", action="append", choices=pr.PEERS, metavar="NAME",
+                    help=f"only these peers (repeatable; default all: {', '.join(pr.PEERS)})")
+    pg.add_argument("--variants", default=None, metavar="V,V",
+                    help="the peers' trig variants: natural (their C as written, libm sin/cos) and/or sametrig "
+                    "(our inline sin/cos) (default both)")
+    pg.add_argument("--flag-sets", default=None, metavar="'F;F;...'",
+                    help="several flag sets in one run, ';'-separated (e.g. '-O3;-O2;-O3 -march=native'); each "
+                    "writes its own results file (bench/results.json for -O3, bench/results_<flags>.json)")
+    pg.add_argument("--no-skip", action="store_true",
+                    help="measure every peer function at every flag set (by default -O2 and -O3 -march=native leave "
+                    "out the jac(Pinocchio-in-SX) peers and ADAM's derivatives, and -O3 the same-trig jac RK4 "
+                    "Jacobians: the C that takes longest to compile; see bench/suite.py)")
+    pg.add_argument("--all", action="store_true",
+                    help="re-measure everything BENCHMARKS.md shows: --peers at -O3, -O2 and -O3 -march=native, "
+                    "the scaling study n = 2..30, the figure, and the tables in BENCHMARKS.md (--write-md)")
+    pg.add_argument("--write-md", type=Path, default=None, metavar="PATH",
+                    help="rewrite the generated tables of this Markdown file (between its <!-- bench:... --> "
+                    "markers) from the results (with --all: BENCHMARKS.md)")
     return ap
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     args.cflags_list = shlex.split(args.cflags)
+    if args.all or args.peers or args.flag_sets or args.write_md is not None:
+        try:
+            return suite.main_suite(args)
+        except pr.PeersUnavailable as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        except (measure.BenchError, RobotFileError, cxx.BuildFailed) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        except subprocess.CalledProcessError as exc:
+            print(f"error: {shlex.join(map(str, exc.cmd))} failed with exit code {exc.returncode}", file=sys.stderr)
+            return 1
     if args.from_json and args.scaling:
-        from . import scaling
-
         results = json.loads(args.from_json.read_text(encoding="utf-8"))
         print(scaling.markdown(results) if args.markdown else scaling.text_summary(results))
         if args.figure is not None:
@@ -80,9 +114,7 @@ def main(argv=None) -> int:
         return 0
     try:
         if args.scaling:
-            from .scaling import main_scaling
-
-            return main_scaling(args)
+            return scaling.main_scaling(args)
         results = measure.run(
             args.robot, quick=args.quick, cflags=shlex.split(args.cflags), cc=args.cc, build_dir=args.build_dir,
             cpu=None if args.no_pin else args.cpu, functions=args.function, seed=args.seed,

@@ -439,13 +439,18 @@ def _empty_declarations() -> str:
     ])
 
 
-def harness_source(robot, header: Path, specs: list[FunctionSpec], seed: int) -> tuple[str, dict, dict]:
+def harness_source(robot, header: Path, specs: list[FunctionSpec], seed: int,
+                   overrides: dict[str, tuple[list[np.ndarray], list[np.ndarray]]] | None = None) -> tuple[str, dict, dict]:
     """The harness C of `specs` (and of the empty function ``bench_empty``, see EMPTY_SOURCE), the
     base inputs it uses ({function: [flat input arrays]}) and the inputs drawn generically
-    ({function: [input names]})."""
+    ({function: [input names]}). `overrides`: {function: (values, scales)} given instead of drawn
+    (the peers get exactly the inputs of our function of the same suffix)."""
     blocks, table, inputs, generic = [_empty_declarations()], [], {}, {}
     for spec in [*specs, empty_spec(robot)]:
-        values, scales, generic[spec.name] = draw_inputs(robot, spec, seed)
+        if overrides and spec.name in overrides:
+            (values, scales), generic[spec.name] = overrides[spec.name], []
+        else:
+            values, scales, generic[spec.name] = draw_inputs(robot, spec, seed)
         inputs[spec.name] = values
         blocks.append(function_block(spec, values, scales))
         table.append(f'    {{"{spec.name}", {spec.name}_setup, {spec.name}_loop, {spec.name}_dump}},')

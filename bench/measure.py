@@ -42,14 +42,17 @@ from cobot_casadi.runtime import generated_sources  # the committed C when in sy
 from cobot_casadi.symbolic.registry import SUFFIXES
 from cobot_casadi.symbolic.registry import build_all
 
-from .harness import EMPTY, EMPTY_SOURCE, FunctionSpec, harness_source, parse_header
+from . import pinocchio as pn
+from .harness import EMPTY, EMPTY_SOURCE, FunctionSpec, draw_inputs, harness_source, parse_header
 from .machine import machine_info
 from .report import portable_path
 
 REPO = Path(__file__).resolve().parent.parent
 GENERATED_DIR = REPO / "generated"
 DEFAULT_BUILD_DIR = REPO / "build" / "bench"
-DEFAULT_CFLAGS = ("-O2",)
+# -O3: each side at its best flags, as a Pinocchio user builds it (its CMake release build); -O2
+# and -O3 -march=native with --cflags (python -m bench --all measures all three)
+DEFAULT_CFLAGS = ("-O3",)
 # Added for the harness only (not for the generated code): binding every symbol at load keeps the
 # dynamic linker's lazy binding of libm out of the first calls (and out of the instruction counts).
 HARNESS_CFLAGS: tuple[str, ...] = ()
@@ -172,7 +175,8 @@ def time_generation(robot: Robot) -> float:
 def link_harness(ctx, cfg, objects, log) -> Path:
     """Write the timing harness of ctx.specs, compile it with the empty reference function and
     link it with the generated objects; records binary and inputs in ctx.extra, returns the binary."""
-    src, inputs, generic = harness_source(ctx.robot, ctx.header, ctx.specs, cfg.seed)
+    src, inputs, generic = harness_source(ctx.robot, ctx.header, ctx.specs, cfg.seed,
+                                          overrides=ctx.extra.get("input_overrides"))
     harness_c, harness_o = ctx.build_dir / "harness.c", ctx.build_dir / "harness.o"
     harness_c.write_text(src, encoding="utf-8")
     empty_c, empty_o = ctx.build_dir / f"{EMPTY}.c", ctx.build_dir / f"{EMPTY}.o"
@@ -478,9 +482,6 @@ def prepare_pinocchio(ctx: RobotContext, build: dict) -> Harness | None:
     """Model and inputs files of this robot for the (already built) Pinocchio harness, and the
     equality check: Pinocchio's outputs at the benchmark's base inputs against our generated C's.
     Returns None when none of the mapped functions is benchmarked."""
-    from . import pinocchio as pn
-    from .harness import draw_inputs
-
     entries = []
     for spec in ctx.specs:
         suffix = ctx.suffix(spec.name)
@@ -515,8 +516,10 @@ def prepare_pinocchio(ctx: RobotContext, build: dict) -> Harness | None:
     return Harness("pinocchio", argv, names, pn.EMPTY, {f"pinbench_{sfx}": sfx for sfx in names}, info)
 
 
-# The targets: ours / Pinocchio, both in time and in instructions, for every robot.
-TARGET_RATIOS = {"fk_jac": 0.3, "mass": 0.5, "gravity": 0.25, "coriolis": 0.5, "inverse_dynamics": 0.25}
+# The targets: ours / templated Pinocchio C++ (both at -O3), in time and in instructions, for every
+# robot (issue 16; the peers' targets are in bench/peer_report.py).
+TARGET_RATIOS = {"fk_jac": 0.25, "mass": 0.15, "gravity": 0.2, "coriolis": 0.35, "inverse_dynamics": 0.2,
+                 "forward_dynamics": 0.15, "inverse_dynamics_derivatives": 0.3, "forward_dynamics_derivatives": 0.3}
 
 
 def add_ratios(per_fn: dict[str, dict]) -> None:
@@ -539,12 +542,15 @@ def add_ratios(per_fn: dict[str, dict]) -> None:
 def run(robots: list[str] | None = None, quick: bool = False, *, cflags: list[str] | tuple[str, ...] | None = None,
         cc: str | None = None, build_dir: str | Path | None = None, cpu: int | None = -2,
         functions: list[str] | None = None, seed: int = 1, callgrind: bool = True,
-        implementations: list[str] | None = None, log: Callable[[str], None] = _log) -> dict:
+        implementations: list[str] | None = None, log: Callable[[str], None] = _log,
+        extra_harnesses: Callable[[RobotContext], dict[str, Harness]] | None = None) -> dict:
     """Benchmark `robots` (names or robot-file paths; default: cobot7 and panda) and
     return the results dict (see the module docstring). `quick` uses tiny repeat counts and no
     Pinocchio (CI smoke test); `functions` limits the run to these suffixes; `cpu` pins to a core
     (-2: choose, None: no pinning); `implementations` defaults to ours and, unless quick,
-    Pinocchio (skipped with a note when its headers are missing)."""
+    Pinocchio (skipped with a note when its headers are missing); `extra_harnesses(ctx)` adds
+    more implementations of the robot after ours is built (the peers, bench/peer_bench.py): their
+    figures go to ``results[robot][suffix]["peers"][impl]``."""
     t_start = time.perf_counter()
     load_start = _loadavg()
     settings = QUICK if quick else FULL
@@ -579,8 +585,6 @@ def run(robots: list[str] | None = None, quick: bool = False, *, cflags: list[st
     results: dict = {"robots": [], "build": {}}
     pin_build = None
     if "pinocchio" in impls:
-        from . import pinocchio as pn
-
         try:
             pin_build = pn.build_harness(pn.cxx_for(cfg.cc), cfg.cflags, log)
             results["pinocchio"] = {k: portable_path(v) if isinstance(v, Path) else v for k, v in pin_build.items()}
@@ -617,10 +621,17 @@ def run(robots: list[str] | None = None, quick: bool = False, *, cflags: list[st
             if h is not None:
                 harnesses["pinocchio"] = h
                 results["build"][robot.name]["pinocchio_check"] = ctx.extra["pinocchio_check"]
+        if extra_harnesses is not None:
+            harnesses.update(extra_harnesses(ctx))
+            if "peers_build" in ctx.extra:
+                results["build"][robot.name]["peers"] = ctx.extra["peers_build"]
         per_fn: dict[str, dict] = {s.name[len(robot.name) + 1 :]: {} for s in specs}
         for impl, figs in measure(ctx, harnesses).items():
             for suffix, fig in figs.items():
-                per_fn.setdefault(suffix, {}).update({f"{impl}_{k}": v for k, v in fig.items()})
+                if impl in IMPLEMENTATIONS:
+                    per_fn.setdefault(suffix, {}).update({f"{impl}_{k}": v for k, v in fig.items()})
+                else:
+                    per_fn.setdefault(suffix, {}).setdefault("peers", {})[impl] = fig
         overhead = ctx.extra.get("loop_overhead_ns", {})
         results["build"][robot.name]["loop_overhead_ns"] = overhead.get("ours")
         if "pinocchio" in overhead:

@@ -8,9 +8,10 @@ row, ``appendBodyToJoint`` with the inertia moved into the joint frame, a ``tool
 The harness is one C++ translation unit, header-only Pinocchio from the PyPI ``pin`` wheel
 (``site-packages/cmeel.prefix/include``) compiled with our compiler and flags plus ``-std=c++17
 -DNDEBUG`` (Eigen's asserts off, as in any release build). It takes minutes to compile, so the
-binary is cached in ``$COBOT_CASADI_CACHE/bench/`` (default ``~/.cache/cobot-casadi/bench/``), keyed
-by a hash of the source, the compiler's version, the flags and the Pinocchio and Eigen headers'
-versions. One binary serves every robot (the model is read at run time).
+binary is cached (:mod:`bench.cxx`) in ``$COBOT_CASADI_CACHE/bench/`` (default
+``~/.cache/cobot-casadi/bench/``), keyed by a hash of the source, the compiler's version, the flags
+and the Pinocchio and Eigen headers' versions. One binary serves every robot (the model is read at
+run time).
 
 Which Pinocchio calls stand for which of our functions (the timed body, nothing else):
 
@@ -22,25 +23,32 @@ gravity            computeGeneralizedGravity
 coriolis           computeCoriolisMatrix
 inverse_dynamics   rnea
 forward_dynamics   aba
+inverse_dynamics_  computeRNEADerivatives (∂τ/∂q, ∂τ/∂q̇; it also fills ∂τ/∂q̈ = M)
+derivatives
+forward_dynamics_  computeABADerivatives (q̈, ∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂u = M⁻¹)
+derivatives
+plant_rk4_         4 × computeABADerivatives and the RK4 stage products in Eigen (see the harness)
+jacobian
 =================  ==========================================================================
 """
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import os
 import re
 import shutil
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
+from . import cxx
+from .machine import tool_version
+
 SOURCE = Path(__file__).resolve().parent / "pinocchio_harness.cpp"
 
-# our suffix -> (the Pinocchio calls timed, how many of q, v, a/tau it reads)
+# our suffix -> (the Pinocchio calls timed, how many of q, v, a/tau it reads); SCALARS: the scalar
+# inputs after the vectors
 CALLS: dict[str, tuple[str, int]] = {
     "fk": ("forwardKinematics + updateFramePlacement", 1),
     "fk_jac": ("forwardKinematics + computeJointJacobians + getFrameJacobian (LOCAL_WORLD_ALIGNED)", 1),
@@ -49,7 +57,11 @@ CALLS: dict[str, tuple[str, int]] = {
     "coriolis": ("computeCoriolisMatrix", 2),
     "inverse_dynamics": ("rnea", 3),
     "forward_dynamics": ("aba", 3),
+    "inverse_dynamics_derivatives": ("computeRNEADerivatives", 3),
+    "forward_dynamics_derivatives": ("computeABADerivatives", 3),
+    "plant_rk4_jacobian": ("4 x computeABADerivatives + RK4 stage products (Eigen)", 3),
 }
+SCALARS = {"plant_rk4_jacobian": 2}  # dt, gcomp
 EMPTY = "empty"  # the harness loop around a function that does nothing
 # The preprocessor definitions Pinocchio's CMake target pinocchio::pinocchio_headers sets.
 DEFINES = ("BOOST_MPL_LIMIT_LIST_SIZE=30", "BOOST_MPL_LIMIT_VECTOR_SIZE=30", "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
@@ -132,60 +144,42 @@ def cxx_for(cc: str) -> str:
 
 
 def cache_root() -> Path:
-    d = Path(os.environ.get("COBOT_CASADI_CACHE", Path.home() / ".cache" / "cobot-casadi")) / "bench"
-    d.mkdir(parents=True, exist_ok=True)
-    return d
+    return cxx.cache_root()
 
 
-def compile_command(cxx: str, cflags: tuple[str, ...], pin_inc: Path, eigen_inc: Path, out: Path) -> list[str]:
-    return [cxx, *cflags, *CXXFLAGS_EXTRA, *(f"-D{d}" for d in DEFINES), f"-I{pin_inc}", f"-I{eigen_inc}",
+def harness_program(cxx_cmd: str, cflags: tuple[str, ...]) -> cxx.Program:
+    pin_inc, eigen_inc = include_dirs()
+    versions = header_versions(pin_inc, eigen_inc)
+    return cxx.Program(
+        "pinocchio_harness",
+        [cxx_cmd, *cflags, *CXXFLAGS_EXTRA, *(f"-D{d}" for d in DEFINES), f"-I{pin_inc}", f"-I{eigen_inc}", str(SOURCE)],
+        list(LDFLAGS), [SOURCE], key_extra=[versions["pinocchio"], versions["eigen"]],
+        note="compiling the C++ harness (one translation unit, takes minutes; cached afterwards)")
+
+
+def compile_command(cxx_cmd: str, cflags: tuple[str, ...], pin_inc: Path, eigen_inc: Path, out: Path) -> list[str]:
+    return [cxx_cmd, *cflags, *CXXFLAGS_EXTRA, *(f"-D{d}" for d in DEFINES), f"-I{pin_inc}", f"-I{eigen_inc}",
             str(SOURCE), "-o", str(out), *LDFLAGS]
 
 
-def build_harness(cxx: str, cflags: tuple[str, ...], log) -> dict:
+def build_harness(cxx_cmd: str, cflags: tuple[str, ...], log) -> dict:
     """The cached harness binary (compiled now when missing): {"binary", "cached", "compile_s", ...}."""
-    from .machine import tool_version
-
     pin_inc, eigen_inc = include_dirs()
     versions = header_versions(pin_inc, eigen_inc)
-    compiler = tool_version([cxx, "--version"])
+    compiler = tool_version([cxx_cmd, "--version"])
     if compiler is None:
-        raise PinocchioUnavailable(f"C++ compiler '{cxx}' not found")
-    h = hashlib.sha256()
-    for part in (SOURCE.read_bytes(), compiler.encode(), cxx.encode(), *(f.encode() for f in cflags),
-                 *(f.encode() for f in CXXFLAGS_EXTRA + DEFINES + LDFLAGS), versions["pinocchio"].encode(),
-                 versions["eigen"].encode(), str(eigen_inc).encode()):
-        h.update(part + b"\0")
-    key = h.hexdigest()[:20]
-    out_dir = cache_root() / f"pinocchio-{key}"
-    binary = out_dir / "pinocchio_harness"
-    info = {"binary": binary, "key": key, "cxx": cxx, "compiler": compiler,
+        raise PinocchioUnavailable(f"C++ compiler '{cxx_cmd}' not found")
+    prog = harness_program(cxx_cmd, tuple(cflags))
+    try:
+        built = cxx.build(prog, lambda m: log(f"pinocchio: {m}"))
+    except cxx.BuildFailed as exc:
+        raise PinocchioUnavailable(str(exc)) from None
+    return {"binary": built["binary"], "key": built["key"], "cxx": cxx_cmd, "compiler": compiler,
             "flags": " ".join([*cflags, *CXXFLAGS_EXTRA]), "defines": " ".join(DEFINES),
-            "pinocchio_include": str(pin_inc), "eigen_include": str(eigen_inc), **{f"{k}_version": v for k, v in versions.items()}}
-    if binary.exists():
-        log(f"pinocchio: cached harness {binary}")
-        return {**info, "cached": True, "compile_s": None}
-    out_dir.mkdir(parents=True, exist_ok=True)
-    tmp = out_dir / f".pinocchio_harness.{os.getpid()}"
-    cmd = compile_command(cxx, cflags, pin_inc, eigen_inc, tmp)
-    log(f"pinocchio: compiling the C++ harness (one translation unit, takes minutes; cached afterwards in {out_dir})")
-    log(f"pinocchio: {' '.join(cmd)}")
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    while True:
-        try:
-            stdout, stderr = proc.communicate(timeout=30)
-            break
-        except subprocess.TimeoutExpired:
-            log(f"pinocchio: still compiling ({time.perf_counter() - t0:.0f} s)")
-    compile_s = time.perf_counter() - t0
-    if proc.returncode != 0:
-        tmp.unlink(missing_ok=True)
-        log(f"pinocchio: compile failed ({proc.returncode}):\n{stderr.strip()[:4000]}")
-        raise subprocess.CalledProcessError(proc.returncode, cmd, stdout, stderr)
-    os.replace(tmp, binary)
-    log(f"pinocchio: compiled in {compile_s:.0f} s")
-    return {**info, "cached": False, "compile_s": compile_s}
+            "pinocchio_include": str(pin_inc), "eigen_include": str(eigen_inc),
+            **{f"{k}_version": v for k, v in versions.items()},
+            "cached": built["cached"], "compile_s": None if built["cached"] else built["compile_s"],
+            "cpu_s": built.get("cpu_s"), "build_compile_s": built.get("compile_s")}
 
 
 # ---- model and inputs files --------------------------------------------------------------------
@@ -213,12 +207,17 @@ def model_file_text(robot) -> str:
 
 
 def inputs_file_text(n: int, entries: list[tuple[str, int, list[np.ndarray], list[np.ndarray]]]) -> str:
-    """entries: (suffix, nin, base inputs, perturbation scales), inputs in the order q, v, a/tau."""
+    """entries: (suffix, nin, base inputs, perturbation scales), inputs in the order q, v, a/tau,
+    then the SCALARS[suffix] scalar inputs (plant_rk4_jacobian: dt, gcomp)."""
     lines = []
     for suffix, nin, base, scale in entries:
-        pad = [np.zeros(n)] * (3 - len(base))
-        lines += [f"fn {suffix} {nin}", "base " + _nums(np.concatenate([*base, *pad])),
-                  "scale " + _nums(np.concatenate([*scale, *pad]))]
+        ns = SCALARS.get(suffix, 0)
+        vb, sb = list(base[: len(base) - ns]), list(base[len(base) - ns:])
+        vs, ss = list(scale[: len(scale) - ns]), list(scale[len(scale) - ns:])
+        pad = [np.zeros(n)] * (3 - len(vb))
+        lines += [f"fn {suffix} {nin} {ns}" if ns else f"fn {suffix} {nin}",
+                  "base " + _nums(np.concatenate([*vb, *pad, *map(np.ravel, sb)])),
+                  "scale " + _nums(np.concatenate([*vs, *pad, *map(np.ravel, ss)]))]
     return "\n".join(lines) + "\n"
 
 
@@ -242,8 +241,11 @@ def pinocchio_outputs(suffix: str, d: dict[str, np.ndarray], n: int) -> list[np.
         if suffix == "fk_jac":
             outs.append(d["J"])
         return outs
-    key = {"mass": "M", "gravity": "g", "coriolis": "C", "inverse_dynamics": "tau", "forward_dynamics": "qdd"}[suffix]
-    return [d[key]]
+    keys = {"mass": ["M"], "gravity": ["g"], "coriolis": ["C"], "inverse_dynamics": ["tau"], "forward_dynamics": ["qdd"],
+            "inverse_dynamics_derivatives": ["dtau_dq", "dtau_dqd"],
+            "forward_dynamics_derivatives": ["qdd", "dqdd_dq", "dqdd_dqd", "dqdd_du"],
+            "plant_rk4_jacobian": ["A", "B"]}[suffix]
+    return [d[k] for k in keys]
 
 
 def compare(ours: dict[str, list[np.ndarray]], pin: dict[str, list[np.ndarray]]) -> dict[str, float]:

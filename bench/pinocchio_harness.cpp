@@ -14,7 +14,7 @@
  *   pinocchio_harness MODEL INPUTS count K [fn ...]           callgrind client requests around K calls
  *
  * The benchmarked functions carry our suffixes (fk, fk_jac, mass, gravity, coriolis,
- * inverse_dynamics, forward_dynamics) and wrap these Pinocchio calls, nothing else:
+ * inverse_dynamics, forward_dynamics and the derivatives) and wrap these Pinocchio calls, nothing else:
  *   fk                forwardKinematics + updateFramePlacement(tool)
  *   fk_jac            forwardKinematics + computeJointJacobians + getFrameJacobian(tool, LOCAL_WORLD_ALIGNED)
  *   mass              crba            (fills the upper triangle only)
@@ -22,6 +22,14 @@
  *   coriolis          computeCoriolisMatrix
  *   inverse_dynamics  rnea
  *   forward_dynamics  aba
+ *   inverse_dynamics_derivatives  computeRNEADerivatives  (dtau_dq, dtau_dv; it also fills M = dtau/da)
+ *   forward_dynamics_derivatives  computeABADerivatives   (ddq, ddq_dq, ddq_dv, Minv = dqdd/du)
+ *   plant_rk4_jacobian  A = d(q+, v+)/d(q, v), B = d(q+, v+)/du of one RK4 step of ddq = aba(q, v, u)
+ *                     (u held; gcomp = 1 adds g(q) at every stage), as a Pinocchio user writes it:
+ *                     computeABADerivatives at each of the four stages (and, when gcomp != 0,
+ *                     computeGeneralizedGravity + computeGeneralizedGravityDerivatives), the stage
+ *                     Jacobians K_i = A_i (I + c_i dt K_(i-1)) with A_i = [0 I; ddq_dq ddq_dv] applied
+ *                     blockwise (Eigen products in preallocated matrices), Phi = I + dt/6 (K1 + 2K2 + 2K3 + K4)
  * Each is an extern "C" noinline function pinbench_<fn> so that callgrind sees one callee per
  * algorithm. The loop around them is the C harness's (bench/harness_template.c): inputs perturbed
  * before every call (base + t * scale, 16 offsets of at most 1e-4), one output entry per call
@@ -46,11 +54,13 @@
 #include <Eigen/Geometry>
 
 #include "pinocchio/multibody.hpp"
+#include "pinocchio/algorithm/aba-derivatives.hpp"
 #include "pinocchio/algorithm/aba.hpp"
 #include "pinocchio/algorithm/crba.hpp"
 #include "pinocchio/algorithm/frames.hpp"
 #include "pinocchio/algorithm/jacobian.hpp"
 #include "pinocchio/algorithm/kinematics.hpp"
+#include "pinocchio/algorithm/rnea-derivatives.hpp"
 #include "pinocchio/algorithm/rnea.hpp"
 
 #if defined(__has_include)
@@ -158,44 +168,136 @@ static void load_model(const char *path) {
 
 static pin::Data::Matrix6x J_tool; /* getFrameJacobian's output */
 
+/* The RK4 step's Jacobian: preallocated work (sized by load_inputs) */
+struct Rk4 {
+  Eigen::MatrixXd K, Ku, Kn, Kun, Asum, Bsum, A, Bm, Dq, dg;
+  Vec xq, xv, fq, fv, uc;
+};
+static Rk4 W;
+
+typedef const double *Scalars; /* dt, gcomp (plant_rk4_jacobian only) */
+
 extern "C" {
-__attribute__((noinline)) void pinbench_fk(const Vec &q, const Vec &, const Vec &) {
+__attribute__((noinline)) void pinbench_fk(const Vec &q, const Vec &, const Vec &, Scalars) {
   pin::forwardKinematics(B.model, *B.data, q);
   pin::updateFramePlacement(B.model, *B.data, B.tool);
 }
-__attribute__((noinline)) void pinbench_fk_jac(const Vec &q, const Vec &, const Vec &) {
+__attribute__((noinline)) void pinbench_fk_jac(const Vec &q, const Vec &, const Vec &, Scalars) {
   pin::forwardKinematics(B.model, *B.data, q);
   pin::computeJointJacobians(B.model, *B.data);
   pin::getFrameJacobian(B.model, *B.data, B.tool, pin::LOCAL_WORLD_ALIGNED, J_tool); /* also sets oMf[tool] */
 }
-__attribute__((noinline)) void pinbench_mass(const Vec &q, const Vec &, const Vec &) { pin::crba(B.model, *B.data, q); }
-__attribute__((noinline)) void pinbench_gravity(const Vec &q, const Vec &, const Vec &) {
+__attribute__((noinline)) void pinbench_mass(const Vec &q, const Vec &, const Vec &, Scalars) { pin::crba(B.model, *B.data, q); }
+__attribute__((noinline)) void pinbench_gravity(const Vec &q, const Vec &, const Vec &, Scalars) {
   pin::computeGeneralizedGravity(B.model, *B.data, q);
 }
-__attribute__((noinline)) void pinbench_coriolis(const Vec &q, const Vec &v, const Vec &) {
+__attribute__((noinline)) void pinbench_coriolis(const Vec &q, const Vec &v, const Vec &, Scalars) {
   pin::computeCoriolisMatrix(B.model, *B.data, q, v);
 }
-__attribute__((noinline)) void pinbench_inverse_dynamics(const Vec &q, const Vec &v, const Vec &a) {
+__attribute__((noinline)) void pinbench_inverse_dynamics(const Vec &q, const Vec &v, const Vec &a, Scalars) {
   pin::rnea(B.model, *B.data, q, v, a);
 }
-__attribute__((noinline)) void pinbench_forward_dynamics(const Vec &q, const Vec &v, const Vec &tau) {
+__attribute__((noinline)) void pinbench_forward_dynamics(const Vec &q, const Vec &v, const Vec &tau, Scalars) {
   pin::aba(B.model, *B.data, q, v, tau);
 }
-__attribute__((noinline)) void pinbench_empty(const Vec &q, const Vec &, const Vec &) {
+__attribute__((noinline)) void pinbench_inverse_dynamics_derivatives(const Vec &q, const Vec &v, const Vec &a, Scalars) {
+  pin::computeRNEADerivatives(B.model, *B.data, q, v, a);
+}
+__attribute__((noinline)) void pinbench_forward_dynamics_derivatives(const Vec &q, const Vec &v, const Vec &tau, Scalars) {
+  pin::computeABADerivatives(B.model, *B.data, q, v, tau);
+}
+}
+
+/* One RK4 stage at (xq, xv) with u held: ddq in data.ddq, its derivatives in W.Dq (incl. the
+ * gravity-compensation term) and data.ddq_dv, M^-1 (symmetrised) in data.Minv. */
+static void rk4_stage(const Vec &xq, const Vec &xv, const Vec &u, double gcomp) {
+  pin::Data &d = *B.data;
+  if (gcomp != 0.0) {
+    pin::computeGeneralizedGravity(B.model, d, xq);
+    W.uc = u + gcomp * d.g;
+    W.dg.setZero();
+    pin::computeGeneralizedGravityDerivatives(B.model, d, xq, W.dg);
+  } else {
+    W.uc = u;
+  }
+  pin::computeABADerivatives(B.model, d, xq, xv, W.uc);
+  d.Minv.triangularView<Eigen::StrictlyLower>() = d.Minv.transpose();
+  W.Dq = d.ddq_dq;
+  if (gcomp != 0.0) W.Dq.noalias() += gcomp * d.Minv * W.dg;
+}
+
+/* out = c * A_i X + (A_i when add_A) with A_i = [0 I; Dq Dv], blockwise */
+static void stage_product(const Eigen::MatrixXd &X, double c, Eigen::MatrixXd &out) {
+  const Eigen::Index n = B.n;
+  const pin::Data &d = *B.data;
+  out.topRows(n) = c * X.bottomRows(n);
+  out.bottomRows(n).noalias() = c * W.Dq * X.topRows(n);
+  out.bottomRows(n).noalias() += c * d.ddq_dv * X.bottomRows(n);
+}
+
+extern "C" __attribute__((noinline)) void pinbench_plant_rk4_jacobian(const Vec &q, const Vec &v, const Vec &u, Scalars s) {
+  const double dt = s[0], gcomp = s[1];
+  const Eigen::Index n = B.n;
+  const pin::Data &d = *B.data;
+  static const double c[4] = {0.0, 0.5, 0.5, 1.0}, w[4] = {1.0, 2.0, 2.0, 1.0};
+  for (int i = 0; i < 4; ++i) {
+    if (i == 0) {
+      rk4_stage(q, v, u, gcomp);
+    } else {
+      W.xq = q + c[i] * dt * W.fq;
+      W.xv = v + c[i] * dt * W.fv;
+      rk4_stage(W.xq, W.xv, u, gcomp);
+    }
+    W.fq = i == 0 ? v : W.xv;
+    W.fv = d.ddq;
+    if (i == 0) { /* K1 = A1, Ku1 = B1 */
+      W.Kn.setZero();
+      W.Kun.setZero();
+    } else { /* K_i = A_i + c dt A_i K_(i-1), Ku_i = c dt A_i Ku_(i-1) + B_i */
+      stage_product(W.K, c[i] * dt, W.Kn);
+      stage_product(W.Ku, c[i] * dt, W.Kun);
+    }
+    W.Kn.topRightCorner(n, n).diagonal().array() += 1.0;
+    W.Kn.bottomLeftCorner(n, n) += W.Dq;
+    W.Kn.bottomRightCorner(n, n) += d.ddq_dv;
+    W.Kun.bottomRows(n) += d.Minv;
+    W.K.swap(W.Kn);
+    W.Ku.swap(W.Kun);
+    if (i == 0) {
+      W.Asum = W.K;
+      W.Bsum = W.Ku;
+    } else {
+      W.Asum += w[i] * W.K;
+      W.Bsum += w[i] * W.Ku;
+    }
+  }
+  W.A = (dt / 6.0) * W.Asum;
+  W.A.diagonal().array() += 1.0;
+  W.Bm = (dt / 6.0) * W.Bsum;
+}
+
+extern "C" __attribute__((noinline)) void pinbench_empty(const Vec &q, const Vec &, const Vec &, Scalars) {
   __asm__ __volatile__("" : : "r"(q.data()) : "memory");
 }
-}
 
-typedef void (*call_fn)(const Vec &, const Vec &, const Vec &);
+typedef void (*call_fn)(const Vec &, const Vec &, const Vec &, Scalars);
 
-/* The outputs of one function after a call: (quantity name, pointer, size) — the accumulation
- * cycles through all of them, the dump prints them. M is dumped symmetrised from its upper
- * triangle (what crba fills); the timed loop reads it as crba left it. */
+/* The outputs of one function after a call: (quantity name, pointer, size, rows of a row-major
+ * matrix or 0) — the accumulation cycles through all of them, the dump prints them column-major
+ * (Pinocchio keeps dtau_dq, dtau_dv, ddq_dq, ddq_dv and Minv row-major). M is dumped symmetrised
+ * from its upper triangle (what crba fills); the timed loop reads it as crba left it. */
 struct Output {
   std::string name;
   const double *ptr;
   int size;
+  int rowmajor_rows = 0;
 };
+
+/* a matrix output, its storage order from its type */
+template <class M>
+static Output mat(const char *name, const M &m) {
+  return {name, m.data(), (int)m.size(), M::IsRowMajor ? (int)m.rows() : 0};
+}
 
 static std::vector<Output> outputs_of(const std::string &fn) {
   pin::Data &d = *B.data;
@@ -209,6 +311,10 @@ static std::vector<Output> outputs_of(const std::string &fn) {
   if (fn == "coriolis") return {{"C", d.C.data(), n * n}};
   if (fn == "inverse_dynamics") return {{"tau", d.tau.data(), n}};
   if (fn == "forward_dynamics") return {{"qdd", d.ddq.data(), n}};
+  if (fn == "inverse_dynamics_derivatives") return {mat("dtau_dq", d.dtau_dq), mat("dtau_dqd", d.dtau_dv)};
+  if (fn == "forward_dynamics_derivatives")
+    return {{"qdd", d.ddq.data(), n}, mat("dqdd_dq", d.ddq_dq), mat("dqdd_dqd", d.ddq_dv), mat("dqdd_du", d.Minv)};
+  if (fn == "plant_rk4_jacobian") return {mat("A", W.A), mat("B", W.Bm)};
   if (fn == "empty") return {{"q", nullptr, 0}};
   throw std::runtime_error("unknown function " + fn);
 }
@@ -217,12 +323,15 @@ struct Fn {
   std::string name;
   call_fn call;
   int nin = 3;                  /* how many of q, v, a (or tau) the function reads */
+  int nscalars = 0;             /* scalar inputs after the vectors (plant_rk4_jacobian: dt, gcomp) */
   Vec base[3], scale[3], in[3]; /* q, v, a (or tau) */
+  double sbase[2] = {0, 0}, sscale[2] = {0, 0}, sin_[2] = {0, 0};
   std::vector<Output> out;      /* pointers into B.data, stable after construction */
   std::vector<const double *> flat;
 
   void setup() {
     for (int k = 0; k < 3; ++k) in[k] = base[k];
+    for (int k = 0; k < 2; ++k) sin_[k] = sbase[k];
   }
   double loop(long calls) {
     double acc = 0.0;
@@ -234,7 +343,8 @@ struct Fn {
         const double *b = base[k].data(), *s = scale[k].data();
         for (Eigen::Index i = 0; i < in[k].size(); ++i) dst[i] = b[i] + t * s[i];
       }
-      call(in[0], in[1], in[2]);
+      for (int k = 0; k < nscalars; ++k) sin_[k] = sbase[k] + t * sscale[k];
+      call(in[0], in[1], in[2], sin_);
       if (!flat.empty()) {
         acc += *flat[j];
         if (++j == flat.size()) j = 0;
@@ -253,11 +363,15 @@ static const std::map<std::string, call_fn> CALLS = {
     {"coriolis", pinbench_coriolis},
     {"inverse_dynamics", pinbench_inverse_dynamics},
     {"forward_dynamics", pinbench_forward_dynamics},
+    {"inverse_dynamics_derivatives", pinbench_inverse_dynamics_derivatives},
+    {"forward_dynamics_derivatives", pinbench_forward_dynamics_derivatives},
+    {"plant_rk4_jacobian", pinbench_plant_rk4_jacobian},
     {"empty", pinbench_empty},
 };
 
-/* Inputs file: "fn <name> <nin>" followed by "base v..." and "scale v..." with 3n values each
- * (q, then v, then a or tau; zeros where the function takes fewer). */
+/* Inputs file: "fn <name> <nin> [<nscalars>]" followed by "base v..." and "scale v..." with 3n
+ * values each (q, then v, then a or tau; zeros where the function takes fewer), then the nscalars
+ * scalar inputs (plant_rk4_jacobian: dt, gcomp). */
 static std::vector<Fn> load_inputs(const char *path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error(std::string("cannot read inputs file ") + path);
@@ -271,6 +385,8 @@ static std::vector<Fn> load_inputs(const char *path) {
       Fn f;
       ls >> f.name >> f.nin;
       if (ls.fail() || f.nin < 1 || f.nin > 3) throw std::runtime_error("bad fn line: " + line);
+      if (!(ls >> f.nscalars)) f.nscalars = 0;
+      if (f.nscalars < 0 || f.nscalars > 2) throw std::runtime_error("bad fn line: " + line);
       auto it = CALLS.find(f.name);
       if (it == CALLS.end()) throw std::runtime_error("unknown function " + f.name);
       f.call = it->second;
@@ -282,10 +398,17 @@ static std::vector<Fn> load_inputs(const char *path) {
         dst[k].resize(n);
         for (int i = 0; i < n; ++i) ls >> dst[k][i];
       }
+      double *sdst = key == "base" ? fns.back().sbase : fns.back().sscale;
+      for (int k = 0; k < fns.back().nscalars; ++k) ls >> sdst[k];
       if (ls.fail()) throw std::runtime_error("bad inputs line: " + line);
     }
   }
   J_tool = pin::Data::Matrix6x::Zero(6, n);
+  for (Eigen::MatrixXd *m : {&W.K, &W.Kn, &W.Asum, &W.A}) *m = Eigen::MatrixXd::Zero(2 * n, 2 * n);
+  for (Eigen::MatrixXd *m : {&W.Ku, &W.Kun, &W.Bsum, &W.Bm}) *m = Eigen::MatrixXd::Zero(2 * n, n);
+  W.Dq = Eigen::MatrixXd::Zero(n, n);
+  W.dg = Eigen::MatrixXd::Zero(n, n);
+  for (Vec *v : {&W.xq, &W.xv, &W.fq, &W.fv, &W.uc}) *v = Vec::Zero(n);
   for (Fn &f : fns) {
     for (int k = 0; k < 3; ++k) {
       if (f.base[k].size() != n) f.base[k] = Vec::Zero(n);
@@ -381,11 +504,14 @@ int main(int argc, char **argv) {
     if (mode == "dump") {
       for (Fn &f : fns) {
         f.setup();
-        f.call(f.in[0], f.in[1], f.in[2]);
+        f.call(f.in[0], f.in[1], f.in[2], f.sin_);
         if (f.name == "mass") B.data->M.triangularView<Eigen::StrictlyLower>() = B.data->M.transpose();
+        if (f.name == "forward_dynamics_derivatives")
+          B.data->Minv.triangularView<Eigen::StrictlyLower>() = B.data->Minv.transpose();
         for (const Output &o : f.out) {
           printf("out %s %s", f.name.c_str(), o.name.c_str());
-          for (int i = 0; i < o.size; ++i) printf(" %.17g", o.ptr[i]);
+          const int r = o.rowmajor_rows, c = r > 0 ? o.size / r : 0;
+          for (int i = 0; i < o.size; ++i) printf(" %.17g", r > 0 ? o.ptr[(i % r) * c + i / r] : o.ptr[i]);
           printf("\n");
         }
       }

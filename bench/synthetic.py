@@ -27,7 +27,8 @@ import numpy as np
 
 from cobot_casadi.robot import Robot, parse_robot
 
-N_RANGE = tuple(range(2, 15))  # n = 2 ... 14
+# n = 2 ... 30: every n to 10, then sparser (the derivative C grows to megabytes)
+N_RANGE = (2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 14, 17, 20, 24, 30)
 DEFAULT_SEED = 7
 
 

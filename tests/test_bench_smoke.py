@@ -46,10 +46,10 @@ def test_pinocchio_files_and_ratios():
     assert all(len(line.split()) == 28 for line in text.splitlines() if line.startswith("joint "))  # kind axis pose inertia
     inputs = pinocchio.inputs_file_text(robot.n, [("coriolis", 2, [np.zeros(7), np.ones(7)], [np.ones(7)] * 2)])
     assert inputs.splitlines()[0] == "fn coriolis 2" and len(inputs.splitlines()[1].split()) == 1 + 21
-    per_fn = {"mass": {"ours_ns": 100.0, "pinocchio_ns": 400.0, "ours_instructions": 3000.0,
+    per_fn = {"mass": {"ours_ns": 100.0, "pinocchio_ns": 1000.0, "ours_instructions": 3000.0,
                        "pinocchio_instructions": 5000.0}}
     add_ratios(per_fn)
-    assert per_fn["mass"]["ratio_ns"] == 0.25 and per_fn["mass"]["target_ratio"] == TARGET_RATIOS["mass"]
+    assert per_fn["mass"]["ratio_ns"] == 0.1 and per_fn["mass"]["target_ratio"] == TARGET_RATIOS["mass"]
     assert per_fn["mass"]["target_met"] == {"ns": True, "instructions": False}
 
 

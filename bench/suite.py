@@ -1,0 +1,245 @@
+"""Runs of several flag sets, with the peers: ``python -m bench --peers`` and ``python -m bench --all``.
+
+``--all`` re-measures everything BENCHMARKS.md shows, in one command: for each flag set of
+FLAG_SETS (``-O3``, the headline, then ``-O2`` and ``-O3 -march=native``) our generated C,
+templated Pinocchio C++ (recompiled with those flags, cached) and the peers (bench/peers.py) on
+cobot7 and panda; then the scaling study (bench/scaling.py, n = 2..30); then the tables of
+BENCHMARKS.md between its ``<!-- bench:... -->`` markers (bench/peer_report.py) and the figure.
+Each flag set's results go to their own JSON file (RESULT_FILES).
+"""
+from __future__ import annotations
+
+import json
+import re
+import sys
+import time
+from pathlib import Path
+
+from . import measure, peer_report, report, scaling
+from . import peers as pr
+from .peer_bench import PeerHook
+
+BENCH_DIR = Path(__file__).resolve().parent
+FLAG_SETS = ("-O3", "-O2", "-O3 -march=native")
+# The trig variants of the peers per flag set: both at -O3 and -O2; with -march=native the peers'
+# C as they write it (the same-trig comparison is the -O3 one).
+VARIANTS = {"-O3": pr.VARIANTS, "-O2": pr.VARIANTS, "-O3 -march=native": ("natural",)}
+# What is left out, per flag set, to keep the run within hours on a small machine: the peers whose
+# C takes the longest to compile and that no target of the second tables needs. The -O3 run (the
+# targets) has everything but the same-trig variant of the jac(Pinocchio-in-SX) RK4 Jacobians (5 MB
+# of C each, a quarter of an hour apiece to compile; a few sin/cos among ~250k operations).
+_HEAVY_JAC = frozenset({("pinsxj", "plant_rk4_jacobian", "sametrig"), ("pinsxsj", "plant_rk4_jacobian", "sametrig")})
+_LIGHT = frozenset({("pinsxj", "*", "*"), ("pinsxsj", "*", "*"), ("adam", "inverse_dynamics_derivatives", "*"),
+                    ("adam", "forward_dynamics_derivatives", "*")})
+SKIP = {"-O3": _HEAVY_JAC, "-O2": _LIGHT, "-O3 -march=native": _LIGHT}
+
+
+def result_file(flags: str) -> Path:
+    """bench/results.json for -O3 (the headline), bench/results_<flags>.json for the others."""
+    if flags.strip() == "-O3":
+        return BENCH_DIR / "results.json"
+    slug = re.sub(r"[^A-Za-z0-9]+", "_", flags.replace("-march=", "")).strip("_")
+    return BENCH_DIR / f"results_{slug}.json"
+
+
+def run_flag_sets(flag_sets: list[str], robots: list[str] | None, *, peers: tuple[str, ...] | None,
+                  variants: dict[str, tuple[str, ...]] | None = None, quick: bool = False, cc: str | None = None,
+                  build_dir: Path = measure.DEFAULT_BUILD_DIR, cpu: int | None = -2, functions=None, seed: int = 1,
+                  callgrind: bool = True, implementations=None, log=measure._log,
+                  skip: frozenset | None = None) -> dict[str, dict]:
+    """{flags: the results dict of bench.measure.run} for every flag set, the peers' functions
+    built once per robot and compiled per flag set."""
+    if peers:
+        pr.check_requirements(peers)
+    hook = PeerHook(peers, Path(build_dir) / "peers", log=log) if peers else None
+    out = {}
+    for k, flags in enumerate(flag_sets, start=1):
+        t0 = time.perf_counter()
+        log(f"=== flag set {k}/{len(flag_sets)}: {flags} ===")
+        if hook is not None:
+            hook.variants = (variants or {}).get(flags, pr.VARIANTS)
+            hook.skip = SKIP.get(flags.strip(), _HEAVY_JAC) if skip is None else skip
+        slug = re.sub(r"[^A-Za-z0-9]+", "_", flags).strip("_") or "default"
+        out[flags] = measure.run(robots, quick=quick, cflags=flags.split(), cc=cc, build_dir=Path(build_dir) / slug,
+                                 cpu=cpu, functions=functions, seed=seed, callgrind=callgrind,
+                                 implementations=implementations, log=log, extra_harnesses=hook)
+        out[flags]["settings"]["peers"] = list(peers or ())
+        out[flags]["settings"]["peer_variants"] = list(hook.variants) if hook else []
+        out[flags]["settings"]["peer_skip"] = sorted(map(list, hook.skip)) if hook else []
+        log(f"=== flag set {flags} done in {time.perf_counter() - t0:.0f} s ===")
+    return out
+
+
+# ---- the command line (python -m bench --peers / --flag-sets / --all / --write-md) ---------------
+
+
+def _flag_sets(args) -> list[str]:
+    if args.all:
+        return list(FLAG_SETS)
+    if args.flag_sets:
+        return [f.strip() for f in args.flag_sets.split(";") if f.strip()]
+    return [" ".join(args.cflags_list)]
+
+
+def _variants(args, flag_sets: list[str]) -> dict[str, tuple[str, ...]]:
+    if args.variants:
+        chosen = tuple(v.strip() for v in args.variants.split(",") if v.strip())
+        bad = [v for v in chosen if v not in pr.VARIANTS]
+        if bad:
+            raise measure.BenchError(f"unknown variant(s) {bad}; known: {list(pr.VARIANTS)}")
+        return {f: chosen for f in flag_sets}
+    return {f: VARIANTS.get(f, pr.VARIANTS) for f in flag_sets}
+
+
+def text_summary(results: dict) -> str:
+    """The plain report of ours and Pinocchio, then the peers' instruction tables and the targets."""
+    out = [report.text_report(results)]
+    peers = peer_report.peers_markdown(results, results["robots"])
+    if peers:
+        out += ["", peers]
+        out += ["", "targets (instruction counts):", peer_report.targets_markdown(results, results["robots"])]
+    return "\n".join(out)
+
+
+def markdown_summary(results: dict) -> str:
+    out = [report.markdown_report(results)]
+    peers = peer_report.peers_markdown(results, results["robots"])
+    if peers:
+        out += ["", peers, "", peer_report.targets_markdown(results, results["robots"])]
+    return "\n".join(out)
+
+
+def main_suite(args) -> int:
+    """``--peers``, ``--flag-sets``, ``--all``; ``--write-md`` alone redraws the tables from the stored JSON."""
+    if args.write_md is not None and not (args.all or args.peers or args.flag_sets):
+        write_markdown(args.write_md)  # from the stored JSON files, measuring nothing
+        print(f"bench: rewrote the generated tables of {args.write_md}", file=sys.stderr)
+        return 0
+    flag_sets = _flag_sets(args)
+    peers = tuple(args.peer or pr.PEERS) if (args.peers or args.all) else ()
+    if peers:
+        pr.check_requirements(peers)  # before anything long
+    if args.from_json:
+        results = json.loads(args.from_json.read_text(encoding="utf-8"))
+        print(markdown_summary(results) if args.markdown else text_summary(results))
+        return 0
+    res = run_flag_sets(flag_sets, args.robot, peers=peers, variants=_variants(args, flag_sets), quick=args.quick,
+                        cc=args.cc, build_dir=args.build_dir, cpu=None if args.no_pin else args.cpu,
+                        functions=args.function, seed=args.seed, callgrind=not args.no_callgrind,
+                        implementations=["ours"] if args.no_pinocchio else (["ours", "pinocchio"] if args.pinocchio else None),
+                        skip=frozenset() if args.no_skip else None)
+    for flags, results in res.items():
+        print(markdown_summary(results) if args.markdown else text_summary(results))
+        if args.no_output or (args.quick and args.output is None):
+            continue
+        path = args.output if (args.output is not None and len(res) == 1) else result_file(flags)
+        report.write_json(results, path)
+        print(f"bench: wrote {path}", file=sys.stderr)
+    if args.all:
+        sres = scaling.run_scaling(quick=args.quick, cc=args.cc, cpu=None if args.no_pin else args.cpu,
+                                   callgrind=not args.no_callgrind,
+                                   build_dir=args.build_dir / "scaling" if args.build_dir else None)
+        print(scaling.text_summary(sres))
+        if not (args.no_output or args.quick):
+            report.write_json(sres, scaling.DEFAULT_JSON)
+            scaling.figure(sres, scaling.DEFAULT_FIGURE)
+            print(f"bench: wrote {scaling.DEFAULT_JSON} and {scaling.DEFAULT_FIGURE}", file=sys.stderr)
+    md = args.write_md if args.write_md is not None else (REPO / "BENCHMARKS.md" if args.all and not args.quick else None)
+    if md is not None and not args.no_output:
+        write_markdown(md)
+        print(f"bench: rewrote the generated tables of {md}", file=sys.stderr)
+    return 0
+
+
+# ---- BENCHMARKS.md's generated tables -----------------------------------------------------------
+
+REPO = BENCH_DIR.parent
+_MARK = re.compile(r"(<!-- bench:(?P<name>[\w-]+) -->\n)(.*?)(<!-- /bench:(?P=name) -->)", re.S)
+
+
+def _load(path: Path) -> dict | None:
+    return json.loads(path.read_text(encoding="utf-8")) if path.exists() else None
+
+
+def builds_markdown(runs: dict[str, dict]) -> str:
+    """Build times: the C++ programs (cached), the peers' C, ours, per flag set."""
+    out = ["| what | flags | wall s | CPU s | note |", "|:---|:---|---:|---:|:---|"]
+    seen = set()
+    for flags, res in runs.items():
+        pin = res.get("pinocchio") or {}
+        if pin:
+            out.append(f"| Pinocchio C++ harness (templated on double, all timed algorithms) | `{pin.get('flags', flags)}` | "
+                       f"{_s(pin.get('build_compile_s') or pin.get('compile_s'))} | {_s(pin.get('cpu_s'))} | "
+                       f"{'cached in this run' if pin.get('cached') else 'compiled in this run'} |")
+        for robot in res.get("robots", []):
+            b = res["build"][robot]
+            out.append(f"| our generated C, {robot} ({b['n_files']} files, one gcc call) | `{flags}` | {_s(b['compile_s'])} | - | "
+                       f"generation {b['generation_s']:.1f} s |")
+            peers = b.get("peers") or {}
+            info = peers.get("info") or {}
+            for prog, bi in (info.get("builds") or {}).items():
+                if prog in seen:
+                    continue
+                seen.add(prog)
+                out.append(f"| `{prog}` generator program (g++ {' '.join(GENERATOR_FLAGS)}) | - | {_s(bi.get('compile_s'))} | "
+                           f"{_s(bi.get('cpu_s'))} | once, cached; `{_short_cmd(bi.get('command', ''))}` |")
+            for variant, vb in (peers.get("variants") or {}).items():
+                per_peer: dict[str, float] = {}
+                for name, c in vb["compile"].items():
+                    peer = name.split("_", 1)[0]
+                    per_peer[peer] = per_peer.get(peer, 0.0) + c["compile_s"]
+                txt = ", ".join(f"{peer_report.SHORT[p]} {v:.0f}" for p, v in per_peer.items())
+                out.append(f"| the peers' C, {robot}, {variant} (gcc per file, 2 at a time; s per peer) | `{flags}` | "
+                           f"{sum(per_peer.values()):.0f} | - | {txt} |")
+    return "\n".join(out)
+
+
+GENERATOR_FLAGS = pr.GENERATOR_CXXFLAGS
+
+
+def _s(v) -> str:
+    return "-" if v is None else f"{v:.0f}"
+
+
+def _short_cmd(cmd: str) -> str:
+    return report._portable_text(cmd)
+
+
+def sections(runs: dict[str, dict], sres: dict | None) -> dict[str, str]:
+    """The generated sections of BENCHMARKS.md from the stored results."""
+    out: dict[str, str] = {}
+    for flags, res in runs.items():
+        slug = re.sub(r"[^A-Za-z0-9]+", "-", flags).strip("-")
+        out[f"ours-{slug}"] = report.markdown_report(res)
+        if any(res["build"][r].get("peers") for r in res["robots"]):
+            variants = tuple(res["settings"].get("peer_variants") or pr.VARIANTS)
+            txt = [peer_report.peers_markdown(res, res["robots"], variants)]
+            if flags == "-O3":
+                txt += ["Times, median ns per call (same loop, interleaved with ours; a shared machine: indicative):", ""]
+                for robot in res["robots"]:
+                    for variant in variants:
+                        txt += [f"*{robot}, {variant}*", "", peer_report.peer_table(res, robot, variant, "ns"), ""]
+                txt += ["Equality first: worst max |Δ| / max(1, max |ours|) of each compiled peer against our generated C "
+                        "at the benchmark's inputs (every flag set and variant; ✗ in the tables above = above 1e-12):", ""]
+                for robot in res["robots"]:
+                    txt += [f"*{robot}*", "", peer_report.equality_table(res, robot), ""]
+            out[f"peers-{slug}"] = "\n".join(txt)
+        if flags == "-O3":
+            out["targets"] = peer_report.targets_markdown(res, res["robots"])
+    out["builds"] = builds_markdown(runs)
+    if sres:
+        out["scaling"] = scaling.markdown(sres)
+    return out
+
+
+def write_markdown(path: Path) -> None:
+    """Rewrite every marked section of `path` that the stored results can fill."""
+    runs = {f: r for f in FLAG_SETS if (r := _load(result_file(f))) is not None}
+    secs = sections(runs, _load(scaling.DEFAULT_JSON))
+    text = Path(path).read_text(encoding="utf-8")
+
+    def fill(m: re.Match) -> str:
+        body = secs.get(m.group("name"))
+        return m.group(0) if body is None else m.group(1) + body.rstrip() + "\n" + m.group(4)
+
+    Path(path).write_text(_MARK.sub(fill, text), encoding="utf-8")

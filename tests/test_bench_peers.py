@@ -1,0 +1,79 @@
+"""The peers' machinery of ``python -m bench --peers`` (bench/peers.py): never timings.
+
+* without a peer's package, ``--peers`` stops at once with a one-line error naming it;
+* ADAM's CasADi backend, fed our robot file's URDF, equals Pinocchio on that URDF (≤ 1e-12) on a
+  small synthetic chain, and its same-trig C calls no libm sin/cos (seconds; skipped without
+  adam-robotics or pin);
+* with ``COBOT_BENCH_PEERS=1``: a quick ``--peers`` run on cobot7 (mass and gravity) in which every
+  compiled peer equals our generated C (it compiles Pinocchio on casadi::SX and with CppADCodeGen
+  when they are not cached: 20+ minutes on a small machine, hence the switch).
+"""
+from __future__ import annotations
+
+import importlib.util
+import os
+
+import numpy as np
+import pytest
+
+from bench import __main__ as bench_main
+from bench import peers as pr
+from bench import suite, synthetic
+
+HAVE_ADAM = pr.AdamKinDyn is not None and pr.pin is not None
+
+
+def test_missing_package_is_one_line(monkeypatch, capsys):
+    real = importlib.util.find_spec
+    monkeypatch.setattr(pr.importlib.util, "find_spec", lambda name, *a: None if name == "adam" else real(name, *a))
+    rc = bench_main.main(["--peers", "--peer", "adam", "--quick", "--robot", "cobot7"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2
+    assert len(err.splitlines()) == 1 and "adam-robotics[casadi]" in err and err.startswith("error: ")
+
+
+def test_result_files():
+    assert suite.result_file("-O3").name == "results.json"
+    assert suite.result_file("-O2").name == "results_O2.json"
+    assert suite.result_file("-O3 -march=native").name == "results_O3_native.json"
+
+
+@pytest.mark.skipif(not HAVE_ADAM, reason="needs PyPI adam-robotics[casadi] and pin")
+def test_adam_equals_pinocchio_on_the_exported_urdf(tmp_path):
+    robot = synthetic.chain_robot(3)
+    urdf, tip = pr.chain_urdf(robot)
+    path = tmp_path / "chain.urdf"
+    path.write_text(urdf)
+    model, tip_id = pr.pinocchio_model(robot, urdf, tip)
+    fs = pr.adam_functions("adam", robot, path, list(model.names)[1:], tip, model.gravity.linear)
+    errs = pr.check_functions(model, tip_id, {k: fs[k] for k in ("fk_jac", "mass", "coriolis", "forward_dynamics")}, robot)
+    assert max(errs.values()) <= pr.EQUALITY_TOL, errs
+    unit = pr.casadi_unit("adam", "fk_jac", fs["fk_jac"])
+    assert "=sin(" in unit.source and "=sin(" not in unit.source_of("sametrig")
+    flat = np.arange(16 + 6 * robot.n, dtype=float)
+    assert [v.size for v in unit.unpack(flat).values()] == [16, 6 * robot.n]
+
+
+def test_snapped_model_drops_the_rpy_leftovers():
+    if pr.pin is None:
+        pytest.skip("needs PyPI pin")
+    robot = synthetic.chain_robot(3)  # alpha = ±π/2 on every row
+    urdf, tip = pr.chain_urdf(robot)
+    model, _ = pr.pinocchio_model(robot, urdf, tip)
+    tiny = lambda m: sum(int(np.sum((np.abs(p.rotation) < 1e-12) & (p.rotation != 0))) for p in m.jointPlacements)  # noqa: E731
+    assert tiny(model) > 0 and tiny(pr.snapped_model(model)) == 0
+
+
+@pytest.mark.skipif(os.environ.get("COBOT_BENCH_PEERS") != "1",
+                    reason="set COBOT_BENCH_PEERS=1: compiles the peers' C++ generators (minutes) unless cached")
+def test_quick_peers_run_equals_ours(tmp_path):
+    res = suite.run_flag_sets(["-O1"], ["cobot7"], peers=pr.PEERS, quick=True, functions=["mass", "gravity"],
+                              build_dir=tmp_path, implementations=["ours"])
+    figs = res["-O1"]["cobot7"]
+    seen = set()
+    for suffix in ("mass", "gravity"):
+        for impl, fig in figs[suffix]["peers"].items():
+            assert fig["equal"], (suffix, impl, fig["max_rel_diff"])
+            assert fig["instructions"] and fig["instructions"] > 0
+            seen.add(impl.split(".")[0])
+    assert {"pinsx", "pinsxs", "adam", "cg", "cgs", "cgn"} <= seen
