@@ -62,7 +62,8 @@ class PeerHook:
             return {}
         overrides = {}
         for u in units:
-            values, scales, _ = draw_inputs(ctx.robot, ours[u.suffix], ctx.config.seed, warn=False)
+            values, scales, _ = draw_inputs(ctx.robot, ours[u.suffix], ctx.config.seed, warn=False,
+                                            variants=ctx.config.input_variants)
             if u.kind == "cg":  # one input x: ours one after the other
                 nx = u.inputs[0][1]
                 values, scales = [np.concatenate(values)[:nx]], [np.concatenate(scales)[:nx]]

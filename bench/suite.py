@@ -46,7 +46,7 @@ def run_flag_sets(flag_sets: list[str], robots: list[str] | None, *, peers: tupl
                   variants: dict[str, tuple[str, ...]] | None = None, quick: bool = False, cc: str | None = None,
                   build_dir: Path = measure.DEFAULT_BUILD_DIR, cpu: int | None = -2, functions=None, seed: int = 1,
                   callgrind: bool = True, implementations=None, log=measure._log,
-                  skip: frozenset | None = None) -> dict[str, dict]:
+                  skip: frozenset | None = None, input_variants: dict | None = None) -> dict[str, dict]:
     """{flags: the results dict of bench.measure.run} for every flag set, the peers' functions
     built once per robot and compiled per flag set."""
     if peers:
@@ -62,7 +62,8 @@ def run_flag_sets(flag_sets: list[str], robots: list[str] | None, *, peers: tupl
         slug = re.sub(r"[^A-Za-z0-9]+", "_", flags).strip("_") or "default"
         out[flags] = measure.run(robots, quick=quick, cflags=flags.split(), cc=cc, build_dir=Path(build_dir) / slug,
                                  cpu=cpu, functions=functions, seed=seed, callgrind=callgrind,
-                                 implementations=implementations, log=log, extra_harnesses=hook)
+                                 implementations=implementations, input_variants=input_variants, log=log,
+                                 extra_harnesses=hook)
         out[flags]["settings"]["peers"] = list(peers or ())
         out[flags]["settings"]["peer_variants"] = list(hook.variants) if hook else []
         out[flags]["settings"]["peer_skip"] = sorted(map(list, hook.skip)) if hook else []
@@ -127,7 +128,8 @@ def main_suite(args) -> int:
                         cc=args.cc, build_dir=args.build_dir, cpu=None if args.no_pin else args.cpu,
                         functions=args.function, seed=args.seed, callgrind=not args.no_callgrind,
                         implementations=["ours"] if args.no_pinocchio else (["ours", "pinocchio"] if args.pinocchio else None),
-                        skip=frozenset() if args.no_skip else None)
+                        skip=frozenset() if args.no_skip else None,
+                        input_variants=getattr(args, "input_variants", None))
     for flags, results in res.items():
         print(markdown_summary(results) if args.markdown else text_summary(results))
         if args.no_output or (args.quick and args.output is None):
