@@ -61,6 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "and docs/img/scaling.png; with --quick n = 2..4 and nothing written unless asked)")
     sc.add_argument("--scaling-n", type=lambda s: [int(x) for x in s.split(",")], metavar="N,N,...",
                     help="the chain lengths of the scaling study (default 2,...,10,12,14,17,20,24,30)")
+    sc.add_argument("--scaling-budget", type=float, default=None, metavar="SECONDS",
+                    help="compile and run a function at the next n only while its compile is predicted within "
+                    "this (default: bench/scaling.py COMPILE_BUDGET_S)")
     sc.add_argument("--figure", type=Path, default=None, help="where the scaling figure goes (default docs/img/scaling.png)")
     ap.add_argument("--build-dir", type=Path, default=measure.DEFAULT_BUILD_DIR,
                     help="where the harness and objects are built (default: build/bench/)")

@@ -47,11 +47,12 @@ from .measure import (DEFAULT_BUILD_DIR, DEFAULT_CFLAGS, REPO, BenchError, Confi
 from .synthetic import DEFAULT_SEED, N_RANGE, chain_robot
 
 FUNCTIONS = ("fk_jac", "mass", "gravity", "coriolis", "inverse_dynamics", "forward_dynamics",
-             "inverse_dynamics_derivatives", "forward_dynamics_derivatives", "plant_rk4_jacobian", "ik_step")
+             "inverse_dynamics_derivatives", "forward_dynamics_derivatives", "plant_rk4_jacobian", "ik_step",
+             "ik_step_qp")
 LITERAL = "coriolis_literal"
 LABELS = {"fk_jac": "FK+J", "mass": "M", "gravity": "g", "coriolis": "C", "inverse_dynamics": "τ",
           "forward_dynamics": "fd", "inverse_dynamics_derivatives": "∂τ", "forward_dynamics_derivatives": "∂fd",
-          "plant_rk4_jacobian": "RK4 Jacobian", "ik_step": "IK step", LITERAL: "C, literal Christoffel"}
+          "plant_rk4_jacobian": "RK4 Jacobian", "ik_step": "IK step", "ik_step_qp": "QP IK step", LITERAL: "C, literal Christoffel"}
 PIN_LABELS = {"fk_jac": "FK+J", "mass": "crba", "gravity": "computeGeneralizedGravity",
               "coriolis": "computeCoriolisMatrix", "inverse_dynamics": "rnea", "forward_dynamics": "aba",
               "inverse_dynamics_derivatives": "computeRNEADerivatives",
@@ -152,9 +153,13 @@ def _next_compile(history: list[tuple[int, float]], n_next: int) -> float:
 
 def run_scaling(ns=None, quick: bool = False, *, seed: int = DEFAULT_SEED, cflags=None, cc: str | None = None,
                 build_dir: str | Path | None = None, cpu: int | None = -2, callgrind: bool = True,
-                pinocchio: bool | None = None, log: Callable[[str], None] = _log, functions=None) -> dict:
+                pinocchio: bool | None = None, log: Callable[[str], None] = _log, functions=None,
+                compile_budget_s: float = COMPILE_BUDGET_S,
+                checkpoint: Callable[[dict], None] | None = None) -> dict:
     """The scaling study (see the module docstring); returns the dict ``bench/scaling.json`` holds.
-    `pinocchio`: None = when not quick and its headers are there; True = required."""
+    `pinocchio`: None = when not quick and its headers are there; True = required;
+    `compile_budget_s`: see COMPILE_BUDGET_S; `checkpoint(results)` is called after every n with the
+    results so far (``"complete": False``), so that a long run stopped part-way keeps its figures."""
     t_start = time.perf_counter()
     settings = QUICK if quick else FULL
     ns = tuple(ns) if ns else (QUICK_N if quick else N_RANGE)
@@ -231,15 +236,25 @@ def run_scaling(ns=None, quick: bool = False, *, seed: int = DEFAULT_SEED, cflag
                         if len(hist) > 1 and hist[-2][1] > 0 else hist[-1][1]
                     budget = LITERAL_COMPILE_BUDGET_S
                 else:
-                    nxt, budget = _next_compile(hist, n_next), COMPILE_BUDGET_S
+                    nxt, budget = _next_compile(hist, n_next), compile_budget_s
                 if nxt > budget:
                     skip[suffix] = n_next
                     log(f"[scaling] {LABELS[suffix]}: compiled in {c:.0f} s at n = {n} (n = {n_next}: ~{nxt:.0f} s "
                         f"predicted, over the {budget:.0f} s budget): not compiled beyond")
         log(f"[scaling] n = {n} done in {time.perf_counter() - t_n:.0f} s (generation {row['generation_s']:.2f} s)")
+        if checkpoint is not None and len(rows) >= 2:
+            checkpoint(_results(rows, seed, functions, skip, compile_budget_s, cfg, settings, quick, pin_build,
+                                t_start, complete=k + 1 == len(ns), planned=ns))
+    return _results(rows, seed, functions, skip, compile_budget_s, cfg, settings, quick, pin_build, t_start,
+                    complete=True, planned=ns)
+
+
+def _results(rows, seed, functions, skip, compile_budget_s, cfg, settings, quick, pin_build, t_start, *,
+             complete: bool, planned) -> dict:
     results = {"ns": list(rows), "rows": {str(n): r for n, r in rows.items()}, "seed": seed, "functions": list(functions),
-               "fits": fits(rows, functions), "fit_tail_from": FIT_TAIL_FROM, "skipped_from": skip,
-               "compile_budget_s": {"functions": COMPILE_BUDGET_S, "literal": LITERAL_COMPILE_BUDGET_S},
+               "complete": complete, "planned_ns": list(planned),
+               "fits": fits(rows, functions), "fit_tail_from": FIT_TAIL_FROM, "skipped_from": dict(skip),
+               "compile_budget_s": {"functions": compile_budget_s, "literal": LITERAL_COMPILE_BUDGET_S},
                "machine": machine_info(cfg.cc), "flags": " ".join(cfg.cflags), "quick": quick,
                "settings": {"repeats": settings.repeats, "target_ms": settings.target_ms,
                             "callgrind_calls": settings.callgrind_calls, "pinning": cfg.pinning},
@@ -389,8 +404,10 @@ def _i(x) -> str:
 COLORS = {"fk_jac": "tab:blue", "mass": "tab:orange", "gravity": "tab:olive", "coriolis": "tab:green",
           "inverse_dynamics": "tab:red", "forward_dynamics": "tab:brown", "inverse_dynamics_derivatives": "tab:pink",
           "forward_dynamics_derivatives": "tab:cyan", "plant_rk4_jacobian": "black", "ik_step": "tab:purple",
-          LITERAL: "tab:gray"}
-GROUPS = (("fk_jac", "mass", "gravity", "coriolis", "inverse_dynamics", "forward_dynamics", "ik_step", LITERAL),
+          "ik_step_qp": "tab:gray",
+          LITERAL: "darkgray"}
+GROUPS = (("fk_jac", "mass", "gravity", "coriolis", "inverse_dynamics", "forward_dynamics", "ik_step", "ik_step_qp",
+           LITERAL),
           ("inverse_dynamics_derivatives", "forward_dynamics_derivatives", "plant_rk4_jacobian"))
 
 
@@ -522,13 +539,18 @@ def text_summary(results: dict) -> str:
 
 
 def main_scaling(args) -> int:  # called by bench.__main__
+    out = args.output if args.output is not None else (None if args.quick else DEFAULT_JSON)
+    save = None
+    if out is not None and not args.no_output:
+        def save(partial: dict) -> None:  # after every n: a run stopped part-way keeps what it measured
+            write_json(partial, out)
     res = run_scaling(args.scaling_n or None, quick=args.quick, cflags=args.cflags_list, cc=args.cc,
                       build_dir=args.build_dir / "scaling" if args.build_dir else None,
                       cpu=None if args.no_pin else args.cpu, callgrind=not args.no_callgrind,
                       pinocchio=False if args.no_pinocchio else (True if args.pinocchio else None),
-                      functions=args.function)
+                      functions=args.function, checkpoint=save,
+                      compile_budget_s=getattr(args, "scaling_budget", None) or COMPILE_BUDGET_S)
     print(markdown(res) if args.markdown else text_summary(res))
-    out = args.output if args.output is not None else (None if args.quick else DEFAULT_JSON)
     if out is not None and not args.no_output:
         write_json(res, out)
         print(f"bench: wrote {out}", file=sys.stderr)

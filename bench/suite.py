@@ -26,9 +26,13 @@ FLAG_SETS = ("-O3", "-O2", "-O3 -march=native")
 VARIANTS = {"-O3": pr.VARIANTS, "-O2": pr.VARIANTS, "-O3 -march=native": ("natural",)}
 # What is left out, per flag set, to keep the run within hours on a small machine: the peers whose
 # C takes the longest to compile and that no target of the second tables needs. The -O3 run (the
-# targets) has everything but the same-trig variant of the jac(Pinocchio-in-SX) RK4 Jacobians (5 MB
-# of C each, a quarter of an hour apiece to compile; a few sin/cos among ~250k operations).
-_HEAVY_JAC = frozenset({("pinsxj", "plant_rk4_jacobian", "sametrig"), ("pinsxsj", "plant_rk4_jacobian", "sametrig")})
+# targets) has everything but the jac(Pinocchio-in-SX) RK4 Jacobians (5 MB of C each, a quarter of
+# an hour apiece to compile at -O3 on a 2-core machine): they are measured by a run of their own,
+# ``python -m bench --peers --peer pinsxj --peer pinsxsj --function plant_rk4_jacobian --variants
+# natural --no-skip --output bench/results_O3_rk4jac.json`` (RK4_JAC_FILE), merged into the -O3
+# tables by write_markdown; their same-trig variant is not measured (a few sin/cos among ~250k
+# operations).
+_HEAVY_JAC = frozenset({("pinsxj", "plant_rk4_jacobian", "*"), ("pinsxsj", "plant_rk4_jacobian", "*")})
 _LIGHT = frozenset({("pinsxj", "*", "*"), ("pinsxsj", "*", "*"), ("adam", "inverse_dynamics_derivatives", "*"),
                     ("adam", "forward_dynamics_derivatives", "*")})
 SKIP = {"-O3": _HEAVY_JAC, "-O2": _LIGHT, "-O3 -march=native": _LIGHT}
