@@ -18,6 +18,7 @@ from pathlib import Path
 from . import measure, peer_report, report, scaling
 from . import peers as pr
 from .peer_bench import PeerHook
+from .report import fmt_instr, fmt_ns
 
 BENCH_DIR = Path(__file__).resolve().parent
 FLAG_SETS = ("-O3", "-O2", "-O3 -march=native")
@@ -238,10 +239,55 @@ def sections(runs: dict[str, dict], sres: dict | None) -> dict[str, str]:
     return out
 
 
+RK4_JAC_FILE = BENCH_DIR / "results_O3_rk4jac.json"  # the jac(Pin-SX) RK4 Jacobians at -O3 (see _HEAVY_JAC)
+QP_CAP_FILE = BENCH_DIR / "results_ik_step_qp_cap.json"  # --inputs ik_step_qp=cap, cobot7
+QP_TARGET_US = 5.0  # the QP IK issue's per-call target (median time, cobot7)
+
+
+def merge_rk4_jacobians(res: dict, extra: dict | None) -> None:
+    """Put the peers of the separate RK4-Jacobian run into the -O3 results (same flags, same inputs:
+    our instruction count there must be the same, else nothing is merged)."""
+    if not extra:
+        return
+    for robot in res.get("robots", []):
+        mine, theirs = (res.get(robot) or {}).get("plant_rk4_jacobian"), (extra.get(robot) or {}).get("plant_rk4_jacobian")
+        if not mine or not theirs or mine.get("ours_instructions") != theirs.get("ours_instructions"):
+            continue
+        mine.setdefault("peers", {}).update({k: v for k, v in (theirs.get("peers") or {}).items()
+                                             if k not in (mine.get("peers") or {})})
+        for key in ("peers",):
+            b = (extra["build"].get(robot) or {}).get(key)
+            if b:
+                res["build"][robot].setdefault("peers_rk4jac", b)
+
+
+def qp_markdown(res: dict | None, cap: dict | None, robot: str = "cobot7") -> str:
+    """The QP IK step: instructions and median time per call at a loop tick and at the iteration cap."""
+    rows = ["| inputs | instructions per call | median per call | spread (min – max) | target ≤ 5 µs (median) |",
+            "|:---|---:|---:|---:|:---|"]
+    for label, r in (("a path-loop tick (loop parameters, box at q, y_warm = 0; no bound active)", res),
+                      ("at the iteration cap (`--inputs ik_step_qp=cap`: shrunk limits, slow joints, fast task, "
+                       "cold start; status bit 8 set)", cap)):
+        fig = ((r or {}).get(robot) or {}).get("ik_step_qp")
+        if not fig:
+            rows.append(f"| {label} | not measured | | | |")
+            continue
+        ns = fig.get("ours_ns")
+        sp = fig.get("ours_ns_spread") or {}
+        verdict = "-" if ns is None else ("met" if ns <= QP_TARGET_US * 1e3 else "**missed**")
+        rows.append(f"| {label} | {fmt_instr(fig.get('ours_instructions'))} | {fmt_ns(ns)} | "
+                    f"{fmt_ns(sp.get('min'))} – {fmt_ns(sp.get('max'))} | {verdict} |")
+    flags = (res or cap or {}).get("flags", "?")
+    return f"{robot}, `{flags}`:\n\n" + "\n".join(rows)
+
+
 def write_markdown(path: Path) -> None:
     """Rewrite every marked section of `path` that the stored results can fill."""
     runs = {f: r for f in FLAG_SETS if (r := _load(result_file(f))) is not None}
+    if "-O3" in runs:
+        merge_rk4_jacobians(runs["-O3"], _load(RK4_JAC_FILE))
     secs = sections(runs, _load(scaling.DEFAULT_JSON))
+    secs["ik-qp"] = qp_markdown(runs.get("-O3"), _load(QP_CAP_FILE))
     text = Path(path).read_text(encoding="utf-8")
 
     def fill(m: re.Match) -> str:

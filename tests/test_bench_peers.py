@@ -77,3 +77,38 @@ def test_quick_peers_run_equals_ours(tmp_path):
             assert fig["instructions"] and fig["instructions"] > 0
             seen.add(impl.split(".")[0])
     assert {"pinsx", "pinsxs", "adam", "cg", "cgs", "cgn"} <= seen
+
+
+def test_targets_use_only_equal_peers_and_report_misses():
+    from bench import peer_report
+
+    def peer(instr, equal=True, libm=0.0):
+        return {"instructions": instr, "libm_instructions": libm, "equal": equal, "ns": instr / 10}
+
+    fig = {"ours_instructions": 900.0, "ours_libm_instructions": 0.0, "ours_ns": 90.0,
+           "peers": {"pinsx.natural": peer(1000.0), "pinsxs.natural": peer(500.0, equal=False),
+                     "adam.natural": peer(3000.0)}}
+    res = {"flags": "-O3", "cobot7": {"mass": fig}}
+    rows = [r for r in peer_report.target_rows(res, ["cobot7"]) if r["baseline_instructions"]]
+    assert len(rows) == 1
+    r = rows[0]
+    assert r["baseline"] == "Pin-SX" and r["ratio"] == 0.9 and r["met"] is False  # the ✗ peer is no baseline
+    md = peer_report.targets_markdown(res, ["cobot7"])
+    assert "0.90×" in md and "**missed** by 50 %" in md and "0 of 1 targets met, 1 missed" in md
+
+
+def test_rk4_jacobian_merge_and_qp_section():
+    fig = lambda peers: {"ours_instructions": 100.0, "peers": peers}  # noqa: E731
+    res = {"robots": ["cobot7"], "build": {"cobot7": {}}, "cobot7": {"plant_rk4_jacobian": fig({"pinsx.natural": {}})}}
+    extra = {"robots": ["cobot7"], "build": {"cobot7": {"peers": {"x": 1}}},
+             "cobot7": {"plant_rk4_jacobian": fig({"pinsxj.natural": {"instructions": 5.0}})}}
+    suite.merge_rk4_jacobians(res, extra)
+    assert set(res["cobot7"]["plant_rk4_jacobian"]["peers"]) == {"pinsx.natural", "pinsxj.natural"}
+    other = {"robots": ["cobot7"], "build": {"cobot7": {}}, "cobot7": {"plant_rk4_jacobian": {"ours_instructions": 101.0,
+                                                                                            "peers": {"cg.natural": {}}}}}
+    suite.merge_rk4_jacobians(res, other)  # another count of ours: not the same run's inputs, not merged
+    assert "cg.natural" not in res["cobot7"]["plant_rk4_jacobian"]["peers"]
+    qp = {"flags": "-O3", "cobot7": {"ik_step_qp": {"ours_instructions": 12345.0, "ours_ns": 6000.0,
+                                                     "ours_ns_spread": {"min": 5900.0, "max": 7000.0}}}}
+    md = suite.qp_markdown(qp, None)
+    assert "12,345" in md and "**missed**" in md and "not measured" in md
