@@ -34,9 +34,15 @@ VARIANTS = {"-O3": pr.VARIANTS, "-O2": pr.VARIANTS, "-O3 -march=native": ("natur
 # tables by write_markdown; their same-trig variant is not measured (a few sin/cos among ~250k
 # operations).
 _HEAVY_JAC = frozenset({("pinsxj", "plant_rk4_jacobian", "*"), ("pinsxsj", "plant_rk4_jacobian", "*")})
+# ... and, in the same-trig variant, the C that no same-trig baseline can come from: the jac peers'
+# derivatives and ADAM's (in the natural variant both cost more than Pin-SX's analytical
+# derivatives in SX, so the minimum of the same-trig target is Pin-SX or Pin-SX snapped either way)
+_O3_SKIP = _HEAVY_JAC | frozenset({("pinsxj", "*", "sametrig"), ("pinsxsj", "*", "sametrig"),
+                                   ("adam", "inverse_dynamics_derivatives", "sametrig"),
+                                   ("adam", "forward_dynamics_derivatives", "sametrig")})
 _LIGHT = frozenset({("pinsxj", "*", "*"), ("pinsxsj", "*", "*"), ("adam", "inverse_dynamics_derivatives", "*"),
                     ("adam", "forward_dynamics_derivatives", "*")})
-SKIP = {"-O3": _HEAVY_JAC, "-O2": _LIGHT, "-O3 -march=native": _LIGHT}
+SKIP = {"-O3": _O3_SKIP, "-O2": _LIGHT, "-O3 -march=native": _LIGHT}
 
 
 def result_file(flags: str) -> Path:
