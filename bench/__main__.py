@@ -1,5 +1,5 @@
 """``python -m bench [--robot NAME]... [--cflags FLAGS] [--quick] [--markdown] [--output PATH]``;
-``python -m bench --peers [--peer NAME]... [--flag-sets 'F;F']``; ``python -m bench --scaling [--quick]``;
+``python -m bench --peers [--peer NAME]... [--flag-sets='F;F']``; ``python -m bench --scaling [--quick]``;
 ``python -m bench --all`` (everything BENCHMARKS.md shows). See BENCHMARKS.md."""
 from __future__ import annotations
 
@@ -77,11 +77,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the peers' trig variants: natural (their C as written, libm sin/cos) and/or sametrig "
                     "(our inline sin/cos) (default both)")
     pg.add_argument("--flag-sets", default=None, metavar="'F;F;...'",
-                    help="several flag sets in one run, ';'-separated (e.g. '-O3;-O2;-O3 -march=native'); each "
-                    "writes its own results file (bench/results.json for -O3, bench/results_<flags>.json)")
+                    help="several flag sets in one run, ';'-separated, given with '=' since they start with a dash "
+                    "(--flag-sets='-O3;-O2;-O3 -march=native'); each writes its own results file (bench/results.json for -O3, bench/results_<flags>.json)")
     pg.add_argument("--no-skip", action="store_true",
                     help="measure every peer function at every flag set (by default -O2 and -O3 -march=native leave "
-                    "out the jac(Pinocchio-in-SX) peers and ADAM's derivatives, and -O3 the same-trig jac RK4 "
+                    "out the jac(Pinocchio-in-SX) peers and ADAM's derivatives, and -O3 the jac RK4 "
                     "Jacobians: the C that takes longest to compile; see bench/suite.py)")
     pg.add_argument("--all", action="store_true",
                     help="re-measure everything BENCHMARKS.md shows: --peers at -O3, -O2 and -O3 -march=native, "
