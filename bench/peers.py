@@ -565,8 +565,9 @@ class Unit:
             return self.source
         if self.kind == "casadi":
             return inline_math(self.source, self.name, "inline")
-        # CppADCodeGen writes "v[3] = cos(x[0]);": the same pass after one normalisation
-        return inline_math(_CG_TRIG.sub(r"=\1(", self.source), self.name, "inline")
+        # CppADCodeGen writes "v[3] = cos(x[0]);": the same pass after one normalisation; its
+        # <math.h> comes after the anchor where the inline sin/cos go, which use NAN: included first
+        return "#include <math.h>\n" + inline_math(_CG_TRIG.sub(r"=\1(", self.source), self.name, "inline")
 
     def header_lines(self) -> list[str]:
         up = self.name.upper()

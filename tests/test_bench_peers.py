@@ -112,3 +112,25 @@ def test_rk4_jacobian_merge_and_qp_section():
                                                      "ours_ns_spread": {"min": 5900.0, "max": 7000.0}}}}
     md = suite.qp_markdown(qp, None)
     assert "12,345" in md and "**missed**" in md and "not measured" in md
+
+
+def test_cppadcg_same_trig_source_compiles(tmp_path):
+    """CppADCodeGen's C in the same-trig variant (its <math.h> after the inline sin/cos) compiles and
+    calls no libm sin/cos."""
+    import shutil
+    import subprocess
+
+    if shutil.which("gcc") is None:
+        pytest.skip("needs gcc")
+    body = ("#include <math.h>\n#include <stdio.h>\nstruct LangCAtomicFun { void *a; void *b; void *c; };\n"
+            "void f_forward_zero(const double *const *in, double *const *out, struct LangCAtomicFun atomicFun) {\n"
+            "  const double *x = in[0]; double *y = out[0]; double v[2];\n"
+            "  v[0] = sin(x[0]);\n  v[1] = cos(x[0]);\n  y[0] = v[0] * v[1];\n}\n")
+    meta = tmp_path / "f_forward_zero.c"
+    meta.write_text(body)
+    unit = pr.cg_unit("cg", "gravity", "f", {"source": meta, "nx": 1, "ny": 1, "seconds": 0.0}, 1)
+    src = tmp_path / "same.c"
+    src.write_text(unit.source_of("sametrig"))
+    assert " sin(" not in unit.source_of("sametrig").split("f_forward_zero(", 1)[1]
+    proc = subprocess.run(["gcc", "-O1", "-c", str(src), "-o", str(tmp_path / "same.o")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
