@@ -64,6 +64,9 @@ def build_parser() -> argparse.ArgumentParser:
     sc.add_argument("--scaling-budget", type=float, default=None, metavar="SECONDS",
                     help="compile and run a function at the next n only while its compile is predicted within "
                     "this (default: bench/scaling.py COMPILE_BUDGET_S)")
+    sc.add_argument("--scaling-merge", type=Path, action="append", default=[], metavar="PATH",
+                    help="with --scaling --from-json: add the figures of another scaling run (e.g. the heavy "
+                    "functions at larger n, run on their own) where the first has none; --output writes the merge")
     sc.add_argument("--figure", type=Path, default=None, help="where the scaling figure goes (default docs/img/scaling.png)")
     ap.add_argument("--build-dir", type=Path, default=measure.DEFAULT_BUILD_DIR,
                     help="where the harness and objects are built (default: build/bench/)")
@@ -127,6 +130,11 @@ def main(argv=None) -> int:
             return 1
     if args.from_json and args.scaling:
         results = json.loads(args.from_json.read_text(encoding="utf-8"))
+        for extra in args.scaling_merge:
+            results = scaling.merge_results(results, json.loads(extra.read_text(encoding="utf-8")))
+        if args.scaling_merge and args.output is not None:
+            report.write_json(results, args.output)
+            print(f"bench: wrote {args.output}", file=sys.stderr)
         print(scaling.markdown(results) if args.markdown else scaling.text_summary(results))
         if args.figure is not None:
             scaling.figure(results, args.figure)

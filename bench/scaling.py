@@ -264,6 +264,39 @@ def _results(rows, seed, functions, skip, compile_budget_s, cfg, settings, quick
     return results
 
 
+def merge_results(base: dict, extra: dict) -> dict:
+    """`base` with the figures of a second scaling run `extra` (same seed and flags; e.g. the heavy
+    functions run on their own at larger n): for every n and function, `extra`'s entry where
+    `base` has no instruction count; rows only in `extra` are added; the fits are recomputed."""
+    if (base.get("seed"), base.get("flags")) != (extra.get("seed"), extra.get("flags")):
+        raise BenchError("scaling runs of other seeds or flags cannot be merged")
+    rows = {int(n): r for n, r in base["rows"].items()}
+    for n_txt, row in extra["rows"].items():
+        n = int(n_txt)
+        if n not in rows:
+            rows[n] = row
+            continue
+        mine = rows[n]["functions"]
+        for suffix, entry in row["functions"].items():
+            if mine.get(suffix, {}).get("instructions") is None and entry.get("instructions") is not None:
+                mine[suffix] = entry
+    functions = list(dict.fromkeys([*base["functions"], *extra["functions"]]))
+    rows = dict(sorted(rows.items()))
+    skipped = {}
+    for suffix in (*functions, LITERAL):
+        last = max((n for n, r in rows.items() if r["functions"].get(suffix, {}).get("instructions")), default=None)
+        later = [n for n in rows if last is not None and n > last]
+        if later:
+            skipped[suffix] = min(later)
+    out = dict(base)
+    out.update(ns=list(rows), rows={str(n): r for n, r in rows.items()}, functions=functions,
+               fits=fits(rows, functions), skipped_from=skipped,
+               merged_from=[{"functions": extra["functions"], "ns": extra["ns"], "wall_s": extra.get("wall_s"),
+                             "compile_budget_s": extra.get("compile_budget_s")}],
+               wall_s=(base.get("wall_s") or 0) + (extra.get("wall_s") or 0))
+    return out
+
+
 METRICS = ("instructions", "ns_min", "c_bytes", "build_s", "compile_s", "pinocchio_instructions", "pinocchio_ns_min")
 
 

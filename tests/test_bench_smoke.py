@@ -58,3 +58,24 @@ def test_synthetic_chains_pass_the_loader():
         r = synthetic.chain_robot(n)
         assert r.n == n and r.name == f"chain{n}"
     assert synthetic.chain_robot(5).joints == synthetic.chain_robot(5).joints  # seeded
+
+
+def test_scaling_merge_fills_missing_and_refits():
+    from bench import scaling
+
+    def row(fns):
+        return {"generation_s": 1.0, "generation_functions": 2, "c_bytes_all": 10, "functions": fns}
+
+    def e(instr):
+        return {"instructions": instr, "c_bytes": 1, "build_s": 0.1, "emit_s": 0.1}
+
+    base = {"seed": 7, "flags": "-O3", "functions": ["mass", "coriolis"], "ns": [2, 4],
+            "rows": {"2": row({"mass": e(4.0), "coriolis": e(8.0)}), "4": row({"mass": e(16.0), "coriolis": {"c_bytes": 1}})}}
+    extra = {"seed": 7, "flags": "-O3", "functions": ["coriolis"], "ns": [4, 8],
+             "rows": {"4": row({"coriolis": e(32.0)}), "8": row({"coriolis": e(128.0)})}}
+    m = scaling.merge_results(base, extra)
+    assert m["ns"] == [2, 4, 8] and m["rows"]["4"]["functions"]["coriolis"]["instructions"] == 32.0
+    assert abs(m["fits"]["coriolis"]["instructions"]["all"] - 2.0) < 1e-9  # 8, 32, 128 at n = 2, 4, 8
+    assert m["skipped_from"] == {"mass": 8}
+    with pytest.raises(Exception):
+        scaling.merge_results(base, {**extra, "flags": "-O2"})
