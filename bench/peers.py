@@ -505,8 +505,9 @@ def check_functions(model, tip_id: int, fs: dict[str, ca.Function], robot) -> di
 
 def cg_sources(binary: Path, model_file: Path, prefix: str, work: Path, native: bool = False) -> dict[str, dict]:
     """Run bench/pin_cg.cpp's program: {name: {"source": forward_zero .c, "nx", "ny", "seconds"}}."""
+    work = Path(work).resolve()  # the program runs in `work`: relative paths would point elsewhere
     work.mkdir(parents=True, exist_ok=True)
-    cmd = [str(binary), str(model_file), str(work), prefix] + (["--native"] if native else [])
+    cmd = [str(binary), str(Path(model_file).resolve()), str(work), prefix] + (["--native"] if native else [])
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=work)
     if proc.returncode != 0:
         raise PeersUnavailable(f"pin_cg failed on {model_file.name}: {proc.stderr.strip()[-500:]}")
