@@ -64,6 +64,9 @@ def build_parser() -> argparse.ArgumentParser:
     sc.add_argument("--scaling-budget", type=float, default=None, metavar="SECONDS",
                     help="compile and run a function at the next n only while its compile is predicted within "
                     "this (default: bench/scaling.py COMPILE_BUDGET_S)")
+    sc.add_argument("--scaling-only", action="store_true",
+                    help="generate only the --function functions at each n (their run at large n; the total "
+                    "generation time of every registered function is then not measured)")
     sc.add_argument("--scaling-merge", type=Path, action="append", default=[], metavar="PATH",
                     help="with --scaling --from-json: add the figures of another scaling run (e.g. the heavy "
                     "functions at larger n, run on their own) where the first has none; --output writes the merge")

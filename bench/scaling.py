@@ -96,12 +96,15 @@ def _index_entry(f, builder, src: str) -> tuple:
     return (f, builder, emit.work_sizes(src)) if hasattr(emit, "work_sizes") else (f, builder)
 
 
-def _generate(robot, log, functions=FUNCTIONS, literal: bool = True) -> tuple[dict, dict, list]:
+def _generate(robot, log, functions=FUNCTIONS, literal: bool = True,
+              only_studied: bool = False) -> tuple[dict, dict, list]:
     """Build every registered Function and emit its C, timed: ({suffix: figures}, {file: text},
     [(Function, builder)] of the scaling functions and the literal C)."""
 
     figs, files, selected = {}, {}, []
     for suffix, builder in [*REGISTRY, *([(LITERAL, build_christoffel_literal)] if literal else [])]:
+        if only_studied and suffix not in functions:
+            continue  # a run of a few functions at large n: the others' generation is not timed
         studied = suffix in functions or suffix == LITERAL
         build_s = emit_s = math.inf
         for rep in range(BUILD_REPEATS if studied else 1):  # studied ones: the fastest of a few (ms, noisy)
@@ -154,7 +157,7 @@ def _next_compile(history: list[tuple[int, float]], n_next: int) -> float:
 def run_scaling(ns=None, quick: bool = False, *, seed: int = DEFAULT_SEED, cflags=None, cc: str | None = None,
                 build_dir: str | Path | None = None, cpu: int | None = -2, callgrind: bool = True,
                 pinocchio: bool | None = None, log: Callable[[str], None] = _log, functions=None,
-                compile_budget_s: float = COMPILE_BUDGET_S,
+                compile_budget_s: float = COMPILE_BUDGET_S, only_studied: bool = False,
                 checkpoint: Callable[[dict], None] | None = None) -> dict:
     """The scaling study (see the module docstring); returns the dict ``bench/scaling.json`` holds.
     `pinocchio`: None = when not quick and its headers are there; True = required;
@@ -184,7 +187,8 @@ def run_scaling(ns=None, quick: bool = False, *, seed: int = DEFAULT_SEED, cflag
         robot = chain_robot(n, seed)
         log(f"[scaling] n = {n}: generating every registered function"
             + (" and the literal C" if LITERAL not in skip else ""))
-        gen_figs, files, _ = _generate(robot, log, functions, literal=True)
+        gen_figs, files, _ = _generate(robot, log, functions, literal=not only_studied,
+                                       only_studied=only_studied)
         bdir = cfg.build_dir / robot.name
         header = bdir / "src" / f"{robot.name}.h"
         specs = parse_header(files[header.name])
@@ -212,7 +216,8 @@ def run_scaling(ns=None, quick: bool = False, *, seed: int = DEFAULT_SEED, cflag
             "functions": {},
             "pinocchio_check": check,
         }
-        for suffix in (*functions, LITERAL):
+        studied = [*functions, *([LITERAL] if LITERAL in gen_figs else [])]
+        for suffix in studied:
             # beyond its compile budget: size and build time only (not compiled, not run)
             ours = figs["ours"].get(suffix, {})
             entry = {**gen_figs[suffix], "compile_s": compile_s.get(suffix), "ns": ours.get("ns"),
@@ -225,7 +230,7 @@ def run_scaling(ns=None, quick: bool = False, *, seed: int = DEFAULT_SEED, cflag
         rows[n] = row
         if k + 1 < len(ns):
             n_next = ns[k + 1]
-            for suffix in (*functions, LITERAL):
+            for suffix in studied:
                 c = row["functions"][suffix]["compile_s"]
                 if suffix in skip or c is None:
                     continue
@@ -242,7 +247,7 @@ def run_scaling(ns=None, quick: bool = False, *, seed: int = DEFAULT_SEED, cflag
                     log(f"[scaling] {LABELS[suffix]}: compiled in {c:.0f} s at n = {n} (n = {n_next}: ~{nxt:.0f} s "
                         f"predicted, over the {budget:.0f} s budget): not compiled beyond")
         log(f"[scaling] n = {n} done in {time.perf_counter() - t_n:.0f} s (generation {row['generation_s']:.2f} s)")
-        if checkpoint is not None and len(rows) >= 2:
+        if checkpoint is not None:
             checkpoint(_results(rows, seed, functions, skip, compile_budget_s, cfg, settings, quick, pin_build,
                                 t_start, complete=k + 1 == len(ns), planned=ns))
     return _results(rows, seed, functions, skip, compile_budget_s, cfg, settings, quick, pin_build, t_start,
@@ -582,7 +587,8 @@ def main_scaling(args) -> int:  # called by bench.__main__
                       cpu=None if args.no_pin else args.cpu, callgrind=not args.no_callgrind,
                       pinocchio=False if args.no_pinocchio else (True if args.pinocchio else None),
                       functions=args.function, checkpoint=save,
-                      compile_budget_s=getattr(args, "scaling_budget", None) or COMPILE_BUDGET_S)
+                      compile_budget_s=getattr(args, "scaling_budget", None) or COMPILE_BUDGET_S,
+                      only_studied=getattr(args, "scaling_only", False))
     print(markdown(res) if args.markdown else text_summary(res))
     if out is not None and not args.no_output:
         write_json(res, out)
