@@ -5,8 +5,23 @@ from __future__ import annotations
 
 import difflib
 import math
+import tomllib
+from pathlib import Path
 
 from .errors import RobotFileError
+
+
+def read_toml(path: Path) -> tuple[dict, bytes]:
+    """(the parsed table, the file's bytes) of a TOML file; RobotFileError in one line when it
+    cannot be read or is not valid TOML."""
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise RobotFileError(f"{path}: cannot read: {exc.strerror}") from None
+    try:
+        return tomllib.loads(raw.decode("utf-8")), raw
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise RobotFileError(f"{path}: not valid TOML: {exc}") from None
 
 
 def near(key: str, allowed) -> str:

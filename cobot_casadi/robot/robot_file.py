@@ -22,14 +22,13 @@ from __future__ import annotations
 
 import hashlib
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from .dh import dh_joints
 from .errors import RobotFileError
-from .fields import Context, check_keys, near, number, vector
+from .fields import Context, check_keys, near, number, read_toml, vector
 from .model import DH_CONVENTIONS, JOINT_TYPES, DHRow, Frame, Inertial, Joint, LinkFrame, Robot
 from .shipped import resolve_robot_path
 
@@ -268,12 +267,5 @@ def load_robot(path: str | Path) -> Robot:
     """Read and validate a robot file, given by path or as the name of a shipped robot
     (``load_robot("cobot7")``); raises RobotFileError with a one-line message."""
     path = resolve_robot_path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise RobotFileError(f"{path}: cannot read: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise RobotFileError(f"{path}: not valid TOML: {exc}") from None
+    data, raw = read_toml(path)
     return parse_robot(data, source=str(path), sha256=hashlib.sha256(raw).hexdigest())

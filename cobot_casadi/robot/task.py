@@ -27,12 +27,11 @@ CLI), like a bad robot file.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .errors import RobotFileError
-from .fields import Context, check_keys, number, vector
+from .fields import Context, check_keys, number, read_toml, vector
 
 PATH_KINDS = ("circle", "line")
 TOP_KEYS = ("tf", "seed_q", "description", "assumptions") + PATH_KINDS
@@ -156,12 +155,5 @@ def parse_task(data: dict, source: str = "<task>", n_joints: int | None = None) 
 def load_task(path: str | Path, n_joints: int | None = None) -> Task:
     """Read and validate a task file; raises RobotFileError with a one-line message."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise RobotFileError(f"{path}: cannot read: {exc.strerror}") from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise RobotFileError(f"{path}: not valid TOML: {exc}") from None
+    data, _ = read_toml(path)
     return parse_task(data, source=str(path), n_joints=n_joints)
