@@ -146,7 +146,8 @@ def test_c_equals_casadi(robot, c_model, sx_model, states):
 # Today's C vs the C generated before the general joint model (ed90983, DH matrices), on the seeded
 # inputs stored by tests/fixtures/dh_golden.py: only the grouping of the same arithmetic changed.
 TOL_DH_UNCHANGED = 1e-13  # measured <= 2.1e-14 (cobot7 forward_dynamics), 1.6e-14 (panda forward_dynamics)
-# The IK functions solve with J W^-1 J^T (near-singular inputs amplify the last bits): measured
+# The IK functions solve with J W^-1 J^T, which amplifies the <= 1 ulp between the old and the new
+# generated sin/cos (issue 14's reduction; the symbolic model is unchanged, next test): measured
 # 3.5e-13 (cobot7 ik_step_rate), 1.95e-12 (panda ik_solve), 1.4e-12 (panda ik_step_rate).
 TOL_DH_UNCHANGED_IK = 2e-11
 
@@ -173,6 +174,38 @@ def test_dh_robots_compute_what_they_computed_before_the_general_model(name):
         worst[s] = w
     bad = {s: w for s, w in worst.items() if w > (TOL_DH_UNCHANGED_IK if s.startswith("ik_") else TOL_DH_UNCHANGED)}
     assert bad == {}, bad
+
+
+# Today's CasADi Functions vs the DH-only commit's own (both evaluated by CasADi with libm's sin/cos),
+# on the same stored inputs: the symbolic model alone. Measured <= 4.6e-14 (cobot7 ik_step_rate), panda
+# <= 2.1e-14 (forward_dynamics; its IK functions bit for bit); the issue's bound.
+TOL_DH_MODEL_UNCHANGED = 1e-13
+
+
+@pytest.mark.parametrize("name", ["cobot7", "panda"])
+def test_dh_robots_symbolic_model_is_the_one_before_the_general_model(name):
+    """The C-vs-C comparison above includes issue 14's new sin/cos (<= 1 ulp apart from the old,
+    amplified by the IK solves); without it, every function of the DH robots, the IK ones included,
+    is what it was to 1e-13."""
+    from cobot_casadi.analysis.validation import _worst_relative
+    from cobot_casadi.robot import load_robot
+    from cobot_casadi.symbolic.registry import build_all
+
+    golden = np.load(REPO / "tests" / "fixtures" / f"dh_golden_{name}.npz")
+    functions = build_all(load_robot(name))
+    suffixes = sorted({k.split("/")[0] for k in golden.files if "/" in k})
+    assert len(suffixes) == 19
+    worst = {}
+    for s in suffixes:
+        f = functions[s]
+        w = 0.0
+        for k in range(golden[f"{s}/in0"].shape[0]):
+            res = f(*[golden[f"{s}/in{i}"][k] for i in range(f.n_in())])
+            res = res if isinstance(res, (list, tuple)) else [res]
+            w = max(w, _worst_relative([(np.array(r, dtype=float).ravel(order="F"), golden[f"{s}/sx{i}"][k])
+                                        for i, r in enumerate(res)]))
+        worst[s] = w
+    assert {s: w for s, w in worst.items() if w > TOL_DH_MODEL_UNCHANGED} == {}
 
 
 def test_generate_command_for_user_robot(tmp_path, robot):
