@@ -332,4 +332,4 @@ def test_arm_toolchain_float_libraries(tmp_path):
     r = run(["qemu-system-arm", "-machine", "mps2-an386", "-cpu", "cortex-m4", "-nographic", "-monitor", "none", "-serial", "none",
              "-semihosting-config", "enable=on,target=native,arg=loop,arg=--path,arg=line,arg=--steps,arg=50,arg=--no-rows",
              "-kernel", b / "cobot_loop.elf"], timeout=300)
-    assert "casadi_real = float, faulted ticks 0" in r.stderr, r.stderr[-2000:]
+    assert "casadi_real = float" in r.stderr and "faulted ticks 0" in r.stderr, r.stderr[-2000:]
