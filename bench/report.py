@@ -306,10 +306,18 @@ def portable_path(path: str | Path) -> str:
 
 
 def _portable_text(text: str) -> str:
-    """A string with every word that is an absolute path (or ``-I``/``-L`` of one) made portable."""
+    """A string with every word that is an absolute path (or ``-I``/``-L`` of one, or a ``-Wl,``
+    option's) made portable.
+
+    >>> _portable_text("g++ x.cpp -Wl,-rpath,/opt/v/lib/python3.11/site-packages/casadi")
+    'g++ x.cpp -Wl,-rpath,site-packages/casadi'
+    """
     words = text.split(" ")
     out = []
     for w in words:
+        if w.startswith("-Wl,"):  # linker options: -Wl,-rpath,/abs/dir
+            out.append(",".join(portable_path(x) if x[:1] in ("/", "~") else x for x in w.split(",")))
+            continue
         flag = w[:2] if w[:2] in ("-I", "-L") and w[2:3] in ("/", "~") else ""
         body = w[len(flag):]
         out.append(flag + portable_path(body) if body[:1] in ("/", "~") else w)
