@@ -106,17 +106,12 @@ def generated_sources(robot: Robot) -> Path:
     if header.exists() and f'_MODEL_SHA256 "{robot.model_sha256}"' in header.read_text(encoding="utf-8"):
         return committed
     target = cache_dir() / "src" / f"{robot.name}-{robot.model_sha256[:16]}-{generator_fingerprint()[:12]}"
-    cached = target / robot.name / f"{robot.name}.h"
-    # regenerated when missing, or written before a function was registered (a cache of an older checkout)
-    if not (cached.exists() and _declares_every_function(cached.read_text(encoding="utf-8"), robot)):
+    # the folder's name carries the generator's fingerprint: a registry or emitter change is a new folder
+    if not (target / robot.name / f"{robot.name}.h").exists():
         if header.exists():
             print(f"note: {committed} does not match {robot.source}; generating into the cache", file=sys.stderr)
         write_robot(robot, target)
     return target / robot.name
-
-
-def _declares_every_function(header: str, robot: Robot) -> bool:
-    return all(f"int {robot.name}_{suffix}(" in header for suffix in SUFFIXES)
 
 
 # casadi_real of a build -> (NumPy dtype, ctypes scalar)
