@@ -23,6 +23,7 @@ import pytest
 
 from cobot_casadi.analysis.validation import _worst_relative, function_inputs, random_states
 from cobot_casadi.runtime.compiled import CFLAGS_OBJECT, CFunction, compile_shared, generated_sources
+from cobot_casadi.symbolic.ik import param_slices
 from cobot_casadi.symbolic.ik_qp import qp_param_fields
 from cobot_casadi.symbolic.registry import SUFFIXES
 from conftest import REPO, model_of
@@ -107,14 +108,9 @@ def reference(cobot7):
 
 def _with_qp_tol(robot, names, args, tol: float) -> list:
     """`args` of <robot>_ik_step_qp with the `tol` entry of its parameter vector p set to `tol`."""
-    offset = 0
-    for field, size in qp_param_fields(robot.n):
-        if field == "tol":
-            break
-        offset += size
     args = list(args)
     p = np.array(args[names.index("p")], dtype=float).ravel().copy()
-    p[offset] = tol
+    p[param_slices(qp_param_fields(robot.n))["tol"]] = tol
     args[names.index("p")] = p
     return args
 

@@ -219,21 +219,26 @@ def bounds_of(robot, st) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+def casadi_outputs(f: ca.Function, states: list[dict]) -> list[dict[str, np.ndarray]]:
+    """The CasADi Function's outputs (flat, column-major) at every state, evaluated as one map."""
+    batch = f.map(len(states))(*[np.column_stack([st[k] for st in states]) for k in f.name_in()])
+    widths = [f.size_out(i)[1] for i in range(f.n_out())]
+    return [{name: np.array(batch[i][:, j * w:(j + 1) * w]).ravel(order="F") for i, (name, w) in enumerate(zip(f.name_out(), widths))}
+            for j in range(len(states))]
+
+
 def test_generated_c_equals_casadi_and_stays_in_the_box(robot):
     states = stress_states(robot, N_STRESS, seed=0)
     c = model_of(robot, "c").ik_step_qp
     f = ik_qp.build_ik_step_qp(robot)
     names, outs = f.name_in(), f.name_out()
-    batch = f.map(len(states))(*[np.column_stack([st[k] for st in states]) for k in names])
+    reference = casadi_outputs(f, states)
     worst = {"converged": {}, "damped": {}, "cap": {}}
     kinds = {"cap": 0, "infeasible": 0, "active": 0, "damped": 0}
     flips = []
     for j, st in enumerate(states):
         oc = dict(zip(c.out_names, c(*[st[k] for k in names])))
-        os_ = {}
-        for i, name in enumerate(outs):
-            w = f.size_out(i)[1]
-            os_[name] = np.array(batch[i][:, j * w:(j + 1) * w]).ravel(order="F")
+        os_ = reference[j]
         lo, hi = bounds_of(robot, st)
         assert np.all(oc["qdot"] >= lo) and np.all(oc["qdot"] <= hi), j  # exactly, also at the cap
         status, status_sx = int(oc["status"]), int(os_["status"][0])
@@ -277,14 +282,11 @@ def test_generated_c_with_libm_trig_equals_casadi_on_every_stress_state(robot, t
     states = stress_states(robot, N_STRESS, seed=0)
     f = ik_qp.build_ik_step_qp(robot)
     names = f.name_in()
-    batch = f.map(len(states))(*[np.column_stack([st[k] for st in states]) for k in names])
     worst, at_cap = 0.0, 0
-    for j, st in enumerate(states):
+    for st, ref in zip(states, casadi_outputs(f, states)):
         oc = dict(zip(c.out_names, c(*[st[k] for k in names])))
         at_cap += bool(int(oc["status"]) & ik_qp.STATUS_ITERATION_CAP)
-        for i, name in enumerate(f.name_out()):
-            w = f.size_out(i)[1]
-            b = np.array(batch[i][:, j * w:(j + 1) * w]).ravel(order="F")
+        for name, b in ref.items():
             worst = max(worst, float(np.max(np.abs(np.ravel(oc[name]) - b) / np.maximum(1.0, np.abs(b)))))
     assert at_cap >= 10  # the unconverged iterates are compared too
     assert worst <= TOL_C_LIBM_VS_CASADI, worst
