@@ -152,26 +152,36 @@ TOL_DH_UNCHANGED = 1e-13  # measured <= 2.1e-14 (cobot7 forward_dynamics), 1.6e-
 TOL_DH_UNCHANGED_IK = 2e-11
 
 
-@pytest.mark.parametrize("name", ["cobot7", "panda"])
-def test_dh_robots_compute_what_they_computed_before_the_general_model(name):
-    from conftest import model_of
+def _worst_against_golden(name: str, call, key: str) -> dict[str, float]:
+    """Per function of tests/fixtures/dh_golden_<name>.npz: the worst relative difference of
+    call(suffix, *inputs) (flat, column-major outputs) from the stored `key` outputs ("out": the old
+    C, "sx": the old CasADi Functions) over the stored inputs."""
     from cobot_casadi.analysis.validation import _worst_relative
-    from cobot_casadi.robot import load_robot
 
     golden = np.load(REPO / "tests" / "fixtures" / f"dh_golden_{name}.npz")
-    model = model_of(load_robot(name), "c")
     suffixes = sorted({k.split("/")[0] for k in golden.files if "/" in k})
     assert len(suffixes) == 19  # every function of the DH-only generator
     worst = {}
     for s in suffixes:
         n_in = sum(k.startswith(f"{s}/in") for k in golden.files)
-        n_out = sum(k.startswith(f"{s}/out") for k in golden.files)
+        n_out = sum(k.startswith(f"{s}/{key}") for k in golden.files)
         w = 0.0
         for k in range(golden[f"{s}/in0"].shape[0]):
-            res = model.functions[s](*[golden[f"{s}/in{i}"][k] for i in range(n_in)])
-            res = res if isinstance(res, tuple) else (res,)
-            w = max(w, _worst_relative([(np.asarray(res[i], dtype=float), golden[f"{s}/out{i}"][k]) for i in range(n_out)]))
+            res = call(s, *[golden[f"{s}/in{i}"][k] for i in range(n_in)])
+            res = res if isinstance(res, (list, tuple)) else (res,)
+            w = max(w, _worst_relative([(np.array(res[i], dtype=float).ravel(order="F"), np.ravel(golden[f"{s}/{key}{i}"][k], order="F"))
+                                        for i in range(n_out)]))
         worst[s] = w
+    return worst
+
+
+@pytest.mark.parametrize("name", ["cobot7", "panda"])
+def test_dh_robots_compute_what_they_computed_before_the_general_model(name):
+    from conftest import model_of
+    from cobot_casadi.robot import load_robot
+
+    model = model_of(load_robot(name), "c")
+    worst = _worst_against_golden(name, lambda s, *args: model.functions[s](*args), "out")
     bad = {s: w for s, w in worst.items() if w > (TOL_DH_UNCHANGED_IK if s.startswith("ik_") else TOL_DH_UNCHANGED)}
     assert bad == {}, bad
 
@@ -187,24 +197,11 @@ def test_dh_robots_symbolic_model_is_the_one_before_the_general_model(name):
     """The C-vs-C comparison above includes issue 14's new sin/cos (<= 1 ulp apart from the old,
     amplified by the IK solves); without it, every function of the DH robots, the IK ones included,
     is what it was to 1e-13."""
-    from cobot_casadi.analysis.validation import _worst_relative
     from cobot_casadi.robot import load_robot
     from cobot_casadi.symbolic.registry import build_all
 
-    golden = np.load(REPO / "tests" / "fixtures" / f"dh_golden_{name}.npz")
     functions = build_all(load_robot(name))
-    suffixes = sorted({k.split("/")[0] for k in golden.files if "/" in k})
-    assert len(suffixes) == 19
-    worst = {}
-    for s in suffixes:
-        f = functions[s]
-        w = 0.0
-        for k in range(golden[f"{s}/in0"].shape[0]):
-            res = f(*[golden[f"{s}/in{i}"][k] for i in range(f.n_in())])
-            res = res if isinstance(res, (list, tuple)) else [res]
-            w = max(w, _worst_relative([(np.array(r, dtype=float).ravel(order="F"), golden[f"{s}/sx{i}"][k])
-                                        for i, r in enumerate(res)]))
-        worst[s] = w
+    worst = _worst_against_golden(name, lambda s, *args: functions[s](*args), "sx")
     assert {s: w for s, w in worst.items() if w > TOL_DH_MODEL_UNCHANGED} == {}
 
 
