@@ -338,9 +338,9 @@ def _six(r):
 # ---- inputs of the QP step <robot>_ik_step_qp ----------------------------------------------------
 # As the path loop calls it (loops/ik_loop.py): p of QPParams(IKParams(K=K_DEFAULT, alpha=ALPHA_DEFAULT))
 # with the robot's limits, q_ref = q (the box at the drawn q; perturbed with it), y_warm = 0. Inside
-# the limits with a small tracking error no bound is active: eq. (19)'s y is optimal at once. The
-# generated C is straight-line code (every call executes all ik_qp.ITERATIONS iterations), so the
-# variant "cap" (``--inputs ik_step_qp=cap``) measures a call at the iteration cap: a seeded state
+# the limits with a small tracking error no bound is active: eq. (19)'s y is optimal at once and the
+# generated C runs no Newton iteration (it runs one only while not converged). The worst case, the
+# variant "cap" (``--inputs ik_step_qp=cap``), measures a call at the iteration cap: a seeded state
 # with the limits shrunk by QP_CAP_SHRINK about their middle (joints outside), speed limits ×
 # QP_CAP_SPEED, a fast task, a cold start, found by evaluating the CasADi Function until status
 # bit 8 is set; nothing is perturbed there (every call is that state).

@@ -1,5 +1,5 @@
 """Eq. (19) with hard joint bounds: ``<robot>_ik_step_qp``, a small bounded QP in q̇ solved in SX
-by a fixed number of unrolled dual Newton iterations, and the packing of its parameters (:class:`QPParams`).
+by at most three dual Newton iterations (skipped once converged), and the packing of its parameters (:class:`QPParams`).
 
 The QP of one tick (n joints; J, W = diag(W_i) > 0, v = [ṗ_d + K_{1:3} e_p; ω_cmd] and
 z0 = α ∂Φ/∂q exactly as ``<robot>_ik_step`` forms them, :func:`.ik.step_expressions`)::
@@ -36,9 +36,13 @@ y ← y + t Δy with t from an exact line search (:func:`exact_line_search`; pur
 between bang-bang active sets). ∇d(y) = 0 ⇔ x(y) is the QP optimum, and ‖∇d‖∞ ≤ tol means x(y) is
 the exact optimum of the QP with v replaced by v − ∇d. Start: eq. (19)'s own y (returned as it is
 when already optimal); else the previous call's y (``y_warm``, when p.warm = 1); else eq. (19)'s
-y (stage 1) or the damped (A + μ_s I)⁻¹(v − J z0) (stage 2). :data:`ITERATIONS` iterations are
-unrolled; converged ones are frozen by a select, so every call costs the same. Whatever the
-iteration count, q̇ = x(y) lies in the box: the bounds hold even at the iteration cap.
+y (stage 1) or the damped (A + μ_s I)⁻¹(v − J z0) (stage 2). At most :data:`ITERATIONS`
+iterations. The Function is built from four SX parts (:func:`build_ik_step_qp`): the prelude
+(eq. 19, the box, the start), one Newton iteration (:func:`newton_iteration`), called up to
+:data:`ITERATIONS` times through a CasADi ``if_else`` Switch that skips it once the state is
+converged (a real branch in the generated C: a tick with no bound active runs no iteration, and
+the iteration's code is emitted once), and the epilogue. Whatever the iteration count, q̇ = x(y)
+lies in the box: the bounds hold even at the iteration cap.
 
 Inputs: ``q`` (n), ``eta_d`` (6), ``eta_d_dot`` (6), ``p`` (layout :func:`qp_param_fields`), ``q_ref``
 (n): the configuration at which the position bounds are evaluated (q for explicit Euler; the tick's
@@ -64,19 +68,18 @@ qd_max_i < 0, q_min_i > q_max_i, γ ≤ 0 or λ_task ≤ 0: q̇ = 0), 8 iteratio
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
 
 from ..robot import Robot
 from .ik import STATUS_BAD_PARAMS, IKParams, n_params, param_fields, param_slices, step_expressions
-from .kinematics import dense_function
 from .linalg import cholesky, cholesky_solve_factored
 
 STATUS_ITERATION_CAP, STATUS_TASK_INFEASIBLE, STATUS_BOUND_ACTIVE = 8, 16, 32
 
-# Newton iterations unrolled in SX. The generated C executes all of them on every call (~3.6k
+# Newton iterations at most. The generated C runs one only while the state is not converged (~3.6k
 # instructions each on cobot7). 3: on the cobot7 circle at shrunk limits every call but one in
 # 40,000 converges within 3 with the warm start, and 2 leave the task-infeasible ticks at the cap.
 ITERATIONS = 3
@@ -167,9 +170,11 @@ class _Box:
     lo: ca.SX
     hi: ca.SX
     v: ca.SX
-    scale: ca.SX = field(init=False)
+    scale: ca.SX | None = None  # computed from the others when not given
 
     def __post_init__(self):
+        if self.scale is not None:
+            return
         n = self.lo.size1()
         bmax = ca.vertcat(*[_gt(ca.fabs(self.lo[i]), ca.fabs(self.hi[i])) for i in range(n)])
         jmax = ca.vertcat(*[_max_abs(self.J[:, i]) for i in range(n)])
@@ -258,8 +263,31 @@ def exact_line_search(box: _Box, mu, y, u, dy):
     return t, unbounded, a
 
 
-def qp_expressions(robot: Robot, q, eta_d, eta_d_dot, p, q_ref, y_warm, iterations: int = ITERATIONS) -> dict:
-    """The outputs of ``<robot>_ik_step_qp`` at symbolic inputs (module docstring)."""
+class _Packed:
+    """Named SX values packed into one column (the data passed between the parts of the QP step)."""
+
+    def __init__(self, values: dict):
+        self.names = list(values)
+        self.shapes = [ca.SX(v).shape for v in values.values()]
+        self.column = ca.vertcat(*[ca.vec(ca.SX(v)) for v in values.values()])
+
+    def offset(self, name: str) -> int:
+        i = self.names.index(name)
+        return sum(r * c for r, c in self.shapes[:i])
+
+    def unpack(self, column) -> dict:
+        out, k = {}, 0
+        for name, (r, c) in zip(self.names, self.shapes):
+            out[name] = ca.reshape(column[k:k + r * c], r, c)
+            k += r * c
+        return out
+
+
+def _prelude(robot: Robot, q, eta_d, eta_d_dot, p, q_ref, y_warm):
+    """Eq. (19), the box, the Newton data and the start of the dual iteration: (state, data, extra).
+
+    state: y, b = Jᵀy, infeasible, iterations, done (the iteration's verdict ‖∇d‖∞ ≤ tol at y;
+    1 from the start when eq. (19)'s own y is already optimal, which is then returned as it is)."""
     n = robot.n
     n0 = n_params(n)
     sl = param_slices(qp_fields(n))
@@ -276,7 +304,7 @@ def qp_expressions(robot: Robot, q, eta_d, eta_d_dot, p, q_ref, y_warm, iteratio
     lo, hi = velocity_bounds(robot, q_ref, q_min, q_max, qd_max, gamma)
     box = _Box(J, W_inv, lo, hi, v)
     # outer products J_i J_iᵀ / W_i (lower triangles), formed once for every Newton matrix
-    P = [[[JW[r, i] * J[c, i] for c in range(r + 1)] for r in range(6)] for i in range(n)]
+    P = ca.vertcat(*[JW[r, i] * J[c, i] for i in range(n) for r in range(6) for c in range(r + 1)])
     lam2_s = _gt(lambda2, lam_task * lam_task)
 
     # eq. (19)'s own y; already optimal (no bound active at its q̇)? Then it is returned as it is.
@@ -295,67 +323,114 @@ def qp_expressions(robot: Robot, q, eta_d, eta_d_dot, p, q_ref, y_warm, iteratio
     use_warm = (1 - done0) * warm
     y = ca.if_else(use_warm, y_warm, ca.if_else(infeasible, y_s0, y0))
     b = ca.if_else(use_warm, b_w, ca.if_else(infeasible, b_s0, b0))  # b = Jᵀy, kept along
+    state = {"y": y, "b": b, "infeasible": infeasible, "iterations": ca.SX(0), "done": done0}
     # restart point when stage 1 is proved infeasible inside the loop
-    y_r, b_r = ca.if_else(warm, y_warm, y_s0), ca.if_else(warm, b_w, b_s0)
-    its, done = ca.SX(0), ca.SX(0)
-    for _ in range(iterations):
-        mu = ca.if_else(infeasible, lam2_s, lambda2)
-        u = z0 + W_inv * b
-        x = _clip(u, lo, hi)
-        g = v - J @ x - mu * y
-        done = _all_within(g, tol)  # once converged, y stays (and so does done)
-        free = [(u[i] > lo[i]) * (u[i] < hi[i]) for i in range(n)]
-        H = ca.SX(6, 6)
-        for r in range(6):
-            for c in range(r + 1):
-                h = mu if r == c else 0
-                for i in range(n):
-                    h = h + free[i] * P[i][r][c]
-                H[r, c] = h
-        dy = cholesky_solve_factored(cholesky(H, floor=PIVOT_FLOOR_NEWTON), g)
-        step, unbounded, a = exact_line_search(box, mu, y, u, dy)
-        stage1 = (1 - infeasible) * (lambda2 <= 0)
-        newly = stage1 * (1 - done) * (((box.certificate(y, b) > 0) + unbounded) > 0)
-        its = its + (1 - done)
-        keep = (done + newly) > 0
-        y = ca.if_else(newly, y_r, ca.if_else(keep, y, y + step * dy))
-        b = ca.if_else(newly, b_r, ca.if_else(keep, b, b + step * a))
-        infeasible = ca.if_else(newly, 1, infeasible)
+    data = {"J": J, "W_inv": W_inv, "lo": lo, "hi": hi, "v": v, "scale": box.scale, "z0": z0, "P": P,
+            "lambda2": lambda2, "lam2_s": lam2_s, "tol": tol,
+            "y_r": ca.if_else(warm, y_warm, y_s0), "b_r": ca.if_else(warm, b_w, b_s0)}
+    extra = {"JW": JW, "valid": valid, "qdot_ns": s.qdot, "eta": s.eta, "e": s.e, "e_pos": s.e_pos,
+             "e_rot": s.e_rot, "w": s.w, "cos_theta": s.cos_theta, "status_ik": s.status, "valid_ik": s.valid}
+    return state, data, extra
 
+
+def _data_box(d: dict) -> _Box:
+    return _Box(d["J"], d["W_inv"], d["lo"], d["hi"], d["v"], d["scale"])
+
+
+def newton_iteration(state: dict, d: dict) -> dict:
+    """One semismooth Newton iteration on the dual (module docstring) from a state that is not yet
+    known to be converged: the verdict ‖∇d‖∞ ≤ tol at y (then y stays), else a step with the exact
+    line search, or the restart in stage 2 when stage 1 is proved infeasible."""
+    J, W_inv, lo, hi, v, z0, P = d["J"], d["W_inv"], d["lo"], d["hi"], d["v"], d["z0"], d["P"]
+    lambda2, lam2_s, tol = d["lambda2"], d["lam2_s"], d["tol"]
+    y, b, infeasible, its = state["y"], state["b"], state["infeasible"], state["iterations"]
+    box = _data_box(d)
+    n = lo.size1()
     mu = ca.if_else(infeasible, lam2_s, lambda2)
-    u = z0 + JW.T @ y  # from y afresh (not the b kept along): eq. (19)'s q̇ exactly when y = y0
+    u = z0 + W_inv * b
+    x = _clip(u, lo, hi)
+    g = v - J @ x - mu * y
+    done = _all_within(g, tol)  # converged: y stays
+    free = [(u[i] > lo[i]) * (u[i] < hi[i]) for i in range(n)]
+    H = ca.SX(6, 6)
+    k = 0
+    tri = [(r, c) for r in range(6) for c in range(r + 1)]
+    for r, c in tri:
+        h = mu if r == c else 0
+        for i in range(n):
+            h = h + free[i] * P[21 * i + k]
+        H[r, c] = h
+        k += 1
+    dy = cholesky_solve_factored(cholesky(H, floor=PIVOT_FLOOR_NEWTON), g)
+    step, unbounded, a = exact_line_search(box, mu, y, u, dy)
+    stage1 = (1 - infeasible) * (lambda2 <= 0)
+    newly = stage1 * (1 - done) * (((box.certificate(y, b) > 0) + unbounded) > 0)
+    keep = (done + newly) > 0
+    return {"y": ca.if_else(newly, d["y_r"], ca.if_else(keep, y, y + step * dy)),
+            "b": ca.if_else(newly, d["b_r"], ca.if_else(keep, b, b + step * a)),
+            "infeasible": ca.if_else(newly, 1, infeasible), "iterations": its + (1 - done), "done": done}
+
+
+def _epilogue(robot: Robot, state: dict, d: dict, ex: dict) -> dict:
+    """q̇ = x(y) (in the box whatever the iteration count), the verdicts and the outputs."""
+    n = robot.n
+    J, lo, hi, v, z0 = d["J"], d["lo"], d["hi"], d["v"], d["z0"]
+    y, infeasible, done = state["y"], state["infeasible"], state["done"]
+    mu = ca.if_else(infeasible, d["lam2_s"], d["lambda2"])
+    u = z0 + ex["JW"].T @ y  # from y afresh (not the b kept along): eq. (19)'s q̇ exactly when y = y0
     x = _clip(u, lo, hi)
     # converged: the loop found ‖∇d‖∞ ≤ tol (y has not moved since), or the last iterate has it; the
     # two evaluations of ∇d differ in rounding (Jᵀy kept along vs formed afresh), so the loop's own
     # verdict stands, consistent with `iterations`
-    converged = (done + _all_within(v - J @ x - mu * y, tol)) > 0
+    converged = (done + _all_within(v - J @ x - mu * y, d["tol"])) > 0
     active = ca.vertcat(*[(u[i] >= hi[i]) - (u[i] <= lo[i]) * (u[i] < hi[i]) for i in range(n)])
     any_active = _max_abs(active) > 0
+    valid = ex["valid"]
     qdot = ca.if_else(valid, x, ca.DM.zeros(n))
-    status = s.status + (s.valid - valid) * STATUS_BAD_PARAMS  # s.status has bit 4 already when some W_i <= 0
+    status = ex["status_ik"] + (ex["valid_ik"] - valid) * STATUS_BAD_PARAMS  # status_ik has bit 4 already when some W_i <= 0
     status = status + (1 - converged) * STATUS_ITERATION_CAP + infeasible * STATUS_TASK_INFEASIBLE
     status = status + any_active * STATUS_BOUND_ACTIVE
-    return {"qdot": qdot, "qdot_ns": s.qdot, "eta": s.eta, "e": s.e, "e_pos": s.e_pos, "e_rot": s.e_rot, "w": s.w,
-            "lambda2": lambda2, "cos_theta": s.cos_theta, "status": status, "active": active,
-            "task_residual": v - J @ qdot, "iterations": its, "y": y}
+    return {"qdot": qdot, "qdot_ns": ex["qdot_ns"], "eta": ex["eta"], "e": ex["e"], "e_pos": ex["e_pos"],
+            "e_rot": ex["e_rot"], "w": ex["w"], "lambda2": d["lambda2"], "cos_theta": ex["cos_theta"],
+            "status": status, "active": active, "task_residual": v - J @ qdot, "iterations": state["iterations"],
+            "y": y}
+
+
+def _sx_inputs(robot: Robot) -> dict:
+    n = robot.n
+    return {"q": ca.SX.sym("q", n), "eta_d": ca.SX.sym("eta_d", 6), "eta_d_dot": ca.SX.sym("eta_d_dot", 6),
+            "p": ca.SX.sym("p", n_params_qp(n)), "q_ref": ca.SX.sym("q_ref", n), "y_warm": ca.SX.sym("y_warm", 6)}
 
 
 def build_ik_step_qp(robot: Robot) -> ca.Function:
     """``<robot>_ik_step_qp``: (q, eta_d, eta_d_dot, p, q_ref, y_warm) -> qdot, the bounded QP of
     eq. (19): min ½‖q̇ − z0‖²_W + ‖Jq̇ − v‖²/(2μ) s.t. lo ≤ q̇ ≤ hi (speed limits and γ(q_lim − q_ref)),
     μ = λ² (eq. 19 exactly when no bound is active), else max(λ², λ_task²) when the task is proved
-    infeasible in the box; 3 dual Newton iterations with an exact line search. Also qdot_ns (eq. 19),
-    eta, e, e_pos, e_rot, w, lambda2, cos_theta, status (8 iteration cap, 16 task infeasible, 32 bound
-    active), active, task_residual, iterations, y. p = [ik_step's p, q_min, q_max, qd_max, gamma,
-    lambda_task, tol, warm]."""
-    n = robot.n
-    q = ca.SX.sym("q", n)
-    eta_d, eta_d_dot = ca.SX.sym("eta_d", 6), ca.SX.sym("eta_d_dot", 6)
-    p = ca.SX.sym("p", n_params_qp(n))
-    q_ref, y_warm = ca.SX.sym("q_ref", n), ca.SX.sym("y_warm", 6)
-    outs = qp_expressions(robot, q, eta_d, eta_d_dot, p, q_ref, y_warm)
-    inputs = {"q": q, "eta_d": eta_d, "eta_d_dot": eta_d_dot, "p": p, "q_ref": q_ref, "y_warm": y_warm}
-    return dense_function(f"{robot.name}_ik_step_qp", inputs, outs)
+    infeasible in the box; at most 3 dual Newton iterations with an exact line search, each run only
+    while not converged. Also qdot_ns (eq. 19), eta, e, e_pos, e_rot, w, lambda2, cos_theta, status
+    (8 iteration cap, 16 task infeasible, 32 bound active), active, task_residual, iterations, y.
+    p = [ik_step's p, q_min, q_max, qd_max, gamma, lambda_task, tol, warm]."""
+    name = f"{robot.name}_ik_step_qp"
+    ins = _sx_inputs(robot)
+    state, data, extra = _prelude(robot, *ins.values())
+    S, D, E = _Packed(state), _Packed(data), _Packed(extra)
+    opts = {"cse": True}
+    prelude = ca.Function(f"{name}_prelude", list(ins.values()), [S.column, D.column, E.column],
+                          list(ins), ["state", "data", "extra"], opts)
+    s_sym, d_sym, e_sym = ca.SX.sym("state", S.column.numel()), ca.SX.sym("data", D.column.numel()), ca.SX.sym("extra", E.column.numel())
+    nxt = newton_iteration(S.unpack(s_sym), D.unpack(d_sym))
+    newton = ca.Function(f"{name}_newton", [s_sym, d_sym], [_Packed(nxt).column], ["state", "data"], ["state_next"], opts)
+    same = ca.Function(f"{name}_converged", [s_sym, d_sym], [s_sym], ["state", "data"], ["state_next"], opts)
+    iteration = ca.Function.if_else(f"{name}_iteration", same, newton)  # the Newton step runs only while not converged
+    outs = _epilogue(robot, S.unpack(s_sym), D.unpack(d_sym), E.unpack(e_sym))
+    epilogue = ca.Function(f"{name}_epilogue", [s_sym, d_sym, e_sym], [ca.densify(v) for v in outs.values()],
+                           ["state", "data", "extra"], list(outs), opts)
+    mx = {k: ca.MX.sym(k, *v.shape) for k, v in ins.items()}
+    st, dt, ex = prelude(*mx.values())
+    done_at = S.offset("done")
+    for _ in range(ITERATIONS):
+        st = iteration(st[done_at], st, dt)
+    return ca.Function(name, list(mx.values()), epilogue(st, dt, ex), list(mx), list(outs), opts)
 
 
 # ---------------------------------------------------------------------------------------------

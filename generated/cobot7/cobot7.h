@@ -455,7 +455,7 @@ int cobot7_ik_solve_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_
 int cobot7_ik_step_rate(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int cobot7_ik_step_rate_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* cobot7_ik_step_qp: ``<robot>_ik_step_qp``: (q, eta_d, eta_d_dot, p, q_ref, y_warm) -> qdot, the bounded QP of eq. (19): min 1/2||q_dot - z0||^2_W + ||Jq_dot - v||^2/(2mu) s.t. lo <= q_dot <= hi (speed limits and gamma(q_lim - q_ref)), mu = lambda^2 (eq. 19 exactly when no bound is active), else max(lambda^2, lambda_task^2) when the task is proved infeasible in the box; 3 dual Newton iterations with an exact line search. Also qdot_ns (eq. 19), eta, e, e_pos, e_rot, w, lambda2, cos_theta, status (8 iteration cap, 16 task infeasible, 32 bound active), active, task_residual, iterations, y. p = [ik_step's p, q_min, q_max, qd_max, gamma, lambda_task, tol, warm].
+/* cobot7_ik_step_qp: ``<robot>_ik_step_qp``: (q, eta_d, eta_d_dot, p, q_ref, y_warm) -> qdot, the bounded QP of eq. (19): min 1/2||q_dot - z0||^2_W + ||Jq_dot - v||^2/(2mu) s.t. lo <= q_dot <= hi (speed limits and gamma(q_lim - q_ref)), mu = lambda^2 (eq. 19 exactly when no bound is active), else max(lambda^2, lambda_task^2) when the task is proved infeasible in the box; at most 3 dual Newton iterations with an exact line search, each run only while not converged. Also qdot_ns (eq. 19), eta, e, e_pos, e_rot, w, lambda2, cos_theta, status (8 iteration cap, 16 task infeasible, 32 bound active), active, task_residual, iterations, y. p = [ik_step's p, q_min, q_max, qd_max, gamma, lambda_task, tol, warm].
  *   in  0: q             7x1  dense, column-major
  *   in  1: eta_d         6x1  dense, column-major
  *   in  2: eta_d_dot     6x1  dense, column-major
@@ -476,10 +476,10 @@ int cobot7_ik_step_rate_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int*
  *   out 11: task_residual    6x1  dense, column-major
  *   out 12: iterations    1x1  dense, column-major
  *   out 13: y             6x1  dense, column-major */
-#define COBOT7_IK_STEP_QP_SZ_ARG 6
-#define COBOT7_IK_STEP_QP_SZ_RES 14
+#define COBOT7_IK_STEP_QP_SZ_ARG 12
+#define COBOT7_IK_STEP_QP_SZ_RES 28
 #define COBOT7_IK_STEP_QP_SZ_IW 0
-#define COBOT7_IK_STEP_QP_SZ_W 0
+#define COBOT7_IK_STEP_QP_SZ_W 739
 #define COBOT7_IK_STEP_QP_IN_Q 0  /* 7x1 */
 #define COBOT7_IK_STEP_QP_IN_ETA_D 1  /* 6x1 */
 #define COBOT7_IK_STEP_QP_IN_ETA_D_DOT 2  /* 6x1 */
