@@ -148,7 +148,16 @@ def main_suite(args) -> int:
         path = args.output if (args.output is not None and len(res) == 1) else result_file(flags)
         report.write_json(results, path)
         print(f"bench: wrote {path}", file=sys.stderr)
-    if args.all:
+    if args.all:  # the QP step alone on cobot7 at -O3: a loop tick and a call at the iteration cap
+        for path, inputs in ((QP_TICK_FILE, None), (QP_CAP_FILE, {"ik_step_qp": "cap"})):
+            qres = measure.run(["cobot7"], quick=args.quick, cflags=["-O3"], cc=args.cc,
+                               build_dir=Path(args.build_dir or measure.DEFAULT_BUILD_DIR) / "ik_step_qp",
+                               cpu=None if args.no_pin else args.cpu, functions=["ik_step_qp"], seed=args.seed,
+                               callgrind=not args.no_callgrind, implementations=["ours"], input_variants=inputs)
+            print(text_summary(qres))
+            if not (args.no_output or args.quick):
+                report.write_json(qres, path)
+                print(f"bench: wrote {path}", file=sys.stderr)
         sres = scaling.run_scaling(quick=args.quick, cc=args.cc, cpu=None if args.no_pin else args.cpu,
                                    callgrind=not args.no_callgrind,
                                    build_dir=args.build_dir / "scaling" if args.build_dir else None)
@@ -247,6 +256,9 @@ def sections(runs: dict[str, dict], sres: dict | None) -> dict[str, str]:
 
 RK4_JAC_FILE = BENCH_DIR / "results_O3_rk4jac.json"  # the jac(Pin-SX) RK4 Jacobians at -O3 (see _HEAVY_JAC)
 QP_CAP_FILE = BENCH_DIR / "results_ik_step_qp_cap.json"  # --inputs ik_step_qp=cap, cobot7
+# the loop tick measured on its own (python -m bench --robot cobot7 --function ik_step_qp --output ...):
+# preferred to the -O3 run's figure of the same function when present
+QP_TICK_FILE = BENCH_DIR / "results_ik_step_qp.json"
 QP_TARGET_US = 5.0  # the QP IK issue's per-call target (median time, cobot7)
 
 
@@ -293,7 +305,7 @@ def write_markdown(path: Path) -> None:
     if "-O3" in runs:
         merge_rk4_jacobians(runs["-O3"], _load(RK4_JAC_FILE))
     secs = sections(runs, _load(scaling.DEFAULT_JSON))
-    secs["ik-qp"] = qp_markdown(runs.get("-O3"), _load(QP_CAP_FILE))
+    secs["ik-qp"] = qp_markdown(_load(QP_TICK_FILE) or runs.get("-O3"), _load(QP_CAP_FILE))
     text = Path(path).read_text(encoding="utf-8")
 
     def fill(m: re.Match) -> str:
