@@ -92,6 +92,11 @@ def build_parser() -> argparse.ArgumentParser:
     pg.add_argument("--all", action="store_true",
                     help="re-measure everything BENCHMARKS.md shows: --peers at -O3, -O2 and -O3 -march=native, "
                     "the scaling study n = 2..30, the figure, and the tables in BENCHMARKS.md (--write-md)")
+    pg.add_argument("--merge-into", type=Path, default=None, metavar="PATH",
+                    help="with one flag set: replace, in this stored results file, the entries of the functions "
+                    "measured now (each one's own figures, Pinocchio's and the peers' of this run, complete) and "
+                    "keep every other function's; the file's settings record what was merged when (for a change "
+                    "to some functions without re-measuring hours of the rest)")
     pg.add_argument("--write-md", type=Path, default=None, metavar="PATH",
                     help="rewrite the generated tables of this Markdown file (between its <!-- bench:... --> "
                     "markers) from the results (with --all: BENCHMARKS.md)")
@@ -119,7 +124,7 @@ def main(argv=None) -> int:
     except measure.BenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    if args.all or args.peers or args.flag_sets or args.write_md is not None:
+    if args.all or args.peers or args.flag_sets or args.write_md is not None or args.merge_into is not None:
         try:
             return suite.main_suite(args)
         except pr.PeersUnavailable as exc:

@@ -145,6 +145,11 @@ def main_suite(args) -> int:
         print(markdown_summary(results) if args.markdown else text_summary(results))
         if args.no_output or (args.quick and args.output is None):
             continue
+        if args.merge_into is not None:
+            merge_functions(results, args.merge_into)
+            print(f"bench: merged the {flags} figures of {', '.join(args.function or ['every function'])} into "
+                  f"{args.merge_into}", file=sys.stderr)
+            continue
         path = args.output if (args.output is not None and len(res) == 1) else result_file(flags)
         report.write_json(results, path)
         print(f"bench: wrote {path}", file=sys.stderr)
@@ -177,6 +182,30 @@ def main_suite(args) -> int:
 
 REPO = BENCH_DIR.parent
 _MARK = re.compile(r"(<!-- bench:(?P<name>[\w-]+) -->\n)(.*?)(<!-- /bench:(?P=name) -->)", re.S)
+
+
+def merge_functions(results: dict, path: Path) -> None:
+    """Replace in the stored results file `path` the entries of every (robot, function) that
+    `results` measured, whole (ours, Pinocchio's and the peers' figures of one run belong together),
+    and record the merge in its settings; everything else in the file stays as measured then."""
+    stored = _load(Path(path))
+    if stored is None:
+        raise measure.BenchError(f"--merge-into {path}: no such results file")
+    if stored.get("flags") != results.get("flags"):
+        raise measure.BenchError(f"--merge-into {path}: its flags are {stored.get('flags')!r}, this run's "
+                                 f"{results.get('flags')!r}")
+    merged = []
+    for robot in results.get("robots", []):
+        if robot not in stored:
+            raise measure.BenchError(f"--merge-into {path}: robot {robot} is not in the file")
+        for fn, fig in results[robot].items():
+            stored[robot][fn] = fig
+            merged.append(f"{robot}/{fn}")
+    stored["settings"].setdefault("merged", []).append({
+        "functions": merged, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "loadavg_1min": results.get("machine", {}).get("loadavg_1min"),
+        "peers": results.get("settings", {}).get("peers"), "peer_variants": results.get("settings", {}).get("peer_variants")})
+    report.write_json(stored, path)
 
 
 def _load(path: Path) -> dict | None:
