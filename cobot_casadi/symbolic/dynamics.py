@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from ..robot import Robot
-from .kinematics import Chain, chain, constant, dense_function, joint_motion, joint_step, point_jacobian
+from .kinematics import Chain, Step, chain, constant, dense_function, joint_motion, joint_step, point_jacobian
 from .linalg import cholesky_solve
 
 Z = ca.SX([0.0, 0.0, 1.0])  # every joint's axis in its own body frame
@@ -191,9 +191,9 @@ def _motion_cross(v: ca.SX) -> ca.SX:
     return _blocks(w, ca.SX.zeros(3, 3), vo, w)
 
 
-def coriolis_matrix(robot: Robot, ch: Chain, lk: Links, qd: ca.SX) -> ca.SX:
-    """C(q, q̇) of eq. (23), the Christoffel-symbol matrix, by an O(n²) recursion instead of the
-    n³ symbols (Echeandia and Wensing, 2021; the form Pinocchio's computeCoriolisMatrix uses).
+def coriolis_matrix_world(robot: Robot, ch: Chain, lk: Links, qd: ca.SX) -> ca.SX:
+    """C(q, q̇) of eq. (23), the Christoffel-symbol matrix, by an O(n²) recursion in world axes (the
+    reference :func:`coriolis_matrix` is proved equal to; not generated) instead of the n³ symbols (Echeandia and Wensing, 2021; the form Pinocchio's computeCoriolisMatrix uses).
 
     In 6-D world vectors about the world origin (angular part first): joint j's motion vector
     S_j = (z_j, p_j × z_j) (revolute) or (0, z_j) (prismatic), link velocities v_k = Σ_(j<=k) S_j q̇_j,
@@ -235,6 +235,126 @@ def coriolis_matrix(robot: Robot, ch: Chain, lk: Links, qd: ca.SX) -> ca.SX:
         for j in range(i):
             C[i, j] = ca.dot(a, Sd[j]) + ca.dot(b, S[j])
     return C
+
+
+def _rot_sym(st: Step, A: ca.SX) -> ca.SX:
+    """R A Rᵀ for a symmetric A and a joint step R = R0 Rz(q): the Rz congruence in closed form
+    (c², s², cs shared), then the constant R0 (free for the right angles of a DH table)."""
+    if st.c is not None:
+        c, s = st.c, st.s
+        cc, ss, cs = c * c, s * s, c * s
+        t = 2 * cs * A[0, 1]
+        B = ca.SX.zeros(3, 3)
+        B[0, 0] = cc * A[0, 0] + ss * A[1, 1] - t
+        B[1, 1] = ss * A[0, 0] + cc * A[1, 1] + t
+        B[0, 1] = cs * (A[0, 0] - A[1, 1]) + (cc - ss) * A[0, 1]
+        B[0, 2] = c * A[0, 2] - s * A[1, 2]
+        B[1, 2] = s * A[0, 2] + c * A[1, 2]
+        B[2, 2] = A[2, 2]
+        A = _sym3_of(B)
+    return _sym3_of(st.R0 @ A @ st.R0.T)
+
+
+def _move_inertia(st: Step, m, h: ca.SX, I: ca.SX) -> RigidBody:
+    """(m, h, I) given in a child frame B into its parent A by the joint step st (R = R_AB, p = o_B
+    in A), as :func:`_move_body`: h' = R h + m p, I' = R I Rᵀ + m(|p|²E − p pᵀ) + 2(p·Rh)E − (Rh)pᵀ −
+    p(Rh)ᵀ. Linear in (m, h, I), so it also moves the rate of an inertia (m = 0)."""
+    Rh, p = st.rot(h), st.p
+    I_A = _rot_sym(st, I) + 2 * ca.dot(p, Rh) * ca.SX.eye(3) - Rh @ p.T - p @ Rh.T
+    if m == 0:
+        return 0, Rh, _sym3_of(I_A)
+    return m, Rh + m * p, _sym3_of(I_A + m * _skew_outer(p))
+
+
+def _force_to_parent(st: Step, force: tuple) -> tuple:
+    """A force (n, f), moment about the child's origin, in the parent frame: f' = R f, n' = R n + p × f'."""
+    f = st.rot(force[1])
+    return st.rot(force[0]) + ca.cross(st.p, f), f
+
+
+def _inertia_times(Y: RigidBody, motion: tuple) -> tuple:
+    """Y (a, b), the force of the spatial inertia (m, h, I) about the origin at the motion (ω, v) =
+    (a, b): (I a + h × b, m b − h × a)."""
+    m, h, I = Y
+    a, b = motion
+    return I @ a + ca.cross(h, b), m * b - ca.cross(h, a)
+
+
+def coriolis_matrix(robot: Robot, q: ca.SX, qd: ca.SX) -> ca.SX:
+    """C(q, q̇) of eq. (23), the Christoffel-symbol matrix, by an O(n²) recursion in the joint-aligned
+    link frames B_k (no world rotation; the same sums as :func:`coriolis_matrix_world`).
+
+    6-D vectors in B_k about its origin, angular part first; a motion (ω, v), a force (n, f). Joint k's
+    motion is S_k = (z, 0) (revolute) or (0, z) (prismatic), z = e_z; the link velocity v_k =
+    X v_(k−1) + S_k q̇_k (ω ← Rᵀω, v ← Rᵀ(v + ω × p) per joint step), Ṡ_k = v_k × S_k =
+    ((ω_y, −ω_x, 0), (v_y, −v_x, 0)) for a revolute joint, (0, (ω_y, −ω_x, 0)) for a prismatic one.
+    With the spatial inertia Y_k (constant in B_k) and B_k = ½ (v×* Y − Y v× + (Y v)×̄*) of the world
+    form, B_k S = ½ (Ẏ_k S + S ×* h_k), since v×* Y − Y v× = Ẏ_k (the inertia's rate; mass rate 0,
+    first-moment rate the link's linear momentum m v + ω × m c, inertia rate [ω]I − I[ω] + 2(v·mc)E −
+    mc vᵀ − v mcᵀ about the origin) and h_k = Y_k v_k (its momentum). So with the subtree sums (inward,
+    each moved by one joint step) Yc_k, Ẏc_k and hc_k, and in B_k the forces P_k = Yc_k S_k (M's
+    column), U_k = Yc_k Ṡ_k + ½ Ẏc_k S_k + ½ S_k ×* hc_k and W_k = ½ Ẏc_k S_k − ½ S_k ×* hc_k:
+    C_ik = S_i · U_k (i <= k) and C_ki = Ṡ_i · P_k + S_i · W_k (i < k), the forces carried down to
+    B_i (:func:`_force_to_parent` per step) and the dot products taken there (S_i · F is n_z or f_z).
+    These are the entries C_ij = S_iᵀ(Yc_j Ṡ_j + Bc_j S_j) and (Yc_i S_i)·Ṡ_j + (Bc_iᵀ S_i)·S_j of
+    the world form (dot products of a motion and a force do not depend on the frame); the tests
+    compare it with that form, with the literal n³ construction of eq. (23) and with Pinocchio.
+    """
+    n = robot.n
+    steps = [joint_motion(b, q[i]) for i, b in enumerate(robot.bodies)]  # B_k in B_(k−1)
+    prismatic = [b.prismatic for b in robot.bodies]
+    zero = ca.SX.zeros(3)
+    S = [(zero, Z) if p else (Z, zero) for p in prismatic]
+    w, v = zero, zero  # the root link is fixed
+    velocities, S_dot = [], []
+    for k, st in enumerate(steps):
+        w, v = st.rot_t(w), st.rot_t(v + ca.cross(w, st.p))
+        if prismatic[k]:
+            v = v + Z * qd[k]
+        else:
+            w = w + Z * qd[k]
+        velocities.append((w, v))
+        w_z = ca.vertcat(w[1], -w[0], 0.0)  # ω × z
+        S_dot.append((zero, w_z) if prismatic[k] else (w_z, ca.vertcat(v[1], -v[0], 0.0)))
+    inertia: list = [None] * n  # Yc_k: the composite of links k..n in B_k
+    momentum: list = [None] * n  # hc_k = Σ Y_l v_l, l >= k, in B_k
+    inertia_rate: list = [None] * n  # the inertia part of Ẏc_k (its first-moment rate is hc_k's f)
+    for k in reversed(range(n)):
+        Y = _body_about_origin(robot.bodies[k])
+        m, h, I = Y
+        w, v = velocities[k]
+        hk = _inertia_times(Y, (w, v))
+        A = ca.horzcat(*[ca.cross(w, I[:, j]) for j in range(3)])  # [ω] I
+        Id = A + A.T + 2 * ca.dot(v, h) * ca.SX.eye(3) - h @ v.T - v @ h.T
+        if k < n - 1:
+            st = steps[k + 1]
+            mc, hcm, Ic = _move_inertia(st, *inertia[k + 1])
+            Y = (m + mc, h + hcm, I + Ic)
+            hk = tuple(a + b for a, b in zip(hk, _force_to_parent(st, momentum[k + 1])))
+            Id = Id + _move_inertia(st, 0, momentum[k + 1][1], inertia_rate[k + 1])[2]
+        inertia[k], momentum[k], inertia_rate[k] = Y, hk, _sym3_of(Id)
+
+    def along_s(i: int, force: tuple):  # S_i · F
+        return force[1][2] if prismatic[i] else force[0][2]
+
+    C = ca.SX.zeros(n, n)
+    for k in range(n):
+        a, b = S[k]
+        n_h, f_h = momentum[k]  # f_h: the first-moment rate of Ẏc_k
+        P = _inertia_times(inertia[k], S[k])
+        G = _inertia_times(inertia[k], S_dot[k])
+        Q = (0.5 * (inertia_rate[k] @ a + ca.cross(f_h, b)), -0.5 * ca.cross(f_h, a))  # ½ Ẏc_k S_k
+        H = (0.5 * (ca.cross(a, n_h) + ca.cross(b, f_h)), 0.5 * ca.cross(a, f_h))  # ½ S_k ×* hc_k
+        U = (G[0] + Q[0] + H[0], G[1] + Q[1] + H[1])
+        W = (Q[0] - H[0], Q[1] - H[1])
+        C[k, k] = along_s(k, U)
+        for i in reversed(range(k)):
+            st = steps[i + 1]
+            U, W, P = _force_to_parent(st, U), _force_to_parent(st, W), _force_to_parent(st, P)
+            C[i, k] = along_s(i, U)
+            C[k, i] = ca.dot(S_dot[i][0], P[0]) + ca.dot(S_dot[i][1], P[1]) + along_s(i, W)
+    return C
+
 
 
 def coriolis_matrix_literal(M: ca.SX, q: ca.SX, qd: ca.SX) -> ca.SX:
@@ -312,8 +432,7 @@ def build_gravity(robot: Robot) -> ca.Function:
 def build_coriolis(robot: Robot) -> ca.Function:
     """``<robot>_coriolis``: q, qd -> C (n x n), the Christoffel Coriolis matrix of eq. (23)."""
     q, qd = ca.SX.sym("q", robot.n), ca.SX.sym("qd", robot.n)
-    ch = chain(robot, q)
-    return dense_function(f"{robot.name}_coriolis", {"q": q, "qd": qd}, {"C": coriolis_matrix(robot, ch, links(robot, ch), qd)})
+    return dense_function(f"{robot.name}_coriolis", {"q": q, "qd": qd}, {"C": coriolis_matrix(robot, q, qd)})
 
 
 def build_inverse_dynamics(robot: Robot) -> ca.Function:
