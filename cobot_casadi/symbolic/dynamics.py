@@ -343,10 +343,10 @@ def coriolis_matrix(robot: Robot, q: ca.SX, qd: ca.SX) -> ca.SX:
         n_h, f_h = momentum[k]  # f_h: the first-moment rate of Ẏc_k
         P = _inertia_times(inertia[k], S[k])
         G = _inertia_times(inertia[k], S_dot[k])
-        Q = (0.5 * (inertia_rate[k] @ a + ca.cross(f_h, b)), -0.5 * ca.cross(f_h, a))  # ½ Ẏc_k S_k
-        H = (0.5 * (ca.cross(a, n_h) + ca.cross(b, f_h)), 0.5 * ca.cross(a, f_h))  # ½ S_k ×* hc_k
-        U = (G[0] + Q[0] + H[0], G[1] + Q[1] + H[1])
-        W = (Q[0] - H[0], Q[1] - H[1])
+        Y_dot_S = (inertia_rate[k] @ a + ca.cross(f_h, b), -ca.cross(f_h, a))  # Ẏc_k S_k
+        S_cross_h = (ca.cross(a, n_h) + ca.cross(b, f_h), ca.cross(a, f_h))  # S_k ×* hc_k
+        U = tuple(g + 0.5 * (y + x) for g, y, x in zip(G, Y_dot_S, S_cross_h))
+        W = tuple(0.5 * (y - x) for y, x in zip(Y_dot_S, S_cross_h))
         C[k, k] = along_s(k, U)
         for i in reversed(range(k)):
             st = steps[i + 1]
