@@ -339,18 +339,21 @@ def coriolis_matrix(robot: Robot, q: ca.SX, qd: ca.SX) -> ca.SX:
 
     C = ca.SX.zeros(n, n)
     for k in range(n):
-        a, b = S[k]
         n_h, f_h = momentum[k]  # f_h: the first-moment rate of Ẏc_k
         P = _inertia_times(inertia[k], S[k])
         G = _inertia_times(inertia[k], S_dot[k])
-        Y_dot_S = (inertia_rate[k] @ a + ca.cross(f_h, b), -ca.cross(f_h, a))  # Ẏc_k S_k
-        S_cross_h = (ca.cross(a, n_h) + ca.cross(b, f_h), ca.cross(a, f_h))  # S_k ×* hc_k
-        U = tuple(g + 0.5 * (y + x) for g, y, x in zip(G, Y_dot_S, S_cross_h))
-        W = tuple(0.5 * (y - x) for y, x in zip(Y_dot_S, S_cross_h))
+        # Ẏc S = (İ a + ḣ × b, −ḣ × a) and S ×* hc = (a × n + b × f, a × f) for S = (a, b), ḣ = f_h
+        if prismatic[k]:  # Ẏc S = (ḣ × z, 0) = −S ×* hc
+            U, W = G, (ca.cross(f_h, Z), zero)
+        else:  # Ẏc S = (İ z, z × ḣ), S ×* hc = (z × n, z × ḣ)
+            Iz, z_n = inertia_rate[k][:, 2], ca.cross(Z, n_h)
+            U = (G[0] + 0.5 * (Iz + z_n), G[1] + ca.cross(Z, f_h))
+            W = (0.5 * (Iz - z_n), zero)
         C[k, k] = along_s(k, U)
         for i in reversed(range(k)):
             st = steps[i + 1]
-            U, W, P = _force_to_parent(st, U), _force_to_parent(st, W), _force_to_parent(st, P)
+            U, P = _force_to_parent(st, U), _force_to_parent(st, P)
+            W = (st.rot(W[0]), zero)  # a couple: no moment arm
             C[i, k] = along_s(i, U)
             C[k, i] = ca.dot(S_dot[i][0], P[0]) + ca.dot(S_dot[i][1], P[1]) + along_s(i, W)
     return C
