@@ -2,7 +2,10 @@
 forms built from M, C, g."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+import pytest
 
 
 # Same model, different operation order (Newton-Euler vs M y + C q̇ + g; Cholesky vs solve): rounding
@@ -17,6 +20,15 @@ TOL_KINETIC_REL = 1e-14  # ½ q̇ᵀMq̇, relative to max(1, KE); measured 2.6e-
 TOL_GRAVITY_FD = 1e-6  # N m; measured 1.9e-8 (cobot7), 1.6e-8 (panda)
 TOL_ARMATURE_M = 1e-14  # M - M_links - diag(armature); measured 1.7e-16 (cobot7)
 TOL_ARMATURE_TAU = 1e-13  # N m, τ - τ_links - armature ∘ q̈; measured 1.9e-15 (cobot7)
+# C by the link-frame recursion (the generated one) against the world-axes recursion, the literal n³
+# Christoffel form of eq. (23), Ṁ − 2C skew (Ṁ = ∂M/∂q q̇ exact, CasADi's jtimes) and C q̇ = the
+# Newton-Euler bias τ(q, q̇, 0) − g: the same sums in another order, rounding only; relative to
+# max(1, |reference|), worst over cobot7, panda and RANDOM_CHAINS at seeded states (deterministic).
+TOL_C_FORMS = 1e-13  # measured 7.4e-15 (chain 16, vs the world form), 5.2e-15 (chain 5, vs literal); 1.5e-15 panda
+TOL_C_SKEW = 1e-12  # Ṁ − 2C + (Ṁ − 2C)ᵀ, relative to max(1, |Ṁ|); measured 3.8e-14 (chain 5), 2.8e-15 (panda)
+TOL_C_BIAS = 1e-12  # C q̇ vs τ(q, q̇, 0) − g; measured 7.9e-14 (chain 35), 3.0e-14 (cobot7)
+# random URDF chains of tests/urdf_random.py: mixed revolute/prismatic joints, arbitrary axes and origins
+RANDOM_CHAINS = (5, 9, 15, 16, 18, 29, 35, 47)
 
 
 def test_forward_dynamics_inverts_inverse_dynamics(robot, c_model, states):
@@ -91,3 +103,77 @@ def test_fast_forms_equal_the_papers_literal_sums(robot, c_model, states):
         assert np.allclose(c_model.mass(st.q), M_lit, atol=TOL_LITERAL_SUMS, rtol=0), np.abs(c_model.mass(st.q) - M_lit).max()
         C_lit = np.array(c_literal(st.q, st.qd))
         assert np.allclose(c_model.coriolis(st.q, st.qd), C_lit, atol=TOL_LITERAL_SUMS, rtol=0)
+
+
+def _rel(ours, ref) -> float:
+    ref = np.asarray(ref, dtype=float)
+    return float(np.max(np.abs(np.asarray(ours, dtype=float).reshape(ref.shape) - ref)) / max(1.0, float(np.max(np.abs(ref)))))
+
+
+def _coriolis_forms(robot):
+    """CasADi Functions q, qd -> C of the link-frame recursion (the generated one), the world-axes
+    recursion, the literal eq. (23) and Ṁ (exact) and the Newton-Euler bias τ(q, q̇, 0) − g."""
+    import casadi as ca
+
+    from cobot_casadi.symbolic import dynamics as dyn
+    from cobot_casadi.symbolic.kinematics import chain
+
+    q, qd = ca.SX.sym("q", robot.n), ca.SX.sym("qd", robot.n)
+    ch = chain(robot, q)
+    M = dyn.mass_matrix(robot, q)
+    bias = dyn.inverse_dynamics(robot, q, qd, ca.SX.zeros(robot.n)) - dyn.gravity_vector(robot, q)
+    return {"links": ca.Function("c_links", [q, qd], [dyn.coriolis_matrix(robot, q, qd)]),
+            "world": ca.Function("c_world", [q, qd], [dyn.coriolis_matrix_world(robot, ch, dyn.links(robot, ch), qd)]),
+            "literal": dyn.build_christoffel_literal(robot),
+            "M_dot": ca.Function("m_dot", [q, qd], [ca.jtimes(M, q, qd)]),
+            "bias": ca.Function("bias", [q, qd], [bias])}
+
+
+def _check_coriolis_forms(robot, coriolis, states) -> dict[str, float]:
+    """Worst relative error of `coriolis(q, qd)` against every reference of _coriolis_forms."""
+    f = _coriolis_forms(robot)
+    worst = dict.fromkeys(("links", "world", "literal", "skew", "bias"), 0.0)
+    for q, qd in states:
+        C = np.asarray(coriolis(q, qd), dtype=float).reshape(robot.n, robot.n)
+        worst["links"] = max(worst["links"], _rel(C, f["links"](q, qd)))
+        worst["world"] = max(worst["world"], _rel(C, f["world"](q, qd)))
+        worst["literal"] = max(worst["literal"], _rel(C, f["literal"](q, qd)))
+        M_dot = np.array(f["M_dot"](q, qd))
+        N = M_dot - 2 * C
+        worst["skew"] = max(worst["skew"], float(np.max(np.abs(N + N.T))) / max(1.0, float(np.max(np.abs(M_dot)))))
+        worst["bias"] = max(worst["bias"], _rel(C @ qd, np.ravel(f["bias"](q, qd))))
+    return worst
+
+
+def _assert_coriolis_forms(label, worst):
+    tol = {"links": TOL_C_FORMS, "world": TOL_C_FORMS, "literal": TOL_C_FORMS, "skew": TOL_C_SKEW, "bias": TOL_C_BIAS}
+    print(f"{label}: " + ", ".join(f"{k} {v:.1e}" for k, v in worst.items()))
+    bad = {k: f"{v:.2e} > {tol[k]:.0e}" for k, v in worst.items() if not v <= tol[k]}
+    assert not bad, f"{label}: {bad}"
+
+
+def test_coriolis_link_frames_equals_world_and_literal_forms(robot, c_model, states):
+    """The generated C(q, q̇) (link-frame recursion) = the world-axes recursion = eq. (23) from the n³
+    Christoffel symbols of M; Ṁ − 2C is skew (Ṁ exact) and C q̇ is the Newton-Euler bias."""
+    _assert_coriolis_forms(robot.name, _check_coriolis_forms(robot, c_model.coriolis, [(st.q, st.qd) for st in states[:30]]))
+
+
+@pytest.mark.parametrize("seed", RANDOM_CHAINS)
+def test_coriolis_link_frames_on_random_chains(tmp_path, seed):
+    """The same on random URDF chains (prismatic joints, arbitrary axes and origins), CasADi only."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from urdf_random import random_chain_urdf
+
+    from cobot_casadi.robot.urdf_import import load_urdf
+    from cobot_casadi.symbolic.dynamics import build_coriolis
+
+    text, base, tip, info = random_chain_urdf(seed)
+    path = tmp_path / f"chain_{seed}.urdf"
+    path.write_text(text)
+    robot = load_urdf(path, base=base, tip=tip, locks=info["locks"])
+    rng = np.random.default_rng(100 + seed)
+    span = np.where([b.prismatic for b in robot.bodies], 0.3, 3.0)
+    states = [(rng.uniform(-span, span), rng.uniform(-2, 2, robot.n)) for _ in range(20)]
+    _assert_coriolis_forms(f"chain {seed} (n {robot.n})", _check_coriolis_forms(robot, build_coriolis(robot), states))

@@ -2,10 +2,11 @@
 Coriolis matrix C(q, q̇) (eq. 23) and the inverse dynamics τ = M q̈ + C q̇ + g (eq. 20), for any
 serial chain of revolute, continuous and prismatic joints (:attr:`Robot.bodies`).
 
-g(q) and C are formed in world axes from the chain of :mod:`cobot_casadi.symbolic.kinematics`, M
-and τ by recursions in the joint-aligned link frames (no world rotations); the formulations are
-rearrangements of the paper's sums chosen for few operations (each docstring says which), and the
-tests prove them equal to the literal forms and to Pinocchio.
+M, g, C and τ are formed by recursions in the joint-aligned link frames (no world rotations); the
+formulations are rearrangements of the paper's sums chosen for few operations (each docstring says
+which), and the tests prove them equal to the literal forms in world axes (``*_literal``, built from
+the chain of :mod:`cobot_casadi.symbolic.kinematics`; :func:`coriolis_matrix_world` for C) and to
+Pinocchio.
 
 >>> from cobot_casadi.robot import load_robot
 >>> build_mass_matrix(load_robot("cobot7")).size_out(0)
@@ -296,6 +297,8 @@ def coriolis_matrix(robot: Robot, q: ca.SX, qd: ca.SX) -> ca.SX:
     column), U_k = Yc_k Ṡ_k + ½ Ẏc_k S_k + ½ S_k ×* hc_k and W_k = ½ Ẏc_k S_k − ½ S_k ×* hc_k:
     C_ik = S_i · U_k (i <= k) and C_ki = Ṡ_i · P_k + S_i · W_k (i < k), the forces carried down to
     B_i (:func:`_force_to_parent` per step) and the dot products taken there (S_i · F is n_z or f_z).
+    W_k is a couple (Ẏc S and S ×* hc have the same force part, z × ḣ, for a revolute joint, and
+    none for a prismatic one), carried down by the rotations alone.
     These are the entries C_ij = S_iᵀ(Yc_j Ṡ_j + Bc_j S_j) and (Yc_i S_i)·Ṡ_j + (Bc_iᵀ S_i)·S_j of
     the world form (dot products of a motion and a force do not depend on the frame); the tests
     compare it with that form, with the literal n³ construction of eq. (23) and with Pinocchio.
