@@ -21,7 +21,7 @@ SHIPPED_TOL = {
     "geometric J": 5e-14, "J": 5e-14,  # measured 9.1e-16 (Panda URDF), 7.8e-16 (panda vs NumPy)
     # M and C q̇: O(1) values
     "M": 5e-13,  # measured 4.4e-15 (cobot7 vs Pinocchio), 2.7e-15 (cobot7 vs NumPy)
-    "C": 5e-13, "C qd vs NE bias": 5e-13,  # measured 5.3e-15 (cobot7 vs NumPy), 4.6e-15 (Panda URDF)
+    "C": 5e-13, "C qd vs NE bias": 5e-13,  # measured 4.4e-15 (cobot7 C q̇ vs NumPy), 3.1e-15 (cobot7 vs Pinocchio, Panda URDF)
     # g and τ: O(1e2) N m
     "g": 2e-12,  # measured 2.8e-14 (cobot7)
     "tau": 2e-12, "tau (RNEA)": 2e-12,  # measured 2.8e-14 (cobot7, Panda URDF)

@@ -42,7 +42,7 @@ TOL_URDF_EXACT = {
     "J": 5e-13,  # measured 5.4e-15 (chain 37)
     "M": 5e-13,  # measured 2.6e-15 (chain 37)
     "g": 1e-12,  # measured 2.5e-14 (chain 21)
-    "C": 1e-12,  # measured 1.5e-14 (chain 16)
+    "C": 1e-12,  # measured 1.3e-14 (chain 47; 1.5e-14, chain 16, with the world-axes C)
     "tau": 1e-12,  # measured 2.0e-14 (chain 12)
     "qdd": 2e-12,  # measured 4.5e-14 (chain 28): cond(M) carried
     "frames": 1e-11,  # measured 2.1e-13 (ur5: every named frame, tool0 and the world included)
