@@ -362,7 +362,6 @@ def coriolis_matrix(robot: Robot, q: ca.SX, qd: ca.SX) -> ca.SX:
     return C
 
 
-
 def coriolis_matrix_literal(M: ca.SX, q: ca.SX, qd: ca.SX) -> ca.SX:
     """C(q, q̇) from the n³ Christoffel symbols c_ijk exactly as in eq. (23) (reference)."""
     n = q.numel()
