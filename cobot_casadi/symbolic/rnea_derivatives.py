@@ -1,0 +1,337 @@
+"""Analytical partial derivatives of the inverse dynamics τ = M q̈ + C q̇ + g (eq. 20) in the
+joint-aligned link frames: ∂τ/∂q and ∂τ/∂q̇ by the recursion of Carpentier and Mansard (2018,
+"Analytical derivatives of rigid body dynamics algorithms"), rewritten here for frames fixed to the
+links and for the composites that need no 6 x 6 matrix.
+
+Spatial vectors are pairs of 3-vectors (angular part first), motions (ω, u) with u the velocity of
+the body point at the frame origin, forces (n, f) with the moment about the origin. Joint j turns
+about (slides along) the z axis of its body frame B_j, so its motion subspace is S_j = (z, 0)
+(resp. (0, z)) there and every product with it is a choice of components.
+
+The derivation (world frame, coordinate-free, each result then evaluated in one link frame): moving
+q_j carries every link k ≥ j along with the motion S_j, so the outboard velocities, accelerations
+and forces change by the rigid motion (S_j × ·, S_j ×* ·) and, relative to that, by what the
+inboard motion v_(j−1), a_(j−1) looks like from the rotated chain:
+δv_k = ν_j = v_(j−1) × S_j and δa_k = α_j + ν_j × v_k, α_j = a_(j−1) × S_j + v_(j−1) × ν_j,
+the same for every k ≥ j. With the link force f_k = I_k a_k + v_k ×* I_k v_k this gives
+δf_k = I_k α_j + D_k ν_j + ν_j ×* h_k, where h_k = I_k v_k is the link's momentum and
+D_k = v_k ×* I_k − I_k v_k× = dI_k/dt is the rate of its inertia (a rigid-body inertia of zero
+mass: first moment h_k's linear part, a symmetric 3 x 3 E_k). Summed over the subtree (composites
+Ic_j, Hc_j, Dc_j, all of rigid-body form or 6-vectors, moved inward by one joint step each) and
+projected on S_i (the rotation terms cancel: (S_j × S_i)·F + S_i·(S_j ×* F) = 0):
+
+* i ≥ j: ∂τ_i/∂q_j = r_i·α_j + b_i·ν_j and ∂τ_i/∂q̇_j = 2 r_i·ν_j + b_i·S_j, with the row
+  covectors r_i = Ic_i S_i and b_i = Dc_i S_i − S_i ×* Hc_i carried inward to B_j;
+* i < j: ∂τ_i/∂q_j = S_i·G_j and ∂τ_i/∂q̇_j = S_i·H_j with the column wrenches
+  G_j = Ic_j α_j + Dc_j ν_j + ν_j ×* Hc_j + S_j ×* F_j and H_j = 2 Ic_j ν_j + Dc_j S_j + S_j ×* Hc_j
+  carried inward to B_i (F_j the subtree's force of the Newton-Euler backward pass);
+
+(∂v_k/∂q̇_j = S_j, ∂a_k/∂q̇_j = 2ν_j + S_j × v_k give the q̇ forms the same way; they are 2C of
+eq. 23, C the Christoffel matrix.) The r_i carried inward also give M (eq. 21): M_ij = r_i·S_j.
+Gravity enters as the root accelerating at −g; armature adds only to ∂τ/∂q̈ = M.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..robot import Robot
+from .kinematics import Step, constant, joint_motion
+
+Z3 = ca.SX([0.0, 0.0, 1.0])
+
+
+def _zero3() -> ca.SX:
+    return ca.SX.zeros(3)
+
+
+def _cross(a: ca.SX, b: ca.SX) -> ca.SX:
+    return ca.cross(a, b)
+
+
+def _z_cross(v: ca.SX) -> ca.SX:
+    """z × v: (−v_y, v_x, 0), no arithmetic."""
+    return ca.vertcat(-v[1], v[0], 0)
+
+
+def _cross_z(v: ca.SX) -> ca.SX:
+    """v × z: (v_y, −v_x, 0)."""
+    return ca.vertcat(v[1], -v[0], 0)
+
+
+def _dot(a: ca.SX, b: ca.SX):
+    return ca.dot(a, b)
+
+
+def _sym(A: ca.SX) -> ca.SX:
+    """A's upper triangle mirrored (6 distinct entries)."""
+    out = ca.SX.zeros(3, 3)
+    for r in range(3):
+        for c in range(r, 3):
+            out[r, c] = A[r, c]
+            out[c, r] = A[r, c]
+    return out
+
+
+# ---- spatial algebra in one frame ----------------------------------------------------------------
+
+def motion_cross(a, b):
+    """a × b for motions a = (a0, a1), b = (b0, b1): (a0 × b0, a0 × b1 + a1 × b0)."""
+    return _cross(a[0], b[0]), _cross(a[0], b[1]) + _cross(a[1], b[0])
+
+
+def force_cross(a, f):
+    """a ×* f for a motion a and a force f = (n, f): (a0 × n + a1 × f, a0 × f)."""
+    return _cross(a[0], f[0]) + _cross(a[1], f[1]), _cross(a[0], f[1])
+
+
+def cross_S(a, prismatic: bool):
+    """a × S for the joint's motion S = (z, 0) (revolute) or (0, z) (prismatic)."""
+    if prismatic:
+        return _zero3(), _cross_z(a[0])
+    return _cross_z(a[0]), _cross_z(a[1])
+
+
+def S_force_cross(f, prismatic: bool):
+    """S ×* f."""
+    if prismatic:
+        return _z_cross(f[1]), _zero3()
+    return _z_cross(f[0]), _z_cross(f[1])
+
+
+def S_dot(f, prismatic: bool):
+    """S · f: the axis component of the force (prismatic) or of the moment (revolute)."""
+    return f[1][2] if prismatic else f[0][2]
+
+
+def dot6(a, b):
+    return _dot(a[0], b[0]) + _dot(a[1], b[1])
+
+
+def add6(*vs):
+    return tuple(sum((v[k] for v in vs[1:]), vs[0][k]) for k in range(2))
+
+
+def scale6(s, v):
+    return s * v[0], s * v[1]
+
+
+@dataclass(frozen=True)
+class Inertia:
+    """A rigid-body inertia about a frame's origin: mass m, first moment h = m c, inertia I about
+    the origin (symmetric 3 x 3); m = 0 also holds an inertia rate D (h its linear momentum)."""
+
+    m: object
+    h: ca.SX
+    I: ca.SX
+
+    def times(self, v):
+        """The inertia applied to a motion v = (ω, u): (I ω + h × u, m u − h × ω)."""
+        w, u = v
+        lin = -_cross(self.h, w) if _is_zero(self.m) else self.m * u - _cross(self.h, w)
+        return self.I @ w + _cross(self.h, u), lin
+
+    def times_S(self, prismatic: bool):
+        """The inertia applied to S: (I z, −h × z) (revolute) or (h × z, m z) (prismatic)."""
+        if prismatic:
+            return _cross_z(self.h), self.m * Z3
+        return self.I[:, 2], -_cross_z(self.h)
+
+    def plus(self, other: "Inertia") -> "Inertia":
+        return Inertia(self.m + other.m, self.h + other.h, self.I + other.I)
+
+
+def _is_zero(x) -> bool:
+    return isinstance(x, (int, float)) and x == 0
+
+
+def rz_sym(st: Step, A: ca.SX) -> ca.SX:
+    """Rz A Rzᵀ for symmetric A (the joint's rotation; 6 distinct entries)."""
+    if st.c is None:
+        return A
+    c2, s2 = st.c * st.c - st.s * st.s, 2.0 * st.c * st.s
+    half_sum, half_dif = 0.5 * (A[0, 0] + A[1, 1]), 0.5 * (A[0, 0] - A[1, 1])
+    t = half_dif * c2 - A[0, 1] * s2
+    xy = half_dif * s2 + A[0, 1] * c2
+    xz, yz = st.c * A[0, 2] - st.s * A[1, 2], st.s * A[0, 2] + st.c * A[1, 2]
+    return ca.vertcat(ca.horzcat(half_sum + t, xy, xz), ca.horzcat(xy, half_sum - t, yz), ca.horzcat(xz, yz, A[2, 2]))
+
+
+def move_inertia(st: Step, body: Inertia) -> Inertia:
+    """A rigid-body inertia given in the child frame, in the parent's (about its origin):
+    h' = R h + m p, I' = R I Rᵀ + m(|p|²E − p pᵀ) + 2(p·Rh)E − (Rh)pᵀ − p(Rh)ᵀ."""
+    R0, p = st.R0, st.p
+    Rh = st.rot(body.h)
+    I = _sym(R0 @ rz_sym(st, body.I) @ R0.T)
+    E = ca.SX.eye(3)
+    I = I + 2 * _dot(p, Rh) * E - Rh @ p.T - p @ Rh.T
+    h = Rh
+    if not _is_zero(body.m):
+        I = I + body.m * (_dot(p, p) * E - p @ p.T)
+        h = h + body.m * p
+    return Inertia(body.m, h, _sym(I))
+
+
+def motion_to_child(st: Step, v):
+    """A motion of the parent (at its origin, parent axes) at the child's origin in child axes."""
+    w, u = v
+    return st.rot_t(w), st.rot_t(u + _cross(w, st.p))
+
+
+def force_to_parent(st: Step, f):
+    """A force at the child's origin (child axes) about the parent's origin in parent axes."""
+    n, fl = f
+    Rf = st.rot(fl)
+    return st.rot(n) + _cross(st.p, Rf), Rf
+
+
+def body_inertia(body) -> Inertia:
+    """A link in its body frame: (m, m c, I_C + m(|c|²E − c cᵀ))."""
+    c = np.asarray(body.com, dtype=float)
+    I = np.asarray(body.inertia, dtype=float) + body.mass * (c @ c * np.eye(3) - np.outer(c, c))
+    return Inertia(body.mass, constant(body.mass * c), constant(I))
+
+
+def inertia_rate(inertia: Inertia, v, momentum) -> Inertia:
+    """D = v ×* I − I v× of a rigid body moving with v = (ω, u): zero mass, first moment its linear
+    momentum m u + ω × h, and E = ω×I − Iω× − h uᵀ − u hᵀ + 2(u·h)E (h the first moment)."""
+    w, u = v
+    h = inertia.h
+    A = ca.vertcat(*[_cross(w, inertia.I[:, k]).T for k in range(3)]).T  # A = [ω]× I, column by column
+    uh = _dot(u, h)
+    E = ca.SX.zeros(3, 3)
+    for r in range(3):
+        for c in range(r, 3):
+            e = A[r, c] + A[c, r] - h[r] * u[c] - u[r] * h[c]
+            if r == c:
+                e = e + 2 * uh
+            E[r, c] = e
+            E[c, r] = e
+    return Inertia(0.0, momentum[1], E)
+
+
+@dataclass
+class Kinematics:
+    """The velocity-level quantities of the chain at (q, q̇), each link in its own frame."""
+
+    steps: list
+    prismatic: list
+    vp: list  # v_(i−1) seen at link i's origin in its axes
+    v: list
+    nu: list  # ν_i = v_(i−1) × S_i
+    Ic: list  # composite inertia of links i..n
+    Hc: list  # composite momentum
+    Dc: list  # composite inertia rate
+    r: list  # Ic_i S_i
+    b: list  # Dc_i S_i − S_i ×* Hc_i
+
+
+def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
+    n = robot.n
+    steps = [joint_motion(b, q[i]) for i, b in enumerate(robot.bodies)]
+    pris = [b.prismatic for b in robot.bodies]
+    bodies = [body_inertia(b) for b in robot.bodies]
+    vp, v, nu, h, D = [], [], [], [], []
+    prev = (_zero3(), _zero3())
+    for i in range(n):
+        x = motion_to_child(steps[i], prev) if i > 0 else (_zero3(), _zero3())
+        vp.append(x)
+        S = (_zero3(), Z3) if pris[i] else (Z3, _zero3())
+        vi = add6(x, scale6(qd[i], S))
+        v.append(vi)
+        nu.append(cross_S(x, pris[i]))
+        hi = bodies[i].times(vi)
+        h.append(hi)
+        D.append(inertia_rate(bodies[i], vi, hi))
+        prev = vi
+    Ic, Hc, Dc = [None] * n, [None] * n, [None] * n
+    for i in reversed(range(n)):
+        if i == n - 1:
+            Ic[i], Hc[i], Dc[i] = bodies[i], h[i], D[i]
+        else:
+            st = steps[i + 1]
+            Ic[i] = bodies[i].plus(move_inertia(st, Ic[i + 1]))
+            Hc[i] = add6(h[i], force_to_parent(st, Hc[i + 1]))
+            moved = move_inertia(st, Inertia(0.0, Dc[i + 1].h, Dc[i + 1].I))
+            Dc[i] = Inertia(0.0, Hc[i][1], D[i].I + moved.I)  # its first moment is the subtree's linear momentum
+    r = [Ic[i].times_S(pris[i]) for i in range(n)]
+    b = [add6(Dc[i].times_S(pris[i]), scale6(-1.0, S_force_cross(Hc[i], pris[i]))) for i in range(n)]
+    return Kinematics(steps, pris, vp, v, nu, Ic, Hc, Dc, r, b)
+
+
+def gravity_root(robot: Robot, scale=None):
+    """The root's spatial acceleration (0, −g) (the file's gravity, root link frame), times `scale`."""
+    g = -np.asarray(robot.gravity, dtype=float)
+    lin = constant(g) if scale is None else constant(g) * scale
+    return _zero3(), lin
+
+
+def accelerations(robot: Robot, kin: Kinematics, qd: ca.SX, qdd: ca.SX, a0):
+    """Outward: ap_i (a_(i−1) at link i), α_i; inward: the subtree forces F_i; and τ (eq. 20)."""
+    n = robot.n
+    bodies = [body_inertia(b) for b in robot.bodies]
+    prev, ap, alpha, f = a0, [], [], []
+    for i in range(n):
+        st, pris = kin.steps[i], kin.prismatic[i]
+        x = motion_to_child(st, prev)
+        ap.append(x)
+        alpha.append(add6(cross_S(x, pris), motion_cross(kin.vp[i], kin.nu[i])))
+        S = (_zero3(), Z3) if pris else (Z3, _zero3())
+        ai = add6(x, scale6(qdd[i], S), scale6(qd[i], kin.nu[i]))
+        prev = ai
+        h = bodies[i].times(kin.v[i])
+        f.append(add6(bodies[i].times(ai), force_cross(kin.v[i], h)))
+    F = [None] * n
+    for i in reversed(range(n)):
+        F[i] = f[i] if i == n - 1 else add6(f[i], force_to_parent(kin.steps[i + 1], F[i + 1]))
+    tau = [S_dot(F[i], kin.prismatic[i]) for i in range(n)]
+    for i, j in enumerate(robot.joints):
+        if j.armature != 0.0:
+            tau[i] = tau[i] + j.armature * qdd[i]
+    return alpha, F, ca.vertcat(*tau)
+
+
+def rnea_derivatives(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX, gravity_scale=None, with_mass: bool = False):
+    """(τ, ∂τ/∂q, ∂τ/∂q̇[, M]) of eq. (20) at symbolic q, q̇, q̈ by the link-frame recursion of the
+    module docstring; `gravity_scale` multiplies the gravity (the plant's gcomp: 1 − gcomp)."""
+    n = robot.n
+    kin = kinematics(robot, q, qd)
+    alpha, F, tau = accelerations(robot, kin, qd, qdd, gravity_root(robot, gravity_scale))
+    pris = kin.prismatic
+    dq, dqd = ca.SX.zeros(n, n), ca.SX.zeros(n, n)
+    M = ca.SX.zeros(n, n) if with_mass else None
+    S = [(_zero3(), Z3) if p else (Z3, _zero3()) for p in pris]
+    # columns: the wrenches G_j, H_j carried inward to every i < j
+    for j in range(n):
+        Ic, Dc, Hc = kin.Ic[j], kin.Dc[j], kin.Hc[j]
+        nu = kin.nu[j]
+        G = add6(Ic.times(alpha[j]), Dc.times(nu), force_cross(nu, Hc), S_force_cross(F[j], pris[j]))
+        H = add6(scale6(2.0, Ic.times(nu)), Dc.times_S(pris[j]), S_force_cross(Hc, pris[j]))
+        dq[j, j] = S_dot(G, pris[j])
+        dqd[j, j] = S_dot(H, pris[j])
+        for i in reversed(range(j)):
+            st = kin.steps[i + 1]
+            G, H = force_to_parent(st, G), force_to_parent(st, H)
+            dq[i, j] = S_dot(G, pris[i])
+            dqd[i, j] = S_dot(H, pris[i])
+    # rows: the covectors r_i, b_i carried inward to every j < i
+    for i in range(n):
+        r, b = kin.r[i], kin.b[i]
+        if with_mass:
+            M[i, i] = S_dot(r, pris[i])
+        for j in reversed(range(i)):
+            st = kin.steps[j + 1]
+            r, b = force_to_parent(st, r), force_to_parent(st, b)
+            dq[i, j] = dot6(r, alpha[j]) + dot6(b, kin.nu[j])
+            dqd[i, j] = 2 * dot6(r, kin.nu[j]) + S_dot(b, pris[j])
+            if with_mass:
+                M[i, j] = S_dot(r, pris[j])
+                M[j, i] = M[i, j]
+    if with_mass:
+        for i, jt in enumerate(robot.joints):
+            if jt.armature != 0.0:
+                M[i, i] = M[i, i] + jt.armature
+        return tau, dq, dqd, M
+    return tau, dq, dqd
