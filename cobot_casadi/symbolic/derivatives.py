@@ -1,19 +1,22 @@
 """Derivatives of the dynamics, exact, as generated functions: what a nonlinear MPC, a shooting
 method or an EKF needs (∂τ/∂q̈ = M and ∂q̈/∂u = M⁻¹ come with them).
 
-* ``<robot>_inverse_dynamics_derivatives``: ∂τ/∂q and ∂τ/∂q̇ of τ(q, q̇, q̈) (eq. 20), by CasADi's
-  algorithmic differentiation of the Newton-Euler expression graph of
-  :func:`~cobot_casadi.symbolic.dynamics.inverse_dynamics` (exact, no finite differences).
+* ``<robot>_inverse_dynamics_derivatives``: ∂τ/∂q and ∂τ/∂q̇ of τ(q, q̇, q̈) (eq. 20), by the
+  analytical recursion of :mod:`~cobot_casadi.symbolic.rnea_derivatives` (Carpentier and Mansard's
+  RNEA derivatives in the link frames; exact, no finite differences). The algorithmic
+  differentiation of the Newton-Euler graph, :func:`inverse_dynamics_derivatives_ad`, is kept as
+  the reference the tests compare with.
 * ``<robot>_forward_dynamics_derivatives``: q̈ = M⁻¹(u − C q̇ − g) and its ∂q̈/∂q, ∂q̈/∂q̇,
   ∂q̈/∂u = M⁻¹. Differentiating M(q) q̈ = u − b(q, q̇) at the solution q̈ gives
   ∂q̈/∂x = −M⁻¹ ∂τ/∂x |_(q̈ = q̈(q, q̇, u)) for x = q, q̇ (the identity Pinocchio's
-  computeABADerivatives rests on): one Newton-Euler derivative at the computed q̈ and solves with
-  the Cholesky factor of M, never an inverse of a derivative.
+  computeABADerivatives rests on): one pass of the recursion, M (eq. 21) from the same composites,
+  and solves with the Cholesky factor of M, never an inverse of a derivative.
 * ``<robot>_plant_rk4_jacobian``: the Jacobian of one RK4 step of the plant (``<robot>_plant_rk4``)
   in the state x = (q, q̇) and the held input u, composed stage by stage from the forward-dynamics
   derivatives (Φ = I + dt/6 (K1 + 2K2 + 2K3 + K4) with K_i = A_i (I + c_i dt K_(i−1)), A_i the
-  continuous-time Jacobian at stage i), so the step's Jacobian costs four forward-dynamics
-  derivatives and the stage products instead of the derivative of the whole unrolled step.
+  continuous-time Jacobian at stage i), by block rows: A_i = [[0, I], [A_q, A_v]] (input block
+  [0; M⁻¹]), so the q-rows of K_i are the q̇-rows of the stage state's Jacobian and only
+  A_q X_q + A_v X_v is a product (:func:`rk4_compose`).
 
 >>> from cobot_casadi.robot import load_robot
 >>> f = build_inverse_dynamics_derivatives(load_robot("cobot7"))
@@ -25,9 +28,13 @@ from __future__ import annotations
 import casadi as ca
 
 from ..robot import Robot
+from . import rnea_derivatives as rd
 from .dynamics import build_gravity, inverse_dynamics, mass_matrix
 from .kinematics import dense_function
 from .linalg import cholesky, cholesky_solve_factored
+
+RK4_C = (0.5, 0.5, 1.0)  # the stages' offsets c_2..c_4
+RK4_W = (1.0, 2.0, 2.0, 1.0)  # the weights (over 6)
 
 
 def _solve_columns(L, B: ca.SX) -> ca.SX:
@@ -35,29 +42,48 @@ def _solve_columns(L, B: ca.SX) -> ca.SX:
     return ca.horzcat(*[cholesky_solve_factored(L, B[:, k]) for k in range(B.size2())])
 
 
-def forward_dynamics_and_derivatives(robot: Robot, q: ca.SX, qd: ca.SX, u: ca.SX):
-    """(q̈, ∂q̈/∂q, ∂q̈/∂q̇, M⁻¹) at symbolic q, q̇, u (see the module docstring)."""
+def forward_dynamics_and_derivatives(robot: Robot, q: ca.SX, qd: ca.SX, u: ca.SX, gravity_scale=None):
+    """(q̈, ∂q̈/∂q, ∂q̈/∂q̇, M⁻¹) at symbolic q, q̇, u (see the module docstring); `gravity_scale`
+    multiplies the gravity (1 − gcomp for the gravity-compensated plant: u + gcomp g(q) applied)."""
     n = robot.n
-    M = mass_matrix(robot, q)
-    L = cholesky(M)
-    bias = inverse_dynamics(robot, q, qd, ca.SX.zeros(n))
+    kin = rd.kinematics(robot, q, qd)
+    rows = rd.carried_rows(kin)
+    L = cholesky(rd.mass_from_rows(robot, kin, rows))
+    a0 = rd.gravity_root(robot, gravity_scale)
+    bias = rd.accelerations(robot, kin, qd, ca.SX.zeros(n), a0)[2]
     qdd = cholesky_solve_factored(L, u - bias)
-    a = ca.SX.sym("a", n)  # τ differentiated at a fixed q̈ = a, then a := q̈(q, q̇, u)
-    tau = inverse_dynamics(robot, q, qd, a)
-    dtau_dq = ca.substitute(ca.jacobian(tau, q), a, qdd)
-    dtau_dqd = ca.substitute(ca.jacobian(tau, qd), a, qdd)
+    alpha, F, _ = rd.accelerations(robot, kin, qd, qdd, a0)
+    dtau_dq, dtau_dqd = rd.derivative_matrices(kin, rows, alpha, F)
     M_inv = _solve_columns(L, ca.SX.eye(n))
     return qdd, -_solve_columns(L, dtau_dq), -_solve_columns(L, dtau_dqd), M_inv
 
 
+def inverse_dynamics_derivatives_ad(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """(∂τ/∂q, ∂τ/∂q̇) by CasADi's algorithmic differentiation of the Newton-Euler graph of
+    :func:`~cobot_casadi.symbolic.dynamics.inverse_dynamics` (reference for the tests)."""
+    tau = inverse_dynamics(robot, q, qd, qdd)
+    return ca.jacobian(tau, q), ca.jacobian(tau, qd)
+
+
+def forward_dynamics_derivatives_ad(robot: Robot, q: ca.SX, qd: ca.SX, u: ca.SX):
+    """(q̈, ∂q̈/∂q, ∂q̈/∂q̇, M⁻¹) from :func:`inverse_dynamics_derivatives_ad` and the composite-
+    rigid-body M (the previous generated form; reference for the tests)."""
+    n = robot.n
+    L = cholesky(mass_matrix(robot, q))
+    qdd = cholesky_solve_factored(L, u - inverse_dynamics(robot, q, qd, ca.SX.zeros(n)))
+    a = ca.SX.sym("a", n)  # τ differentiated at a fixed q̈ = a, then a := q̈(q, q̇, u)
+    dq, dqd = (ca.substitute(d, a, qdd) for d in inverse_dynamics_derivatives_ad(robot, q, qd, a))
+    return qdd, -_solve_columns(L, dq), -_solve_columns(L, dqd), _solve_columns(L, ca.SX.eye(n))
+
+
 def build_inverse_dynamics_derivatives(robot: Robot) -> ca.Function:
     """``<robot>_inverse_dynamics_derivatives``: q, qd, qdd -> dtau_dq, dtau_dqd (n x n): the partial
-    derivatives of τ = M q̈ + C q̇ + g (eq. 20) by algorithmic differentiation of Newton-Euler
-    (∂τ/∂q̈ is M, ``<robot>_mass``)."""
+    derivatives of τ = M q̈ + C q̇ + g (eq. 20) by the analytical link-frame recursion (∂τ/∂q̇ is
+    2C of eq. 23; ∂τ/∂q̈ is M, ``<robot>_mass``)."""
     q, qd, qdd = (ca.SX.sym(s, robot.n) for s in ("q", "qd", "qdd"))
-    tau = inverse_dynamics(robot, q, qd, qdd)
+    _, dq, dqd = rd.rnea_derivatives(robot, q, qd, qdd)
     return dense_function(f"{robot.name}_inverse_dynamics_derivatives", {"q": q, "qd": qd, "qdd": qdd},
-                          {"dtau_dq": ca.jacobian(tau, q), "dtau_dqd": ca.jacobian(tau, qd)})
+                          {"dtau_dq": dq, "dtau_dqd": dqd})
 
 
 def build_forward_dynamics_derivatives(robot: Robot) -> ca.Function:
@@ -69,40 +95,49 @@ def build_forward_dynamics_derivatives(robot: Robot) -> ca.Function:
                           {"qdd": qdd, "dqdd_dq": d_q, "dqdd_dqd": d_qd, "dqdd_du": M_inv})
 
 
+def rk4_compose(n: int, dt, stages) -> tuple[ca.SX, ca.SX]:
+    """(A, B) = ∂(q_next, q̇_next)/∂(q, q̇) and ∂/∂u of one RK4 step from the four stages'
+    (A_q, A_v, M⁻¹) = (∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂u). The stage states' Jacobians are carried as their
+    q- and q̇-block rows X_q, X_v over the 3n columns (q0, q̇0, u): K_i = A_i X_i has the q-rows X_v
+    and the q̇-rows A_q X_q + A_v X_v + [0 0 M⁻¹]; X_(i+1) = X_1 + c_i dt K_i, X_1 = [I 0 0; 0 I 0]
+    (its zeros and ones structural, so stage 2's products are half the size)."""
+    Z, E = ca.SX(n, n), ca.SX.eye(n)
+    Xq1, Xv1 = ca.horzcat(E, Z, Z), ca.horzcat(Z, E, Z)
+    Xq, Xv, sq, sv = Xq1, Xv1, None, None
+    for i, (Aq, Av, Mi) in enumerate(stages):
+        Kq, Kv = Xv, Aq @ Xq + Av @ Xv + ca.horzcat(Z, Z, Mi)
+        sq = RK4_W[i] * Kq if sq is None else sq + RK4_W[i] * Kq
+        sv = RK4_W[i] * Kv if sv is None else sv + RK4_W[i] * Kv
+        if i < 3:
+            Xq, Xv = Xq1 + RK4_C[i] * dt * Kq, Xv1 + RK4_C[i] * dt * Kv
+    Pq, Pv = Xq1 + dt / 6 * sq, Xv1 + dt / 6 * sv
+    return ca.vertcat(Pq[:, : 2 * n], Pv[:, : 2 * n]), ca.vertcat(Pq[:, 2 * n :], Pv[:, 2 * n :])
+
+
 def build_plant_rk4_jacobian(robot: Robot) -> ca.Function:
     """``<robot>_plant_rk4_jacobian``: q, qd, u, dt, gcomp -> A (2n x 2n) = ∂(q_next, qd_next)/∂(q, qd)
     and B (2n x n) = ∂(q_next, qd_next)/∂u of one RK4 step of ``<robot>_plant_rk4`` (u held,
     gcomp = 1 adds g(q) at every stage), composed from the stages' forward-dynamics derivatives
-    (one generated stage function called four times)."""
+    (one generated stage function called four times, one composition :func:`rk4_compose`). The
+    stage applies u + gcomp g(q) as the plant with its gravity scaled by 1 − gcomp (the same
+    q̈ = M⁻¹(u + gcomp g − C q̇ − g), and ∂g/∂q inside the recursion's derivative)."""
     n = robot.n
-    q, qd, uc = (ca.SX.sym(s, n) for s in ("q", "qd", "uc"))
-    g = build_gravity(robot)(q)
-    # one stage at x = (q, q̇) with the applied torque uc: q̈ and ∂q̈/∂q, ∂q̈/∂q̇, M⁻¹; and the gravity
-    # g(q) with ∂g/∂q (the gravity-compensated plant applies uc = u + gcomp g(q))
-    stage = ca.Function(f"{robot.name}_plant_rk4_jacobian_stage", [q, qd, uc],
-                        list(forward_dynamics_and_derivatives(robot, q, qd, uc)), {"cse": True})
-    gravity = ca.Function(f"{robot.name}_plant_rk4_jacobian_gravity", [q], [g, ca.jacobian(g, q)], {"cse": True})
+    q, qd, u = (ca.SX.sym(s, n) for s in ("q", "qd", "u"))
+    gc = ca.SX.sym("gcomp")
+    stage = ca.Function(f"{robot.name}_plant_rk4_jacobian_stage", [q, qd, u, gc],
+                        list(forward_dynamics_and_derivatives(robot, q, qd, u, 1.0 - gc)), {"cse": True})
+    dts = ca.SX.sym("dt")
+    blocks = [[ca.SX.sym(f"{s}{i}", n, n) for s in ("aq", "av", "mi")] for i in range(4)]
+    compose = ca.Function(f"{robot.name}_plant_rk4_jacobian_compose", [dts, *sum(blocks, [])],
+                          list(rk4_compose(n, dts, blocks)), {"cse": True})
     Q, QD, U = (ca.MX.sym(s, n) for s in ("q", "qd", "u"))
     DT, GC = ca.MX.sym("dt"), ca.MX.sym("gcomp")
-    I2 = ca.MX.eye(2 * n)
-
-    def derivatives(xq, xqd):
-        """f(x), A = ∂f/∂x, B = ∂f/∂u at the stage state x."""
-        gq, dg = gravity(xq)
-        qdd, dq, dqd, Minv = stage(xq, xqd, U + GC * gq)
-        A = ca.vertcat(ca.horzcat(ca.MX.zeros(n, n), ca.MX.eye(n)), ca.horzcat(dq + GC * (Minv @ dg), dqd))
-        return ca.vertcat(xqd, qdd), A, ca.vertcat(ca.MX.zeros(n, n), Minv)
-
-    x = ca.vertcat(Q, QD)
-    f, A, B = derivatives(Q, QD)
-    ks, Ks, Kus = [f], [A], [B]
-    for c in (0.5, 0.5, 1.0):
-        xs = x + c * DT * ks[-1]
-        f, A, B = derivatives(xs[:n], xs[n:])
-        ks.append(f)
-        Ks.append(A @ (I2 + c * DT * Ks[-1]))
-        Kus.append(A @ (c * DT * Kus[-1]) + B)
-    A_step = I2 + DT / 6 * (Ks[0] + 2 * Ks[1] + 2 * Ks[2] + Ks[3])
-    B_step = DT / 6 * (Kus[0] + 2 * Kus[1] + 2 * Kus[2] + Kus[3])
-    return ca.Function(f"{robot.name}_plant_rk4_jacobian", [Q, QD, U, DT, GC], [ca.densify(A_step), ca.densify(B_step)],
+    xq, xv, args = Q, QD, []
+    for i in range(4):
+        qdd_i, dq_i, dqd_i, Mi_i = stage(xq, xv, U, GC)
+        args += [dq_i, dqd_i, Mi_i]
+        if i < 3:  # the next stage's state x0 + c dt k_i, k_i = (q̇_i, q̈_i)
+            xq, xv = Q + RK4_C[i] * DT * xv, QD + RK4_C[i] * DT * qdd_i
+    A, B = compose(DT, *args)
+    return ca.Function(f"{robot.name}_plant_rk4_jacobian", [Q, QD, U, DT, GC], [ca.densify(A), ca.densify(B)],
                        ["q", "qd", "u", "dt", "gcomp"], ["A", "B"])
