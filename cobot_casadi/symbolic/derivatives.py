@@ -42,9 +42,11 @@ def _solve_columns(L, B: ca.SX) -> ca.SX:
     return ca.horzcat(*[cholesky_solve_factored(L, B[:, k]) for k in range(B.size2())])
 
 
-def forward_dynamics_and_derivatives(robot: Robot, q: ca.SX, qd: ca.SX, u: ca.SX, gravity_scale=None):
-    """(q̈, ∂q̈/∂q, ∂q̈/∂q̇, M⁻¹) at symbolic q, q̇, u (see the module docstring); `gravity_scale`
-    multiplies the gravity (1 − gcomp for the gravity-compensated plant: u + gcomp g(q) applied)."""
+def forward_dynamics_parts(robot: Robot, q: ca.SX, qd: ca.SX, u: ca.SX, gravity_scale=None):
+    """(q̈, ∂τ/∂q and ∂τ/∂q̇ at q̈, L) at symbolic q, q̇, u: q̈ = M⁻¹(u − C q̇ − g) (eq. 20) by a
+    Cholesky solve (L the factor of M), M (eq. 21) and ∂τ from one pass of the link-frame
+    recursion; `gravity_scale` multiplies the gravity (1 − gcomp for the plant that applies
+    u + gcomp g(q))."""
     n = robot.n
     kin = rd.kinematics(robot, q, qd)
     rows = rd.carried_rows(kin)
@@ -54,8 +56,15 @@ def forward_dynamics_and_derivatives(robot: Robot, q: ca.SX, qd: ca.SX, u: ca.SX
     qdd = cholesky_solve_factored(L, u - bias)
     alpha, F, _ = rd.accelerations(robot, kin, qd, qdd, a0)
     dtau_dq, dtau_dqd = rd.derivative_matrices(kin, rows, alpha, F)
-    M_inv = _solve_columns(L, ca.SX.eye(n))
-    return qdd, -_solve_columns(L, dtau_dq), -_solve_columns(L, dtau_dqd), M_inv
+    return qdd, dtau_dq, dtau_dqd, L
+
+
+def forward_dynamics_and_derivatives(robot: Robot, q: ca.SX, qd: ca.SX, u: ca.SX, gravity_scale=None):
+    """(q̈, ∂q̈/∂q, ∂q̈/∂q̇, M⁻¹) at symbolic q, q̇, u (see the module docstring): ∂q̈/∂x =
+    −M⁻¹ ∂τ/∂x at the computed q̈, by solves with the Cholesky factor (measured cheaper than the
+    product with the M⁻¹ that is an output anyway: 10,632 vs 10,819 instructions on cobot7)."""
+    qdd, dtau_dq, dtau_dqd, L = forward_dynamics_parts(robot, q, qd, u, gravity_scale)
+    return qdd, -_solve_columns(L, dtau_dq), -_solve_columns(L, dtau_dqd), _solve_columns(L, ca.SX.eye(robot.n))
 
 
 def inverse_dynamics_derivatives_ad(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -97,21 +106,25 @@ def build_forward_dynamics_derivatives(robot: Robot) -> ca.Function:
 
 def rk4_compose(n: int, dt, stages) -> tuple[ca.SX, ca.SX]:
     """(A, B) = ∂(q_next, q̇_next)/∂(q, q̇) and ∂/∂u of one RK4 step from the four stages'
-    (A_q, A_v, M⁻¹) = (∂q̈/∂q, ∂q̈/∂q̇, ∂q̈/∂u). The stage states' Jacobians are carried as their
-    q- and q̇-block rows X_q, X_v over the 3n columns (q0, q̇0, u): K_i = A_i X_i has the q-rows X_v
-    and the q̇-rows A_q X_q + A_v X_v + [0 0 M⁻¹]; X_(i+1) = X_1 + c_i dt K_i, X_1 = [I 0 0; 0 I 0]
-    (its zeros and ones structural, so stage 2's products are half the size)."""
-    Z, E = ca.SX(n, n), ca.SX.eye(n)
-    Xq1, Xv1 = ca.horzcat(E, Z, Z), ca.horzcat(Z, E, Z)
-    Xq, Xv, sq, sv = Xq1, Xv1, None, None
-    for i, (Aq, Av, Mi) in enumerate(stages):
-        Kq, Kv = Xv, Aq @ Xq + Av @ Xv + ca.horzcat(Z, Z, Mi)
-        sq = RK4_W[i] * Kq if sq is None else sq + RK4_W[i] * Kq
-        sv = RK4_W[i] * Kv if sv is None else sv + RK4_W[i] * Kv
-        if i < 3:
-            Xq, Xv = Xq1 + RK4_C[i] * dt * Kq, Xv1 + RK4_C[i] * dt * Kv
-    Pq, Pv = Xq1 + dt / 6 * sq, Xv1 + dt / 6 * sv
-    return ca.vertcat(Pq[:, : 2 * n], Pv[:, : 2 * n]), ca.vertcat(Pq[:, 2 * n :], Pv[:, 2 * n :])
+    (T_q, T_v, M⁻¹): ∂τ/∂q, ∂τ/∂q̇ at the stage's q̈ and M⁻¹ (A_q = −M⁻¹ T_q, A_v = −M⁻¹ T_v).
+
+    Accumulated backwards from the step's 2n outputs y = x0 + dt/6 Σ w_i k_i: with λ_i = ∂y/∂k_i,
+    λ_4 = dt/6 w_4 I and λ_(i−1) = dt/6 w_(i−1) I + c_i dt λ_i A_i, the step's Jacobians are
+    A = I + Σ λ_i A_i and B = Σ λ_i B_i. A_i = [[0, I], [A_q, A_v]] and B_i = [0; M⁻¹] make
+    P_i = λ_i B_i = λ_v M⁻¹ (λ_v the q̇-columns of λ_i) the only product with M⁻¹, and
+    λ_i A_i = [−P_i T_q, λ_q − P_i T_v]; λ_4's and λ_3's identity blocks are structural, so the
+    last stages' products are a half and three quarters the size."""
+    E2 = ca.SX.eye(2 * n)
+    lam = dt / 6 * RK4_W[3] * E2
+    A, B = E2, None
+    for i in reversed(range(4)):
+        Tq, Tv, Mi = stages[i]
+        P = lam[:, n:] @ Mi
+        LA = ca.horzcat(-(P @ Tq), lam[:, :n] - P @ Tv)
+        A, B = A + LA, (P if B is None else B + P)
+        if i > 0:
+            lam = dt / 6 * RK4_W[i - 1] * E2 + RK4_C[i - 1] * dt * LA
+    return A, B
 
 
 def build_plant_rk4_jacobian(robot: Robot) -> ca.Function:
@@ -124,18 +137,19 @@ def build_plant_rk4_jacobian(robot: Robot) -> ca.Function:
     n = robot.n
     q, qd, u = (ca.SX.sym(s, n) for s in ("q", "qd", "u"))
     gc = ca.SX.sym("gcomp")
+    qdd, tq, tv, L = forward_dynamics_parts(robot, q, qd, u, 1.0 - gc)
     stage = ca.Function(f"{robot.name}_plant_rk4_jacobian_stage", [q, qd, u, gc],
-                        list(forward_dynamics_and_derivatives(robot, q, qd, u, 1.0 - gc)), {"cse": True})
+                        [qdd, tq, tv, _solve_columns(L, ca.SX.eye(n))], {"cse": True})
     dts = ca.SX.sym("dt")
-    blocks = [[ca.SX.sym(f"{s}{i}", n, n) for s in ("aq", "av", "mi")] for i in range(4)]
+    blocks = [[ca.SX.sym(f"{s}{i}", n, n) for s in ("tq", "tv", "mi")] for i in range(4)]
     compose = ca.Function(f"{robot.name}_plant_rk4_jacobian_compose", [dts, *sum(blocks, [])],
                           list(rk4_compose(n, dts, blocks)), {"cse": True})
     Q, QD, U = (ca.MX.sym(s, n) for s in ("q", "qd", "u"))
     DT, GC = ca.MX.sym("dt"), ca.MX.sym("gcomp")
     xq, xv, args = Q, QD, []
     for i in range(4):
-        qdd_i, dq_i, dqd_i, Mi_i = stage(xq, xv, U, GC)
-        args += [dq_i, dqd_i, Mi_i]
+        qdd_i, tq_i, tv_i, Mi_i = stage(xq, xv, U, GC)
+        args += [tq_i, tv_i, Mi_i]
         if i < 3:  # the next stage's state x0 + c dt k_i, k_i = (q̇_i, q̈_i)
             xq, xv = Q + RK4_C[i] * DT * xv, QD + RK4_C[i] * DT * qdd_i
     A, B = compose(DT, *args)

@@ -293,20 +293,47 @@ def accelerations(robot: Robot, kin: Kinematics, qd: ca.SX, qdd: ca.SX, a0):
     return alpha, F, ca.vertcat(*tau)
 
 
-def rnea_derivatives(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX, gravity_scale=None, with_mass: bool = False):
-    """(τ, ∂τ/∂q, ∂τ/∂q̇[, M]) of eq. (20) at symbolic q, q̇, q̈ by the link-frame recursion of the
-    module docstring; `gravity_scale` multiplies the gravity (the plant's gcomp: 1 − gcomp)."""
+def _S(prismatic: bool):
+    return (_zero3(), Z3) if prismatic else (Z3, _zero3())
+
+
+def carried_rows(kin: Kinematics) -> list:
+    """rows[i][j] = (r_i, b_i) carried inward to B_j, j <= i (velocity level: no q̈)."""
+    rows = []
+    for i in range(len(kin.steps)):
+        out = [None] * (i + 1)
+        r, b = kin.r[i], kin.b[i]
+        out[i] = (r, b)
+        for j in reversed(range(i)):
+            st = kin.steps[j + 1]
+            r, b = force_to_parent(st, r), force_to_parent(st, b)
+            out[j] = (r, b)
+        rows.append(out)
+    return rows
+
+
+def mass_from_rows(robot: Robot, kin: Kinematics, rows: list) -> ca.SX:
+    """M of eq. (21): M_ij = r_i · S_j in B_j (i >= j), plus the armature on the diagonal."""
     n = robot.n
-    kin = kinematics(robot, q, qd)
-    alpha, F, tau = accelerations(robot, kin, qd, qdd, gravity_root(robot, gravity_scale))
+    M = ca.SX.zeros(n, n)
+    for i in range(n):
+        for j in range(i + 1):
+            M[i, j] = S_dot(rows[i][j][0], kin.prismatic[j])
+            M[j, i] = M[i, j]
+    for i, jt in enumerate(robot.joints):
+        if jt.armature != 0.0:
+            M[i, i] = M[i, i] + jt.armature
+    return M
+
+
+def derivative_matrices(kin: Kinematics, rows: list, alpha: list, F: list) -> tuple[ca.SX, ca.SX]:
+    """∂τ/∂q and ∂τ/∂q̇ (module docstring) from the kinematics, the carried rows and the
+    acceleration-level α_j, F_j of :func:`accelerations`."""
+    n = len(kin.steps)
     pris = kin.prismatic
     dq, dqd = ca.SX.zeros(n, n), ca.SX.zeros(n, n)
-    M = ca.SX.zeros(n, n) if with_mass else None
-    S = [(_zero3(), Z3) if p else (Z3, _zero3()) for p in pris]
-    # columns: the wrenches G_j, H_j carried inward to every i < j
-    for j in range(n):
-        Ic, Dc, Hc = kin.Ic[j], kin.Dc[j], kin.Hc[j]
-        nu = kin.nu[j]
+    for j in range(n):  # columns: the wrenches G_j, H_j carried inward to every i < j
+        Ic, Dc, Hc, nu = kin.Ic[j], kin.Dc[j], kin.Hc[j], kin.nu[j]
         G = add6(Ic.times(alpha[j]), Dc.times(nu), force_cross(nu, Hc), S_force_cross(F[j], pris[j]))
         H = add6(scale6(2.0, Ic.times(nu)), Dc.times_S(pris[j]), S_force_cross(Hc, pris[j]))
         dq[j, j] = S_dot(G, pris[j])
@@ -316,22 +343,21 @@ def rnea_derivatives(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX, gravity_scal
             G, H = force_to_parent(st, G), force_to_parent(st, H)
             dq[i, j] = S_dot(G, pris[i])
             dqd[i, j] = S_dot(H, pris[i])
-    # rows: the covectors r_i, b_i carried inward to every j < i
-    for i in range(n):
-        r, b = kin.r[i], kin.b[i]
-        if with_mass:
-            M[i, i] = S_dot(r, pris[i])
-        for j in reversed(range(i)):
-            st = kin.steps[j + 1]
-            r, b = force_to_parent(st, r), force_to_parent(st, b)
+    for i in range(n):  # rows: r_i, b_i in B_j against α_j, ν_j, S_j, j < i
+        for j in range(i):
+            r, b = rows[i][j]
             dq[i, j] = dot6(r, alpha[j]) + dot6(b, kin.nu[j])
             dqd[i, j] = 2 * dot6(r, kin.nu[j]) + S_dot(b, pris[j])
-            if with_mass:
-                M[i, j] = S_dot(r, pris[j])
-                M[j, i] = M[i, j]
+    return dq, dqd
+
+
+def rnea_derivatives(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX, gravity_scale=None, with_mass: bool = False):
+    """(τ, ∂τ/∂q, ∂τ/∂q̇[, M]) of eq. (20) at symbolic q, q̇, q̈ by the link-frame recursion of the
+    module docstring; `gravity_scale` multiplies the gravity (the plant's gcomp: 1 − gcomp)."""
+    kin = kinematics(robot, q, qd)
+    rows = carried_rows(kin)
+    alpha, F, tau = accelerations(robot, kin, qd, qdd, gravity_root(robot, gravity_scale))
+    dq, dqd = derivative_matrices(kin, rows, alpha, F)
     if with_mass:
-        for i, jt in enumerate(robot.joints):
-            if jt.armature != 0.0:
-                M[i, i] = M[i, i] + jt.armature
-        return tau, dq, dqd, M
+        return tau, dq, dqd, mass_from_rows(robot, kin, rows)
     return tau, dq, dqd
