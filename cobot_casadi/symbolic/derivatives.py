@@ -31,7 +31,7 @@ from ..robot import Robot
 from . import rnea_derivatives as rd
 from .dynamics import build_gravity, inverse_dynamics, mass_matrix
 from .kinematics import dense_function
-from .linalg import cholesky, cholesky_solve_factored
+from .linalg import cholesky, cholesky_solve_factored, inverse_from_cholesky
 
 RK4_C = (0.5, 0.5, 1.0)  # the stages' offsets c_2..c_4
 RK4_W = (1.0, 2.0, 2.0, 1.0)  # the weights (over 6)
@@ -64,7 +64,7 @@ def forward_dynamics_and_derivatives(robot: Robot, q: ca.SX, qd: ca.SX, u: ca.SX
     −M⁻¹ ∂τ/∂x at the computed q̈, by solves with the Cholesky factor (measured cheaper than the
     product with the M⁻¹ that is an output anyway: 10,632 vs 10,819 instructions on cobot7)."""
     qdd, dtau_dq, dtau_dqd, L = forward_dynamics_parts(robot, q, qd, u, gravity_scale)
-    return qdd, -_solve_columns(L, dtau_dq), -_solve_columns(L, dtau_dqd), _solve_columns(L, ca.SX.eye(robot.n))
+    return qdd, -_solve_columns(L, dtau_dq), -_solve_columns(L, dtau_dqd), inverse_from_cholesky(L)
 
 
 def inverse_dynamics_derivatives_ad(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -139,7 +139,7 @@ def build_plant_rk4_jacobian(robot: Robot) -> ca.Function:
     gc = ca.SX.sym("gcomp")
     qdd, tq, tv, L = forward_dynamics_parts(robot, q, qd, u, 1.0 - gc)
     stage = ca.Function(f"{robot.name}_plant_rk4_jacobian_stage", [q, qd, u, gc],
-                        [qdd, tq, tv, _solve_columns(L, ca.SX.eye(n))], {"cse": True})
+                        [qdd, tq, tv, inverse_from_cholesky(L)], {"cse": True})
     dts = ca.SX.sym("dt")
     blocks = [[ca.SX.sym(f"{s}{i}", n, n) for s in ("tq", "tv", "mi")] for i in range(4)]
     compose = ca.Function(f"{robot.name}_plant_rk4_jacobian_compose", [dts, *sum(blocks, [])],

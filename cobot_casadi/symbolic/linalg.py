@@ -63,3 +63,28 @@ def cholesky_solve_factored(L: list[list], b: ca.SX) -> ca.SX:
 def cholesky_solve(A: ca.SX, b: ca.SX) -> ca.SX:
     """A⁻¹ b for symmetric positive definite A, without forming A⁻¹."""
     return cholesky_solve_factored(cholesky(A), b)
+
+
+def inverse_from_cholesky(L: list[list]) -> ca.SX:
+    """A⁻¹ = L⁻ᵀ L⁻¹ from the Cholesky factor L of A (symmetric: each entry once): W = L⁻¹ by
+    forward substitution on the unit columns (lower triangular), then (A⁻¹)_ij = Σ_(k ≥ max(i, j))
+    W_ki W_kj. About n³/3 products, a third fewer than n solves with the unit columns."""
+    n = len(L)
+    W = [[None] * n for _ in range(n)]
+    for j in range(n):
+        W[j][j] = 1.0 / L[j][j]
+    for j in range(n):
+        for i in range(j + 1, n):
+            s = L[i][j] * W[j][j]
+            for k in range(j + 1, i):
+                s = s + L[i][k] * W[k][j]
+            W[i][j] = -s * W[i][i]
+    out = ca.SX.zeros(n, n)
+    for i in range(n):
+        for j in range(i, n):
+            s = W[j][i] * W[j][j]
+            for k in range(j + 1, n):
+                s = s + W[k][i] * W[k][j]
+            out[i, j] = s
+            out[j, i] = s
+    return out
