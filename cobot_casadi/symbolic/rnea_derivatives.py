@@ -332,10 +332,11 @@ def derivative_matrices(kin: Kinematics, rows: list, alpha: list, F: list) -> tu
     n = len(kin.steps)
     pris = kin.prismatic
     dq, dqd = ca.SX.zeros(n, n), ca.SX.zeros(n, n)
+    nu2 = [scale6(2.0, nu) for nu in kin.nu]  # 2ν_j (ν has 4 nonzeros, 2 for a prismatic joint)
     for j in range(n):  # columns: the wrenches G_j, H_j carried inward to every i < j
         Ic, Dc, Hc, nu = kin.Ic[j], kin.Dc[j], kin.Hc[j], kin.nu[j]
         G = add6(Ic.times(alpha[j]), Dc.times(nu), force_cross(nu, Hc), S_force_cross(F[j], pris[j]))
-        H = add6(scale6(2.0, Ic.times(nu)), Dc.times_S(pris[j]), S_force_cross(Hc, pris[j]))
+        H = add6(Ic.times(nu2[j]), Dc.times_S(pris[j]), S_force_cross(Hc, pris[j]))
         dq[j, j] = S_dot(G, pris[j])
         dqd[j, j] = S_dot(H, pris[j])
         for i in reversed(range(j)):
@@ -347,7 +348,7 @@ def derivative_matrices(kin: Kinematics, rows: list, alpha: list, F: list) -> tu
         for j in range(i):
             r, b = rows[i][j]
             dq[i, j] = dot6(r, alpha[j]) + dot6(b, kin.nu[j])
-            dqd[i, j] = 2 * dot6(r, kin.nu[j]) + S_dot(b, pris[j])
+            dqd[i, j] = dot6(r, nu2[j]) + S_dot(b, pris[j])
     return dq, dqd
 
 

@@ -259,7 +259,7 @@ int cobot7_heavy_energy_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int*
 int cobot7_heavy_plant_rk4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int cobot7_heavy_plant_rk4_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* cobot7_heavy_inverse_dynamics_derivatives: ``<robot>_inverse_dynamics_derivatives``: q, qd, qdd -> dtau_dq, dtau_dqd (n x n): the partial derivatives of tau = M q_ddot + C q_dot + g (eq. 20) by algorithmic differentiation of Newton-Euler (dtau/dq_ddot is M, ``<robot>_mass``).
+/* cobot7_heavy_inverse_dynamics_derivatives: ``<robot>_inverse_dynamics_derivatives``: q, qd, qdd -> dtau_dq, dtau_dqd (n x n): the partial derivatives of tau = M q_ddot + C q_dot + g (eq. 20) by the analytical link-frame recursion (dtau/dq_dot is 2C of eq. 23; dtau/dq_ddot is M, ``<robot>_mass``).
  *   in  0: q             7x1  dense, column-major
  *   in  1: qd            7x1  dense, column-major
  *   in  2: qdd           7x1  dense, column-major
@@ -299,7 +299,7 @@ int cobot7_heavy_inverse_dynamics_derivatives_work(casadi_int* sz_arg, casadi_in
 int cobot7_heavy_forward_dynamics_derivatives(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int cobot7_heavy_forward_dynamics_derivatives_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 
-/* cobot7_heavy_plant_rk4_jacobian: ``<robot>_plant_rk4_jacobian``: q, qd, u, dt, gcomp -> A (2n x 2n) = d(q_next, qd_next)/d(q, qd) and B (2n x n) = d(q_next, qd_next)/du of one RK4 step of ``<robot>_plant_rk4`` (u held, gcomp = 1 adds g(q) at every stage), composed from the stages' forward-dynamics derivatives (one generated stage function called four times).
+/* cobot7_heavy_plant_rk4_jacobian: ``<robot>_plant_rk4_jacobian``: q, qd, u, dt, gcomp -> A (2n x 2n) = d(q_next, qd_next)/d(q, qd) and B (2n x n) = d(q_next, qd_next)/du of one RK4 step of ``<robot>_plant_rk4`` (u held, gcomp = 1 adds g(q) at every stage), composed from the stages' forward-dynamics derivatives (one generated stage function called four times, one composition :func:`rk4_compose`). The stage applies u + gcomp g(q) as the plant with its gravity scaled by 1 - gcomp (the same q_ddot = M^-1(u + gcomp g - C q_dot - g), and dg/dq inside the recursion's derivative).
  *   in  0: q             7x1  dense, column-major
  *   in  1: qd            7x1  dense, column-major
  *   in  2: u             7x1  dense, column-major
@@ -307,10 +307,10 @@ int cobot7_heavy_forward_dynamics_derivatives_work(casadi_int* sz_arg, casadi_in
  *   in  4: gcomp         1x1  dense, column-major
  *   out 0: A           14x14  dense, column-major
  *   out 1: B            14x7  dense, column-major */
-#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_SZ_ARG 8
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_SZ_ARG 18
 #define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_SZ_RES 6
-#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_SZ_IW 15
-#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_SZ_W 3030
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_SZ_IW 0
+#define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_SZ_W 2011
 #define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_IN_Q 0  /* 7x1 */
 #define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_IN_QD 1  /* 7x1 */
 #define COBOT7_HEAVY_PLANT_RK4_JACOBIAN_IN_U 2  /* 7x1 */
