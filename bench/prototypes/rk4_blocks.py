@@ -1,4 +1,7 @@
-"""Prototype: the RK4 step's Jacobian composed with the stages' block structure (issue 16, step 1).
+"""Prototype: the RK4 step's Jacobian composed forwards with the stages' block structure (issue 16,
+step 1), on the AD-based stages of the previous generated form. Measured at -O3: cobot7 217,102 ->
+93,102, panda 236,202 -> 112,674 (the generated form is now the backward accumulation of
+``cobot_casadi.symbolic.derivatives.rk4_compose`` on the analytical stages: ~58.7k / ~64.5k).
 
 Each stage's continuous-time Jacobian is [[0, I], [A_q, A_v]] (input block [0; M⁻¹]); the stage
 states' Jacobians are carried as their q- and q̇-block rows over the 3n columns (q0, q̇0, u), so a
@@ -11,7 +14,8 @@ import casadi as ca
 import numpy as np
 
 from cobot_casadi.robot import Robot, load_robot
-from cobot_casadi.symbolic.derivatives import build_plant_rk4_jacobian, forward_dynamics_and_derivatives
+from cobot_casadi.symbolic.derivatives import build_plant_rk4_jacobian
+from cobot_casadi.symbolic.derivatives import forward_dynamics_derivatives_ad as forward_dynamics_and_derivatives
 from cobot_casadi.symbolic.dynamics import gravity_vector
 
 RK4_C = (0.5, 0.5, 1.0)
@@ -67,7 +71,7 @@ def rel(a, b) -> float:
 
 
 def compare(robot: Robot, new: ca.Function, n_states: int = 10, seed: int = 7) -> dict:
-    """Worst relative differences of `new` vs the current builder and vs central differences of plant_rk4."""
+    """Worst relative differences of `new` vs the registered builder and vs central differences of plant_rk4."""
     from cobot_casadi.symbolic.dynamics import build_plant_rk4
     old = build_plant_rk4_jacobian(robot)
     step = build_plant_rk4(robot)
@@ -97,4 +101,4 @@ if __name__ == "__main__":
     for name in sys.argv[1:] or ("cobot7", "panda"):
         robot = load_robot(name)
         print(name, compare(robot, build_plant_rk4_jacobian_blocks(robot)), flush=True)
-        print(name, "new instr/call:", count(name, "plant_rk4_jacobian", build_plant_rk4_jacobian_blocks), flush=True)
+        print(name, "forward-block instr/call:", count(name, "plant_rk4_jacobian", build_plant_rk4_jacobian_blocks), flush=True)

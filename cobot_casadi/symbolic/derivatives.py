@@ -12,11 +12,11 @@ method or an EKF needs (∂τ/∂q̈ = M and ∂q̈/∂u = M⁻¹ come with them
   computeABADerivatives rests on): one pass of the recursion, M (eq. 21) from the same composites,
   and solves with the Cholesky factor of M, never an inverse of a derivative.
 * ``<robot>_plant_rk4_jacobian``: the Jacobian of one RK4 step of the plant (``<robot>_plant_rk4``)
-  in the state x = (q, q̇) and the held input u, composed stage by stage from the forward-dynamics
-  derivatives (Φ = I + dt/6 (K1 + 2K2 + 2K3 + K4) with K_i = A_i (I + c_i dt K_(i−1)), A_i the
-  continuous-time Jacobian at stage i), by block rows: A_i = [[0, I], [A_q, A_v]] (input block
-  [0; M⁻¹]), so the q-rows of K_i are the q̇-rows of the stage state's Jacobian and only
-  A_q X_q + A_v X_v is a product (:func:`rk4_compose`).
+  in the state x = (q, q̇) and the held input u, from the four stages' ∂τ/∂q, ∂τ/∂q̇ and M⁻¹ (one
+  generated stage function called four times), accumulated backwards from the step's outputs
+  (:func:`rk4_compose`): each stage's continuous-time Jacobian is [[0, I], [A_q, A_v]] with input
+  block [0; M⁻¹], so λ A_i needs only λ's q̇-columns times M⁻¹ and that times ∂τ, instead of the
+  dense 2n x 2n products of the composition K_i = A_i (I + c_i dt K_(i−1)).
 
 >>> from cobot_casadi.robot import load_robot
 >>> f = build_inverse_dynamics_derivatives(load_robot("cobot7"))
