@@ -4,6 +4,7 @@ computeRNEADerivatives / computeABADerivatives, through the compiled C."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from cobot_casadi.analysis import reference_pinocchio as pref
 from cobot_casadi.analysis.validation import derivatives, random_states
@@ -50,7 +51,7 @@ def test_forward_dynamics_derivatives_are_consistent(robot, c_model):
 TOL_ANALYTIC_VS_AD = 1e-13
 # the same on the random URDF chains (revolute, continuous and prismatic joints, arbitrary axes and
 # origins; 54 prismatic joints), with τ and M (eq. 21) of the same recursion: measured 3.1e-15
-# (seeds 0..29); ~30x.
+# (seeds 0..29; 3.5e-15 with the CoM inertias made diagonal); ~30x.
 TOL_ANALYTIC_VS_AD_CHAINS = 1e-13
 # forward_dynamics_derivatives vs the AD-based form (M⁻¹ by L⁻ᵀL⁻¹ vs solves, cond(M) carried):
 # measured 1.6e-14 (panda), 3.4e-15 (cobot7) relative; ~30x.
@@ -90,8 +91,12 @@ def test_inverse_dynamics_derivatives_equal_ad(robot):
     assert worst <= TOL_ANALYTIC_VS_AD
 
 
-def test_analytic_derivatives_on_random_chains(tmp_path):
-    """τ, ∂τ/∂q, ∂τ/∂q̇ and M of the recursion on general chains (prismatic joints, any axis)."""
+@pytest.mark.parametrize("inertia", ["file", "diagonal"])
+def test_analytic_derivatives_on_random_chains(tmp_path, inertia):
+    """τ, ∂τ/∂q, ∂τ/∂q̇ and M of the recursion on general chains (prismatic joints, any axis); with
+    the links' CoM inertias made diagonal too (a DH file's), where the recursion takes its CoM forms."""
+    import dataclasses
+
     import casadi as ca
     from urdf_random import random_chain_urdf
     from cobot_casadi.robot.urdf_import import load_urdf
@@ -104,13 +109,15 @@ def test_analytic_derivatives_on_random_chains(tmp_path):
         path = tmp_path / f"chain{seed}.urdf"
         path.write_text(text, encoding="utf-8")
         r = load_urdf(path, tip=tip, base=base, locks=info.get("locks"))
+        if inertia == "diagonal":  # the model's joint-aligned bodies with I_C's diagonal only (both sides)
+            r.__dict__["bodies"] = tuple(dataclasses.replace(b, inertia=np.diag(np.diag(b.inertia))) for b in r.bodies)
         prismatic += sum(b.prismatic for b in r.bodies)
         q, qd, qdd = _sx(r.n)
         new = ca.Function("new", [q, qd, qdd], list(rd.rnea_derivatives(r, q, qd, qdd, with_mass=True)))
         ref = ca.Function("ref", [q, qd, qdd], [inverse_dynamics(r, q, qd, qdd), *inverse_dynamics_derivatives_ad(r, q, qd, qdd),
                                                 mass_matrix(r, q)])
         worst = max(worst, _worst_pairs(new, ref, [(s.q, s.qd, s.qdd) for s in random_states(r, 5, seed=seed)]))
-    print(f"random chains: analytical vs AD {worst:.1e} ({prismatic} prismatic joints)")
+    print(f"random chains ({inertia} inertia): analytical vs AD {worst:.1e} ({prismatic} prismatic joints)")
     assert prismatic > 0
     assert worst <= TOL_ANALYTIC_VS_AD_CHAINS
 

@@ -28,7 +28,9 @@ projected on S_i (the rotation terms cancel: (S_j × S_i)·F + S_i·(S_j ×* F) 
 
 (∂v_k/∂q̇_j = S_j, ∂a_k/∂q̇_j = 2ν_j + S_j × v_k give the q̇ forms the same way; they are 2C of
 eq. 23, C the Christoffel matrix.) The r_i carried inward also give M (eq. 21): M_ij = r_i·S_j.
-Gravity enters as the root accelerating at −g; armature adds only to ∂τ/∂q̈ = M.
+Gravity enters as the root accelerating at −g; armature adds only to ∂τ/∂q̈ = M. A link whose
+CoM inertia I_C is diagonal (a DH file's) gets its force and inertia rate in the CoM forms
+(:func:`link_force`, :func:`inertia_rate_com`), cheaper there; a full I_C, the forms about the origin.
 """
 from __future__ import annotations
 
@@ -194,6 +196,42 @@ def body_inertia(body) -> Inertia:
     return Inertia(body.mass, constant(body.mass * c), constant(I))
 
 
+def _diagonal(body) -> bool:
+    I = np.asarray(body.inertia, dtype=float)
+    return bool(np.all(I == np.diag(np.diag(I))))
+
+
+def link_force(body, v, a, momentum):
+    """A link's force f = I a + v ×* I v about its origin by Newton-Euler about the CoM: F = m a_s +
+    ω̇ × m c + ω × p (a = (ω̇, a_s) spatial, p the linear momentum), n = I_C ω̇ + ω × I_C ω + c × F
+    (cheaper than the origin form when I_C is diagonal, as a DH file gives it)."""
+    w, _ = v
+    dw, a_s = a
+    c, I_C = constant(body.com), constant(body.inertia)
+    F = body.mass * a_s + _cross(dw, body.mass * c) + _cross(w, momentum[1])
+    return I_C @ dw + _cross(w, I_C @ w) + _cross(c, F), F
+
+
+def inertia_rate_com(body, v, momentum) -> Inertia:
+    """D of :func:`inertia_rate` from the CoM-frame constants: first moment p = m u_c (the linear
+    momentum) and E = ω×I_C − I_C ω× + 2(c·p)E − p cᵀ − c pᵀ (the rate of I_C + m(|c|²E − c cᵀ)
+    as the CoM moves at u_c; cheaper when I_C is diagonal)."""
+    w, _ = v
+    p = momentum[1]
+    c, I_C = constant(body.com), constant(body.inertia)
+    A = ca.horzcat(*[_cross(w, I_C[:, k]) for k in range(3)])
+    cp = _dot(c, p)
+    E = ca.SX.zeros(3, 3)
+    for r in range(3):
+        for k in range(r, 3):
+            e = A[r, k] + A[k, r] - p[r] * c[k] - c[r] * p[k]
+            if r == k:
+                e = e + 2 * cp
+            E[r, k] = e
+            E[k, r] = e
+    return Inertia(0.0, p, E)
+
+
 def inertia_rate(inertia: Inertia, v, momentum) -> Inertia:
     """D = v ×* I − I v× of a rigid body moving with v = (ω, u): zero mass, first moment its linear
     momentum m u + ω × h, and E = ω×I − Iω× − h uᵀ − u hᵀ + 2(u·h)E (h the first moment)."""
@@ -220,6 +258,7 @@ class Kinematics:
     prismatic: list
     vp: list  # v_(i−1) seen at link i's origin in its axes
     v: list
+    h: list  # the links' momenta I_i v_i
     nu: list  # ν_i = v_(i−1) × S_i
     Ic: list  # composite inertia of links i..n
     Hc: list  # composite momentum
@@ -244,7 +283,7 @@ def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
         nu.append(cross_S(x, pris[i]))
         hi = bodies[i].times(vi)
         h.append(hi)
-        D.append(inertia_rate(bodies[i], vi, hi))
+        D.append(inertia_rate_com(robot.bodies[i], vi, hi) if _diagonal(robot.bodies[i]) else inertia_rate(bodies[i], vi, hi))
         prev = vi
     Ic, Hc, Dc = [None] * n, [None] * n, [None] * n
     for i in reversed(range(n)):
@@ -258,7 +297,7 @@ def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
             Dc[i] = Inertia(0.0, Hc[i][1], D[i].I + moved.I)  # its first moment is the subtree's linear momentum
     r = [Ic[i].times_S(pris[i]) for i in range(n)]
     b = [add6(Dc[i].times_S(pris[i]), scale6(-1.0, S_force_cross(Hc[i], pris[i]))) for i in range(n)]
-    return Kinematics(steps, pris, vp, v, nu, Ic, Hc, Dc, r, b)
+    return Kinematics(steps, pris, vp, v, h, nu, Ic, Hc, Dc, r, b)
 
 
 def gravity_root(robot: Robot, scale=None):
@@ -281,8 +320,10 @@ def accelerations(robot: Robot, kin: Kinematics, qd: ca.SX, qdd: ca.SX, a0):
         S = (_zero3(), Z3) if pris else (Z3, _zero3())
         ai = add6(x, scale6(qdd[i], S), scale6(qd[i], kin.nu[i]))
         prev = ai
-        h = bodies[i].times(kin.v[i])
-        f.append(add6(bodies[i].times(ai), force_cross(kin.v[i], h)))
+        if _diagonal(robot.bodies[i]):
+            f.append(link_force(robot.bodies[i], kin.v[i], ai, kin.h[i]))
+        else:
+            f.append(add6(bodies[i].times(ai), force_cross(kin.v[i], kin.h[i])))
     F = [None] * n
     for i in reversed(range(n)):
         F[i] = f[i] if i == n - 1 else add6(f[i], force_to_parent(kin.steps[i + 1], F[i + 1]))
