@@ -54,7 +54,7 @@ def build_plant_rk4_jacobian_blocks(robot: Robot) -> ca.Function:
     compose = ca.Function(f"{robot.name}_plant_rk4_jacobian_compose", [dts] + sum(blocks, []), [A, B], {"cse": True})
     Q, QD, U = (ca.MX.sym(s, n) for s in ("q", "qd", "u"))
     DT, GC = ca.MX.sym("dt"), ca.MX.sym("gcomp")
-    xq, xv, ks, args = Q, QD, [], []
+    xq, xv, args = Q, QD, []
     for i in range(4):
         qdd_i, dq_i, dqd_i, Mi_i = stage(xq, xv, U, GC)
         args += [dq_i, dqd_i, Mi_i]

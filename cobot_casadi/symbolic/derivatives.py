@@ -29,7 +29,7 @@ import casadi as ca
 
 from ..robot import Robot
 from . import rnea_derivatives as rd
-from .dynamics import build_gravity, inverse_dynamics, mass_matrix
+from .dynamics import inverse_dynamics, mass_matrix
 from .kinematics import dense_function
 from .linalg import cholesky, cholesky_solve_factored, inverse_from_cholesky
 
