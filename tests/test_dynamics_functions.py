@@ -91,3 +91,38 @@ def test_fast_forms_equal_the_papers_literal_sums(robot, c_model, states):
         assert np.allclose(c_model.mass(st.q), M_lit, atol=TOL_LITERAL_SUMS, rtol=0), np.abs(c_model.mass(st.q) - M_lit).max()
         C_lit = np.array(c_literal(st.q, st.qd))
         assert np.allclose(c_model.coriolis(st.q, st.qd), C_lit, atol=TOL_LITERAL_SUMS, rtol=0)
+
+
+# The link-frame recursions' building blocks against their definitions at random tensors, vectors
+# and angles (rounding only; relative to max(1, |reference|)).
+TOL_BLOCKS = 1e-13  # measured 3.3e-16 (Rz I Rzᵀ), 2.2e-15 (ω × Iω in Euler's form), 4.2e-16 (K x)
+
+
+def test_recursion_blocks_equal_their_definitions():
+    import casadi as ca
+
+    from cobot_casadi.symbolic import dynamics as D
+
+    def num(v):
+        return float(ca.DM(ca.SX(v)))
+
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        A = rng.normal(size=(3, 3))
+        I = A @ A.T
+        q = rng.uniform(-np.pi, np.pi)
+        c, s = np.cos(q), np.sin(q)
+        turned = D._sym_rz((ca.SX(c), ca.SX(s)), (ca.SX(s * s), ca.SX(c * s), ca.SX(1 - 2 * s * s)),
+                           {key: ca.SX(I[key]) for key in D._UPPER})
+        Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        ref = Rz @ I @ Rz.T
+        assert max(abs(num(turned[key]) - ref[key]) for key in D._UPPER) <= TOL_BLOCKS * max(1.0, np.abs(ref).max())
+        w, dw, x = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+        mono = D._monomials([ca.SX(v) for v in w])
+        gyro = np.array([num(v) for v in D._gyro(I, mono)])
+        ref = np.cross(w, I @ w)
+        assert np.abs(gyro - ref).max() <= TOL_BLOCKS * max(1.0, np.abs(ref).max())
+        K = D._k_matrix([ca.SX(v) for v in w], [ca.SX(v) for v in dw], mono)
+        Kx = np.array([num(v) for v in D._k_times(K, x)])
+        ref = np.cross(dw, x) + np.cross(w, np.cross(w, x))
+        assert np.abs(Kx - ref).max() <= TOL_BLOCKS * max(1.0, np.abs(ref).max())

@@ -19,7 +19,7 @@ import casadi as ca
 import numpy as np
 
 from ..robot import Robot
-from .kinematics import Chain, chain, constant, dense_function, joint_motion, joint_step, point_jacobian
+from .kinematics import Chain, chain, constant, dense_function, joint_motion, point_jacobian
 from .linalg import cholesky_solve
 
 Z = ca.SX([0.0, 0.0, 1.0])  # every joint's axis in its own body frame
@@ -58,28 +58,139 @@ def world_gravity(robot: Robot) -> np.ndarray:
     return robot.base.matrix[:3, :3] @ np.asarray(robot.gravity, dtype=float)
 
 
-def _skew_outer(v: ca.SX) -> ca.SX:
-    """|v|² E − v vᵀ (the point-mass inertia of unit mass at v about the origin)."""
-    return ca.dot(v, v) * ca.SX.eye(3) - v @ v.T
+# ---- scalar building blocks: 3-vectors as lists of SX scalars and floats, exact zeros skipped ----
+# The recursions below are written entry by entry so that the constants of a link (its placement,
+# mass, CoM, inertia) fold into floats at build time and a product with an exact zero, or a sum
+# that cancels exactly (the parallel-axis terms), never reaches the expression graph.
 
 
-RigidBody = tuple  # (m, h, I): mass, first moment m·c and inertia about the frame origin, one frame's axes
+def _is_zero(x) -> bool:
+    if isinstance(x, ca.SX):
+        return x.is_zero()
+    return x == 0
 
 
-def _body_about_origin(body) -> RigidBody:
-    """A link in its body frame: (m, m c, I_C + m(|c|²E − c cᵀ)), its inertia moved to the frame origin."""
-    c = constant(body.com)
-    return (body.mass, body.mass * c, constant(body.inertia) + body.mass * _skew_outer(c))
+def _add(a, b):
+    if _is_zero(a):
+        return b
+    return a if _is_zero(b) else a + b
 
 
-def _move_body(R: ca.SX, p: ca.SX, body: RigidBody) -> RigidBody:
-    """A body given in frame B into frame A, with R = R_AB and p = o_B in A: h' = R h + m p and
-    I' = R I Rᵀ + m(|p|²E − p pᵀ) + 2(p·Rh)E − (Rh)pᵀ − p(Rh)ᵀ (parallel axes, about o_A)."""
-    m, h, I = body
-    Rh = R @ h
-    E = ca.SX.eye(3)
-    I_A = R @ I @ R.T + m * _skew_outer(p) + 2 * ca.dot(p, Rh) * E - Rh @ p.T - p @ Rh.T
-    return (m, Rh + m * p, _sym3_of(I_A))
+def _sub(a, b):
+    if _is_zero(b):
+        return a
+    return -b if _is_zero(a) else a - b
+
+
+def _mul(a, b):
+    if _is_zero(a) or _is_zero(b):
+        return 0.0
+    if not isinstance(a, ca.SX) and a == 1.0:
+        return b
+    if not isinstance(a, ca.SX) and a == -1.0:
+        return -b
+    return a * b
+
+
+def _lin(coefs, vals):
+    """Σ coef_j val_j with float coefficients (±1 without a product, a −1 as a subtraction)."""
+    out = 0.0
+    for a, v in zip(coefs, vals):
+        if a == 0.0 or _is_zero(v):
+            continue
+        out = _sub(out, v) if a == -1.0 else _add(out, _mul(a, v))
+    return out
+
+
+def _matvec(A: np.ndarray, v: list) -> list:
+    """A v for a float matrix A (a signed permutation, as a DH table's or URDF's right angles, is free)."""
+    return [_lin(A[r], v) for r in range(3)]
+
+
+def _rz(cs, v: list) -> list:
+    """Rz(q) v with cs = (cos q, sin q); None (a prismatic joint) leaves v as it is."""
+    if cs is None:
+        return v
+    c, s = cs
+    return [_sub(_mul(c, v[0]), _mul(s, v[1])), _add(_mul(s, v[0]), _mul(c, v[1])), v[2]]
+
+
+def _rz_t(cs, v: list) -> list:
+    """Rz(q)ᵀ v."""
+    if cs is None:
+        return v
+    c, s = cs
+    return [_add(_mul(c, v[0]), _mul(s, v[1])), _sub(_mul(c, v[1]), _mul(s, v[0])), v[2]]
+
+
+def _cross(a: list, b: list) -> list:
+    return [_sub(_mul(a[1], b[2]), _mul(a[2], b[1])), _sub(_mul(a[2], b[0]), _mul(a[0], b[2])),
+            _sub(_mul(a[0], b[1]), _mul(a[1], b[0]))]
+
+
+def _step_of(body, qi):
+    """A joint step as (R0, p, cs): B in its parent is R0 Rz(q) about p (revolute, cs = (cos q, sin q))
+    or R0 about p0 + q R0 e_z (prismatic, cs = None); R0 a float matrix, p a list."""
+    R0, p0 = np.asarray(body.R, dtype=float), np.asarray(body.p, dtype=float)
+    if body.prismatic:
+        return R0, [_add(float(p0[r]), _mul(float(R0[r, 2]), qi)) for r in range(3)], None
+    return R0, [float(x) for x in p0], (ca.cos(qi), ca.sin(qi))
+
+
+_UPPER = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+
+
+def _sym_rz(cs, sandwich, I: dict) -> dict:
+    """Rz(q) I Rz(q)ᵀ of a symmetric I (upper-triangle dict) in 8 products: with d = I_xx − I_yy,
+    w = d sin²q + 2 I_xy sin q cos q: I_xx − w, I_yy + w, I_xy cos 2q + d sin q cos q, and the
+    (xz, yz) pair turned as a vector; `sandwich` = (sin²q, sin q cos q, cos 2q = 1 − 2 sin²q)."""
+    if cs is None:
+        return I
+    c, s = cs
+    s2, sc, c2 = sandwich
+    d = _sub(I[(0, 0)], I[(1, 1)])
+    w = _add(_mul(d, s2), _mul(I[(0, 1)], 2 * sc))
+    xz, yz = _rz(cs, [I[(0, 2)], I[(1, 2)], 0.0])[:2]
+    return {(0, 0): _sub(I[(0, 0)], w), (1, 1): _add(I[(1, 1)], w), (0, 1): _add(_mul(I[(0, 1)], c2), _mul(d, sc)),
+            (0, 2): xz, (1, 2): yz, (2, 2): I[(2, 2)]}
+
+
+def _sym_const(R0: np.ndarray, I: dict) -> dict:
+    """R0 I R0ᵀ for a float R0 (free for a signed permutation)."""
+    full = [[I[(min(r, c), max(r, c))] for c in range(3)] for r in range(3)]
+    RI = [_matvec(R0, [full[r][c] for r in range(3)]) for c in range(3)]  # column c of R0 I
+    rows = [_matvec(R0, [RI[c][r] for c in range(3)]) for r in range(3)]  # row r of (R0 I) R0ᵀ
+    return {(r, c): rows[r][c] for r, c in _UPPER}
+
+
+def _body_numeric(body) -> tuple:
+    """A link in its body frame as floats: (m, m c, I_C + m(|c|²E − c cᵀ)), inertia about the origin."""
+    m, c = body.mass, np.asarray(body.com, dtype=float)
+    I = np.asarray(body.inertia, dtype=float) + m * (c @ c * np.eye(3) - np.outer(c, c))
+    return m, [float(x) for x in m * c], {(r, k): float(I[r, k]) for r, k in _UPPER}
+
+
+def _composite_in_parent(step, sandwich, composite: tuple, body: tuple) -> tuple:
+    """The composite (m, h, I) of a child frame moved by one joint step into its parent and added to
+    the parent's own link: u = R h, h' = h_link + u + m p and, by parallel axes about the parent's
+    origin, I' = I_link + R I Rᵀ + m(|p|²E − p pᵀ) + 2(p·u)E − u pᵀ − p uᵀ, each diagonal entry
+    written as the sum over the two other axes (so that nothing cancels symbolically)."""
+    R0, p, cs = step
+    m, h, I = composite
+    u = _matvec(R0, _rz(cs, h))
+    I_rot = _sym_const(R0, _sym_rz(cs, sandwich, I))
+    mb, hb, Ib = body
+    out = {}
+    for r, c in _UPPER:
+        if r == c:
+            j, k = (r + 1) % 3, (r + 2) % 3
+            fixed = _mul(m, _add(_mul(p[j], p[j]), _mul(p[k], p[k])))
+            cross = _mul(2.0, _add(_mul(p[j], u[j]), _mul(p[k], u[k])))
+        else:
+            fixed = _mul(-m, _mul(p[r], p[c]))
+            cross = _mul(-1.0, _add(_mul(u[r], p[c]), _mul(p[r], u[c])))
+        out[(r, c)] = _add(_add(I_rot[(r, c)], _add(Ib[(r, c)], fixed)), cross)
+    return m + mb, [_add(u[r], _add(hb[r], _mul(m, p[r]))) for r in range(3)], out
 
 
 def mass_matrix(robot: Robot, q: ca.SX) -> ca.SX:
@@ -87,36 +198,43 @@ def mass_matrix(robot: Robot, q: ca.SX) -> ca.SX:
 
     Joint k turns about (slides along) the z axis of its body frame B_k (:attr:`Robot.bodies`).
     Inward, the composite of links k..n is formed in B_k as (mass, first moment, inertia about the
-    origin): link k's constant body plus the composite of k+1..n moved by one joint step (R, p)
-    (:func:`~cobot_casadi.symbolic.kinematics.joint_step`) with the parallel-axis theorem; no world
-    rotation is formed. Its momentum rate at unit q̈_k is the force f = z × ĥ and the moment n = Î z
-    about the origin for a revolute joint, f = m̂ z and n = ĥ × z for a prismatic one; M_kk is its
-    component along the axis (n_z, resp. f_z), and M_ik (i < k) the axis component of that wrench
-    carried down to B_i (f ← R f, n ← R n + p × f per step). Each term of eq. (21) is a term of these
-    sums (the tests compare with the literal form); the joints' armature (not in the paper) adds to
-    the diagonal.
+    origin): link k's constant body plus the composite of k+1..n moved by one joint step, R0 Rz(q)
+    about p (:func:`~cobot_casadi.symbolic.kinematics.joint_step`), with the parallel-axis theorem
+    (:func:`_composite_in_parent`); no world rotation is formed. Rz(q) I Rz(q)ᵀ takes 8 products from
+    sin²q, sin q cos q and cos 2q (:func:`_sym_rz`), the constant R0 is a signed permutation for
+    right angles, and the link constants fold into floats. The composite's momentum rate at unit
+    q̈_k is the force f = z × ĥ and the moment n = Î z about the origin for a revolute joint, f = m̂ z
+    and n = ĥ × z for a prismatic one; M_kk is its component along the axis (n_z, resp. f_z), and
+    M_ik (i < k) the axis component of that wrench carried down to B_i (f ← R f, n ← R n + p × f per
+    step). Each term of eq. (21) is a term of these sums (the tests compare with the literal form and
+    with Pinocchio); the joints' armature (not in the paper) adds to the diagonal.
     """
     n = robot.n
-    bodies = [_body_about_origin(b) for b in robot.bodies]
-    steps = [joint_step(robot.bodies[k + 1], q[k + 1]) for k in range(n - 1)]  # B_(k+1) in B_k
-    prismatic = [b.prismatic for b in robot.bodies]
+    bodies = robot.bodies
+    steps = [None] + [_step_of(bodies[k], q[k]) for k in range(1, n)]  # B_k in B_(k−1); q_1 unused
+    sandwich = [None] * n
+    for k in range(1, n):
+        if steps[k][2] is not None:
+            c, s = steps[k][2]
+            s2 = s * s
+            sandwich[k] = (s2, c * s, 1 - 2 * s2)
     composite: list = [None] * n  # composite of links k..n in B_k
-    composite[n - 1] = bodies[n - 1]
+    composite[n - 1] = _body_numeric(bodies[n - 1])
     for k in reversed(range(n - 1)):
-        composite[k] = tuple(a + b for a, b in zip(bodies[k], _move_body(*steps[k], composite[k + 1])))
+        composite[k] = _composite_in_parent(steps[k + 1], sandwich[k + 1], composite[k + 1], _body_numeric(bodies[k]))
     M = ca.SX.zeros(n, n)
     for k in range(n):
         m, h, I = composite[k]
-        if prismatic[k]:
-            f, moment = ca.vertcat(0.0, 0.0, m), ca.vertcat(h[1], -h[0], 0.0)
+        if bodies[k].prismatic:
+            f, moment = [0.0, 0.0, m], [h[1], _mul(-1.0, h[0]), 0.0]
         else:
-            f, moment = ca.vertcat(-h[1], h[0], 0.0), I[:, 2]
-        M[k, k] = f[2] if prismatic[k] else moment[2]
+            f, moment = [_mul(-1.0, h[1]), h[0], 0.0], [I[(0, 2)], I[(1, 2)], I[(2, 2)]]
+        M[k, k] = f[2] if bodies[k].prismatic else moment[2]
         for i in reversed(range(k)):
-            R, p = steps[i]
-            f = R @ f
-            moment = R @ moment + ca.cross(p, f)
-            M[i, k] = f[2] if prismatic[i] else moment[2]
+            R0, p, cs = steps[i + 1]
+            f = _matvec(R0, _rz(cs, f))
+            moment = [_add(a, b) for a, b in zip(_matvec(R0, _rz(cs, moment)), _cross(p, f))]
+            M[i, k] = f[2] if bodies[i].prismatic else moment[2]
             M[k, i] = M[i, k]
     return _with_armature(robot, M)
 
@@ -249,52 +367,128 @@ def coriolis_matrix_literal(M: ca.SX, q: ca.SX, qd: ca.SX) -> ca.SX:
     return C
 
 
+def _monomials(w: list) -> dict:
+    """{(i, j): ω_i ω_j} for i <= j: the six products every velocity term below is a sum of."""
+    return {(i, j): _mul(w[i], w[j]) for i, j in _UPPER}
+
+
+def _k_matrix(w: list, dw: list, mono: dict) -> list:
+    """K = [ω̇]× + ω ωᵀ − |ω|² E as rows, so that K x = ω̇ × x + ω × (ω × x) for any x: the
+    acceleration of the point x of a body turning at ω, ω̇ (relative to its origin's)."""
+    K = [[0.0] * 3 for _ in range(3)]
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        K[i][i] = _mul(-1.0, _add(mono[(j, j)], mono[(k, k)]))
+        # [ω̇]× has +ω̇_i at (k, j) and −ω̇_i at (j, k)
+        a, b = min(j, k), max(j, k)
+        K[k][j] = _add(mono[(a, b)], dw[i])
+        K[j][k] = _sub(mono[(a, b)], dw[i])
+    return K
+
+
+def _k_times(K: list, x) -> list:
+    """K x for a float vector x."""
+    return [_lin([float(v) for v in x], K[r]) for r in range(3)]
+
+
+def _euler_coefficients(I: np.ndarray) -> list:
+    """ω × (I ω) of a symmetric I in Euler's form, row r (j, k the next two axes cyclically):
+    (I_kk − I_jj) ω_j ω_k + I_jk (ω_j² − ω_k²) + I_rk ω_r ω_j − I_rj ω_r ω_k, as
+    [[(coefficient, term)]] with term a monomial key (a, b) or ("d", j, k) for ω_j² − ω_k²."""
+    out = []
+    for r in range(3):
+        j, k = (r + 1) % 3, (r + 2) % 3
+        terms = [(float(I[k, k] - I[j, j]), (min(j, k), max(j, k))), (float(I[j, k]), ("d", j, k)),
+                 (float(I[r, k]), (min(r, j), max(r, j))), (-float(I[r, j]), (min(r, k), max(r, k)))]
+        out.append([(c, t) for c, t in terms if c != 0.0])
+    return out
+
+
+def _gyro(I: np.ndarray, mono: dict) -> list:
+    """ω × (I ω) in Euler's form from the monomials ω_i ω_j (shared with :func:`_k_matrix`): at most
+    4 products a row (12 for a full tensor, 3 for a diagonal one) instead of the 15 of ω × (I ω)."""
+    out = []
+    for terms in _euler_coefficients(I):
+        vals = [_sub(mono[(key[1], key[1])], mono[(key[2], key[2])]) if key[0] == "d" else mono[key] for _, key in terms]
+        out.append(_lin([c for c, _ in terms], vals))
+    return out
+
+
+def _products(I: np.ndarray) -> int:
+    """Operations of I ω̇ + ω × (I ω) for a float inertia (Euler's form)."""
+    rows = _euler_coefficients(I)
+    gyro = sum(2 * len(t) - 1 for t in rows if t) + sum(1 for t in rows for _, key in t if key[0] == "d")
+    return 2 * int(np.count_nonzero(I)) + gyro
+
+
 def inverse_dynamics(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:
     """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (eq. 20), by recursive Newton-Euler in the body frames.
 
     Each link's inertia and CoM are constants in its own (joint-aligned) frame and each frame change
-    is one joint step (R, p) (:func:`~cobot_casadi.symbolic.kinematics.joint_step`: a constant
-    placement, exact at right angles, then Rz(q) or Tz(q)), so the recursion needs no world
-    rotations (Craig, eqs. 6.45-6.53, with prismatic joints). Gravity enters as the root link
-    accelerating at −g (the file's gravity is in the root link's frame). Outward: ω_i, ω̇_i and the
-    acceleration of the origin o_i; inward: the force and moment (about o_i) link i needs, whose
-    axis component is τ_i (the moment for a revolute joint, the force for a prismatic one). A
-    joint's armature adds armature_i q̈_i to τ_i (the rotor's own inertia torque).
+    is one joint step, R0 Rz(q) about p (:func:`~cobot_casadi.symbolic.kinematics.joint_step`; R0 a
+    constant, a signed permutation at right angles), so the recursion needs no world rotations
+    (Craig, eqs. 6.45-6.53, with prismatic joints). Gravity enters as the root link accelerating at
+    −g (the file's gravity is in the root link's frame). Outward: ω_i, ω̇_i and the acceleration a_i
+    of the origin o_i; the acceleration of any point x of link i is a_i + K_i x with
+    K_i = [ω̇_i]× + ω_i ω_iᵀ − |ω_i|² E (:func:`_k_matrix`, shared by the CoM and the next origin).
+    Link i needs the force F = m a_i + K_i (m c) and, about o_i, the moment
+    N = I_O ω̇ + ω × I_O ω + m c × a_i (I_O the inertia about the origin) or, equal, the CoM form
+    I_C ω̇ + ω × I_C ω + c × F, whichever has fewer products for its constants; ω × I ω is a linear
+    form in the six products ω_i ω_j (Euler's, :func:`_euler_coefficients`). Inward: the force and moment
+    (about o_i) links i..n need, whose axis component is τ_i (the moment for a revolute joint, the
+    force for a prismatic one). A joint's armature adds armature_i q̈_i to τ_i (the rotor's torque).
     """
     n = robot.n
-    w, dw = ca.SX.zeros(3), ca.SX.zeros(3)
-    a = ca.SX(list(-np.asarray(robot.gravity, dtype=float)))  # acceleration of the root origin
+    w, dw, K = [0.0] * 3, [0.0] * 3, None
+    a = [float(x) for x in -np.asarray(robot.gravity, dtype=float)]  # acceleration of the root origin
     per_link = []
     for i, body in enumerate(robot.bodies):
-        R, p = joint_step(body, q[i])  # body i in its parent
-        Rt = R.T
-        a = Rt @ (a + ca.cross(dw, p) + ca.cross(w, ca.cross(w, p)))
-        wi, dwi = Rt @ w, Rt @ dw
+        R0, p, cs = _step_of(body, q[i])  # body i in its parent
+        origin = a if K is None else [_add(x, y) for x, y in zip(a, _k_times(K, p) if cs is not None
+                                                                   else _k_symbolic(K, p))]
+        w_in, dw_in = _rz_t(cs, _matvec(R0.T, w)), _rz_t(cs, _matvec(R0.T, dw))
+        a = _rz_t(cs, _matvec(R0.T, origin))
         if body.prismatic:
-            w, dw = wi, dwi
-            a = a + 2.0 * ca.cross(wi, Z) * qd[i] + Z * qdd[i]
+            w, dw = w_in, dw_in
+            a = [_add(a[0], _mul(2.0, _mul(w_in[1], qd[i]))), _sub(a[1], _mul(2.0, _mul(w_in[0], qd[i]))),
+                 _add(a[2], qdd[i])]
         else:
-            w = wi + Z * qd[i]
-            dw = dwi + ca.cross(wi, Z) * qd[i] + Z * qdd[i]
-        c, I = constant(body.com), constant(body.inertia)
-        a_c = a + ca.cross(dw, c) + ca.cross(w, ca.cross(w, c))
-        per_link.append({"R": R, "p": p, "c": c, "F": body.mass * a_c, "N": I @ dw + ca.cross(w, I @ w)})
+            w = [w_in[0], w_in[1], _add(w_in[2], qd[i])]
+            dw = [_add(dw_in[0], _mul(w_in[1], qd[i])), _sub(dw_in[1], _mul(w_in[0], qd[i])), _add(dw_in[2], qdd[i])]
+        mono = _monomials(w)
+        K = _k_matrix(w, dw, mono)
+        m, c = body.mass, np.asarray(body.com, dtype=float)
+        I_C = np.asarray(body.inertia, dtype=float)
+        I_O = I_C + m * (c @ c * np.eye(3) - np.outer(c, c))
+        F = [_add(_mul(m, a[r]), x) for r, x in enumerate(_k_times(K, m * c))]
+        if _products(I_O) <= _products(I_C):
+            extra = _cross([float(x) for x in m * c], a)
+            I = I_O
+        else:
+            extra = _cross([float(x) for x in c], F)
+            I = I_C
+        N = [_add(_add(_lin([float(v) for v in I[r]], dw), g), e) for r, (g, e) in
+             enumerate(zip(_gyro(I, mono), extra))]
+        per_link.append((R0, p, cs, F, N))
     tau = [None] * n
     f_next = mu_next = None
     for i in reversed(range(n)):
-        lk = per_link[i]
-        f = lk["F"]
-        mu = lk["N"] + ca.cross(lk["c"], lk["F"])  # about o_i
+        _, _, _, f, mu = per_link[i]
         if f_next is not None:
-            child = per_link[i + 1]
-            fr, mr = child["R"] @ f_next, child["R"] @ mu_next
-            f = f + fr
-            mu = mu + mr + ca.cross(child["p"], fr)
+            R0, p, cs = per_link[i + 1][:3]
+            fr, mr = _matvec(R0, _rz(cs, f_next)), _matvec(R0, _rz(cs, mu_next))
+            f = [_add(x, y) for x, y in zip(f, fr)]
+            mu = [_add(_add(x, y), z) for x, y, z in zip(mu, mr, _cross(p, fr))]
         tau[i] = f[2] if robot.bodies[i].prismatic else mu[2]
         if robot.joints[i].armature != 0.0:
-            tau[i] = tau[i] + robot.joints[i].armature * qdd[i]
+            tau[i] = _add(tau[i], _mul(robot.joints[i].armature, qdd[i]))
         f_next, mu_next = f, mu
-    return ca.vertcat(*tau)
+    return ca.vertcat(*[ca.SX(t) for t in tau])
+
+
+def _k_symbolic(K: list, x: list) -> list:
+    """K x for a vector x with symbolic entries (a prismatic joint's origin)."""
+    return [_add(_add(_mul(K[r][0], x[0]), _mul(K[r][1], x[1])), _mul(K[r][2], x[2])) for r in range(3)]
 
 
 def build_mass_matrix(robot: Robot) -> ca.Function:

@@ -101,7 +101,8 @@ class Chain:
     bodies[i]: world transform of body i+1's joint-aligned frame (:attr:`Robot.bodies`), whose z
     axis is joint i+1's axis and whose origin lies on it; axes[i], axis_points[i]: that axis and
     origin; prismatic[i]: joint i+1 slides; root: the root link's world transform; frames: the
-    robot's named frames (:attr:`Robot.frames`); tool: world transform of the tool frame.
+    robot's named frames (:attr:`Robot.frames`); tool: world transform of the tool frame;
+    tool_offset: the tool origin in the last body's frame (a constant).
     """
 
     root: ca.SX
@@ -111,6 +112,7 @@ class Chain:
     prismatic: tuple
     frames: tuple
     tool: ca.SX
+    tool_offset: tuple = (0.0, 0.0, 0.0)
 
 
 def chain(robot: Robot, q: ca.SX) -> Chain:
@@ -127,7 +129,7 @@ def chain(robot: Robot, q: ca.SX) -> Chain:
     tool = bodies[-1] @ constant(robot.tool_in_body)
     return Chain(root=root, bodies=tuple(bodies), axes=tuple(T[:3, 2] for T in bodies),
                  axis_points=tuple(T[:3, 3] for T in bodies), prismatic=tuple(b.prismatic for b in robot.bodies),
-                 frames=frames, tool=tool)
+                 frames=frames, tool=tool, tool_offset=tuple(float(x) for x in robot.tool_in_body[:3, 3]))
 
 
 def point_jacobian(ch: Chain, p: ca.SX, upto: int) -> tuple[ca.SX, ca.SX]:
@@ -150,8 +152,16 @@ def point_jacobian(ch: Chain, p: ca.SX, upto: int) -> tuple[ca.SX, ca.SX]:
 
 
 def geometric_jacobian(ch: Chain) -> ca.SX:
-    """6 x n geometric Jacobian [J_T; J_R] of the tool origin, world axes (eqs. 4-7)."""
-    JT, JR = point_jacobian(ch, ch.tool[:3, 3], len(ch.axes))
+    """6 x n geometric Jacobian [J_T; J_R] of the tool origin, world axes (eqs. 4-7).
+
+    The last column's linear part, z_n × (p − o_n) for a revolute joint, is formed as R_n (e_z × t)
+    from the tool offset t = R_nᵀ(p − o_n) (a constant of body n): two scaled columns of R_n, and
+    exactly zero when the tool lies on the last axis, instead of a cross product of world vectors."""
+    n = len(ch.axes)
+    JT, JR = point_jacobian(ch, ch.tool[:3, 3], n)
+    if not ch.prismatic[n - 1]:
+        t = ch.tool_offset
+        JT[:, n - 1] = ch.bodies[n - 1][:3, :3] @ constant([-t[1], t[0], 0.0])
     return ca.vertcat(JT, JR)
 
 
