@@ -10,8 +10,8 @@ R_n (e_z × t) from the tool offset t (zero when t is along the axis; this part 
 Measured (gcc -O3, callgrind, this folder's _count.py), instructions per call cobot7 / panda:
 builder as committed 1,125 / 1,116; this prototype 1,126 / 1,112 (forward) and 1,121 / 1,126
 (backward) with 6 to 12 fewer operations: no gain. The same expressions with the outputs in the
-order (J, T) give about 1,055 / 1,047: the evaluation order CasADi derives from the output order
-(depth first from output 0) decides the register spills, worth ~10 %, more than the operations.
+order (J, T) give 1,069-1,082 / 1,043-1,062: the evaluation order CasADi derives from the output
+order (depth first from output 0) decides the register spills, worth 5-7 %, more than the operations.
 Prints old/new instructions per call and the max deviation from the registered function."""
 from __future__ import annotations
 
