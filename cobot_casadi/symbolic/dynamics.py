@@ -421,6 +421,15 @@ def _products(I: np.ndarray) -> int:
     return 2 * int(np.count_nonzero(I)) + gyro
 
 
+def _symmetric_about_axis(body) -> bool:
+    """The link's mass distribution is unchanged by turning it about its joint axis (z): CoM on the
+    axis, I_C = diag(a, a, b). Then its Newton-Euler wrench, formed in the joint frame before the
+    turn Rz(q) with the same constants, is the wrench of the turned frame expressed there."""
+    c, I = np.asarray(body.com, dtype=float), np.asarray(body.inertia, dtype=float)
+    return bool(c[0] == 0.0 and c[1] == 0.0 and I[0, 0] == I[1, 1] and I[0, 1] == 0.0 and I[0, 2] == 0.0
+                and I[1, 2] == 0.0)
+
+
 def inverse_dynamics(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:
     """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) (eq. 20), by recursive Newton-Euler in the body frames.
 
@@ -437,6 +446,8 @@ def inverse_dynamics(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:
     form in the six products ω_i ω_j (Euler's, :func:`_euler_coefficients`). Inward: the force and moment
     (about o_i) links i..n need, whose axis component is τ_i (the moment for a revolute joint, the
     force for a prismatic one). A joint's armature adds armature_i q̈_i to τ_i (the rotor's torque).
+    A last link symmetric about its axis (:func:`_symmetric_about_axis`) is treated in its joint frame
+    before the turn, so τ needs no sin/cos of q_n there (the turn changes none of its constants).
     """
     n = robot.n
     w, dw, K = [0.0] * 3, [0.0] * 3, None
@@ -444,6 +455,8 @@ def inverse_dynamics(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:
     per_link = []
     for i, body in enumerate(robot.bodies):
         R0, p, cs = _step_of(body, q[i])  # body i in its parent
+        if i == n - 1 and cs is not None and _symmetric_about_axis(body):
+            cs = None  # the last link turning about its own symmetry axis: its frame before the turn will do
         origin = a if K is None else [_add(x, y) for x, y in zip(a, _k_times(K, p) if cs is not None
                                                                    else _k_symbolic(K, p))]
         w_in, dw_in = _rz_t(cs, _matvec(R0.T, w)), _rz_t(cs, _matvec(R0.T, dw))

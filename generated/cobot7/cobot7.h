@@ -310,7 +310,7 @@ int cobot7_forward_dynamics_derivatives_work(casadi_int* sz_arg, casadi_int* sz_
 #define COBOT7_PLANT_RK4_JACOBIAN_SZ_ARG 8
 #define COBOT7_PLANT_RK4_JACOBIAN_SZ_RES 6
 #define COBOT7_PLANT_RK4_JACOBIAN_SZ_IW 15
-#define COBOT7_PLANT_RK4_JACOBIAN_SZ_W 2993
+#define COBOT7_PLANT_RK4_JACOBIAN_SZ_W 2889
 #define COBOT7_PLANT_RK4_JACOBIAN_IN_Q 0  /* 7x1 */
 #define COBOT7_PLANT_RK4_JACOBIAN_IN_QD 1  /* 7x1 */
 #define COBOT7_PLANT_RK4_JACOBIAN_IN_U 2  /* 7x1 */
