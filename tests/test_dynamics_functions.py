@@ -177,3 +177,36 @@ def test_coriolis_link_frames_on_random_chains(tmp_path, seed):
     span = np.where([b.prismatic for b in robot.bodies], 0.3, 3.0)
     states = [(rng.uniform(-span, span), rng.uniform(-2, 2, robot.n)) for _ in range(20)]
     _assert_coriolis_forms(f"chain {seed} (n {robot.n})", _check_coriolis_forms(robot, build_coriolis(robot), states))
+# The link-frame recursions' building blocks against their definitions at random tensors, vectors
+# and angles (rounding only; relative to max(1, |reference|)).
+TOL_BLOCKS = 1e-13  # measured 3.3e-16 (Rz I Rzᵀ), 2.2e-15 (ω × Iω in Euler's form), 4.2e-16 (K x)
+
+
+def test_recursion_blocks_equal_their_definitions():
+    import casadi as ca
+
+    from cobot_casadi.symbolic import dynamics as D
+
+    def num(v):
+        return float(ca.DM(ca.SX(v)))
+
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        A = rng.normal(size=(3, 3))
+        I = A @ A.T
+        q = rng.uniform(-np.pi, np.pi)
+        c, s = np.cos(q), np.sin(q)
+        turned = D._sym_rz((ca.SX(c), ca.SX(s)), (ca.SX(s * s), ca.SX(c * s), ca.SX(1 - 2 * s * s)),
+                           {key: ca.SX(I[key]) for key in D._UPPER})
+        Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        ref = Rz @ I @ Rz.T
+        assert max(abs(num(turned[key]) - ref[key]) for key in D._UPPER) <= TOL_BLOCKS * max(1.0, np.abs(ref).max())
+        w, dw, x = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+        mono = D._monomials([ca.SX(v) for v in w])
+        gyro = np.array([num(v) for v in D._gyro(I, mono)])
+        ref = np.cross(w, I @ w)
+        assert np.abs(gyro - ref).max() <= TOL_BLOCKS * max(1.0, np.abs(ref).max())
+        K = D._k_matrix([ca.SX(v) for v in w], [ca.SX(v) for v in dw], mono)
+        Kx = np.array([num(v) for v in D._k_times(K, x)])
+        ref = np.cross(dw, x) + np.cross(w, np.cross(w, x))
+        assert np.abs(Kx - ref).max() <= TOL_BLOCKS * max(1.0, np.abs(ref).max())
