@@ -56,7 +56,7 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
     if (strcmp(name, "line") == 0) {
         static const cobot_path_spec spec = {COBOT_PATH_LINE, {(casadi_real)0.3534, (casadi_real)-0.4814, (casadi_real)0.2818}, {(casadi_real)0.2586, (casadi_real)-0.3318, (casadi_real)0.2256}, {(casadi_real)0.0, (casadi_real)0.0, (casadi_real)1.0},
                                               {(casadi_real)2.5, (casadi_real)0.0, (casadi_real)-2.0}, {(casadi_real)2.8, (casadi_real)0.3, (casadi_real)-1.7}, (casadi_real)10.0};
-        static const casadi_real start[7] = {(casadi_real)-1.0186073843362746, (casadi_real)1.7925924801307753, (casadi_real)1.0908157134044687, (casadi_real)3.9350118620600267, (casadi_real)0.9876439375529376, (casadi_real)4.925820494790633, (casadi_real)0.29093170847265043};
+        static const casadi_real start[7] = {(casadi_real)-1.018607384336275, (casadi_real)1.7925924801307718, (casadi_real)1.0908157134044778, (casadi_real)3.9350118620600267, (casadi_real)0.9876439375529286, (casadi_real)4.925820494790637, (casadi_real)0.290931708472649};
         *path = spec;
         for (i = 0; i < 7; ++i) q0[i] = start[i];
         return 1;
@@ -64,7 +64,7 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
     if (strcmp(name, "circle") == 0) {
         static const cobot_path_spec spec = {COBOT_PATH_HALF_CIRCLE, {(casadi_real)0.3335, (casadi_real)-0.4781, (casadi_real)0.2654}, {(casadi_real)0.3205, (casadi_real)-0.2131, (casadi_real)0.2855}, {(casadi_real)0.0, (casadi_real)0.0, (casadi_real)1.0},
                                               {(casadi_real)2.5, (casadi_real)0.0, (casadi_real)-2.0}, {(casadi_real)2.8, (casadi_real)0.3, (casadi_real)-1.7}, (casadi_real)10.0};
-        static const casadi_real start[7] = {(casadi_real)-1.0520789283187302, (casadi_real)1.8394292128081478, (casadi_real)0.9570954262515925, (casadi_real)4.01861260093884, (casadi_real)1.1132612232861343, (casadi_real)4.863645721654242, (casadi_real)0.36382266886419157};
+        static const casadi_real start[7] = {(casadi_real)-1.05207892831873, (casadi_real)1.8394292128081473, (casadi_real)0.9570954262515928, (casadi_real)4.01861260093884, (casadi_real)1.1132612232861339, (casadi_real)4.863645721654242, (casadi_real)0.3638226688641917};
         *path = spec;
         for (i = 0; i < 7; ++i) q0[i] = start[i];
         return 1;
@@ -78,10 +78,10 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
 int cobot_scenario_singular(int i, casadi_real q[COBOT_N], int *kind)
 {
     static const casadi_real table[8][7] = {
-        {(casadi_real)1.2617232632810262, (casadi_real)3.2249004912468666, (casadi_real)2.3217203526381924, (casadi_real)5.436035447861878, (casadi_real)-2.644453675695372, (casadi_real)6.19591884457987, (casadi_real)-2.56424722776016},
-        {(casadi_real)1.2625967999879302, (casadi_real)1.3344094564419717, (casadi_real)2.3058265002915803, (casadi_real)2.79062163798287, (casadi_real)-0.8419698368431386, (casadi_real)3.3359575466499503, (casadi_real)-2.5931980479514047},
-        {(casadi_real)1.0200703358530263, (casadi_real)3.2552409460892453, (casadi_real)0.3766708902576456, (casadi_real)3.360555085085559, (casadi_real)-1.9381806685891694, (casadi_real)3.6095811003741103, (casadi_real)0.13939266814635243},
-        {(casadi_real)-1.0432497831649188, (casadi_real)3.078014786986726, (casadi_real)2.1104196697999926, (casadi_real)5.5951519960903475, (casadi_real)-0.7587168779487684, (casadi_real)3.194030515212895, (casadi_real)-0.9793241716567691},
+        {(casadi_real)1.2617232628076365, (casadi_real)3.2249061542292647, (casadi_real)2.321728135407515, (casadi_real)5.436045981028435, (casadi_real)-2.6444429286597244, (casadi_real)6.19591884457987, (casadi_real)-2.56424722776016},
+        {(casadi_real)1.2625967860946234, (casadi_real)1.334406305331816, (casadi_real)2.3058322692955215, (casadi_real)2.7906684722343584, (casadi_real)-0.8419648697435206, (casadi_real)3.3359739603958096, (casadi_real)-2.5931980479514047},
+        {(casadi_real)1.0200703404936031, (casadi_real)3.2552429759596215, (casadi_real)0.3766711188707027, (casadi_real)3.360556522725618, (casadi_real)-1.9381801631270246, (casadi_real)3.609581296608134, (casadi_real)0.13939266814635243},
+        {(casadi_real)-1.0432497783211268, (casadi_real)3.0780152130326246, (casadi_real)2.1104196774092028, (casadi_real)5.595151881810775, (casadi_real)-0.7587167907378932, (casadi_real)3.1940309310705595, (casadi_real)-0.9793241716567691},
         {(casadi_real)0.7529862037466004, (casadi_real)1.2155261872263161, (casadi_real)-2.3440302855997905, (casadi_real)0.16511025675727295, (casadi_real)1.7487536630755809, (casadi_real)5.869171604244487, (casadi_real)0.9454714275703774},
         {(casadi_real)1.26172324252004, (casadi_real)3.3817341803516947, (casadi_real)2.5000686200372626, (casadi_real)5.230912203142847, (casadi_real)-2.3810931053998745, (casadi_real)5.493130617784907, (casadi_real)-2.7155293076104927},
         {(casadi_real)1.262596760882094, (casadi_real)1.7476439856962602, (casadi_real)1.5668433416535053, (casadi_real)3.411409571285131, (casadi_real)-1.6134753890461073, (casadi_real)2.9715213765222748, (casadi_real)-3.0488609855674675},
