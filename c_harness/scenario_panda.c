@@ -56,7 +56,7 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
     if (strcmp(name, "line") == 0) {
         static const cobot_path_spec spec = {COBOT_PATH_LINE, {(casadi_real)0.3534, (casadi_real)-0.4814, (casadi_real)0.2818}, {(casadi_real)0.2586, (casadi_real)-0.3318, (casadi_real)0.2256}, {(casadi_real)0.0, (casadi_real)0.0, (casadi_real)1.0},
                                               {(casadi_real)0.0, (casadi_real)0.4, (casadi_real)-2.5}, {(casadi_real)0.3, (casadi_real)0.7, (casadi_real)-2.2}, (casadi_real)10.0};
-        static const casadi_real start[7] = {(casadi_real)-0.5137162087413186, (casadi_real)0.6252063480816533, (casadi_real)-0.5511171906125026, (casadi_real)-1.5807578059535967, (casadi_real)0.3109114892144788, (casadi_real)1.3629903338049385, (casadi_real)-1.0228447013144477};
+        static const casadi_real start[7] = {(casadi_real)-0.5137162087413191, (casadi_real)0.6252063480816538, (casadi_real)-0.5511171906125024, (casadi_real)-1.5807578059535958, (casadi_real)0.3109114892144787, (casadi_real)1.3629903338049383, (casadi_real)-1.022844701314448};
         *path = spec;
         for (i = 0; i < 7; ++i) q0[i] = start[i];
         return 1;
@@ -64,7 +64,7 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
     if (strcmp(name, "circle") == 0) {
         static const cobot_path_spec spec = {COBOT_PATH_HALF_CIRCLE, {(casadi_real)0.3335, (casadi_real)-0.4781, (casadi_real)0.2654}, {(casadi_real)0.3205, (casadi_real)-0.2131, (casadi_real)0.2855}, {(casadi_real)0.0, (casadi_real)0.0, (casadi_real)1.0},
                                               {(casadi_real)0.0, (casadi_real)0.4, (casadi_real)-2.5}, {(casadi_real)0.3, (casadi_real)0.7, (casadi_real)-2.2}, (casadi_real)10.0};
-        static const casadi_real start[7] = {(casadi_real)-0.46285969610376676, (casadi_real)0.6248358671628348, (casadi_real)-0.6217263370526674, (casadi_real)-1.6607721926194565, (casadi_real)0.32499590600010686, (casadi_real)1.4135071669218007, (casadi_real)-1.0724559513354182};
+        static const casadi_real start[7] = {(casadi_real)-0.4628596961037666, (casadi_real)0.6248358671628351, (casadi_real)-0.6217263370526677, (casadi_real)-1.6607721926194559, (casadi_real)0.3249959060001072, (casadi_real)1.4135071669218002, (casadi_real)-1.0724559513354182};
         *path = spec;
         for (i = 0; i < 7; ++i) q0[i] = start[i];
         return 1;
@@ -78,10 +78,10 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
 int cobot_scenario_singular(int i, casadi_real q[COBOT_N], int *kind)
 {
     static const casadi_real table[8][7] = {
-        {(casadi_real)0.7142743713228279, (casadi_real)-0.7272755866457006, (casadi_real)-2.3933975552205817, (casadi_real)-2.8898366685220522, (casadi_real)1.5707963430687857, (casadi_real)3.307615982026814, (casadi_real)0.5561204996344502},
-        {(casadi_real)1.1968567346377086, (casadi_real)1.540769735251976e-07, (casadi_real)2.232544613806323, (casadi_real)-0.5363336332186026, (casadi_real)-2.6007274070903024, (casadi_real)3.152798862629139, (casadi_real)-2.4324165228014607},
-        {(casadi_real)1.1976854057083133, (casadi_real)-8.77166155447031e-08, (casadi_real)1.486560612115184, (casadi_real)-0.6576990068007986, (casadi_real)-0.9656256301089721, (casadi_real)1.5378315971061873, (casadi_real)-2.4598789502224503},
-        {(casadi_real)-1.9594153135581507, (casadi_real)-5.280376840578628e-07, (casadi_real)0.7699096916892509, (casadi_real)-0.8547943756389382, (casadi_real)-0.7466376214505323, (casadi_real)3.3490544469435135, (casadi_real)2.507623608665469},
+        {(casadi_real)0.7142743643761786, (casadi_real)-0.7272756003009132, (casadi_real)-2.3933975584626164, (casadi_real)-2.8898366515087788, (casadi_real)1.5707963629719892, (casadi_real)3.3076159956420854, (casadi_real)0.5561204996344502},
+        {(casadi_real)1.1968567098313831, (casadi_real)4.258488705985858e-07, (casadi_real)2.232546650159674, (casadi_real)-0.536332343064809, (casadi_real)-2.6007268534677386, (casadi_real)3.1527964154520505, (casadi_real)-2.4324165228014607},
+        {(casadi_real)1.1976853551843538, (casadi_real)5.061565958027514e-08, (casadi_real)1.4865615681584883, (casadi_real)-0.6576986381279513, (casadi_real)-0.9656255179151166, (casadi_real)1.537831615944472, (casadi_real)-2.4598789502224503},
+        {(casadi_real)-1.9594153089066462, (casadi_real)-5.2956161902346e-07, (casadi_real)0.7699097000212937, (casadi_real)-0.8547943668921083, (casadi_real)-0.7466376175644049, (casadi_real)3.349054452425537, (casadi_real)2.507623608665469},
         {(casadi_real)0.7142743740176094, (casadi_real)-1.0016756448282051, (casadi_real)-1.8542785371181867, (casadi_real)-2.5564699465594702, (casadi_real)1.3388317476524436, (casadi_real)2.4926631824451126, (casadi_real)0.2884083611688021},
         {(casadi_real)1.1968566950500894, (casadi_real)-0.5914473045977443, (casadi_real)2.1724552875009535, (casadi_real)-0.8910148954797796, (casadi_real)-2.8973, (casadi_real)3.4304579121923617, (casadi_real)-2.8973},
         {(casadi_real)1.1976853048946583, (casadi_real)-0.7036295049663064, (casadi_real)1.5066641080682275, (casadi_real)-1.1238997465570013, (casadi_real)-0.8629599686308626, (casadi_real)1.42168294375849, (casadi_real)-1.9509232098661646},
