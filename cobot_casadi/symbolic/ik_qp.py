@@ -269,7 +269,8 @@ class _Packed:
     def __init__(self, values: dict):
         self.names = list(values)
         self.shapes = [ca.SX(v).shape for v in values.values()]
-        self.column = ca.vertcat(*[ca.vec(ca.SX(v)) for v in values.values()])
+        # dense: a structural zero (e.g. of J) would make the MX caller densify the column at run time
+        self.column = ca.densify(ca.vertcat(*[ca.vec(ca.SX(v)) for v in values.values()]))
 
     def offset(self, name: str) -> int:
         i = self.names.index(name)

@@ -167,9 +167,7 @@ cobot7_ik_step_qp_INLINE casadi_real cobot7_ik_step_qp_math_fabs(casadi_real x) 
 #endif
 
 /* Add prefix to internal symbols */
-#define casadi_clear CASADI_PREFIX(clear)
 #define casadi_copy CASADI_PREFIX(copy)
-#define casadi_densify CASADI_PREFIX(densify)
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_f2 CASADI_PREFIX(f2)
@@ -181,8 +179,6 @@ cobot7_ik_step_qp_INLINE casadi_real cobot7_ik_step_qp_math_fabs(casadi_real x) 
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
-#define casadi_s4 CASADI_PREFIX(s4)
-#define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_sq CASADI_PREFIX(sq)
 #define casadi_zeros CASADI_PREFIX(zeros)
 
@@ -225,39 +221,6 @@ void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
   }
 }
 
-void casadi_clear(casadi_real* x, casadi_int n) {
-  casadi_int i;
-  if (x) {
-    for (i=0; i<n; ++i) *x++ = 0;
-  }
-}
-
-#define CASADI_CAST(x,y) ((x) y)
-
-void casadi_densify(const casadi_real* x, const casadi_int* sp_x, casadi_real* y, casadi_int tr) {
-  casadi_int nrow_x, ncol_x, i, el;
-  const casadi_int *colind_x, *row_x;
-  if (!y) return;
-  nrow_x = sp_x[0]; ncol_x = sp_x[1];
-  colind_x = sp_x+2; row_x = sp_x+ncol_x+3;
-  casadi_clear(y, nrow_x*ncol_x);
-  if (!x) return;
-  if (tr) {
-    for (i=0; i<ncol_x; ++i) {
-      for (el=colind_x[i]; el!=colind_x[i+1]; ++el) {
-        y[i + row_x[el]*ncol_x] = CASADI_CAST(casadi_real, *x++);
-      }
-    }
-  } else {
-    for (i=0; i<ncol_x; ++i) {
-      for (el=colind_x[i]; el!=colind_x[i+1]; ++el) {
-        y[row_x[el]] = CASADI_CAST(casadi_real, *x++);
-      }
-      y += nrow_x;
-    }
-  }
-}
-
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void cobot7_ik_step_qp_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -267,55 +230,15 @@ CASADI_SYMBOL_EXPORT void cobot7_ik_step_qp_casadi_version(int* major, int* mino
 CASADI_SYMBOL_EXPORT int cobot7_ik_step_qp_casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int cobot7_ik_step_qp_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
-static const casadi_int casadi_s0[226] = 
-  {240, 1, 0, 222, 0, 1, 2, 3,
-  4, 5, 6, 7, 8, 9, 10, 11,
-  12, 13, 14, 15, 16, 17, 18, 19,
-  20, 21, 22, 23, 24, 25, 26, 27,
-  28, 29, 30, 31, 32, 33, 34, 35,
-  39, 40, 41, 42, 43, 44, 45, 46,
-  47, 48, 49, 50, 51, 52, 53, 54,
-  55, 56, 57, 58, 59, 60, 61, 62,
-  63, 64, 65, 66, 67, 68, 69, 70,
-  71, 72, 73, 74, 75, 76, 77, 78,
-  79, 80, 81, 82, 83, 84, 85, 86,
-  87, 88, 89, 90, 91, 92, 93, 94,
-  95, 96, 97, 98, 99, 100, 101, 102,
-  103, 104, 105, 106, 107, 108, 109, 110,
-  111, 112, 113, 114, 115, 116, 117, 118,
-  119, 120, 121, 122, 123, 124, 125, 126,
-  127, 128, 129, 130, 131, 132, 133, 134,
-  135, 136, 137, 138, 139, 140, 141, 142,
-  143, 144, 145, 146, 147, 148, 149, 150,
-  151, 152, 153, 154, 155, 156, 157, 158,
-  159, 160, 161, 162, 163, 164, 165, 166,
-  167, 168, 169, 170, 171, 172, 173, 174,
-  175, 176, 177, 178, 179, 180, 181, 182,
-  183, 184, 185, 186, 187, 188, 189, 190,
-  191, 192, 193, 194, 195, 196, 197, 198,
-  199, 200, 201, 202, 212, 216, 217, 221,
-  222, 223, 224, 225, 226, 227, 228, 229,
-  230, 231, 232, 233, 234, 235, 236, 237,
-  238, 239};
-static const casadi_int casadi_s1[69] = 
-  {68, 1, 0, 65, 0, 1, 2, 3,
-  4, 5, 6, 7, 8, 9, 10, 11,
-  12, 13, 14, 15, 16, 17, 18, 19,
-  20, 21, 22, 23, 24, 25, 26, 27,
-  28, 29, 30, 31, 32, 33, 34, 35,
-  39, 40, 41, 42, 43, 44, 45, 46,
-  47, 48, 49, 50, 51, 52, 53, 54,
-  55, 56, 57, 58, 59, 60, 61, 62,
-  63, 64, 65, 66, 67};
-static const casadi_int casadi_s2[3] = {7, 1, 1};
-static const casadi_int casadi_s3[3] = {6, 1, 1};
-static const casadi_int casadi_s4[3] = {50, 1, 1};
-static const casadi_int casadi_s5[3] = {1, 1, 1};
+static const casadi_int casadi_s0[3] = {7, 1, 1};
+static const casadi_int casadi_s1[3] = {6, 1, 1};
+static const casadi_int casadi_s2[3] = {50, 1, 1};
+static const casadi_int casadi_s3[3] = {1, 1, 1};
 
 static const casadi_real casadi_zeros[50] = 
   {((casadi_real)0.)};
 
-/* cobot7_ik_step_qp_prelude:(q[7],eta_d[6],eta_d_dot[6],p[50],q_ref[7],y_warm[6])->(state[16],data[240x1,222nz],extra[68x1,65nz]) */
+/* cobot7_ik_step_qp_prelude:(q[7],eta_d[6],eta_d_dot[6],p[50],q_ref[7],y_warm[6])->(state[16],data[240],extra[68]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -2902,64 +2825,64 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[1]!=0) res[1][34]=a022;
   a044=(-a044);
   if (res[1]!=0) res[1][35]=a044;
-  if (res[1]!=0) res[1][36]=a027;
-  if (res[1]!=0) res[1][37]=a011;
-  if (res[1]!=0) res[1][38]=a279;
-  if (res[1]!=0) res[1][39]=a208;
+  if (res[1]!=0) res[1][36]=a020;
+  if (res[1]!=0) res[1][37]=a020;
+  if (res[1]!=0) res[1][38]=a020;
+  if (res[1]!=0) res[1][39]=a027;
+  if (res[1]!=0) res[1][40]=a011;
+  if (res[1]!=0) res[1][41]=a279;
+  if (res[1]!=0) res[1][42]=a208;
   a054=(((casadi_real)1.)/a054);
-  if (res[1]!=0) res[1][40]=a054;
+  if (res[1]!=0) res[1][43]=a054;
   a055=(((casadi_real)1.)/a055);
-  if (res[1]!=0) res[1][41]=a055;
+  if (res[1]!=0) res[1][44]=a055;
   a056=(((casadi_real)1.)/a056);
-  if (res[1]!=0) res[1][42]=a056;
+  if (res[1]!=0) res[1][45]=a056;
   a057=(((casadi_real)1.)/a057);
-  if (res[1]!=0) res[1][43]=a057;
+  if (res[1]!=0) res[1][46]=a057;
   a058=(((casadi_real)1.)/a058);
-  if (res[1]!=0) res[1][44]=a058;
+  if (res[1]!=0) res[1][47]=a058;
   a059=(((casadi_real)1.)/a059);
-  if (res[1]!=0) res[1][45]=a059;
-  if (res[1]!=0) res[1][46]=a252;
-  if (res[1]!=0) res[1][47]=a287;
-  if (res[1]!=0) res[1][48]=a014;
-  if (res[1]!=0) res[1][49]=a255;
-  if (res[1]!=0) res[1][50]=a291;
-  if (res[1]!=0) res[1][51]=a298;
-  if (res[1]!=0) res[1][52]=a307;
-  if (res[1]!=0) res[1][53]=a244;
-  if (res[1]!=0) res[1][54]=a267;
-  if (res[1]!=0) res[1][55]=a250;
-  if (res[1]!=0) res[1][56]=a276;
-  if (res[1]!=0) res[1][57]=a293;
-  if (res[1]!=0) res[1][58]=a300;
-  if (res[1]!=0) res[1][59]=a309;
-  if (res[1]!=0) res[1][60]=a001;
-  if (res[1]!=0) res[1][61]=a199;
-  if (res[1]!=0) res[1][62]=a245;
-  if (res[1]!=0) res[1][63]=a261;
-  if (res[1]!=0) res[1][64]=a256;
-  if (res[1]!=0) res[1][65]=a269;
-  if (res[1]!=0) res[1][66]=a316;
+  if (res[1]!=0) res[1][48]=a059;
+  if (res[1]!=0) res[1][49]=a252;
+  if (res[1]!=0) res[1][50]=a287;
+  if (res[1]!=0) res[1][51]=a014;
+  if (res[1]!=0) res[1][52]=a255;
+  if (res[1]!=0) res[1][53]=a291;
+  if (res[1]!=0) res[1][54]=a298;
+  if (res[1]!=0) res[1][55]=a307;
+  if (res[1]!=0) res[1][56]=a244;
+  if (res[1]!=0) res[1][57]=a267;
+  if (res[1]!=0) res[1][58]=a250;
+  if (res[1]!=0) res[1][59]=a276;
+  if (res[1]!=0) res[1][60]=a293;
+  if (res[1]!=0) res[1][61]=a300;
+  if (res[1]!=0) res[1][62]=a309;
+  if (res[1]!=0) res[1][63]=a001;
+  if (res[1]!=0) res[1][64]=a199;
+  if (res[1]!=0) res[1][65]=a245;
+  if (res[1]!=0) res[1][66]=a261;
+  if (res[1]!=0) res[1][67]=a256;
+  if (res[1]!=0) res[1][68]=a269;
+  if (res[1]!=0) res[1][69]=a316;
   a063=(-a063);
-  if (res[1]!=0) res[1][67]=a063;
+  if (res[1]!=0) res[1][70]=a063;
   a066=(-a066);
-  if (res[1]!=0) res[1][68]=a066;
+  if (res[1]!=0) res[1][71]=a066;
   a007=(-a007);
-  if (res[1]!=0) res[1][69]=a007;
+  if (res[1]!=0) res[1][72]=a007;
   a068=(-a068);
-  if (res[1]!=0) res[1][70]=a068;
+  if (res[1]!=0) res[1][73]=a068;
   a069=(-a069);
-  if (res[1]!=0) res[1][71]=a069;
+  if (res[1]!=0) res[1][74]=a069;
   a070=(-a070);
-  if (res[1]!=0) res[1][72]=a070;
+  if (res[1]!=0) res[1][75]=a070;
   a062=(-a062);
-  if (res[1]!=0) res[1][73]=a062;
-  if (res[1]!=0) res[1][74]=a071;
+  if (res[1]!=0) res[1][76]=a062;
+  if (res[1]!=0) res[1][77]=a071;
   a099=(-a099);
-  if (res[1]!=0) res[1][75]=a099;
-  if (res[1]!=0) res[1][76]=a085;
-  if (res[1]!=0) res[1][77]=a020;
-  if (res[1]!=0) res[1][78]=a020;
-  if (res[1]!=0) res[1][79]=a020;
+  if (res[1]!=0) res[1][78]=a099;
+  if (res[1]!=0) res[1][79]=a085;
   if (res[1]!=0) res[1][80]=a020;
   if (res[1]!=0) res[1][81]=a020;
   if (res[1]!=0) res[1][82]=a020;
@@ -2969,222 +2892,240 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[1]!=0) res[1][86]=a020;
   if (res[1]!=0) res[1][87]=a020;
   if (res[1]!=0) res[1][88]=a020;
-  a025=(-a025);
-  if (res[1]!=0) res[1][89]=a025;
-  if (res[1]!=0) res[1][90]=a083;
+  if (res[1]!=0) res[1][89]=a020;
+  if (res[1]!=0) res[1][90]=a020;
   if (res[1]!=0) res[1][91]=a020;
-  if (res[1]!=0) res[1][92]=a020;
-  if (res[1]!=0) res[1][93]=a020;
-  if (res[1]!=0) res[1][94]=a208;
-  if (res[1]!=0) res[1][95]=a073;
-  if (res[1]!=0) res[1][96]=a098;
-  if (res[1]!=0) res[1][97]=a088;
+  a025=(-a025);
+  if (res[1]!=0) res[1][92]=a025;
+  if (res[1]!=0) res[1][93]=a083;
+  if (res[1]!=0) res[1][94]=a020;
+  if (res[1]!=0) res[1][95]=a020;
+  if (res[1]!=0) res[1][96]=a020;
+  if (res[1]!=0) res[1][97]=a208;
+  if (res[1]!=0) res[1][98]=a073;
+  if (res[1]!=0) res[1][99]=a098;
+  if (res[1]!=0) res[1][100]=a088;
   a117=(-a117);
-  if (res[1]!=0) res[1][98]=a117;
+  if (res[1]!=0) res[1][101]=a117;
   a125=(-a125);
-  if (res[1]!=0) res[1][99]=a125;
-  if (res[1]!=0) res[1][100]=a110;
+  if (res[1]!=0) res[1][102]=a125;
+  if (res[1]!=0) res[1][103]=a110;
   a144=(-a144);
-  if (res[1]!=0) res[1][101]=a144;
+  if (res[1]!=0) res[1][104]=a144;
   a151=(-a151);
-  if (res[1]!=0) res[1][102]=a151;
-  if (res[1]!=0) res[1][103]=a158;
-  if (res[1]!=0) res[1][104]=a132;
-  if (res[1]!=0) res[1][105]=a178;
-  if (res[1]!=0) res[1][106]=a186;
+  if (res[1]!=0) res[1][105]=a151;
+  if (res[1]!=0) res[1][106]=a158;
+  if (res[1]!=0) res[1][107]=a132;
+  if (res[1]!=0) res[1][108]=a178;
+  if (res[1]!=0) res[1][109]=a186;
   a194=(-a194);
-  if (res[1]!=0) res[1][107]=a194;
+  if (res[1]!=0) res[1][110]=a194;
   a201=(-a201);
-  if (res[1]!=0) res[1][108]=a201;
-  if (res[1]!=0) res[1][109]=a166;
-  if (res[1]!=0) res[1][110]=a020;
-  if (res[1]!=0) res[1][111]=a020;
-  if (res[1]!=0) res[1][112]=a020;
+  if (res[1]!=0) res[1][111]=a201;
+  if (res[1]!=0) res[1][112]=a166;
   if (res[1]!=0) res[1][113]=a020;
   if (res[1]!=0) res[1][114]=a020;
   if (res[1]!=0) res[1][115]=a020;
-  if (res[1]!=0) res[1][116]=a075;
+  if (res[1]!=0) res[1][116]=a020;
+  if (res[1]!=0) res[1][117]=a020;
+  if (res[1]!=0) res[1][118]=a020;
+  if (res[1]!=0) res[1][119]=a075;
   a101=(-a101);
-  if (res[1]!=0) res[1][117]=a101;
-  if (res[1]!=0) res[1][118]=a091;
-  if (res[1]!=0) res[1][119]=a116;
+  if (res[1]!=0) res[1][120]=a101;
+  if (res[1]!=0) res[1][121]=a091;
+  if (res[1]!=0) res[1][122]=a116;
   a126=(-a126);
-  if (res[1]!=0) res[1][120]=a126;
-  if (res[1]!=0) res[1][121]=a111;
-  if (res[1]!=0) res[1][122]=a143;
+  if (res[1]!=0) res[1][123]=a126;
+  if (res[1]!=0) res[1][124]=a111;
+  if (res[1]!=0) res[1][125]=a143;
   a152=(-a152);
-  if (res[1]!=0) res[1][123]=a152;
-  if (res[1]!=0) res[1][124]=a159;
-  if (res[1]!=0) res[1][125]=a134;
-  if (res[1]!=0) res[1][126]=a179;
+  if (res[1]!=0) res[1][126]=a152;
+  if (res[1]!=0) res[1][127]=a159;
+  if (res[1]!=0) res[1][128]=a134;
+  if (res[1]!=0) res[1][129]=a179;
   a187=(-a187);
-  if (res[1]!=0) res[1][127]=a187;
-  if (res[1]!=0) res[1][128]=a193;
-  if (res[1]!=0) res[1][129]=a200;
-  if (res[1]!=0) res[1][130]=a168;
+  if (res[1]!=0) res[1][130]=a187;
+  if (res[1]!=0) res[1][131]=a193;
+  if (res[1]!=0) res[1][132]=a200;
+  if (res[1]!=0) res[1][133]=a168;
   a221=(-a221);
-  if (res[1]!=0) res[1][131]=a221;
-  if (res[1]!=0) res[1][132]=a226;
+  if (res[1]!=0) res[1][134]=a221;
+  if (res[1]!=0) res[1][135]=a226;
   a231=(-a231);
-  if (res[1]!=0) res[1][133]=a231;
+  if (res[1]!=0) res[1][136]=a231;
   a123=(-a123);
-  if (res[1]!=0) res[1][134]=a123;
+  if (res[1]!=0) res[1][137]=a123;
   a164=(-a164);
-  if (res[1]!=0) res[1][135]=a164;
-  if (res[1]!=0) res[1][136]=a210;
-  if (res[1]!=0) res[1][137]=a077;
-  if (res[1]!=0) res[1][138]=a102;
-  if (res[1]!=0) res[1][139]=a093;
+  if (res[1]!=0) res[1][138]=a164;
+  if (res[1]!=0) res[1][139]=a210;
+  if (res[1]!=0) res[1][140]=a077;
+  if (res[1]!=0) res[1][141]=a102;
+  if (res[1]!=0) res[1][142]=a093;
   a119=(-a119);
-  if (res[1]!=0) res[1][140]=a119;
+  if (res[1]!=0) res[1][143]=a119;
   a128=(-a128);
-  if (res[1]!=0) res[1][141]=a128;
-  if (res[1]!=0) res[1][142]=a113;
+  if (res[1]!=0) res[1][144]=a128;
+  if (res[1]!=0) res[1][145]=a113;
   a146=(-a146);
-  if (res[1]!=0) res[1][143]=a146;
+  if (res[1]!=0) res[1][146]=a146;
   a154=(-a154);
-  if (res[1]!=0) res[1][144]=a154;
-  if (res[1]!=0) res[1][145]=a161;
-  if (res[1]!=0) res[1][146]=a137;
-  if (res[1]!=0) res[1][147]=a181;
-  if (res[1]!=0) res[1][148]=a189;
+  if (res[1]!=0) res[1][147]=a154;
+  if (res[1]!=0) res[1][148]=a161;
+  if (res[1]!=0) res[1][149]=a137;
+  if (res[1]!=0) res[1][150]=a181;
+  if (res[1]!=0) res[1][151]=a189;
   a196=(-a196);
-  if (res[1]!=0) res[1][149]=a196;
+  if (res[1]!=0) res[1][152]=a196;
   a203=(-a203);
-  if (res[1]!=0) res[1][150]=a203;
-  if (res[1]!=0) res[1][151]=a171;
-  if (res[1]!=0) res[1][152]=a220;
-  if (res[1]!=0) res[1][153]=a228;
+  if (res[1]!=0) res[1][153]=a203;
+  if (res[1]!=0) res[1][154]=a171;
+  if (res[1]!=0) res[1][155]=a220;
+  if (res[1]!=0) res[1][156]=a228;
   a232=(-a232);
-  if (res[1]!=0) res[1][154]=a232;
+  if (res[1]!=0) res[1][157]=a232;
   a130=(-a130);
-  if (res[1]!=0) res[1][155]=a130;
-  if (res[1]!=0) res[1][156]=a150;
-  if (res[1]!=0) res[1][157]=a213;
-  if (res[1]!=0) res[1][158]=a079;
+  if (res[1]!=0) res[1][158]=a130;
+  if (res[1]!=0) res[1][159]=a150;
+  if (res[1]!=0) res[1][160]=a213;
+  if (res[1]!=0) res[1][161]=a079;
   a103=(-a103);
-  if (res[1]!=0) res[1][159]=a103;
-  if (res[1]!=0) res[1][160]=a095;
+  if (res[1]!=0) res[1][162]=a103;
+  if (res[1]!=0) res[1][163]=a095;
   a120=(-a120);
-  if (res[1]!=0) res[1][161]=a120;
-  if (res[1]!=0) res[1][162]=a124;
-  if (res[1]!=0) res[1][163]=a114;
-  if (res[1]!=0) res[1][164]=a147;
+  if (res[1]!=0) res[1][164]=a120;
+  if (res[1]!=0) res[1][165]=a124;
+  if (res[1]!=0) res[1][166]=a114;
+  if (res[1]!=0) res[1][167]=a147;
   a155=(-a155);
-  if (res[1]!=0) res[1][165]=a155;
+  if (res[1]!=0) res[1][168]=a155;
   a162=(-a162);
-  if (res[1]!=0) res[1][166]=a162;
-  if (res[1]!=0) res[1][167]=a139;
-  if (res[1]!=0) res[1][168]=a182;
+  if (res[1]!=0) res[1][169]=a162;
+  if (res[1]!=0) res[1][170]=a139;
+  if (res[1]!=0) res[1][171]=a182;
   a190=(-a190);
-  if (res[1]!=0) res[1][169]=a190;
+  if (res[1]!=0) res[1][172]=a190;
   a197=(-a197);
-  if (res[1]!=0) res[1][170]=a197;
-  if (res[1]!=0) res[1][171]=a204;
-  if (res[1]!=0) res[1][172]=a173;
+  if (res[1]!=0) res[1][173]=a197;
+  if (res[1]!=0) res[1][174]=a204;
+  if (res[1]!=0) res[1][175]=a173;
   a223=(-a223);
-  if (res[1]!=0) res[1][173]=a223;
-  if (res[1]!=0) res[1][174]=a229;
-  if (res[1]!=0) res[1][175]=a106;
+  if (res[1]!=0) res[1][176]=a223;
+  if (res[1]!=0) res[1][177]=a229;
+  if (res[1]!=0) res[1][178]=a106;
   a236=(-a236);
-  if (res[1]!=0) res[1][176]=a236;
+  if (res[1]!=0) res[1][179]=a236;
   a239=(-a239);
-  if (res[1]!=0) res[1][177]=a239;
-  if (res[1]!=0) res[1][178]=a215;
-  if (res[1]!=0) res[1][179]=a081;
+  if (res[1]!=0) res[1][180]=a239;
+  if (res[1]!=0) res[1][181]=a215;
+  if (res[1]!=0) res[1][182]=a081;
   a104=(-a104);
-  if (res[1]!=0) res[1][180]=a104;
-  if (res[1]!=0) res[1][181]=a097;
-  if (res[1]!=0) res[1][182]=a121;
+  if (res[1]!=0) res[1][183]=a104;
+  if (res[1]!=0) res[1][184]=a097;
+  if (res[1]!=0) res[1][185]=a121;
   a129=(-a129);
-  if (res[1]!=0) res[1][183]=a129;
-  if (res[1]!=0) res[1][184]=a115;
-  if (res[1]!=0) res[1][185]=a148;
+  if (res[1]!=0) res[1][186]=a129;
+  if (res[1]!=0) res[1][187]=a115;
+  if (res[1]!=0) res[1][188]=a148;
   a156=(-a156);
-  if (res[1]!=0) res[1][186]=a156;
-  if (res[1]!=0) res[1][187]=a163;
-  if (res[1]!=0) res[1][188]=a141;
+  if (res[1]!=0) res[1][189]=a156;
+  if (res[1]!=0) res[1][190]=a163;
+  if (res[1]!=0) res[1][191]=a141;
   a183=(-a183);
-  if (res[1]!=0) res[1][189]=a183;
-  if (res[1]!=0) res[1][190]=a191;
+  if (res[1]!=0) res[1][192]=a183;
+  if (res[1]!=0) res[1][193]=a191;
   a198=(-a198);
-  if (res[1]!=0) res[1][191]=a198;
+  if (res[1]!=0) res[1][194]=a198;
   a205=(-a205);
-  if (res[1]!=0) res[1][192]=a205;
-  if (res[1]!=0) res[1][193]=a175;
+  if (res[1]!=0) res[1][195]=a205;
+  if (res[1]!=0) res[1][196]=a175;
   a224=(-a224);
-  if (res[1]!=0) res[1][194]=a224;
-  if (res[1]!=0) res[1][195]=a230;
+  if (res[1]!=0) res[1][197]=a224;
+  if (res[1]!=0) res[1][198]=a230;
   a234=(-a234);
-  if (res[1]!=0) res[1][196]=a234;
+  if (res[1]!=0) res[1][199]=a234;
   a237=(-a237);
-  if (res[1]!=0) res[1][197]=a237;
-  if (res[1]!=0) res[1][198]=a240;
-  if (res[1]!=0) res[1][199]=a217;
-  if (res[1]!=0) res[1][200]=a142;
-  if (res[1]!=0) res[1][201]=a206;
-  if (res[1]!=0) res[1][202]=a177;
+  if (res[1]!=0) res[1][200]=a237;
+  if (res[1]!=0) res[1][201]=a240;
+  if (res[1]!=0) res[1][202]=a217;
+  if (res[1]!=0) res[1][203]=a020;
+  if (res[1]!=0) res[1][204]=a020;
+  if (res[1]!=0) res[1][205]=a020;
+  if (res[1]!=0) res[1][206]=a020;
+  if (res[1]!=0) res[1][207]=a020;
+  if (res[1]!=0) res[1][208]=a020;
+  if (res[1]!=0) res[1][209]=a020;
+  if (res[1]!=0) res[1][210]=a020;
+  if (res[1]!=0) res[1][211]=a020;
+  if (res[1]!=0) res[1][212]=a142;
+  if (res[1]!=0) res[1][213]=a020;
+  if (res[1]!=0) res[1][214]=a020;
+  if (res[1]!=0) res[1][215]=a020;
+  if (res[1]!=0) res[1][216]=a206;
+  if (res[1]!=0) res[1][217]=a177;
+  if (res[1]!=0) res[1][218]=a020;
+  if (res[1]!=0) res[1][219]=a020;
+  if (res[1]!=0) res[1][220]=a020;
   a238=(-a238);
-  if (res[1]!=0) res[1][203]=a238;
+  if (res[1]!=0) res[1][221]=a238;
   a241=(-a241);
-  if (res[1]!=0) res[1][204]=a241;
-  if (res[1]!=0) res[1][205]=a219;
-  if (res[1]!=0) res[1][206]=a225;
-  if (res[1]!=0) res[1][207]=a331;
-  if (res[1]!=0) res[1][208]=a299;
+  if (res[1]!=0) res[1][222]=a241;
+  if (res[1]!=0) res[1][223]=a219;
+  if (res[1]!=0) res[1][224]=a225;
+  if (res[1]!=0) res[1][225]=a331;
+  if (res[1]!=0) res[1][226]=a299;
   a185=(a253?a185:0);
   a299=(!a253);
   a064=(a299?a064:0);
   a185=(a185+a064);
-  if (res[1]!=0) res[1][209]=a185;
+  if (res[1]!=0) res[1][227]=a185;
   a313=(a253?a313:0);
   a105=(a299?a105:0);
   a313=(a313+a105);
-  if (res[1]!=0) res[1][210]=a313;
+  if (res[1]!=0) res[1][228]=a313;
   a318=(a253?a318:0);
   a246=(a299?a246:0);
   a318=(a318+a246);
-  if (res[1]!=0) res[1][211]=a318;
+  if (res[1]!=0) res[1][229]=a318;
   a319=(a253?a319:0);
   a082=(a299?a082:0);
   a319=(a319+a082);
-  if (res[1]!=0) res[1][212]=a319;
+  if (res[1]!=0) res[1][230]=a319;
   a321=(a253?a321:0);
   a023=(a299?a023:0);
   a321=(a321+a023);
-  if (res[1]!=0) res[1][213]=a321;
+  if (res[1]!=0) res[1][231]=a321;
   a315=(a253?a315:0);
   a288=(a299?a288:0);
   a315=(a315+a288);
-  if (res[1]!=0) res[1][214]=a315;
+  if (res[1]!=0) res[1][232]=a315;
   a314=(a253?a314:0);
   a074=(a299?a074:0);
   a314=(a314+a074);
-  if (res[1]!=0) res[1][215]=a314;
+  if (res[1]!=0) res[1][233]=a314;
   a320=(a253?a320:0);
   a264=(a299?a264:0);
   a320=(a320+a264);
-  if (res[1]!=0) res[1][216]=a320;
+  if (res[1]!=0) res[1][234]=a320;
   a312=(a253?a312:0);
   a265=(a299?a265:0);
   a312=(a312+a265);
-  if (res[1]!=0) res[1][217]=a312;
+  if (res[1]!=0) res[1][235]=a312;
   a322=(a253?a322:0);
   a284=(a299?a284:0);
   a322=(a322+a284);
-  if (res[1]!=0) res[1][218]=a322;
+  if (res[1]!=0) res[1][236]=a322;
   a323=(a253?a323:0);
   a012=(a299?a012:0);
   a323=(a323+a012);
-  if (res[1]!=0) res[1][219]=a323;
+  if (res[1]!=0) res[1][237]=a323;
   a324=(a253?a324:0);
   a251=(a299?a251:0);
   a324=(a324+a251);
-  if (res[1]!=0) res[1][220]=a324;
+  if (res[1]!=0) res[1][238]=a324;
   a253=(a253?a325:0);
   a299=(a299?a305:0);
   a253=(a253+a299);
-  if (res[1]!=0) res[1][221]=a253;
+  if (res[1]!=0) res[1][239]=a253;
   if (res[2]!=0) res[2][0]=a025;
   if (res[2]!=0) res[2][1]=a083;
   if (res[2]!=0) res[2][2]=a020;
@@ -3234,10 +3175,13 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[2]!=0) res[2][34]=a174;
   a216=(-a216);
   if (res[2]!=0) res[2][35]=a216;
-  if (res[2]!=0) res[2][36]=a060;
-  if (res[2]!=0) res[2][37]=a176;
+  if (res[2]!=0) res[2][36]=a020;
+  if (res[2]!=0) res[2][37]=a020;
+  if (res[2]!=0) res[2][38]=a020;
+  if (res[2]!=0) res[2][39]=a060;
+  if (res[2]!=0) res[2][40]=a176;
   a218=(-a218);
-  if (res[2]!=0) res[2][38]=a218;
+  if (res[2]!=0) res[2][41]=a218;
   a030=(a020<a030);
   a030=(a053*a030);
   a289=(a020<a289);
@@ -3270,52 +3214,52 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a030=(a030*a304);
   a301=(a301<=a303);
   a030=(a030*a301);
-  if (res[2]!=0) res[2][39]=a030;
+  if (res[2]!=0) res[2][42]=a030;
   a285=(a053?a285:0);
-  if (res[2]!=0) res[2][40]=a285;
+  if (res[2]!=0) res[2][43]=a285;
   a005=(a053?a005:0);
-  if (res[2]!=0) res[2][41]=a005;
+  if (res[2]!=0) res[2][44]=a005;
   a157=(a053?a157:0);
-  if (res[2]!=0) res[2][42]=a157;
+  if (res[2]!=0) res[2][45]=a157;
   a278=(a053?a278:0);
-  if (res[2]!=0) res[2][43]=a278;
+  if (res[2]!=0) res[2][46]=a278;
   a290=(a053?a290:0);
-  if (res[2]!=0) res[2][44]=a290;
+  if (res[2]!=0) res[2][47]=a290;
   a297=(a053?a297:0);
-  if (res[2]!=0) res[2][45]=a297;
+  if (res[2]!=0) res[2][48]=a297;
   a306=(a053?a306:0);
-  if (res[2]!=0) res[2][46]=a306;
-  if (res[2]!=0) res[2][47]=a029;
-  if (res[2]!=0) res[2][48]=a050;
-  if (res[2]!=0) res[2][49]=a043;
-  if (res[2]!=0) res[2][50]=a272;
-  if (res[2]!=0) res[2][51]=a274;
-  if (res[2]!=0) res[2][52]=a042;
-  if (res[2]!=0) res[2][53]=a003;
-  if (res[2]!=0) res[2][54]=a192;
-  if (res[2]!=0) res[2][55]=a247;
+  if (res[2]!=0) res[2][49]=a306;
+  if (res[2]!=0) res[2][50]=a029;
+  if (res[2]!=0) res[2][51]=a050;
+  if (res[2]!=0) res[2][52]=a043;
+  if (res[2]!=0) res[2][53]=a272;
+  if (res[2]!=0) res[2][54]=a274;
+  if (res[2]!=0) res[2][55]=a042;
+  if (res[2]!=0) res[2][56]=a003;
+  if (res[2]!=0) res[2][57]=a192;
+  if (res[2]!=0) res[2][58]=a247;
   a268=(a254?a268:0);
   a067=(a273?a067:0);
   a268=(a268+a067);
-  if (res[2]!=0) res[2][56]=a268;
+  if (res[2]!=0) res[2][59]=a268;
   a280=(a254?a280:0);
   a275=(a273?a275:0);
   a280=(a280+a275);
-  if (res[2]!=0) res[2][57]=a280;
+  if (res[2]!=0) res[2][60]=a280;
   a262=(a254?a262:0);
   a273=(a273?a052:0);
   a262=(a262+a273);
-  if (res[2]!=0) res[2][58]=a262;
+  if (res[2]!=0) res[2][61]=a262;
   a003=casadi_sq(a003);
   a192=casadi_sq(a192);
   a003=(a003+a192);
   a247=casadi_sq(a247);
   a003=(a003+a247);
   a003=cobot7_ik_step_qp_math_sqrt(a003);
-  if (res[2]!=0) res[2][59]=a003;
-  if (res[2]!=0) res[2][60]=a259;
-  if (res[2]!=0) res[2][61]=a107;
-  if (res[2]!=0) res[2][62]=a277;
+  if (res[2]!=0) res[2][62]=a003;
+  if (res[2]!=0) res[2][63]=a259;
+  if (res[2]!=0) res[2][64]=a107;
+  if (res[2]!=0) res[2][65]=a277;
   a020=(a020<a225);
   a254=(a000-a254);
   a225=arg[3]? arg[3][24] : 0;
@@ -3327,8 +3271,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a000=(a000-a053);
   a254=(a254*a000);
   a020=(a020+a254);
-  if (res[2]!=0) res[2][63]=a020;
-  if (res[2]!=0) res[2][64]=a053;
+  if (res[2]!=0) res[2][66]=a020;
+  if (res[2]!=0) res[2][67]=a053;
   return 0;
 }
 
@@ -6369,8 +6313,8 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 /* cobot7_ik_step_qp:(q[7],eta_d[6],eta_d_dot[6],p[50],q_ref[7],y_warm[6])->(qdot[7],qdot_ns[7],eta[6],e[6],e_pos,e_rot,w,lambda2,cos_theta,status,active[7],task_residual[6],iterations,y[6]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
-  casadi_real **res1=res+14, *rr, *w00=w+333, *w01=w+340, *w02=w+346, *w04=w+352, *w05=w+359, *w06=w+365, *w07=w+381, *w08=w+603, w09, *w10=w+668;
-  casadi_real *w11=w+908, *w12=w+924, w13, w14, w15, w16, w17, *w18=w+992, w19, *w20=w+999;
+  casadi_real **res1=res+14, *rr, *w00=w+333, *w01=w+340, *w02=w+346, *w04=w+352, *w05=w+359, *w06=w+365, *w07=w+381, *w08=w+621, w09, *w10=w+689;
+  casadi_real w11, w12, w13, w14, w15, *w16=w+705, w17, *w18=w+712;
   const casadi_real **arg1=arg+6, *cs, *wr03;
   casadi_copy(arg[0], 7, w00);
   casadi_copy(arg[1], 6, w01);
@@ -6389,57 +6333,55 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[2]=w08;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
   for (rr=(&w09), cs=w06+15; cs!=w06+16; cs+=1) *rr++ = *cs;
-  casadi_densify(w07, casadi_s0, w10, 0);
   arg1[0]=(&w09);
   arg1[1]=w06;
-  arg1[2]=w10;
-  res1[0]=w11;
+  arg1[2]=w07;
+  res1[0]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
-  for (rr=(&w09), cs=w11+15; cs!=w11+16; cs+=1) *rr++ = *cs;
+  for (rr=(&w09), cs=w10+15; cs!=w10+16; cs+=1) *rr++ = *cs;
   arg1[0]=(&w09);
-  arg1[1]=w11;
-  arg1[2]=w10;
+  arg1[1]=w10;
+  arg1[2]=w07;
   res1[0]=w06;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   for (rr=(&w09), cs=w06+15; cs!=w06+16; cs+=1) *rr++ = *cs;
   arg1[0]=(&w09);
   arg1[1]=w06;
-  arg1[2]=w10;
-  res1[0]=w11;
+  arg1[2]=w07;
+  res1[0]=w10;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
-  casadi_densify(w08, casadi_s1, w12, 0);
-  arg1[0]=w11;
-  arg1[1]=w10;
-  arg1[2]=w12;
+  arg1[0]=w10;
+  arg1[1]=w07;
+  arg1[2]=w08;
   res1[0]=w00;
   res1[1]=w04;
   res1[2]=w01;
   res1[3]=w02;
   res1[4]=(&w09);
-  res1[5]=(&w13);
-  res1[6]=(&w14);
-  res1[7]=(&w15);
-  res1[8]=(&w16);
-  res1[9]=(&w17);
-  res1[10]=w18;
+  res1[5]=(&w11);
+  res1[6]=(&w12);
+  res1[7]=(&w13);
+  res1[8]=(&w14);
+  res1[9]=(&w15);
+  res1[10]=w16;
   res1[11]=w05;
-  res1[12]=(&w19);
-  res1[13]=w20;
+  res1[12]=(&w17);
+  res1[13]=w18;
   if (casadi_f5(arg1, res1, iw, w, 0)) return 1;
   casadi_copy(w00, 7, res[0]);
   casadi_copy(w04, 7, res[1]);
   casadi_copy(w01, 6, res[2]);
   casadi_copy(w02, 6, res[3]);
   if (res[4]) res[4][0] = w09;
-  if (res[5]) res[5][0] = w13;
-  if (res[6]) res[6][0] = w14;
-  if (res[7]) res[7][0] = w15;
-  if (res[8]) res[8][0] = w16;
-  if (res[9]) res[9][0] = w17;
-  casadi_copy(w18, 7, res[10]);
+  if (res[5]) res[5][0] = w11;
+  if (res[6]) res[6][0] = w12;
+  if (res[7]) res[7][0] = w13;
+  if (res[8]) res[8][0] = w14;
+  if (res[9]) res[9][0] = w15;
+  casadi_copy(w16, 7, res[10]);
   casadi_copy(w05, 6, res[11]);
-  if (res[12]) res[12][0] = w19;
-  casadi_copy(w20, 6, res[13]);
+  if (res[12]) res[12][0] = w17;
+  casadi_copy(w18, 6, res[13]);
   return 0;
 }
 
@@ -6505,32 +6447,32 @@ CASADI_SYMBOL_EXPORT const char* cobot7_ik_step_qp_name_out(casadi_int i) {
 
 CASADI_SYMBOL_EXPORT const casadi_int* cobot7_ik_step_qp_sparsity_in(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s2;
-    case 1: return casadi_s3;
-    case 2: return casadi_s3;
-    case 3: return casadi_s4;
-    case 4: return casadi_s2;
-    case 5: return casadi_s3;
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s1;
+    case 3: return casadi_s2;
+    case 4: return casadi_s0;
+    case 5: return casadi_s1;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* cobot7_ik_step_qp_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s2;
-    case 1: return casadi_s2;
-    case 2: return casadi_s3;
-    case 3: return casadi_s3;
-    case 4: return casadi_s5;
-    case 5: return casadi_s5;
-    case 6: return casadi_s5;
-    case 7: return casadi_s5;
-    case 8: return casadi_s5;
-    case 9: return casadi_s5;
-    case 10: return casadi_s2;
-    case 11: return casadi_s3;
-    case 12: return casadi_s5;
-    case 13: return casadi_s3;
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s1;
+    case 4: return casadi_s3;
+    case 5: return casadi_s3;
+    case 6: return casadi_s3;
+    case 7: return casadi_s3;
+    case 8: return casadi_s3;
+    case 9: return casadi_s3;
+    case 10: return casadi_s0;
+    case 11: return casadi_s1;
+    case 12: return casadi_s3;
+    case 13: return casadi_s1;
     default: return 0;
   }
 }
@@ -6539,7 +6481,7 @@ CASADI_SYMBOL_EXPORT int cobot7_ik_step_qp_work(casadi_int *sz_arg, casadi_int* 
   if (sz_arg) *sz_arg = 12;
   if (sz_res) *sz_res = 28;
   if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 1005;
+  if (sz_w) *sz_w = 718;
   return 0;
 }
 
@@ -6547,7 +6489,7 @@ CASADI_SYMBOL_EXPORT int cobot7_ik_step_qp_work_bytes(casadi_int *sz_arg, casadi
   if (sz_arg) *sz_arg = 12*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 28*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 1005*sizeof(casadi_real);
+  if (sz_w) *sz_w = 718*sizeof(casadi_real);
   return 0;
 }
 
