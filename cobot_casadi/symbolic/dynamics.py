@@ -21,7 +21,7 @@ import numpy as np
 
 from ..robot import Robot
 from .kinematics import Chain, Step, chain, constant, dense_function, joint_motion, point_jacobian
-from .linalg import cholesky_solve
+from .linalg import cholesky_solve, symmetric_from_upper
 
 Z = ca.SX([0.0, 0.0, 1.0])  # every joint's axis in its own body frame
 
@@ -35,22 +35,12 @@ class Links:
     mass: tuple
 
 
-def _sym3_of(A: ca.SX) -> ca.SX:
-    """A's upper triangle mirrored: a symmetric SX matrix with 6 distinct entries."""
-    out = ca.SX.zeros(3, 3)
-    for r in range(3):
-        for c in range(r, 3):
-            out[r, c] = A[r, c]
-            out[c, r] = A[r, c]
-    return out
-
-
 def links(robot: Robot, ch: Chain) -> Links:
     coms, inertias = [], []
     for body, T in zip(robot.bodies, ch.bodies):
         R, o = T[:3, :3], T[:3, 3]
         coms.append(o + R @ constant(body.com))
-        inertias.append(_sym3_of(R @ constant(body.inertia) @ R.T))
+        inertias.append(symmetric_from_upper(R @ constant(body.inertia) @ R.T))
     return Links(com=tuple(coms), inertia_world=tuple(inertias), mass=tuple(b.mass for b in robot.bodies))
 
 
@@ -386,8 +376,8 @@ def _rot_sym(st: Step, A: ca.SX) -> ca.SX:
         B[0, 2] = c * A[0, 2] - s * A[1, 2]
         B[1, 2] = s * A[0, 2] + c * A[1, 2]
         B[2, 2] = A[2, 2]
-        A = _sym3_of(B)
-    return _sym3_of(st.R0 @ A @ st.R0.T)
+        A = symmetric_from_upper(B)
+    return symmetric_from_upper(st.R0 @ A @ st.R0.T)
 
 
 def _move_inertia(st: Step, m, h: ca.SX, I: ca.SX) -> RigidBody:
@@ -397,14 +387,8 @@ def _move_inertia(st: Step, m, h: ca.SX, I: ca.SX) -> RigidBody:
     Rh, p = st.rot(h), st.p
     I_A = _rot_sym(st, I) + 2 * ca.dot(p, Rh) * ca.SX.eye(3) - Rh @ p.T - p @ Rh.T
     if m == 0:
-        return 0, Rh, _sym3_of(I_A)
-    return m, Rh + m * p, _sym3_of(I_A + m * _skew_outer(p))
-
-
-def _force_to_parent(st: Step, force: tuple) -> tuple:
-    """A force (n, f), moment about the child's origin, in the parent frame: f' = R f, n' = R n + p × f'."""
-    f = st.rot(force[1])
-    return st.rot(force[0]) + ca.cross(st.p, f), f
+        return 0, Rh, symmetric_from_upper(I_A)
+    return m, Rh + m * p, symmetric_from_upper(I_A + m * _skew_outer(p))
 
 
 def _inertia_times(Y: RigidBody, motion: tuple) -> tuple:
@@ -430,7 +414,8 @@ def coriolis_matrix(robot: Robot, q: ca.SX, qd: ca.SX) -> ca.SX:
     each moved by one joint step) Yc_k, Ẏc_k and hc_k, and in B_k the forces P_k = Yc_k S_k (M's
     column), U_k = Yc_k Ṡ_k + ½ Ẏc_k S_k + ½ S_k ×* hc_k and W_k = ½ Ẏc_k S_k − ½ S_k ×* hc_k:
     C_ik = S_i · U_k (i <= k) and C_ki = Ṡ_i · P_k + S_i · W_k (i < k), the forces carried down to
-    B_i (:func:`_force_to_parent` per step) and the dot products taken there (S_i · F is n_z or f_z).
+    B_i (:meth:`~cobot_casadi.symbolic.kinematics.Step.force_to_parent` per step) and the dot
+    products taken there (S_i · F is n_z or f_z).
     W_k is a couple (Ẏc S and S ×* hc have the same force part, z × ḣ, for a revolute joint, and
     none for a prismatic one), carried down by the rotations alone.
     These are the entries C_ij = S_iᵀ(Yc_j Ṡ_j + Bc_j S_j) and (Yc_i S_i)·Ṡ_j + (Bc_iᵀ S_i)·S_j of
@@ -445,7 +430,7 @@ def coriolis_matrix(robot: Robot, q: ca.SX, qd: ca.SX) -> ca.SX:
     w, v = zero, zero  # the root link is fixed
     velocities, S_dot = [], []
     for k, st in enumerate(steps):
-        w, v = st.rot_t(w), st.rot_t(v + ca.cross(w, st.p))
+        w, v = st.motion_to_child((w, v))
         if prismatic[k]:
             v = v + Z * qd[k]
         else:
@@ -467,9 +452,9 @@ def coriolis_matrix(robot: Robot, q: ca.SX, qd: ca.SX) -> ca.SX:
             st = steps[k + 1]
             mc, hcm, Ic = _move_inertia(st, *inertia[k + 1])
             Y = (m + mc, h + hcm, I + Ic)
-            hk = tuple(a + b for a, b in zip(hk, _force_to_parent(st, momentum[k + 1])))
+            hk = tuple(a + b for a, b in zip(hk, st.force_to_parent(momentum[k + 1])))
             Id = Id + _move_inertia(st, 0, momentum[k + 1][1], inertia_rate[k + 1])[2]
-        inertia[k], momentum[k], inertia_rate[k] = Y, hk, _sym3_of(Id)
+        inertia[k], momentum[k], inertia_rate[k] = Y, hk, symmetric_from_upper(Id)
 
     def along_s(i: int, force: tuple):  # S_i · F
         return force[1][2] if prismatic[i] else force[0][2]
@@ -489,7 +474,7 @@ def coriolis_matrix(robot: Robot, q: ca.SX, qd: ca.SX) -> ca.SX:
         C[k, k] = along_s(k, U)
         for i in reversed(range(k)):
             st = steps[i + 1]
-            U, P = _force_to_parent(st, U), _force_to_parent(st, P)
+            U, P = st.force_to_parent(U), st.force_to_parent(P)
             W = (st.rot(W[0]), zero)  # a couple: no moment arm
             C[i, k] = along_s(i, U)
             C[k, i] = ca.dot(S_dot[i][0], P[0]) + ca.dot(S_dot[i][1], P[1]) + along_s(i, W)

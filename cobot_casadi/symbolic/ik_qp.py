@@ -263,14 +263,24 @@ def exact_line_search(box: _Box, mu, y, u, dy):
     return t, unbounded, a
 
 
+# the lower triangle of a 6 x 6 matrix, row by row: the layout of the outer products P (21 per joint)
+_LOWER6 = tuple((r, c) for r in range(6) for c in range(r + 1))
+
+
 class _Packed:
     """Named SX values packed into one column (the data passed between the parts of the QP step)."""
 
     def __init__(self, values: dict):
         self.names = list(values)
         self.shapes = [ca.SX(v).shape for v in values.values()]
+        self.column = self.pack(values)
+
+    def pack(self, values: dict) -> ca.SX:
+        """Other values of the same names and shapes in this layout (the next iteration's state)."""
+        if list(values) != self.names:
+            raise ValueError(f"packing {list(values)} into the layout {self.names}")
         # dense: a structural zero (e.g. of J) would make the MX caller densify the column at run time
-        self.column = ca.densify(ca.vertcat(*[ca.vec(ca.SX(v)) for v in values.values()]))
+        return ca.densify(ca.vertcat(*[ca.vec(ca.SX(v)) for v in values.values()]))
 
     def offset(self, name: str) -> int:
         i = self.names.index(name)
@@ -305,7 +315,7 @@ def _prelude(robot: Robot, q, eta_d, eta_d_dot, p, q_ref, y_warm):
     lo, hi = velocity_bounds(robot, q_ref, q_min, q_max, qd_max, gamma)
     box = _Box(J, W_inv, lo, hi, v)
     # outer products J_i J_iᵀ / W_i (lower triangles), formed once for every Newton matrix
-    P = ca.vertcat(*[JW[r, i] * J[c, i] for i in range(n) for r in range(6) for c in range(r + 1)])
+    P = ca.vertcat(*[JW[r, i] * J[c, i] for i in range(n) for r, c in _LOWER6])
     lam2_s = _gt(lambda2, lam_task * lam_task)
 
     # eq. (19)'s own y; already optimal (no bound active at its q̇)? Then it is returned as it is.
@@ -354,14 +364,11 @@ def newton_iteration(state: dict, d: dict) -> dict:
     done = _all_within(g, tol)  # converged: y stays
     free = [(u[i] > lo[i]) * (u[i] < hi[i]) for i in range(n)]
     H = ca.SX(6, 6)
-    k = 0
-    tri = [(r, c) for r in range(6) for c in range(r + 1)]
-    for r, c in tri:
+    for k, (r, c) in enumerate(_LOWER6):
         h = mu if r == c else 0
         for i in range(n):
-            h = h + free[i] * P[21 * i + k]
+            h = h + free[i] * P[len(_LOWER6) * i + k]
         H[r, c] = h
-        k += 1
     dy = cholesky_solve_factored(cholesky(H, floor=PIVOT_FLOOR_NEWTON), g)
     step, unbounded, a = exact_line_search(box, mu, y, u, dy)
     stage1 = (1 - infeasible) * (lambda2 <= 0)
@@ -420,7 +427,7 @@ def build_ik_step_qp(robot: Robot) -> ca.Function:
                           list(ins), ["state", "data", "extra"], opts)
     s_sym, d_sym, e_sym = ca.SX.sym("state", S.column.numel()), ca.SX.sym("data", D.column.numel()), ca.SX.sym("extra", E.column.numel())
     nxt = newton_iteration(S.unpack(s_sym), D.unpack(d_sym))
-    newton = ca.Function(f"{name}_newton", [s_sym, d_sym], [_Packed(nxt).column], ["state", "data"], ["state_next"], opts)
+    newton = ca.Function(f"{name}_newton", [s_sym, d_sym], [S.pack(nxt)], ["state", "data"], ["state_next"], opts)
     same = ca.Function(f"{name}_converged", [s_sym, d_sym], [s_sym], ["state", "data"], ["state_next"], opts)
     iteration = ca.Function.if_else(f"{name}_iteration", same, newton)  # the Newton step runs only while not converged
     outs = _epilogue(robot, S.unpack(s_sym), D.unpack(d_sym), E.unpack(e_sym))

@@ -85,6 +85,18 @@ class Step:
         """Rᵀ v: a parent-frame vector in the child frame."""
         return self.rz_t(self.R0.T @ v)
 
+    def motion_to_child(self, motion: tuple) -> tuple:
+        """A motion (ω, v) of the parent (at its origin, parent axes) at the child's origin in
+        child axes: (Rᵀ ω, Rᵀ (v + ω × p))."""
+        w, v = motion
+        return self.rot_t(w), self.rot_t(v + ca.cross(w, self.p))
+
+    def force_to_parent(self, force: tuple) -> tuple:
+        """A force (n, f), moment about the child's origin in child axes, about the parent's origin
+        in parent axes: (R n + p × R f, R f)."""
+        f = self.rot(force[1])
+        return self.rot(force[0]) + ca.cross(self.p, f), f
+
 
 def joint_motion(body: Body, q) -> Step:
     """:func:`joint_step` of `body` at joint value q as a :class:`Step`."""

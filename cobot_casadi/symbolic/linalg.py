@@ -60,6 +60,16 @@ def cholesky_solve_factored(L: list[list], b: ca.SX) -> ca.SX:
     return ca.horzcat(*cols)
 
 
+def symmetric_from_upper(A: ca.SX) -> ca.SX:
+    """A 3 x 3 symmetric SX matrix from A's upper triangle (6 distinct entries)."""
+    out = ca.SX.zeros(3, 3)
+    for r in range(3):
+        for c in range(r, 3):
+            out[r, c] = A[r, c]
+            out[c, r] = A[r, c]
+    return out
+
+
 def cholesky_solve(A: ca.SX, b: ca.SX) -> ca.SX:
     """A⁻¹ b for symmetric positive definite A, without forming A⁻¹."""
     return cholesky_solve_factored(cholesky(A), b)

@@ -41,6 +41,7 @@ import numpy as np
 
 from ..robot import Robot
 from .kinematics import Step, constant, joint_motion
+from .linalg import symmetric_from_upper
 
 Z3 = ca.SX([0.0, 0.0, 1.0])
 
@@ -65,16 +66,6 @@ def _cross_z(v: ca.SX) -> ca.SX:
 
 def _dot(a: ca.SX, b: ca.SX):
     return ca.dot(a, b)
-
-
-def _sym(A: ca.SX) -> ca.SX:
-    """A's upper triangle mirrored (6 distinct entries)."""
-    out = ca.SX.zeros(3, 3)
-    for r in range(3):
-        for c in range(r, 3):
-            out[r, c] = A[r, c]
-            out[c, r] = A[r, c]
-    return out
 
 
 # ---- spatial algebra in one frame ----------------------------------------------------------------
@@ -166,27 +157,14 @@ def move_inertia(st: Step, body: Inertia) -> Inertia:
     h' = R h + m p, I' = R I Rᵀ + m(|p|²E − p pᵀ) + 2(p·Rh)E − (Rh)pᵀ − p(Rh)ᵀ."""
     R0, p = st.R0, st.p
     Rh = st.rot(body.h)
-    I = _sym(R0 @ rz_sym(st, body.I) @ R0.T)
+    I = symmetric_from_upper(R0 @ rz_sym(st, body.I) @ R0.T)
     E = ca.SX.eye(3)
     I = I + 2 * _dot(p, Rh) * E - Rh @ p.T - p @ Rh.T
     h = Rh
     if not _is_zero(body.m):
         I = I + body.m * (_dot(p, p) * E - p @ p.T)
         h = h + body.m * p
-    return Inertia(body.m, h, _sym(I))
-
-
-def motion_to_child(st: Step, v):
-    """A motion of the parent (at its origin, parent axes) at the child's origin in child axes."""
-    w, u = v
-    return st.rot_t(w), st.rot_t(u + _cross(w, st.p))
-
-
-def force_to_parent(st: Step, f):
-    """A force at the child's origin (child axes) about the parent's origin in parent axes."""
-    n, fl = f
-    Rf = st.rot(fl)
-    return st.rot(n) + _cross(st.p, Rf), Rf
+    return Inertia(body.m, h, symmetric_from_upper(I))
 
 
 def body_inertia(body) -> Inertia:
@@ -275,7 +253,7 @@ def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
     vp, v, nu, h, D = [], [], [], [], []
     prev = (_zero3(), _zero3())
     for i in range(n):
-        x = motion_to_child(steps[i], prev) if i > 0 else (_zero3(), _zero3())
+        x = steps[i].motion_to_child(prev) if i > 0 else (_zero3(), _zero3())
         vp.append(x)
         S = (_zero3(), Z3) if pris[i] else (Z3, _zero3())
         vi = add6(x, scale6(qd[i], S))
@@ -292,7 +270,7 @@ def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
         else:
             st = steps[i + 1]
             Ic[i] = bodies[i].plus(move_inertia(st, Ic[i + 1]))
-            Hc[i] = add6(h[i], force_to_parent(st, Hc[i + 1]))
+            Hc[i] = add6(h[i], st.force_to_parent(Hc[i + 1]))
             moved = move_inertia(st, Inertia(0.0, Dc[i + 1].h, Dc[i + 1].I))
             Dc[i] = Inertia(0.0, Hc[i][1], D[i].I + moved.I)  # its first moment is the subtree's linear momentum
     r = [Ic[i].times_S(pris[i]) for i in range(n)]
@@ -314,7 +292,7 @@ def accelerations(robot: Robot, kin: Kinematics, qd: ca.SX, qdd: ca.SX, a0):
     prev, ap, alpha, f = a0, [], [], []
     for i in range(n):
         st, pris = kin.steps[i], kin.prismatic[i]
-        x = motion_to_child(st, prev)
+        x = st.motion_to_child(prev)
         ap.append(x)
         alpha.append(add6(cross_S(x, pris), motion_cross(kin.vp[i], kin.nu[i])))
         S = (_zero3(), Z3) if pris else (Z3, _zero3())
@@ -326,7 +304,7 @@ def accelerations(robot: Robot, kin: Kinematics, qd: ca.SX, qdd: ca.SX, a0):
             f.append(add6(bodies[i].times(ai), force_cross(kin.v[i], kin.h[i])))
     F = [None] * n
     for i in reversed(range(n)):
-        F[i] = f[i] if i == n - 1 else add6(f[i], force_to_parent(kin.steps[i + 1], F[i + 1]))
+        F[i] = f[i] if i == n - 1 else add6(f[i], kin.steps[i + 1].force_to_parent(F[i + 1]))
     tau = [S_dot(F[i], kin.prismatic[i]) for i in range(n)]
     for i, j in enumerate(robot.joints):
         if j.armature != 0.0:
@@ -347,7 +325,7 @@ def carried_rows(kin: Kinematics) -> list:
         out[i] = (r, b)
         for j in reversed(range(i)):
             st = kin.steps[j + 1]
-            r, b = force_to_parent(st, r), force_to_parent(st, b)
+            r, b = st.force_to_parent(r), st.force_to_parent(b)
             out[j] = (r, b)
         rows.append(out)
     return rows
@@ -382,7 +360,7 @@ def derivative_matrices(kin: Kinematics, rows: list, alpha: list, F: list) -> tu
         dqd[j, j] = S_dot(H, pris[j])
         for i in reversed(range(j)):
             st = kin.steps[i + 1]
-            G, H = force_to_parent(st, G), force_to_parent(st, H)
+            G, H = st.force_to_parent(G), st.force_to_parent(H)
             dq[i, j] = S_dot(G, pris[i])
             dqd[i, j] = S_dot(H, pris[i])
     for i in range(n):  # rows: r_i, b_i in B_j against α_j, ν_j, S_j, j < i
