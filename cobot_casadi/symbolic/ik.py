@@ -170,7 +170,8 @@ def obstacle_distance(robot: Robot, ch, q, o) -> ca.SX:
 class StepExpr:
     """The outputs of one IK step at symbolic inputs (see :func:`step_expressions`), and the data
     of eq. (19) it is formed from (used by the bounded QP step, :mod:`.ik_qp`): J the 6 x n
-    geometric Jacobian, W_inv = W⁻¹ (the diagonal, n), JW = J W⁻¹, A = J W⁻¹ Jᵀ, v = [v; ω] the
+    geometric Jacobian, W the weights it uses (all ones when some W_i <= 0), W_inv = W⁻¹ (the
+    diagonal, n), JW = J W⁻¹ (formed as J_ri / W_i), A = J W⁻¹ Jᵀ, v = [v; ω] the
     commanded task velocity, z0 the null-space vector, y the task multiplier with
     q̇ = z0 + W⁻¹Jᵀ y, and valid = 1 unless some W_i <= 0."""
 
@@ -184,6 +185,7 @@ class StepExpr:
     cos_theta: ca.SX
     status: ca.SX
     J: ca.SX
+    W: ca.SX
     W_inv: ca.SX
     JW: ca.SX
     A: ca.SX
@@ -260,7 +262,7 @@ def step_expressions(robot: Robot, q, eta_d, eta_d_dot, p, obstacle_p=None, fade
     status = (lambda2 > 0) * STATUS_DAMPED + (1 - use_rot) * (cos_theta < cos_min) * STATUS_RPY_SINGULAR
     status = status + (1 - valid) * STATUS_BAD_PARAMS
     return StepExpr(qdot=qdot, eta=eta, e=ca.vertcat(e1, e2), e_pos=e_pos, e_rot=e_rot, w=w, lambda2=lambda2,
-                    cos_theta=cos_theta, status=status, J=J, W_inv=W_inv, JW=JW, A=A, v=v, z0=z0, y=y,
+                    cos_theta=cos_theta, status=status, J=J, W=W, W_inv=W_inv, JW=JW, A=A, v=v, z0=z0, y=y,
                     valid=ca.SX(valid))
 
 

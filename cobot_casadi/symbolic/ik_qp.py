@@ -37,11 +37,15 @@ between bang-bang active sets). ∇d(y) = 0 ⇔ x(y) is the QP optimum, and ‖�
 the exact optimum of the QP with v replaced by v − ∇d. Start: eq. (19)'s own y (returned as it is
 when already optimal); else the previous call's y (``y_warm``, when p.warm = 1); else eq. (19)'s
 y (stage 1) or the damped (A + μ_s I)⁻¹(v − J z0) (stage 2). At most :data:`ITERATIONS`
-iterations. The Function is built from four SX parts (:func:`build_ik_step_qp`): the prelude
-(eq. 19, the box, the start), one Newton iteration (:func:`newton_iteration`), called up to
-:data:`ITERATIONS` times through a CasADi ``if_else`` Switch that skips it once the state is
-converged (a real branch in the generated C: a tick with no bound active runs no iteration, and
-the iteration's code is emitted once), and the epilogue. Whatever the iteration count, q̇ = x(y)
+iterations. The Function is built from SX parts in an MX composition (:func:`build_ik_step_qp`):
+the prelude (eq. 19, the box, the outputs at eq. (19)'s y and the verdict done0 that it is
+optimal), then a CasADi ``if_else`` Switch, a real branch in the generated C: done0 (a loop tick
+with no bound active) returns eq. (19)'s y at once (:func:`_epilogue_eq19`); otherwise the solve
+runs: the start (:func:`_start`: the warm start, the Farkas certificates, the stage-2 start's
+Cholesky, none of which a tick with no bound active computes), one Newton iteration
+(:func:`newton_iteration`) called up to :data:`ITERATIONS` times through a second ``if_else``
+Switch that skips it once the state is converged (the iteration's code is emitted once), and the
+epilogue (:func:`_epilogue`). Whatever the iteration count, q̇ = x(y)
 lies in the box: the bounds hold even at the iteration cap.
 
 Inputs: ``q`` (n), ``eta_d`` (6), ``eta_d_dot`` (6), ``p`` (layout :func:`qp_param_fields`), ``q_ref``
@@ -79,7 +83,7 @@ from .linalg import cholesky, cholesky_solve_factored
 
 STATUS_ITERATION_CAP, STATUS_TASK_INFEASIBLE, STATUS_BOUND_ACTIVE = 8, 16, 32
 
-# Newton iterations at most. The generated C runs one only while the state is not converged (~3.6k
+# Newton iterations at most. The generated C runs one only while the state is not converged (~4k
 # instructions each on cobot7). 3: on the cobot7 circle at shrunk limits every call but one in
 # 40,000 converges within 3 with the warm start, and 2 leave the task-infeasible ticks at the cap.
 ITERATIONS = 3
@@ -295,67 +299,85 @@ class _Packed:
 
 
 def _prelude(robot: Robot, q, eta_d, eta_d_dot, p, q_ref, y_warm):
-    """Eq. (19), the box, the Newton data and the start of the dual iteration: (state, data, extra).
+    """Eq. (19), the box and the verdict on eq. (19)'s own y: (done0, data, extra, diag).
 
-    state: y, b = Jᵀy, infeasible, iterations, done (the iteration's verdict ‖∇d‖∞ ≤ tol at y;
-    1 from the start when eq. (19)'s own y is already optimal, which is then returned as it is)."""
+    done0 = 1 when eq. (19)'s y is already optimal (‖∇d‖∞ ≤ tol at it: no bound active at its q̇,
+    or none that matters), which is then returned as it is with the outputs formed here (extra's
+    "eq19": :func:`_outputs` at y0, no iteration; :func:`_epilogue_eq19` only passes them on);
+    everything only the iteration needs (its start, the Farkas certificates, the stage-2 start's
+    Cholesky; W⁻¹ and J W⁻¹ formed again from W and J, to the bit) is left to :func:`_start`,
+    which runs only when done0 = 0. diag: eq. (19)'s outputs that the QP step returns as they are."""
     n = robot.n
     n0 = n_params(n)
     sl = param_slices(qp_fields(n))
     pq = p[n0:]
     q_min, q_max, qd_max = pq[sl["q_min"]], pq[sl["q_max"]], pq[sl["qd_max"]]
     gamma, lam_task, tol = pq[sl["gamma"]], pq[sl["lambda_task"]], pq[sl["tol"]]
-    warm = pq[sl["warm"]] > 0.5
 
     s = step_expressions(robot, q, eta_d, eta_d_dot, p[:n0])
-    J, JW, v, z0, W_inv, lambda2 = s.J, s.JW, s.v, s.z0, s.W_inv, s.lambda2
+    J, JW, v, z0, lambda2 = s.J, s.JW, s.v, s.z0, s.lambda2
     valid = s.valid * (gamma > 0) * (lam_task > 0)
     for i, cont in enumerate(robot.continuous):
         valid = valid * (qd_max[i] >= 0) * (1 if cont else (q_min[i] <= q_max[i]))
     lo, hi = velocity_bounds(robot, q_ref, q_min, q_max, qd_max, gamma)
-    box = _Box(J, W_inv, lo, hi, v)
-    # outer products J_i J_iᵀ / W_i (lower triangles), formed once for every Newton matrix
-    P = ca.vertcat(*[JW[r, i] * J[c, i] for i in range(n) for r, c in _LOWER6])
     lam2_s = _gt(lambda2, lam_task * lam_task)
 
     # eq. (19)'s own y; already optimal (no bound active at its q̇)? Then it is returned as it is.
     y0 = s.y
+    u0 = z0 + JW.T @ y0
+    x0 = _clip(u0, lo, hi)  # eq. (19)'s q̇ (s.qdot before its validity select), clipped
+    r0 = v - J @ x0
+    done0 = _all_within(r0 - lambda2 * y0, tol)
+    data = {"J": J, "W": s.W, "lo": lo, "hi": hi, "v": v, "z0": z0, "lambda2": lambda2, "lam2_s": lam2_s, "tol": tol,
+            "y0": y0, "A": ca.vertcat(*[s.A[r, c] for r, c in _LOWER6]), "y_warm": y_warm, "warm": pq[sl["warm"]] > 0.5}
+    extra = {"valid": valid, "status_ik": s.status, "valid_ik": s.valid}
+    at_y0 = _outputs(robot, {"lo": lo, "hi": hi, "v": v}, extra, u0, x0, r0, 1,
+                     {"y": y0, "infeasible": 0, "iterations": ca.SX(0)})
+    extra.update({f"eq19_{k}": at_y0[k] for k in ("qdot", "status", "active", "task_residual")})
+    diag = {"qdot_ns": s.qdot, "eta": s.eta, "e": s.e, "e_pos": s.e_pos, "e_rot": s.e_rot, "w": s.w,
+            "lambda2": lambda2, "cos_theta": s.cos_theta}
+    return done0, data, extra, diag
+
+
+def _start(d: dict) -> tuple[dict, dict]:
+    """The start of the dual iteration when eq. (19)'s y is not optimal (done0 = 0): (state, more).
+
+    state: y, b = Jᵀy, infeasible, iterations, done (0: the iteration's first verdict is at y).
+    Start: the previous call's y (p.warm = 1); else eq. (19)'s y, or in stage 2 (infeasibility
+    proved by a Farkas certificate at eq. (19)'s y or at the warm start) eq. (19) damped with μ_s
+    (one more 6x6 Cholesky). more: the certificate's scale and the restart point of stage 2 when
+    stage 1 is proved infeasible inside the loop."""
+    J, W, v, z0, lambda2, lam2_s, y0 = d["J"], d["W"], d["v"], d["z0"], d["lambda2"], d["lam2_s"], d["y0"]
+    y_warm, warm = d["y_warm"], d["warm"]
+    W_inv, JW = 1.0 / W, J / ca.repmat(W.T, 6, 1)  # as step_expressions forms them (the same roundings)
+    A = ca.SX(6, 6)
+    for k, (r, c) in enumerate(_LOWER6):
+        A[r, c] = d["A"][k]  # eq. (19)'s A = J W⁻¹ Jᵀ, its lower half: all that cholesky reads
+    box = _Box(J, W_inv, d["lo"], d["hi"], v)
     b0 = J.T @ y0
-    x0 = _clip(z0 + JW.T @ y0, lo, hi)  # eq. (19)'s q̇ (s.qdot before its validity select), clipped
-    done0 = _all_within(v - J @ x0 - lambda2 * y0, tol)
-    # stage-2 start: eq. (19) damped with μ_s (one more 6x6 Cholesky)
-    y_s0 = cholesky_solve_factored(cholesky(s.A + lam2_s * ca.SX.eye(6)), v - J @ z0)
+    y_s0 = cholesky_solve_factored(cholesky(A + lam2_s * ca.SX.eye(6)), v - J @ z0)
     b_s0 = J.T @ y_s0
-    # infeasibility proved at eq. (19)'s y or at the warm start's: stage 2 from the start
     b_w = J.T @ y_warm
     cert0 = box.certificate(y0, b0) > 0
     cert_w = warm * (box.certificate(y_warm, b_w) > 0)
-    infeasible = (1 - done0) * (lambda2 <= 0) * ((cert0 + cert_w) > 0)
-    use_warm = (1 - done0) * warm
-    y = ca.if_else(use_warm, y_warm, ca.if_else(infeasible, y_s0, y0))
-    b = ca.if_else(use_warm, b_w, ca.if_else(infeasible, b_s0, b0))  # b = Jᵀy, kept along
-    state = {"y": y, "b": b, "infeasible": infeasible, "iterations": ca.SX(0), "done": done0}
-    # restart point when stage 1 is proved infeasible inside the loop
-    data = {"J": J, "W_inv": W_inv, "lo": lo, "hi": hi, "v": v, "scale": box.scale, "z0": z0, "P": P,
-            "lambda2": lambda2, "lam2_s": lam2_s, "tol": tol,
-            "y_r": ca.if_else(warm, y_warm, y_s0), "b_r": ca.if_else(warm, b_w, b_s0)}
-    extra = {"JW": JW, "valid": valid, "qdot_ns": s.qdot, "eta": s.eta, "e": s.e, "e_pos": s.e_pos,
-             "e_rot": s.e_rot, "w": s.w, "cos_theta": s.cos_theta, "status_ik": s.status, "valid_ik": s.valid}
-    return state, data, extra
+    infeasible = (lambda2 <= 0) * ((cert0 + cert_w) > 0)
+    y = ca.if_else(warm, y_warm, ca.if_else(infeasible, y_s0, y0))
+    b = ca.if_else(warm, b_w, ca.if_else(infeasible, b_s0, b0))  # b = Jᵀy, kept along
+    state = {"y": y, "b": b, "infeasible": infeasible, "iterations": ca.SX(0), "done": ca.SX(0)}
+    more = {"scale": box.scale, "y_r": ca.if_else(warm, y_warm, y_s0), "b_r": ca.if_else(warm, b_w, b_s0),
+            "W_inv": W_inv, "JW": JW}
+    return state, more
 
 
-def _data_box(d: dict) -> _Box:
-    return _Box(d["J"], d["W_inv"], d["lo"], d["hi"], d["v"], d["scale"])
-
-
-def newton_iteration(state: dict, d: dict) -> dict:
+def newton_iteration(state: dict, d: dict, m: dict) -> dict:
     """One semismooth Newton iteration on the dual (module docstring) from a state that is not yet
     known to be converged: the verdict ‖∇d‖∞ ≤ tol at y (then y stays), else a step with the exact
-    line search, or the restart in stage 2 when stage 1 is proved infeasible."""
-    J, W_inv, lo, hi, v, z0, P = d["J"], d["W_inv"], d["lo"], d["hi"], d["v"], d["z0"], d["P"]
+    line search, or the restart in stage 2 when stage 1 is proved infeasible (d: the prelude's
+    data, m: :func:`_start`'s)."""
+    J, JW, W_inv, lo, hi, v, z0 = d["J"], m["JW"], m["W_inv"], d["lo"], d["hi"], d["v"], d["z0"]
     lambda2, lam2_s, tol = d["lambda2"], d["lam2_s"], d["tol"]
     y, b, infeasible, its = state["y"], state["b"], state["infeasible"], state["iterations"]
-    box = _data_box(d)
+    box = _Box(J, W_inv, lo, hi, v, m["scale"])
     n = lo.size1()
     mu = ca.if_else(infeasible, lam2_s, lambda2)
     u = z0 + W_inv * b
@@ -364,44 +386,59 @@ def newton_iteration(state: dict, d: dict) -> dict:
     done = _all_within(g, tol)  # converged: y stays
     free = [(u[i] > lo[i]) * (u[i] < hi[i]) for i in range(n)]
     H = ca.SX(6, 6)
-    for k, (r, c) in enumerate(_LOWER6):
+    for r, c in _LOWER6:
         h = mu if r == c else 0
         for i in range(n):
-            h = h + free[i] * P[len(_LOWER6) * i + k]
+            h = h + free[i] * (JW[r, i] * J[c, i])  # the outer products J_i J_iᵀ / W_i, lower triangle
         H[r, c] = h
     dy = cholesky_solve_factored(cholesky(H, floor=PIVOT_FLOOR_NEWTON), g)
     step, unbounded, a = exact_line_search(box, mu, y, u, dy)
     stage1 = (1 - infeasible) * (lambda2 <= 0)
     newly = stage1 * (1 - done) * (((box.certificate(y, b) > 0) + unbounded) > 0)
     keep = (done + newly) > 0
-    return {"y": ca.if_else(newly, d["y_r"], ca.if_else(keep, y, y + step * dy)),
-            "b": ca.if_else(newly, d["b_r"], ca.if_else(keep, b, b + step * a)),
+    return {"y": ca.if_else(newly, m["y_r"], ca.if_else(keep, y, y + step * dy)),
+            "b": ca.if_else(newly, m["b_r"], ca.if_else(keep, b, b + step * a)),
             "infeasible": ca.if_else(newly, 1, infeasible), "iterations": its + (1 - done), "done": done}
 
 
-def _epilogue(robot: Robot, state: dict, d: dict, ex: dict) -> dict:
-    """q̇ = x(y) (in the box whatever the iteration count), the verdicts and the outputs."""
+def _outputs(robot: Robot, d: dict, ex: dict, u, x, residual, converged, state: dict) -> dict:
+    """The outputs at q̇ = x = clip(u) (in the box whatever the iteration count) with the residual
+    v − J x and the verdicts (the outputs of eq. 19 come from the prelude as they are)."""
     n = robot.n
-    J, lo, hi, v, z0 = d["J"], d["lo"], d["hi"], d["v"], d["z0"]
-    y, infeasible, done = state["y"], state["infeasible"], state["done"]
-    mu = ca.if_else(infeasible, d["lam2_s"], d["lambda2"])
-    u = z0 + ex["JW"].T @ y  # from y afresh (not the b kept along): eq. (19)'s q̇ exactly when y = y0
-    x = _clip(u, lo, hi)
-    # converged: the loop found ‖∇d‖∞ ≤ tol (y has not moved since), or the last iterate has it; the
-    # two evaluations of ∇d differ in rounding (Jᵀy kept along vs formed afresh), so the loop's own
-    # verdict stands, consistent with `iterations`
-    converged = (done + _all_within(v - J @ x - mu * y, d["tol"])) > 0
+    lo, hi, v = d["lo"], d["hi"], d["v"]
     active = ca.vertcat(*[(u[i] >= hi[i]) - (u[i] <= lo[i]) * (u[i] < hi[i]) for i in range(n)])
     any_active = _max_abs(active) > 0
     valid = ex["valid"]
     qdot = ca.if_else(valid, x, ca.DM.zeros(n))
     status = ex["status_ik"] + (ex["valid_ik"] - valid) * STATUS_BAD_PARAMS  # status_ik has bit 4 already when some W_i <= 0
-    status = status + (1 - converged) * STATUS_ITERATION_CAP + infeasible * STATUS_TASK_INFEASIBLE
+    status = status + (1 - converged) * STATUS_ITERATION_CAP + state["infeasible"] * STATUS_TASK_INFEASIBLE
     status = status + any_active * STATUS_BOUND_ACTIVE
-    return {"qdot": qdot, "qdot_ns": ex["qdot_ns"], "eta": ex["eta"], "e": ex["e"], "e_pos": ex["e_pos"],
-            "e_rot": ex["e_rot"], "w": ex["w"], "lambda2": d["lambda2"], "cos_theta": ex["cos_theta"],
-            "status": status, "active": active, "task_residual": v - J @ qdot, "iterations": state["iterations"],
-            "y": y}
+    # the task residual v − J q̇: v where q̇ = 0 (invalid parameters)
+    return {"qdot": qdot, "status": status, "active": active, "task_residual": ca.if_else(valid, residual, v),
+            "iterations": state["iterations"], "y": state["y"]}
+
+
+def _epilogue_eq19(robot: Robot, d: dict, ex: dict) -> dict:
+    """The outputs when eq. (19)'s own y is optimal (done0 = 1), as the prelude formed them: q̇ =
+    clip(z0 + W⁻¹Jᵀy), v − J q̇, converged with no iteration, stage 1, y = eq. (19)'s."""
+    return {"qdot": ex["eq19_qdot"], "status": ex["eq19_status"], "active": ex["eq19_active"],
+            "task_residual": ex["eq19_task_residual"], "iterations": ca.SX(0), "y": d["y0"]}
+
+
+def _epilogue(robot: Robot, state: dict, d: dict, m: dict, ex: dict) -> dict:
+    """q̇ = x(y) after the iteration (in the box whatever the iteration count), the verdicts and the
+    outputs."""
+    J, lo, hi, v, z0 = d["J"], d["lo"], d["hi"], d["v"], d["z0"]
+    y, infeasible, done = state["y"], state["infeasible"], state["done"]
+    mu = ca.if_else(infeasible, d["lam2_s"], d["lambda2"])
+    u = z0 + m["JW"].T @ y  # from y afresh (not the b kept along)
+    x = _clip(u, lo, hi)
+    r = v - J @ x
+    # converged: the loop found ‖∇d‖∞ ≤ tol (y has not moved since), or the last iterate has it; the
+    # two evaluations of ∇d differ in rounding (Jᵀy kept along vs formed afresh), so the loop's own
+    # verdict stands, consistent with `iterations`
+    converged = (done + _all_within(r - mu * y, d["tol"])) > 0
+    return _outputs(robot, d, ex, u, x, r, converged, state)
 
 
 def _sx_inputs(robot: Robot) -> dict:
@@ -417,28 +454,57 @@ def build_ik_step_qp(robot: Robot) -> ca.Function:
     infeasible in the box; at most 3 dual Newton iterations with an exact line search, each run only
     while not converged. Also qdot_ns (eq. 19), eta, e, e_pos, e_rot, w, lambda2, cos_theta, status
     (8 iteration cap, 16 task infeasible, 32 bound active), active, task_residual, iterations, y.
-    p = [ik_step's p, q_min, q_max, qd_max, gamma, lambda_task, tol, warm]."""
+    p = [ik_step's p, q_min, q_max, qd_max, gamma, lambda_task, tol, warm].
+
+    Built from SX parts in an MX composition: the prelude (eq. 19, the box, the verdict done0 on
+    eq. (19)'s y), then a CasADi ``if_else`` Switch (a real branch in the C): done0 = 1 (a loop tick
+    with no bound active) returns eq. (19)'s y at once (:func:`_epilogue_eq19`); else the solve
+    (:func:`_start`, up to ITERATIONS × :func:`newton_iteration`, each behind its own Switch that
+    skips it once converged, and :func:`_epilogue`)."""
     name = f"{robot.name}_ik_step_qp"
-    ins = _sx_inputs(robot)
-    state, data, extra = _prelude(robot, *ins.values())
-    S, D, E = _Packed(state), _Packed(data), _Packed(extra)
     opts = {"cse": True}
-    prelude = ca.Function(f"{name}_prelude", list(ins.values()), [S.column, D.column, E.column],
-                          list(ins), ["state", "data", "extra"], opts)
-    s_sym, d_sym, e_sym = ca.SX.sym("state", S.column.numel()), ca.SX.sym("data", D.column.numel()), ca.SX.sym("extra", E.column.numel())
-    nxt = newton_iteration(S.unpack(s_sym), D.unpack(d_sym))
-    newton = ca.Function(f"{name}_newton", [s_sym, d_sym], [S.pack(nxt)], ["state", "data"], ["state_next"], opts)
-    same = ca.Function(f"{name}_converged", [s_sym, d_sym], [s_sym], ["state", "data"], ["state_next"], opts)
+    ins = _sx_inputs(robot)
+    done0, data, extra, diag = _prelude(robot, *ins.values())
+    D, E = _Packed(data), _Packed(extra)
+    prelude = ca.Function(f"{name}_prelude", list(ins.values()),
+                          [done0, D.column, E.column, *map(ca.densify, diag.values())],
+                          list(ins), ["done0", "data", "extra", *diag], opts)
+    d_sym, e_sym = ca.SX.sym("data", D.column.numel()), ca.SX.sym("extra", E.column.numel())
+    d, ex = D.unpack(d_sym), E.unpack(e_sym)
+    fast = _epilogue_eq19(robot, d, ex)
+    qp_names = list(fast)  # the outputs the QP decides; diag's are eq. (19)'s
+
+    def sx_outputs(outs: dict) -> list:
+        return [ca.densify(outs[k]) for k in qp_names]
+
+    state, more = _start(d)
+    S, M = _Packed(state), _Packed(more)
+    start = ca.Function(f"{name}_start", [d_sym], [S.column, M.column], ["data"], ["state", "more"], opts)
+    s_sym, m_sym = ca.SX.sym("state", S.column.numel()), ca.SX.sym("more", M.column.numel())
+    nxt = newton_iteration(S.unpack(s_sym), d, M.unpack(m_sym))
+    newton = ca.Function(f"{name}_newton", [s_sym, d_sym, m_sym], [S.pack(nxt)], ["state", "data", "more"],
+                         ["state_next"], opts)
+    same = ca.Function(f"{name}_converged", [s_sym, d_sym, m_sym], [s_sym], ["state", "data", "more"],
+                       ["state_next"], opts)
     iteration = ca.Function.if_else(f"{name}_iteration", same, newton)  # the Newton step runs only while not converged
-    outs = _epilogue(robot, S.unpack(s_sym), D.unpack(d_sym), E.unpack(e_sym))
-    epilogue = ca.Function(f"{name}_epilogue", [s_sym, d_sym, e_sym], [ca.densify(v) for v in outs.values()],
-                           ["state", "data", "extra"], list(outs), opts)
-    mx = {k: ca.MX.sym(k, *v.shape) for k, v in ins.items()}
-    st, dt, ex = prelude(*mx.values())
+    epilogue = ca.Function(f"{name}_epilogue", [s_sym, d_sym, m_sym, e_sym],
+                           sx_outputs(_epilogue(robot, S.unpack(s_sym), d, M.unpack(m_sym), ex)),
+                           ["state", "data", "more", "extra"], qp_names, opts)
+    eq19 = ca.Function(f"{name}_eq19", [d_sym, e_sym], sx_outputs(fast), ["data", "extra"], qp_names, opts)
+    # the solve, when eq. (19)'s y is not optimal
+    dm, em = ca.MX.sym("data", d_sym.shape), ca.MX.sym("extra", e_sym.shape)
+    st, mo = start(dm)
     done_at = S.offset("done")
     for _ in range(ITERATIONS):
-        st = iteration(st[done_at], st, dt)
-    return ca.Function(name, list(mx.values()), epilogue(st, dt, ex), list(mx), list(outs), opts)
+        st = iteration(st[done_at], st, dm, mo)
+    solve = ca.Function(f"{name}_solve", [dm, em], epilogue(st, dm, mo, em), ["data", "extra"], qp_names, opts)
+    branch = ca.Function.if_else(f"{name}_branch", eq19, solve)  # done0: eq. (19)'s y as it is
+    mx = {k: ca.MX.sym(k, *v.shape) for k, v in ins.items()}
+    c0, dt, et, *diag_mx = prelude(*mx.values())
+    outs = dict(zip(qp_names, branch(c0, dt, et)))
+    outs.update(zip(diag, diag_mx))
+    names = ["qdot", *diag, "status", "active", "task_residual", "iterations", "y"]
+    return ca.Function(name, list(mx.values()), [outs[k] for k in names], list(mx), names, opts)
 
 
 # ---------------------------------------------------------------------------------------------

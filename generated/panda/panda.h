@@ -476,10 +476,10 @@ int panda_ik_step_rate_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* 
  *   out 11: task_residual    6x1  dense, column-major
  *   out 12: iterations    1x1  dense, column-major
  *   out 13: y             6x1  dense, column-major */
-#define PANDA_IK_STEP_QP_SZ_ARG 12
-#define PANDA_IK_STEP_QP_SZ_RES 28
+#define PANDA_IK_STEP_QP_SZ_ARG 18
+#define PANDA_IK_STEP_QP_SZ_RES 32
 #define PANDA_IK_STEP_QP_SZ_IW 0
-#define PANDA_IK_STEP_QP_SZ_W 718
+#define PANDA_IK_STEP_QP_SZ_W 595
 #define PANDA_IK_STEP_QP_IN_Q 0  /* 7x1 */
 #define PANDA_IK_STEP_QP_IN_ETA_D 1  /* 6x1 */
 #define PANDA_IK_STEP_QP_IN_ETA_D_DOT 2  /* 6x1 */
