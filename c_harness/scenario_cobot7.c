@@ -56,7 +56,7 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
     if (strcmp(name, "line") == 0) {
         static const cobot_path_spec spec = {COBOT_PATH_LINE, {(casadi_real)0.3534, (casadi_real)-0.4814, (casadi_real)0.2818}, {(casadi_real)0.2586, (casadi_real)-0.3318, (casadi_real)0.2256}, {(casadi_real)0.0, (casadi_real)0.0, (casadi_real)1.0},
                                               {(casadi_real)2.5, (casadi_real)0.0, (casadi_real)-2.0}, {(casadi_real)2.8, (casadi_real)0.3, (casadi_real)-1.7}, (casadi_real)10.0};
-        static const casadi_real start[7] = {(casadi_real)-1.018607384336275, (casadi_real)1.7925924801307718, (casadi_real)1.0908157134044778, (casadi_real)3.9350118620600267, (casadi_real)0.9876439375529286, (casadi_real)4.925820494790637, (casadi_real)0.290931708472649};
+        static const casadi_real start[7] = {(casadi_real)-1.0186073843362748, (casadi_real)1.7925924801307718, (casadi_real)1.0908157134044776, (casadi_real)3.9350118620600263, (casadi_real)0.9876439375529287, (casadi_real)4.925820494790637, (casadi_real)0.290931708472649};
         *path = spec;
         for (i = 0; i < 7; ++i) q0[i] = start[i];
         return 1;
@@ -64,7 +64,7 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
     if (strcmp(name, "circle") == 0) {
         static const cobot_path_spec spec = {COBOT_PATH_HALF_CIRCLE, {(casadi_real)0.3335, (casadi_real)-0.4781, (casadi_real)0.2654}, {(casadi_real)0.3205, (casadi_real)-0.2131, (casadi_real)0.2855}, {(casadi_real)0.0, (casadi_real)0.0, (casadi_real)1.0},
                                               {(casadi_real)2.5, (casadi_real)0.0, (casadi_real)-2.0}, {(casadi_real)2.8, (casadi_real)0.3, (casadi_real)-1.7}, (casadi_real)10.0};
-        static const casadi_real start[7] = {(casadi_real)-1.05207892831873, (casadi_real)1.8394292128081473, (casadi_real)0.9570954262515928, (casadi_real)4.01861260093884, (casadi_real)1.1132612232861339, (casadi_real)4.863645721654242, (casadi_real)0.3638226688641917};
+        static const casadi_real start[7] = {(casadi_real)-1.0520789283187308, (casadi_real)1.8394292128081442, (casadi_real)0.9570954262516003, (casadi_real)4.018612600938839, (casadi_real)1.1132612232861268, (casadi_real)4.863645721654246, (casadi_real)0.3638226688641904};
         *path = spec;
         for (i = 0; i < 7; ++i) q0[i] = start[i];
         return 1;
@@ -78,14 +78,14 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
 int cobot_scenario_singular(int i, casadi_real q[COBOT_N], int *kind)
 {
     static const casadi_real table[8][7] = {
-        {(casadi_real)1.2617232628076365, (casadi_real)3.2249061542292647, (casadi_real)2.321728135407515, (casadi_real)5.436045981028435, (casadi_real)-2.6444429286597244, (casadi_real)6.19591884457987, (casadi_real)-2.56424722776016},
-        {(casadi_real)1.2625967860946234, (casadi_real)1.334406305331816, (casadi_real)2.3058322692955215, (casadi_real)2.7906684722343584, (casadi_real)-0.8419648697435206, (casadi_real)3.3359739603958096, (casadi_real)-2.5931980479514047},
-        {(casadi_real)1.0200703404936031, (casadi_real)3.2552429759596215, (casadi_real)0.3766711188707027, (casadi_real)3.360556522725618, (casadi_real)-1.9381801631270246, (casadi_real)3.609581296608134, (casadi_real)0.13939266814635243},
-        {(casadi_real)-1.0432497783211268, (casadi_real)3.0780152130326246, (casadi_real)2.1104196774092028, (casadi_real)5.595151881810775, (casadi_real)-0.7587167907378932, (casadi_real)3.1940309310705595, (casadi_real)-0.9793241716567691},
-        {(casadi_real)0.7529862037466004, (casadi_real)1.2155261872263161, (casadi_real)-2.3440302855997905, (casadi_real)0.16511025675727295, (casadi_real)1.7487536630755809, (casadi_real)5.869171604244487, (casadi_real)0.9454714275703774},
-        {(casadi_real)1.26172324252004, (casadi_real)3.3817341803516947, (casadi_real)2.5000686200372626, (casadi_real)5.230912203142847, (casadi_real)-2.3810931053998745, (casadi_real)5.493130617784907, (casadi_real)-2.7155293076104927},
-        {(casadi_real)1.262596760882094, (casadi_real)1.7476439856962602, (casadi_real)1.5668433416535053, (casadi_real)3.411409571285131, (casadi_real)-1.6134753890461073, (casadi_real)2.9715213765222748, (casadi_real)-3.0488609855674675},
-        {(casadi_real)-2.065610572164646, (casadi_real)3.589426804218589, (casadi_real)0.9850467566301104, (casadi_real)4.253712992530478, (casadi_real)-0.37818476437020787, (casadi_real)5.414704322153513, (casadi_real)2.504799542915359},
+        {(casadi_real)1.2617231869359633, (casadi_real)3.2249010440776242, (casadi_real)2.3217232130015746, (casadi_real)5.436030658097063, (casadi_real)-2.644448855401474, (casadi_real)6.19591884457987, (casadi_real)-2.56424722776016},
+        {(casadi_real)1.2625966264888793, (casadi_real)1.3344054444114146, (casadi_real)2.305834763316443, (casadi_real)2.79067132697647, (casadi_real)-0.8419627647884231, (casadi_real)3.335974890459026, (casadi_real)-2.5931980479514047},
+        {(casadi_real)1.02007034283502, (casadi_real)3.2552423875903322, (casadi_real)0.37667150001205546, (casadi_real)3.360555862825229, (casadi_real)-1.9381803134242264, (casadi_real)3.609581468998621, (casadi_real)0.13939266814635243},
+        {(casadi_real)-1.0432497797380602, (casadi_real)3.078014958645159, (casadi_real)2.1104196614082165, (casadi_real)5.5951518412606935, (casadi_real)-0.7587167568074565, (casadi_real)3.194030885947611, (casadi_real)-0.9793241716567691},
+        {(casadi_real)0.7529862037466004, (casadi_real)1.2155261871687488, (casadi_real)-2.34403028549996, (casadi_real)0.1651102567262613, (casadi_real)1.7487536631525944, (casadi_real)5.869171604107441, (casadi_real)0.9454714275247662},
+        {(casadi_real)1.26172324252004, (casadi_real)3.381734181042464, (casadi_real)2.500068619712249, (casadi_real)5.230912203985746, (casadi_real)-2.381093105171801, (casadi_real)5.4931306182581, (casadi_real)-2.7155293068846666},
+        {(casadi_real)1.262596760882094, (casadi_real)1.7476439856543295, (casadi_real)1.5668433418994723, (casadi_real)3.4114095715124075, (casadi_real)-1.613475388933984, (casadi_real)2.9715213764979063, (casadi_real)-3.048860985369041},
+        {(casadi_real)-2.065610572164646, (casadi_real)3.5894268043897744, (casadi_real)0.9850467567570077, (casadi_real)4.253712992616984, (casadi_real)-0.3781847644445458, (casadi_real)5.41470432209539, (casadi_real)2.5047995427085348},
     };
     static const int kinds[8] = {0, 0, 0, 0, 1, 1, 1, 1};
     int j;

@@ -56,7 +56,7 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
     if (strcmp(name, "line") == 0) {
         static const cobot_path_spec spec = {COBOT_PATH_LINE, {(casadi_real)0.3534, (casadi_real)-0.4814, (casadi_real)0.2818}, {(casadi_real)0.2586, (casadi_real)-0.3318, (casadi_real)0.2256}, {(casadi_real)0.0, (casadi_real)0.0, (casadi_real)1.0},
                                               {(casadi_real)0.0, (casadi_real)0.4, (casadi_real)-2.5}, {(casadi_real)0.3, (casadi_real)0.7, (casadi_real)-2.2}, (casadi_real)10.0};
-        static const casadi_real start[7] = {(casadi_real)-0.5137162087413191, (casadi_real)0.6252063480816538, (casadi_real)-0.5511171906125024, (casadi_real)-1.5807578059535958, (casadi_real)0.3109114892144787, (casadi_real)1.3629903338049383, (casadi_real)-1.022844701314448};
+        static const casadi_real start[7] = {(casadi_real)-0.5137162087413193, (casadi_real)0.6252063480816538, (casadi_real)-0.5511171906125021, (casadi_real)-1.5807578059535956, (casadi_real)0.31091148921447864, (casadi_real)1.3629903338049378, (casadi_real)-1.0228447013144475};
         *path = spec;
         for (i = 0; i < 7; ++i) q0[i] = start[i];
         return 1;
@@ -64,7 +64,7 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
     if (strcmp(name, "circle") == 0) {
         static const cobot_path_spec spec = {COBOT_PATH_HALF_CIRCLE, {(casadi_real)0.3335, (casadi_real)-0.4781, (casadi_real)0.2654}, {(casadi_real)0.3205, (casadi_real)-0.2131, (casadi_real)0.2855}, {(casadi_real)0.0, (casadi_real)0.0, (casadi_real)1.0},
                                               {(casadi_real)0.0, (casadi_real)0.4, (casadi_real)-2.5}, {(casadi_real)0.3, (casadi_real)0.7, (casadi_real)-2.2}, (casadi_real)10.0};
-        static const casadi_real start[7] = {(casadi_real)-0.4628596961037666, (casadi_real)0.6248358671628351, (casadi_real)-0.6217263370526677, (casadi_real)-1.6607721926194559, (casadi_real)0.3249959060001072, (casadi_real)1.4135071669218002, (casadi_real)-1.0724559513354182};
+        static const casadi_real start[7] = {(casadi_real)-0.4628596961037673, (casadi_real)0.6248358671628351, (casadi_real)-0.6217263370526669, (casadi_real)-1.6607721926194556, (casadi_real)0.32499590600010686, (casadi_real)1.4135071669218002, (casadi_real)-1.0724559513354182};
         *path = spec;
         for (i = 0; i < 7; ++i) q0[i] = start[i];
         return 1;
@@ -78,14 +78,14 @@ int cobot_scenario_path(const char *name, cobot_path_spec *path, casadi_real q0[
 int cobot_scenario_singular(int i, casadi_real q[COBOT_N], int *kind)
 {
     static const casadi_real table[8][7] = {
-        {(casadi_real)0.7142743643761786, (casadi_real)-0.7272756003009132, (casadi_real)-2.3933975584626164, (casadi_real)-2.8898366515087788, (casadi_real)1.5707963629719892, (casadi_real)3.3076159956420854, (casadi_real)0.5561204996344502},
-        {(casadi_real)1.1968567098313831, (casadi_real)4.258488705985858e-07, (casadi_real)2.232546650159674, (casadi_real)-0.536332343064809, (casadi_real)-2.6007268534677386, (casadi_real)3.1527964154520505, (casadi_real)-2.4324165228014607},
-        {(casadi_real)1.1976853551843538, (casadi_real)5.061565958027514e-08, (casadi_real)1.4865615681584883, (casadi_real)-0.6576986381279513, (casadi_real)-0.9656255179151166, (casadi_real)1.537831615944472, (casadi_real)-2.4598789502224503},
-        {(casadi_real)-1.9594153089066462, (casadi_real)-5.2956161902346e-07, (casadi_real)0.7699097000212937, (casadi_real)-0.8547943668921083, (casadi_real)-0.7466376175644049, (casadi_real)3.349054452425537, (casadi_real)2.507623608665469},
-        {(casadi_real)0.7142743740176094, (casadi_real)-1.0016756448282051, (casadi_real)-1.8542785371181867, (casadi_real)-2.5564699465594702, (casadi_real)1.3388317476524436, (casadi_real)2.4926631824451126, (casadi_real)0.2884083611688021},
-        {(casadi_real)1.1968566950500894, (casadi_real)-0.5914473045977443, (casadi_real)2.1724552875009535, (casadi_real)-0.8910148954797796, (casadi_real)-2.8973, (casadi_real)3.4304579121923617, (casadi_real)-2.8973},
-        {(casadi_real)1.1976853048946583, (casadi_real)-0.7036295049663064, (casadi_real)1.5066641080682275, (casadi_real)-1.1238997465570013, (casadi_real)-0.8629599686308626, (casadi_real)1.42168294375849, (casadi_real)-1.9509232098661646},
-        {(casadi_real)-1.9594153133960641, (casadi_real)0.7890992198303288, (casadi_real)0.8430586162998195, (casadi_real)-1.3548185076397046, (casadi_real)-0.334033816187649, (casadi_real)3.4669444012295125, (casadi_real)2.8973},
+        {(casadi_real)0.7142743788614849, (casadi_real)-0.727275600649924, (casadi_real)-2.3933975518376815, (casadi_real)-2.8898366591822584, (casadi_real)1.570796336578811, (casadi_real)3.3076160149467864, (casadi_real)0.5561204996344502},
+        {(casadi_real)1.1968566797205342, (casadi_real)4.3752143338349875e-07, (casadi_real)2.2325467411373494, (casadi_real)-0.5363323160079102, (casadi_real)-2.600726850073452, (casadi_real)3.152796363601881, (casadi_real)-2.4324165228014607},
+        {(casadi_real)1.1976853466539448, (casadi_real)7.87540669869495e-08, (casadi_real)1.48656148128265, (casadi_real)-0.657698735202757, (casadi_real)-0.9656256922337931, (casadi_real)1.5378315850603919, (casadi_real)-2.4598789502224503},
+        {(casadi_real)-1.959415316507742, (casadi_real)-5.296106320267121e-07, (casadi_real)0.76990969231447, (casadi_real)-0.8547943729192254, (casadi_real)-0.7466376221292468, (casadi_real)3.349054447198271, (casadi_real)2.507623608665469},
+        {(casadi_real)0.7142743740176094, (casadi_real)-1.0016756448722401, (casadi_real)-1.8542785370866526, (casadi_real)-2.556469946554645, (casadi_real)1.3388317477325877, (casadi_real)2.4926631825131778, (casadi_real)0.2884083611099191},
+        {(casadi_real)1.1968566950500894, (casadi_real)-0.5914473046372896, (casadi_real)2.1724552875684244, (casadi_real)-0.8910148955125402, (casadi_real)-2.8973, (casadi_real)3.4304579121062355, (casadi_real)-2.8973},
+        {(casadi_real)1.1976853048946583, (casadi_real)-0.7036295050704198, (casadi_real)1.5066641080775458, (casadi_real)-1.1238997464189502, (casadi_real)-0.8629599686581348, (casadi_real)1.4216829438704353, (casadi_real)-1.950923209756923},
+        {(casadi_real)-1.9594153133960641, (casadi_real)0.7890992201364365, (casadi_real)0.8430586162696148, (casadi_real)-1.3548185077051933, (casadi_real)-0.3340338162541587, (casadi_real)3.4669444011767236, (casadi_real)2.8973},
     };
     static const int kinds[8] = {0, 0, 0, 0, 1, 1, 1, 1};
     int j;

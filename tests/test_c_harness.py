@@ -19,6 +19,7 @@ import pytest
 from cobot_casadi.integrations import c_harness as ch
 from cobot_casadi.loops.paths import HalfCirclePath
 from cobot_casadi.robot import ROBOTS_DIR, load_robot
+from cobot_casadi.symbolic.registry import LIBM_TRIG
 from conftest import task_path
 
 N = 7
@@ -288,18 +289,27 @@ def nm_symbols(nm, objs):
 @pytest.mark.parametrize("variant", ["host", "float"] + (["arm", "arm-float"] if HAVE_ARM else []))
 def test_library_has_no_writable_globals_and_needs_only_libm(build, variant):
     """No writable globals; undefined symbols: libm and runtime helpers only, checked per group: the
-    generated objects have no sin/cos/sincos at all (their own inline trig), the hand-written path
-    may call sin/cos; the float Cortex-M4F library has no software-double helper (__aeabi_d*)."""
+    generated objects call sin/cos/sincos only in the IK functions (registry.LIBM_TRIG, libm's under
+    --trig auto; the others have their own inline trig), the hand-written path may call sin/cos; the
+    float Cortex-M4F library has no software-double helper (__aeabi_d*)."""
     nm = "arm-none-eabi-nm" if variant.startswith("arm") else "nm"
     hand, gen = library_objects(build.dir, variant)
     build(*map(str, hand + gen))
     _, defined, out = nm_symbols(nm, hand + gen)
     writable = [ln for ln in out.splitlines() if re.match(r"^\S*\s+[bBdDcCgGsS]\s", ln)]
     assert not writable, writable
+    trig = re.compile(r"^(sin|cos|sincos)f?$")
+    ik_trig = set()
+    for obj in gen:
+        undefined = nm_symbols(nm, [obj])[0] - defined
+        if obj.stem[len("cobot7_"):] in LIBM_TRIG:
+            ik_trig |= {s for s in undefined if trig.match(s)}
+        else:
+            assert not {s for s in undefined if trig.match(s)}, (obj.name, sorted(undefined))
+    assert ik_trig, "the IK functions call libm's sin/cos"
     gen_undefined = nm_symbols(nm, gen)[0] - defined
     hand_undefined = nm_symbols(nm, hand)[0] - defined
-    assert not {s for s in gen_undefined if re.match(r"^(sin|cos|sincos)f?$", s)}, sorted(gen_undefined)
-    assert all(GENERATED_UNDEFINED.match(s) for s in gen_undefined), sorted(gen_undefined)
+    assert all(GENERATED_UNDEFINED.match(s) or trig.match(s) for s in gen_undefined), sorted(gen_undefined)
     assert all(HAND_WRITTEN_UNDEFINED.match(s) for s in hand_undefined), sorted(hand_undefined)
     if variant == "arm-float":
         soft_double = sorted(s for s in gen_undefined | hand_undefined if s.startswith("__aeabi_d"))

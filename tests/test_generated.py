@@ -12,7 +12,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from cobot_casadi.symbolic.registry import FUNCTIONS, build_all
+from cobot_casadi.symbolic.registry import FUNCTIONS, LIBM_TRIG, build_all
 from cobot_casadi.analysis.validation import TOL_SAME_GRAPH, c_vs_casadi
 from conftest import PYTHON, REPO
 from cobot_casadi.codegen.emit import robot_files
@@ -26,12 +26,9 @@ TOL_C_VS_CASADI_SHIPPED_BY_FUNCTION = {
     "forward_dynamics": 1e-12,  # measured 1.2e-14 (panda)
     "inverse_dynamics_derivatives": 1e-12,  # measured 1.6e-14 (cobot7)
     "forward_dynamics_derivatives": 5e-12,  # measured 9.6e-14 (panda)
-    "ik_step": 1e-10,  # measured 1.1e-12 (panda), 1.5e-13 (cobot7)
-    "ik_step_obstacle": 5e-11,  # measured 7.4e-13 (panda)
-    "ik_solve": 1e-11,  # measured 1.4e-13 (cobot7)
-    "ik_step_rate": 1e-10,  # measured 2.2e-12 (panda), 1.1e-12 (cobot7)
-    "ik_step_qp": 5e-11,  # measured 4.4e-13 (panda)
 }
+# The IK functions (registry.LIBM_TRIG) call libm's sin/cos, as CasADi's evaluation does (the
+# generator's --trig auto): measured 0.0, bit-identical, so they keep the shared 1e-13.
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
 
 
@@ -95,13 +92,24 @@ def test_strict_c99_compile_and_no_writable_globals(tmp_path, robot, real):
     nm = subprocess.run(["nm", *map(str, objs)], capture_output=True, text=True, check=True).stdout
     writable = [line for line in nm.splitlines() if re.match(r"^[0-9a-f]+ [BbDdCcGgSs] ", line)]
     assert writable == [], writable
-    undefined = {line.split()[-1] for line in nm.splitlines() if re.match(r"^\s+U ", line)}
-    # the generated code computes sin and cos itself (static inline): only these libm calls remain,
-    # and the memset/memcpy gcc may make of a clearing or copying loop (CasADi's casadi_clear in the
-    # work-array functions; GCC requires every environment, freestanding included, to provide them)
+    # the generated code computes sin and cos itself (static inline), but in the IK functions
+    # (registry.LIBM_TRIG, --trig auto: libm's, and the sincos gcc makes of a sin and a cos of one
+    # angle where the C library has it); only these libm calls remain, and the memset/memcpy gcc may
+    # make of a clearing or copying loop (CasADi's casadi_clear in the work-array functions; GCC
+    # requires every environment, freestanding included, to provide them)
     compiler_calls = {"memset", "memcpy", "memmove"}
-    assert undefined <= {"tan", "atan2", "sqrt", "fabs", "tanf", "atan2f", "sqrtf", "fabsf"} | compiler_calls, undefined
-    assert not any("alloc" in u or "free" in u for u in undefined)
+    libm_trig = {"sin", "cos", "sincos", "sinf", "cosf", "sincosf"}
+    used_trig = set()
+    for obj in objs:
+        out = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
+        undefined = {line.split()[-1] for line in out.splitlines() if re.match(r"^\s+U ", line)}
+        allowed = {"tan", "atan2", "sqrt", "fabs", "tanf", "atan2f", "sqrtf", "fabsf"} | compiler_calls
+        if obj.stem[len(robot.name) + 1:] in LIBM_TRIG:
+            allowed |= libm_trig
+            used_trig |= undefined & libm_trig
+        assert undefined <= allowed, (obj.name, undefined - allowed)
+        assert not any("alloc" in u or "free" in u for u in undefined)
+    assert used_trig, "no IK function calls libm's sin/cos"
 
 
 def test_includes_only_math_h(robot):
@@ -146,9 +154,9 @@ def test_c_equals_casadi(robot, c_model, sx_model, states):
 # Today's C vs the C generated before the general joint model (ed90983, DH matrices), on the seeded
 # inputs stored by tests/fixtures/dh_golden.py: only the grouping of the same arithmetic changed.
 TOL_DH_UNCHANGED = 1e-13  # measured <= 2.1e-14 (cobot7 forward_dynamics), 1.6e-14 (panda forward_dynamics)
-# The IK functions solve with J W^-1 J^T, which amplifies the <= 1 ulp between the old and the new
-# generated sin/cos (issue 14's reduction; the symbolic model is unchanged, next test): measured
-# 3.5e-13 (cobot7 ik_step_rate), 1.95e-12 (panda ik_solve), 1.4e-12 (panda ik_step_rate).
+# The IK functions solve with J W^-1 J^T, which amplifies the <= 1 ulp between the old C's own
+# sin/cos and libm's, which today's IK C calls (--trig auto; the symbolic model is unchanged, next
+# test): measured 4.0e-13 (cobot7 ik_step_rate), 4.4e-13 (panda ik_solve), 1.4e-12 (panda ik_step_rate).
 TOL_DH_UNCHANGED_IK = 2e-11
 
 

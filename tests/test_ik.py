@@ -18,11 +18,12 @@ from cobot_casadi.numeric import reference as ref
 from cobot_casadi.analysis.validation import random_states
 from conftest import model_of, task_path
 
-# Generated C vs CasADi's own evaluation of the same IK graph: the C's sin/cos differ from libm's
-# by <= 1 ulp (tests/test_generated.py), and the damped pseudoinverse at these near-singular random
-# states (manipulability ~2e-3, |q̇| up to ~3e2 rad/s) amplifies that ~1e6-fold; relative to max(1, |value|).
-# Deterministic (shipped robots, seeded states, gcc -O2): ~100x the measured worst (issue #12).
-TOL_C_VS_CASADI_IK = 1e-10  # measured 1.6e-12 (cobot7, ik_step / ik_step_obstacle), 1.1e-12 (cobot7, ik_solve), 1.3e-12 (panda)
+# Generated C vs CasADi's own evaluation of the same IK graph at near-singular random states
+# (manipulability ~2e-3, |q̇| up to ~3e2 rad/s), relative to max(1, |value|). The IK functions'
+# C calls libm's sin/cos as CasADi does (--trig auto): measured 0.0 (bit-identical) on both robots;
+# the bound allows rounding of one operation. (With the files' own sin/cos, <= 1 ulp from libm's,
+# the damped pseudoinverse amplified that ~1e6-fold: 1.6e-12.)
+TOL_C_VS_CASADI_IK = 1e-14
 # An independent formulation of eq. (19) (NumPy, analytic Jacobian, explicit inverses): rounding of
 # a 6x6 solve with condition numbers up to ~1e3 on O(1) values.
 TOL_INDEPENDENT = 1e-10  # relative to max(1, |q̇|); measured 2.9e-12 (panda, rotation), 1.5e-13 (cobot7)

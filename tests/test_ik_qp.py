@@ -28,23 +28,25 @@ TOL_EQ19 = 1e-9
 # The issue's tracking bound on the circle (RK4, dt = 1 ms; measured 2.4e-13 m, 6.8e-13 rad).
 TOL_TRACK_POS = 1e-9
 TOL_TRACK_ROT = 1e-9
-# Generated C vs CasADi's evaluation of the same graph, relative to max(1, |value|). Only the C's
-# sin/cos differ (≤ 1 ulp of libm's, tests/test_generated.py); what that becomes depends on the state:
-# - converged and undamped: the QP's q̇, y and residual to the issue's 1e-11 (measured ≤ 8.2e-12; q̇
-#   ≤ 2.6e-12);
+# Generated C vs CasADi's evaluation of the same graph, relative to max(1, |value|). The shipped C
+# (the generator's default --trig auto) calls libm's sin/cos in the IK functions, as CasADi's
+# evaluation does: then only the operation order could differ, and it does not: measured 0.0
+# (bit-identical) on every output of all 1000 stress states, converged, damped and at the cap, on
+# both robots. The issue's bound is 1e-11; the test holds the C to rounding of one operation.
+TOL_C_VS_CASADI = 1e-14
+# The same C built with --trig inline (the files' own sin/cos, <= 1 ulp from libm's): what that ulp
+# becomes depends on the state:
+# - converged and undamped: the QP's q̇, y and residual to the issue's 1e-11 (measured <= 8.2e-12;
+#   q̇ <= 2.6e-12);
 # - everywhere else the IK tier of tests/test_ik.py: near singularities (damped) eq. (19)'s own solve,
 #   the same graph as <robot>_ik_step's, amplifies the ulp by its condition number (its qdot_ns
 #   output: measured up to 2.2e-10, q̇ 2.1e-10);
 # - at the iteration cap the output is an unconverged iterate, not a smooth function of the inputs:
 #   only the box is guaranteed (measured up to 6.7e-9 in y, 1.1e-9 in the residual on these states).
-TOL_C_VS_CASADI_QP = 1e-11
-TOL_C_VS_CASADI_IK = 1e-9
-TOL_C_VS_CASADI_CAP = 1e-7
+TOL_INLINE_QP = 1e-11
+TOL_INLINE_IK = 1e-9
+TOL_INLINE_CAP = 1e-7
 N_STRESS = 1000
-# The same C built with --trig libm (sin/cos from libm as CasADi's evaluation calls them): then
-# only the operation order could differ, and it does not: measured 0.0 (bit-identical) on every
-# output of all 1000 stress states, converged, damped and at the cap, on both robots.
-TOL_C_LIBM_VS_CASADI = 1e-14
 # The campaign with --method qp: the issue's success rate, on a seeded subset (the full 10,000
 # targets per robot are a measured figure in docs/ik.md).
 CAMPAIGN_SUCCESS = 0.995
@@ -227,9 +229,11 @@ def casadi_outputs(f: ca.Function, states: list[dict]) -> list[dict[str, np.ndar
             for j in range(len(states))]
 
 
-def test_generated_c_equals_casadi_and_stays_in_the_box(robot):
-    states = stress_states(robot, N_STRESS, seed=0)
-    c = model_of(robot, "c").ik_step_qp
+def compare_on_stress_states(robot, c, states) -> dict:
+    """The generated step `c` against CasADi's evaluation on `states`: the box holds exactly (also at
+    the cap), the active set and the iteration count equal CasADi's; returns the worst relative
+    difference per output and class (converged, damped, cap), the count of each solver branch and the
+    states whose convergence verdict differs (at ‖∇d‖∞ within rounding of tol)."""
     f = ik_qp.build_ik_step_qp(robot)
     names, outs = f.name_in(), f.name_out()
     reference = casadi_outputs(f, states)
@@ -260,36 +264,39 @@ def test_generated_c_equals_casadi_and_stays_in_the_box(robot):
     print(json.dumps({"robot": robot.name, **kinds, "status_flips": flips,
                       **{k: {n: f"{v:.1e}" for n, v in d.items() if v > 0} for k, d in worst.items()}}))
     assert min(kinds.values()) >= 10  # every branch of the solver was exercised
-    assert len(flips) <= 2
-    for name in ("qdot", "y", "task_residual", "eta", "e", "e_pos", "e_rot", "w", "lambda2", "cos_theta"):
-        assert worst["converged"][name] <= TOL_C_VS_CASADI_QP, name
-    assert max(worst["converged"].values()) <= TOL_C_VS_CASADI_IK  # qdot_ns: eq. (19) as <robot>_ik_step
-    assert max(worst["damped"].values(), default=0.0) <= TOL_C_VS_CASADI_IK
-    assert max(worst["cap"].values()) <= TOL_C_VS_CASADI_CAP
+    return {"worst": worst, "kinds": kinds, "flips": flips}
 
 
-def test_generated_c_with_libm_trig_equals_casadi_on_every_stress_state(robot, tmp_path):
-    """What the inline trig's ulp becomes above is the state's conditioning, not the C: built with
-    libm's sin/cos the generated step equals CasADi's evaluation on all 1000 stress states."""
+def test_generated_c_equals_casadi_and_stays_in_the_box(robot):
+    """The shipped C (libm's sin/cos in the IK functions, --trig auto) on the 1000 stress states: the
+    same statuses as CasADi's evaluation and every output equal to rounding, also where the state is
+    damped or the iterations stop at the cap."""
+    r = compare_on_stress_states(robot, model_of(robot, "c").ik_step_qp, stress_states(robot, N_STRESS, seed=0))
+    assert r["flips"] == []
+    for cls, d in r["worst"].items():
+        assert max(d.values(), default=0.0) <= TOL_C_VS_CASADI, (cls, d)
+
+
+def test_generated_c_with_inline_trig_on_the_stress_states(robot, tmp_path):
+    """Built with the files' own sin/cos (--trig inline) the step still holds the box exactly and
+    reports CasADi's active sets and iteration counts; its values differ by the ulp of sin/cos times
+    the state's conditioning (the tiers above), which is why --trig auto gives the IK functions libm's."""
     import ctypes
 
     from cobot_casadi.codegen.emit import write_robot
     from cobot_casadi.runtime.compiled import CFunction, compile_shared
 
-    folder = write_robot(robot, tmp_path, trig="libm")
+    folder = write_robot(robot, tmp_path, trig="inline")
     lib = ctypes.CDLL(str(compile_shared([folder / f"{robot.name}_ik_step_qp.c"])))
     c = CFunction(lib, f"{robot.name}_ik_step_qp")
-    states = stress_states(robot, N_STRESS, seed=0)
-    f = ik_qp.build_ik_step_qp(robot)
-    names = f.name_in()
-    worst, at_cap = 0.0, 0
-    for st, ref in zip(states, casadi_outputs(f, states)):
-        oc = dict(zip(c.out_names, c(*[st[k] for k in names])))
-        at_cap += bool(int(oc["status"]) & ik_qp.STATUS_ITERATION_CAP)
-        for name, b in ref.items():
-            worst = max(worst, float(np.max(np.abs(np.ravel(oc[name]) - b) / np.maximum(1.0, np.abs(b)))))
-    assert at_cap >= 10  # the unconverged iterates are compared too
-    assert worst <= TOL_C_LIBM_VS_CASADI, worst
+    r = compare_on_stress_states(robot, c, stress_states(robot, N_STRESS, seed=0))
+    worst = r["worst"]
+    assert len(r["flips"]) <= 2
+    for name in ("qdot", "y", "task_residual", "eta", "e", "e_pos", "e_rot", "w", "lambda2", "cos_theta"):
+        assert worst["converged"][name] <= TOL_INLINE_QP, name
+    assert max(worst["converged"].values()) <= TOL_INLINE_IK  # qdot_ns: eq. (19) as <robot>_ik_step
+    assert max(worst["damped"].values(), default=0.0) <= TOL_INLINE_IK
+    assert max(worst["cap"].values()) <= TOL_INLINE_CAP
 
 
 def test_invalid_parameters_and_continuous_joints(cobot7):

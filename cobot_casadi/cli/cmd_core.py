@@ -137,8 +137,9 @@ def register(sub) -> None:
     p = sub.add_parser("generate", help="generate the C of a robot file into DIR/<robot>/")
     add_robot_argument(p)
     p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--trig", choices=TRIG_MODES, default="inline",
-                   help="sin/cos: the files' own, right under -ffast-math (inline, default) or the platform's libm")
+    p.add_argument("--trig", choices=TRIG_MODES, default="auto",
+                   help="sin/cos: auto (default) = libm's in the IK functions (bit for bit CasADi's evaluation) and the files' own, "
+                        "right under -ffast-math, elsewhere; inline = the files' own everywhere; libm = the platform's everywhere")
     p.set_defaults(run=run_generate)
 
     p = sub.add_parser("eval", help="evaluate the generated C at a state; prints JSON (one matrix row per line)")

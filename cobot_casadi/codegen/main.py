@@ -1,4 +1,4 @@
-"""``python -m gen [--check] [--trig inline|libm] [ROBOT.toml ...]``: regenerate the committed ``generated/`` tree of a
+"""``python -m gen [--check] [--trig auto|inline|libm] [ROBOT.toml ...]``: regenerate the committed ``generated/`` tree of a
 checkout for every shipped robot (or the named robot files).
 
 With ``--check`` nothing is written: the C is generated in memory and compared with the committed
@@ -21,7 +21,7 @@ from .trig import TRIG_MODES
 MAX_DIFF_LINES = 200
 
 
-def check(robots, out_dir: Path, whole_tree: bool = True, trig: str = "inline") -> int:
+def check(robots, out_dir: Path, whole_tree: bool = True, trig: str = "auto") -> int:
     """Compare the C of `robots` with `out_dir`; `whole_tree`: also report folders of no robot
     (only when every shipped robot is checked: naming some robots checks just theirs)."""
     stale = 0
@@ -63,8 +63,9 @@ def check(robots, out_dir: Path, whole_tree: bool = True, trig: str = "inline") 
 def main(argv=None, robots_dir: Path = ROBOTS_DIR, out_dir: Path = GENERATED_DIR) -> int:
     ap = argparse.ArgumentParser(prog="python -m gen", description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="compare with generated/ instead of writing; exit 1 when stale")
-    ap.add_argument("--trig", choices=TRIG_MODES, default="inline",
-                    help="sin/cos: the files' own, right under -ffast-math (inline, default) or the platform's libm")
+    ap.add_argument("--trig", choices=TRIG_MODES, default="auto",
+                    help="sin/cos: auto (default) = libm's in the IK functions (bit for bit CasADi's evaluation) and the files' own, "
+                         "right under -ffast-math, elsewhere; inline = the files' own everywhere; libm = the platform's everywhere")
     ap.add_argument("robots", nargs="*", type=Path, help=f"robot files (default: every {robots_dir.name}/*.toml)")
     args = ap.parse_args(argv)
     try:

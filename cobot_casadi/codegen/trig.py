@@ -12,7 +12,10 @@ calls to static inline helpers that it inserts once per file:
   compiler reassociates), then fdlibm's minimax kernels: within 1 ulp of libm on joint ranges, the
   same bits under every flag set without FMA contraction (tests/test_flags.py). NaN, ±inf and
   |x| ≥ 1e6 rad give NaN (with ``-ffinite-math-only`` the compiler may assume no NaN: finite inputs
-  stay exact). ``trig="libm"`` calls the platform's sin/cos instead (for a vendor-optimised libm).
+  stay exact). ``trig="libm"`` calls the platform's sin/cos instead: the generator's default
+  (``--trig auto``, ``emit.file_trig``) does so in the IK functions, whose solves amplify sin/cos's
+  last bit, so that they reproduce CasADi's evaluation bit for bit; ``--trig libm`` in every file
+  (for a vendor-optimised libm), ``--trig inline`` in none.
 * ``<f>_math_sqrt``, ``_atan2``, ``_tan``, ``_fabs`` (and ``_sin``, ``_cos`` with ``trig="libm"``): the
   float or the double function, chosen by ``sizeof(casadi_real)`` at compile time.
 """
@@ -20,7 +23,9 @@ from __future__ import annotations
 
 import re
 
-TRIG_MODES = ("inline", "libm")
+TRIG_MODES = ("auto", "inline", "libm")  # of the generator; a file is "inline" or "libm" (``emit.file_trig``)
+FILE_TRIG = ("inline", "libm")
+
 
 _INLINE = r"""
 /* the file's own math helpers (cobot_casadi/codegen/trig.py): always inlined where the compiler allows it, also at -Os */
@@ -179,8 +184,8 @@ def inline_math(src: str, prefix: str, trig: str = "inline") -> str:
     """`src` with every ``=sin(``, ``=cos(``, ``=tan(``, ``=sqrt(``, ``=atan2(`` and CasADi's
     casadi_fabs calling the file's own static inline helpers: sin/cos without libm (``trig="inline"``)
     or libm's (``"libm"``), the others in the precision of casadi_real."""
-    if trig not in TRIG_MODES:
-        raise ValueError(f"trig must be one of {TRIG_MODES}, got {trig!r}")
+    if trig not in FILE_TRIG:
+        raise ValueError(f"a file's trig must be one of {FILE_TRIG}, got {trig!r}")
     used = {m.group(1) for m in _CALL.finditer(src)}
     has_fabs = "casadi_real casadi_fabs(casadi_real x) {" in src
     if not used and not has_fabs:
