@@ -92,8 +92,8 @@ def test_strict_c99_compile_and_no_writable_globals(tmp_path, robot, real):
     nm = subprocess.run(["nm", *map(str, objs)], capture_output=True, text=True, check=True).stdout
     writable = [line for line in nm.splitlines() if re.match(r"^[0-9a-f]+ [BbDdCcGgSs] ", line)]
     assert writable == [], writable
-    # the generated code computes sin and cos itself (static inline), but in the IK functions
-    # (registry.LIBM_TRIG, --trig auto: libm's, and the sincos gcc makes of a sin and a cos of one
+    # the generated code computes sin and cos itself (static inline), but in the IK functions' double
+    # build (registry.LIBM_TRIG, --trig auto: libm's, and the sincos gcc makes of a sin and a cos of one
     # angle where the C library has it); only these libm calls remain, and the memset/memcpy gcc may
     # make of a clearing or copying loop (CasADi's casadi_clear in the work-array functions; GCC
     # requires every environment, freestanding included, to provide them)
@@ -104,12 +104,12 @@ def test_strict_c99_compile_and_no_writable_globals(tmp_path, robot, real):
         out = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
         undefined = {line.split()[-1] for line in out.splitlines() if re.match(r"^\s+U ", line)}
         allowed = {"tan", "atan2", "sqrt", "fabs", "tanf", "atan2f", "sqrtf", "fabsf"} | compiler_calls
-        if obj.stem[len(robot.name) + 1:] in LIBM_TRIG:
+        if real == "double" and obj.stem[len(robot.name) + 1:] in LIBM_TRIG:
             allowed |= libm_trig
             used_trig |= undefined & libm_trig
         assert undefined <= allowed, (obj.name, undefined - allowed)
         assert not any("alloc" in u or "free" in u for u in undefined)
-    assert used_trig, "no IK function calls libm's sin/cos"
+    assert bool(used_trig) == (real == "double"), used_trig  # the float build: every file's own trig
 
 
 def test_includes_only_math_h(robot):

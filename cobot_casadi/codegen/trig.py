@@ -24,7 +24,7 @@ from __future__ import annotations
 import re
 
 TRIG_MODES = ("auto", "inline", "libm")  # of the generator; a file is "inline" or "libm" (``emit.file_trig``)
-FILE_TRIG = ("inline", "libm")
+FILE_TRIG = ("inline", "libm", "libm-double")  # libm-double: libm's in double, the file's own in float
 
 
 _INLINE = r"""
@@ -176,14 +176,30 @@ _MATH = {
 """,
 }
 
+# "libm-double": libm's sin/cos when casadi_real is double (where CasADi's own evaluation calls the
+# same libm, the C reproduces it bit for bit), the file's own in a float build (no bit-identity to
+# keep there: the float trig stays flag-proof and needs no libm sinf/cosf, ~5k instructions per QP
+# tick on the Cortex-M4F with newlib's)
+_BY_PRECISION = {
+    "sin": r"""{p}_INLINE casadi_real {p}_math_sin(casadi_real x) {{
+  return sizeof(casadi_real) < sizeof(double) ? {p}_sin(x) : (casadi_real)sin((double)x);
+}}
+""",
+    "cos": r"""{p}_INLINE casadi_real {p}_math_cos(casadi_real x) {{
+  return sizeof(casadi_real) < sizeof(double) ? {p}_cos(x) : (casadi_real)cos((double)x);
+}}
+""",
+}
+
 _CALL = re.compile(r"=(sin|cos|tan|sqrt|atan2)\(")
 _FABS_BODY = "  return fabs(x);\n"  # inside CasADi's casadi_fabs helper (its C99 branch)
 
 
 def inline_math(src: str, prefix: str, trig: str = "inline") -> str:
     """`src` with every ``=sin(``, ``=cos(``, ``=tan(``, ``=sqrt(``, ``=atan2(`` and CasADi's
-    casadi_fabs calling the file's own static inline helpers: sin/cos without libm (``trig="inline"``)
-    or libm's (``"libm"``), the others in the precision of casadi_real."""
+    casadi_fabs calling the file's own static inline helpers: sin/cos without libm (``trig="inline"``),
+    libm's (``"libm"``) or libm's in double and the file's own in float (``"libm-double"``), the
+    others in the precision of casadi_real."""
     if trig not in FILE_TRIG:
         raise ValueError(f"a file's trig must be one of {FILE_TRIG}, got {trig!r}")
     used = {m.group(1) for m in _CALL.finditer(src)}
@@ -194,11 +210,12 @@ def inline_math(src: str, prefix: str, trig: str = "inline") -> str:
     if anchor not in src:  # pragma: no cover - guards the post-processing against CasADi changes
         raise RuntimeError(f"unexpected CasADi output for {prefix}")
     own_trig = trig == "inline" and bool(used & {"sin", "cos"})
-    parts = [_INLINE] + ([_TRIG] if own_trig else [])
+    by_precision = trig == "libm-double" and bool(used & {"sin", "cos"})
+    parts = [_INLINE] + ([_TRIG] if own_trig or by_precision else [])
     wrapped = [n for n in ("sin", "cos") if n in used and not own_trig] + [n for n in ("sqrt", "atan2", "tan") if n in used]
     wrapped += ["fabs"] if has_fabs else []
     if wrapped:
-        parts.append(_MATH_HEAD + "".join(_MATH[n] for n in wrapped))
+        parts.append(_MATH_HEAD + "".join((_BY_PRECISION if by_precision and n in _BY_PRECISION else _MATH)[n] for n in wrapped))
     block = "".join(p.lstrip("\n") for p in parts).format(p=prefix)
     src = src.replace(anchor, block + "\n" + anchor, 1)
     src = _CALL.sub(lambda m: f"={prefix}_{m.group(1)}(" if own_trig and m.group(1) in ("sin", "cos")
