@@ -296,7 +296,8 @@ def merge_results(base: dict, extra: dict) -> dict:
     out = dict(base)
     out.update(ns=list(rows), rows={str(n): r for n, r in rows.items()}, functions=functions,
                fits=fits(rows, functions), skipped_from=skipped,
-               merged_from=[{"functions": extra["functions"], "ns": extra["ns"], "wall_s": extra.get("wall_s"),
+               merged_from=[*base.get("merged_from", []),  # every merge kept, in order
+                            {"functions": extra["functions"], "ns": extra["ns"], "wall_s": extra.get("wall_s"),
                              "compile_budget_s": extra.get("compile_budget_s")}],
                wall_s=(base.get("wall_s") or 0) + (extra.get("wall_s") or 0))
     return out
