@@ -8,6 +8,7 @@ import os
 import re
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -245,6 +246,88 @@ def test_robot_changed_in_memory_gets_its_own_c(cobot7):
     m_edited = Model(edited, "c").mass(q)
     assert np.allclose(m_edited, Model(edited, "casadi").mass(q), atol=TOL_SAME_GRAPH, rtol=0)
     assert not np.allclose(m_edited, Model(cobot7, "c").mass(q), atol=1e-6, rtol=0)
+
+
+# A one-joint robot: its generated C is quick to write (the cache tests below).
+PENDULUM = """name = "pend"
+dh = "standard"
+
+[[joint]]
+a = 0.3
+alpha = 0.0
+d = 0.1
+offset = 0.0
+q_min = -3.0
+q_max = 3.0
+mass = 2.0
+com = [-0.15, 0.0, 0.0]
+inertia = [0.01, 0.02, 0.02, 0.0, 0.0, 0.0]
+"""
+
+
+def _write_first_meanwhile(monkeypatch, out_dir_of):
+    """Make emit.robot_files also do what a second process generating the same robot does meanwhile:
+    rename its complete folder (the same files, plus a marker) into out_dir_of()/<robot>/ first."""
+    from cobot_casadi.codegen import emit
+
+    real = emit.robot_files
+
+    def robot_files_and_the_other_process(robot, trig="inline"):
+        files = real(robot, trig)
+        other = out_dir_of() / robot.name
+        other.mkdir(parents=True)
+        for name, text in files.items():
+            (other / name).write_text(text, encoding="utf-8")
+        (other / "written-first").write_text("the other process")
+        return files
+
+    monkeypatch.setattr(emit, "robot_files", robot_files_and_the_other_process)
+
+
+def test_write_robot_without_replace_keeps_the_folder_written_first(tmp_path, monkeypatch):
+    """write_robot(replace=False) (a cache shared by parallel processes): the folder another process
+    renamed into place first stays, this one's copy goes, nothing else is left; replace=True (the
+    default, `generate` and `python -m gen`) swaps in its own copy."""
+    from cobot_casadi.codegen.emit import write_robot
+    from cobot_casadi.robot import load_robot
+
+    (tmp_path / "pend.toml").write_text(PENDULUM)
+    robot = load_robot(tmp_path / "pend.toml")
+    out = tmp_path / "out"
+    _write_first_meanwhile(monkeypatch, lambda: out)
+    got = write_robot(robot, out, replace=False)
+    assert got == out / "pend" and (got / "written-first").is_file()
+    assert sorted(p.name for p in out.iterdir()) == ["pend"]  # no temporary folder left
+    out = tmp_path / "out2"
+    got = write_robot(robot, out)
+    assert got == out / "pend" and not (got / "written-first").exists() and (got / "pend.h").is_file()
+    assert sorted(p.name for p in out.iterdir()) == ["pend"]
+
+
+def test_cache_folder_written_by_a_parallel_process_is_kept(tmp_path, monkeypatch):
+    """Two processes (pytest -n workers) that need the same robot's C generated into the shared cache
+    both write it: the second must keep the first's folder (which the first may be compiling from)
+    rather than move it away, and the C compiled from it is the robot's."""
+    from cobot_casadi.robot import load_robot
+    from cobot_casadi.runtime import Model, compiled
+
+    monkeypatch.setenv("COBOT_CASADI_CACHE", str(tmp_path / "cache"))
+    (tmp_path / "pend.toml").write_text(PENDULUM)
+    robot = load_robot(tmp_path / "pend.toml")
+    where = {}
+    real_write = compiled.write_robot
+
+    def write_robot(robot, out_dir, *args, **kw):
+        where["out"] = Path(out_dir)
+        return real_write(robot, out_dir, *args, **kw)
+
+    monkeypatch.setattr(compiled, "write_robot", write_robot)
+    _write_first_meanwhile(monkeypatch, lambda: where["out"])
+    src = compiled.generated_sources(robot)
+    assert src == where["out"] / "pend" and (src / "written-first").is_file()
+    assert sorted(p.name for p in where["out"].iterdir()) == ["pend"]
+    q = np.array([0.7])
+    assert np.allclose(Model(robot, "c").mass(q), Model(robot, "casadi").mass(q), atol=TOL_SAME_GRAPH, rtol=0)
 
 
 def test_gen_check_of_one_robot_checks_only_that_robot():

@@ -223,8 +223,13 @@ def robot_files(robot: Robot, trig: str = "inline") -> dict[str, str]:
     return files
 
 
-def write_robot(robot: Robot, out_dir: Path, trig: str = "inline") -> Path:
-    """Write `out_dir/<robot>/` atomically (a temporary folder renamed into place)."""
+def write_robot(robot: Robot, out_dir: Path, trig: str = "inline", replace: bool = True) -> Path:
+    """Write `out_dir/<robot>/` atomically (a temporary folder renamed into place).
+
+    ``replace=False``: a folder already there (or put there by another process while this one
+    wrote its own) is kept and this one's copy dropped: for a cache shared by parallel processes,
+    whose folder name is a hash of everything the files depend on (the files are the same), so no
+    reader ever sees the folder missing or half written."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / robot.name
@@ -233,10 +238,17 @@ def write_robot(robot: Robot, out_dir: Path, trig: str = "inline") -> Path:
     try:
         for name, text in files.items():
             (tmp / name).write_text(text, encoding="utf-8")
-        if target.exists():
-            old = target.with_name(f".{robot.name}-old")
-            shutil.rmtree(old, ignore_errors=True)
-            target.rename(old)
+        if not replace:
+            try:
+                tmp.rename(target)
+            except OSError:  # ENOTEMPTY/EEXIST: another process renamed its complete copy in first
+                if not target.is_dir():
+                    raise
+        elif target.exists():
+            # the old folder moves into a fresh temporary folder of its own (no fixed name that two
+            # writers could share), then goes
+            old = Path(tempfile.mkdtemp(prefix=f".{robot.name}-old-", dir=out_dir))
+            target.rename(old / robot.name)
             tmp.rename(target)
             shutil.rmtree(old)
         else:

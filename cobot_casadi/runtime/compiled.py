@@ -110,7 +110,7 @@ def generated_sources(robot: Robot) -> Path:
     if not (target / robot.name / f"{robot.name}.h").exists():
         if header.exists():
             print(f"note: {committed} does not match {robot.source}; generating into the cache", file=sys.stderr)
-        write_robot(robot, target)
+        write_robot(robot, target, replace=False)  # parallel processes (pytest -n) may share the cache
     return target / robot.name
 
 
