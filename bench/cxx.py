@@ -96,14 +96,17 @@ def build(prog: Program, log: Callable[[str], None]) -> dict:
     cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = err = ""
     if not obj.exists():
-        proc = subprocess.Popen([*map(str, prog.compile), "-c", "-o", str(obj) + ".tmp"], stdout=subprocess.PIPE,
+        # a temporary name of this process's own: two processes compiling the same program into the
+        # shared cache (two bench runs, pytest -n workers) must not write one file
+        obj_tmp = folder / f".{prog.name}.{os.getpid()}.o"
+        proc = subprocess.Popen([*map(str, prog.compile), "-c", "-o", str(obj_tmp)], stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
         out, err = _wait(proc, prog.name, t0, log)
         if proc.returncode != 0:
             log_file.write_text(out + err, encoding="utf-8")
-            Path(str(obj) + ".tmp").unlink(missing_ok=True)
+            obj_tmp.unlink(missing_ok=True)
             raise BuildFailed(f"{prog.name}: compile failed ({proc.returncode}); log: {log_file}\n{err.strip()[-3000:]}")
-        os.replace(str(obj) + ".tmp", obj)
+        os.replace(obj_tmp, obj)
     compile_s = time.perf_counter() - t0
     tmp = folder / f".{prog.name}.{os.getpid()}"
     link_cmd = [str(prog.compile[0]), str(obj), "-o", str(tmp), *map(str, prog.link)]
@@ -117,7 +120,9 @@ def build(prog: Program, log: Callable[[str], None]) -> dict:
     info = {"command": prog.command(binary), "compile_s": round(compile_s, 1),
             "cpu_s": round((cpu1.ru_utime + cpu1.ru_stime) - (cpu0.ru_utime + cpu0.ru_stime), 1),
             "max_rss_mb": round(cpu1.ru_maxrss / 1024), "key": prog.key()}
-    meta.write_text(json.dumps(info, indent=1) + "\n", encoding="utf-8")
+    meta_tmp = folder / f".build.{os.getpid()}.json"  # renamed into place: a reader never sees half of it
+    meta_tmp.write_text(json.dumps(info, indent=1) + "\n", encoding="utf-8")
+    os.replace(meta_tmp, meta)
     log(f"{prog.name}: compiled in {compile_s:.0f} s wall, {info['cpu_s']:.0f} s CPU")
     return {**info, "binary": binary, "cached": False}
 
