@@ -330,6 +330,27 @@ def test_cache_folder_written_by_a_parallel_process_is_kept(tmp_path, monkeypatc
     assert np.allclose(Model(robot, "c").mass(q), Model(robot, "casadi").mass(q), atol=TOL_SAME_GRAPH, rtol=0)
 
 
+def test_parallel_processes_compile_a_library_once(tmp_path):
+    """Two processes (pytest -n workers) that need the same library at once: one compiles it, the
+    other waits for it (compile_shared's lock) and loads the same file, instead of compiling its own
+    copy (a fresh cache: every shipped robot's library was compiled by each worker)."""
+    log, cc = tmp_path / "cc.log", tmp_path / "cc"
+    cc.write_text(f'#!/bin/sh\necho "$@" >> "{log}"\nsleep 2\nexec cc "$@"\n')  # logs, and is slow
+    cc.chmod(0o755)
+    src = tmp_path / "twice.c"
+    src.write_text("double twice(double x) { return 2.0 * x; }\n")
+    code = ("import sys; from pathlib import Path; from cobot_casadi.runtime.compiled import compile_shared; "
+            "print(compile_shared([Path(sys.argv[1])]))")
+    env = dict(os.environ, CC=str(cc), COBOT_CASADI_CACHE=str(tmp_path / "cache"), PYTHONPATH=str(REPO))
+    procs = [subprocess.Popen([PYTHON, "-c", code, str(src)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, env=env) for _ in range(2)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [err[-2000:] for _, err in outs]
+    assert outs[0][0].strip() == outs[1][0].strip() and Path(outs[0][0].strip()).is_file()
+    compiles = [line for line in log.read_text().splitlines() if " -c " in f" {line} "]
+    assert len(compiles) == 1, compiles
+
+
 def test_gen_check_of_one_robot_checks_only_that_robot():
     """`python -m gen --check robots/cobot7.toml` must not call the other robots' folders extra."""
     res = subprocess.run([PYTHON, "-m", "gen", "--check", "robots/cobot7.toml"], cwd=REPO, capture_output=True, text=True)

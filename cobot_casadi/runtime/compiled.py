@@ -16,6 +16,7 @@ True
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
 import os
@@ -24,6 +25,11 @@ import sys
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # not POSIX
+    fcntl = None
 
 import casadi as ca
 import numpy as np
@@ -66,6 +72,28 @@ def compile_shared(sources: list[Path], include_dirs: list[Path] = (), defines: 
     out = cache_dir() / f"lib-{h.hexdigest()[:24]}.so"
     if out.exists():
         return out
+    with _compile_lock(out):  # another process (a pytest -n worker) compiling the same library: wait for it
+        if out.exists():
+            return out
+        return _compile_into(out, sources, include_dirs, defines, cflags)
+
+
+@contextlib.contextmanager
+def _compile_lock(out: Path):
+    """An exclusive lock on `out`'s lock file (POSIX flock) while it is compiled: parallel processes
+    that need the same library compile it once (the result is renamed into place either way)."""
+    if fcntl is None:  # no flock here: each process compiles its own copy, renamed into place
+        yield
+        return
+    with open(out.with_name(out.name + ".lock"), "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def _compile_into(out: Path, sources: list[Path], include_dirs, defines, cflags) -> Path:
     flags = [*cflags, *(f"-D{d}" for d in defines), *(f"-I{d}" for d in include_dirs)]
     with tempfile.TemporaryDirectory(dir=out.parent, prefix=".build-") as build:
         objects = [Path(build) / f"{k}-{src.stem}.o" for k, src in enumerate(sources)]
