@@ -363,12 +363,14 @@ def test_ik_campaign_command_prints_the_keys(capsys):
         assert key in res
 
 
-def test_bad_values_are_one_line_errors(capsys):
+def test_bad_values_are_one_line_errors(capsys, tmp_path):
     from cobot_casadi.cli.main import main
 
-    assert main(["ik", "robots/cobot7.toml", "--path", "line", "--dt", "0.3", "--tf", "1", "--out", "/tmp/x"]) == 2
+    out = tmp_path / "x"  # a folder of the test's own (not a fixed /tmp/x that parallel runs share)
+    assert main(["ik", "robots/cobot7.toml", "--path", "line", "--dt", "0.3", "--tf", "1", "--out", str(out)]) == 2
     assert "whole number" in capsys.readouterr().err
-    assert main(["ik", "robots/cobot7.toml", "--path", "line", "--eta2-start", "1,2", "--out", "/tmp/x"]) == 2
+    assert main(["ik", "robots/cobot7.toml", "--path", "line", "--eta2-start", "1,2", "--out", str(out)]) == 2
+    assert not out.exists()  # nothing written
 
 
 def test_obstacle_run_keeps_farther_from_the_point(c7):
