@@ -2,7 +2,7 @@
 # One entry point for a fresh Debian 12 machine (Python 3.11): installs what the job needs, then runs it.
 #   bash run.sh        the main job: regenerate generated/, evaluate and validate the paper's robot,
 #                      then its IK on the circle (Fig. 4) and computed-torque tracking on the line (Fig. 5)
-#   bash run.sh test   the whole test suite (what CI runs)
+#   bash run.sh test   the whole test suite (what CI runs), one pytest worker per core (pytest-xdist)
 #   bash run.sh bench  every figure of BENCHMARKS.md, re-measured: python -m bench --all (hours on a small machine)
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -48,7 +48,7 @@ fi
 
 # --- Python packages, in a venv of the project's own (editable: the checkout is the package) ---
 #   main: cobot-casadi with casadi (pinned), numpy, matplotlib, rosbags, and PyPI `pin` (Pinocchio) for validate
-#   test: the same plus pytest, sympy, example-robot-data, import-linter, mcap and mcap-ros2-support
+#   test: the same plus pytest, pytest-xdist, sympy, example-robot-data, import-linter, mcap and mcap-ros2-support
 #   bench: pin, example-robot-data and the peers of python -m bench --peers: adam-robotics[casadi],
 #          cmeel-cppad, cmeel-cppadcodegen
 PY=.venv/bin/python
@@ -74,7 +74,10 @@ case "$what" in
     ;;
   test)
     "$PY" -m gen --check
-    "$PY" -m pytest -q
+    # -n auto: one worker per core; --dist loadgroup: the tests sharing a costly module fixture (a
+    # build folder, a venv, a simulated run; tests/conftest.py's XDIST_SHARED_FIXTURES) on one
+    # worker, every other test wherever a worker is free (-n 0: all in one process, as before).
+    "$PY" -m pytest -q -n auto --dist loadgroup
     ;;
   bench)
     "$PY" -m bench --all      # writes bench/results*.json, bench/scaling.json, docs/img/scaling.png, BENCHMARKS.md's tables

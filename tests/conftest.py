@@ -77,3 +77,78 @@ def states(robot):
 def task_path(robot, name: str, **kw):
     """The section-4 path `name` of `robot`'s shipped task (keywords as for paper_path)."""
     return paper_path(name, robot_task(robot), **kw)
+
+
+# ---------------------------------------------------------------------------------------------
+# pytest-xdist (`bash run.sh test` runs `pytest -n auto --dist loadgroup`): a module-scoped fixture
+# is built once per worker that runs a test using it. The tests of a module that share one of its
+# costly module-scoped fixtures (a build folder, a venv, a simulated run, a browser) are therefore
+# put in one xdist_group (one worker, the fixture built once); every other test is scheduled on its
+# own. Tests sharing two such fixtures join their groups (connected sets of tests and fixtures).
+# ---------------------------------------------------------------------------------------------
+XDIST_SHARED_FIXTURES = {
+    "test_any_robot.py": ("ur5_file",),  # the UR5 imported by the CLI
+    "test_c_harness.py": ("build", "panda_build", "python_runs", "python_loops"),  # make into one folder, Python loops
+    "test_cmake.py": ("arm3_dir", "installed"),  # cmake builds and installs
+    "test_flags.py": ("reference",),  # CasADi outputs on the seeded inputs of every function
+    "test_ik.py": ("circle_runs",),
+    "test_ik_qp.py": ("unshrunk_runs",),
+    "test_install.py": ("installed",),  # a venv with the wheel installed
+    "test_ros2_outputs.py": ("ik_dir", "control_dir", "browser"),  # CLI runs, headless Chromium
+    "test_trajopt.py": ("small",),
+    "test_urdf_import.py": ("bad_runs",),  # every bad URDF through the CLI
+    "test_urdf_exact.py": ("_summary",),  # its summary: the worst error over every robot of the module
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    if not config.pluginmanager.hasplugin("xdist"):
+        return
+    by_module: dict[str, list] = {}
+    for item in items:
+        by_module.setdefault(item.path.name, []).append(item)
+    for module, shared in XDIST_SHARED_FIXTURES.items():
+        parent: dict = {}  # union-find over fixture names
+
+        def find(x):
+            while parent.setdefault(x, x) != x:
+                x = parent[x]
+            return x
+
+        uses = []
+        for item in by_module.get(module, []):
+            names = [f for f in shared if f in getattr(item, "fixturenames", ())]
+            for f in names:
+                find(f)
+            for a, b in zip(names, names[1:]):
+                parent[find(a)] = find(b)
+            uses.append((item, names))
+        for item, names in uses:
+            if names:
+                members = sorted(f for f in parent if find(f) == find(names[0]))
+                item.add_marker(pytest.mark.xdist_group(f"{module.removesuffix('.py')}:{'+'.join(members)}"))
+
+
+def show_after_the_tests(config, text: str) -> None:
+    """Print `text` on the terminal even under capture: at once in a plain run; from a pytest-xdist
+    worker (whose output is not shown) it travels to the controller, which prints it in the summary
+    after the tests (the two hooks below)."""
+    if hasattr(config, "workeroutput"):
+        config.workeroutput.setdefault("cobot_casadi_shown", []).append(text)
+        return
+    capture = config.pluginmanager.getplugin("capturemanager")
+    with capture.global_and_fixture_disabled():
+        print("\n" + text)
+
+
+_shown_by_workers: list[str] = []
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    _shown_by_workers.extend(getattr(node, "workeroutput", {}).get("cobot_casadi_shown", []))
+
+
+def pytest_terminal_summary(terminalreporter):
+    for text in _shown_by_workers:
+        terminalreporter.write_line(text)

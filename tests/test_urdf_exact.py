@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import show_after_the_tests
 from urdf_random import N_RANDOM_CHAINS, random_chain_urdf
 
 pin = pytest.importorskip("pinocchio")
@@ -78,9 +79,7 @@ def _summary(request):
     lines = [f"URDF exact vs Pinocchio, worst relative error over {N_STATES} states each:"]
     lines += [f"  {q:6s} {w:.2e}  (tolerance {TOL_URDF_EXACT[q]:.0e}; {where})" for q, (w, where) in WORST.items()]
     lines.append(f"  time: {CLOCK.report()}")
-    capture = request.config.pluginmanager.getplugin("capturemanager")
-    with capture.global_and_fixture_disabled():  # shown without -s too
-        print("\n" + "\n".join(lines))
+    show_after_the_tests(request.config, "\n".join(lines))  # shown without -s too, also under pytest -n
 
 
 def _rel(ours, ref) -> float:
