@@ -84,7 +84,12 @@ cobot7_computed_torque_INLINE casadi_real cobot7_computed_torque_sincos(casadi_r
   const int ok = (x < (casadi_real)1e6) & (x > (casadi_real)-1e6);
   const casadi_real xi = ok ? x : (casadi_real)0;
   const casadi_real t = xi * (casadi_real)0.63661977236758134308; /* 2x/pi, |t| < 636620 */
-  const long k = (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5); /* round(t) */
+  /* k = round(t): double: floor(t + 0.5) as the truncation of t + 0.5 + 2^20 > 0, less 2^20 as an
+   * integer (no branch; the sum's ulp 2^-32 moves k only where t is that close to a half-integer,
+   * and |r| then exceeds pi/4 by < 4e-10); float (ulp 0.125 at 2^20): by the sign */
+  const long k = sizeof(casadi_real) < sizeof(double)
+      ? (long)(t < (casadi_real)0 ? t - (casadi_real)0.5 : t + (casadi_real)0.5)
+      : (long)(t + (casadi_real)1048576.5) - 1048576L;
   const casadi_real kf = (casadi_real)k;
   casadi_real r, z, sp, cp, w, d, e, s, c;
   if (sizeof(casadi_real) < sizeof(double)) {
