@@ -300,15 +300,15 @@ def test_library_has_no_writable_globals_and_needs_only_libm(build, variant):
     writable = [ln for ln in out.splitlines() if re.match(r"^\S*\s+[bBdDcCgGsS]\s", ln)]
     assert not writable, writable
     trig = re.compile(r"^(sin|cos|sincos)f?$")
-    ik_trig = set()
+    ik_trig, gen_undefined = set(), set()
     for obj in gen:
         undefined = nm_symbols(nm, [obj])[0] - defined
+        gen_undefined |= undefined
         if "float" not in variant and obj.stem[len("cobot7_"):] in LIBM_TRIG:
             ik_trig |= {s for s in undefined if trig.match(s)}
         else:
             assert not {s for s in undefined if trig.match(s)}, (obj.name, sorted(undefined))
     assert bool(ik_trig) == ("float" not in variant), ik_trig  # double: the IK functions call libm's
-    gen_undefined = nm_symbols(nm, gen)[0] - defined
     hand_undefined = nm_symbols(nm, hand)[0] - defined
     assert all(GENERATED_UNDEFINED.match(s) or trig.match(s) for s in gen_undefined), sorted(gen_undefined)
     assert all(HAND_WRITTEN_UNDEFINED.match(s) for s in hand_undefined), sorted(hand_undefined)

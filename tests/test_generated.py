@@ -90,8 +90,8 @@ def test_strict_c99_compile_and_no_writable_globals(tmp_path, robot, real):
     hdr = tmp_path / "use.c"
     hdr.write_text(f'#include "{robot.name}.h"\nint main(void) {{ return {robot.name.upper()}_N == {robot.n} ? 0 : 1; }}\n')
     subprocess.run(["gcc", *STRICT, f"-Dcasadi_real={real}", "-I", str(GENERATED / robot.name), str(hdr), "-o", str(tmp_path / "use")], check=True)
-    nm = subprocess.run(["nm", *map(str, objs)], capture_output=True, text=True, check=True).stdout
-    writable = [line for line in nm.splitlines() if re.match(r"^[0-9a-f]+ [BbDdCcGgSs] ", line)]
+    nm = {obj: subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout for obj in objs}
+    writable = [line for out in nm.values() for line in out.splitlines() if re.match(r"^[0-9a-f]+ [BbDdCcGgSs] ", line)]
     assert writable == [], writable
     # the generated code computes sin and cos itself (static inline), but in the IK functions' double
     # build (registry.LIBM_TRIG, --trig auto: libm's, and the sincos gcc makes of a sin and a cos of one
@@ -101,8 +101,7 @@ def test_strict_c99_compile_and_no_writable_globals(tmp_path, robot, real):
     compiler_calls = {"memset", "memcpy", "memmove"}
     libm_trig = {"sin", "cos", "sincos", "sinf", "cosf", "sincosf"}
     used_trig = set()
-    for obj in objs:
-        out = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
+    for obj, out in nm.items():
         undefined = {line.split()[-1] for line in out.splitlines() if re.match(r"^\s+U ", line)}
         allowed = {"tan", "atan2", "sqrt", "fabs", "tanf", "atan2f", "sqrtf", "fabsf"} | compiler_calls
         if real == "double" and obj.stem[len(robot.name) + 1:] in LIBM_TRIG:

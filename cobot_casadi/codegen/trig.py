@@ -12,10 +12,11 @@ calls to static inline helpers that it inserts once per file:
   compiler reassociates), then fdlibm's minimax kernels: within 1 ulp of libm on joint ranges, the
   same bits under every flag set without FMA contraction (tests/test_flags.py). NaN, ±inf and
   |x| ≥ 1e6 rad give NaN (with ``-ffinite-math-only`` the compiler may assume no NaN: finite inputs
-  stay exact). ``trig="libm"`` calls the platform's sin/cos instead: the generator's default
-  (``--trig auto``, ``emit.file_trig``) does so in the IK functions, whose solves amplify sin/cos's
-  last bit, so that they reproduce CasADi's evaluation bit for bit; ``--trig libm`` in every file
-  (for a vendor-optimised libm), ``--trig inline`` in none.
+  stay exact). ``trig="libm"`` calls the platform's sin/cos instead, ``"libm-double"`` only when
+  casadi_real is double: the generator's default (``--trig auto``, ``emit.file_trig``) gives the
+  IK functions the latter, as their solves amplify sin/cos's last bit and libm's reproduce CasADi's
+  evaluation bit for bit; ``--trig libm`` gives every file libm's (for a vendor-optimised libm),
+  ``--trig inline`` none.
 * ``<f>_math_sqrt``, ``_atan2``, ``_tan``, ``_fabs`` (and ``_sin``, ``_cos`` with ``trig="libm"``): the
   float or the double function, chosen by ``sizeof(casadi_real)`` at compile time.
 """
@@ -23,7 +24,7 @@ from __future__ import annotations
 
 import re
 
-TRIG_MODES = ("auto", "inline", "libm")  # of the generator; a file is "inline" or "libm" (``emit.file_trig``)
+TRIG_MODES = ("auto", "inline", "libm")  # of the generator; each file gets one of FILE_TRIG (``emit.file_trig``)
 FILE_TRIG = ("inline", "libm", "libm-double")  # libm-double: libm's in double, the file's own in float
 
 

@@ -195,6 +195,12 @@ class StepExpr:
     valid: ca.SX
 
 
+def weighted_jacobian(J, W_inv) -> ca.SX:
+    """J W⁻¹ for the diagonal W⁻¹ (n): column i of J times W_inv[i] (CasADi forms J_ri / W_i from
+    W_inv = 1 / W), the one formation eq. (12)'s solve and the QP step share, to the bit."""
+    return J * ca.repmat(W_inv.T, J.size1(), 1)
+
+
 def step_expressions(robot: Robot, q, eta_d, eta_d_dot, p, obstacle_p=None, fade=None) -> StepExpr:
     """Eq. (19) at symbolic q, η_d, η̇_d and parameters p (layout in the module docstring).
 
@@ -245,7 +251,7 @@ def step_expressions(robot: Robot, q, eta_d, eta_d_dot, p, obstacle_p=None, fade
 
     # damped weighted pseudoinverse, eq. (12), in the one-solve form
     J = geometric_jacobian(ch)
-    JW = J * ca.repmat(W_inv.T, 6, 1)  # J W⁻¹
+    JW = weighted_jacobian(J, W_inv)
     A = JW @ J.T
     L0 = cholesky(A, floor=PIVOT_FLOOR)
     w = L0[0][0]

@@ -78,7 +78,8 @@ import casadi as ca
 import numpy as np
 
 from ..robot import Robot
-from .ik import STATUS_BAD_PARAMS, IKParams, n_params, param_fields, param_slices, step_expressions
+from .ik import (STATUS_BAD_PARAMS, IKParams, n_params, param_fields, param_slices, step_expressions,
+                 weighted_jacobian)
 from .linalg import cholesky, cholesky_solve_factored
 
 STATUS_ITERATION_CAP, STATUS_TASK_INFEASIBLE, STATUS_BOUND_ACTIVE = 8, 16, 32
@@ -349,7 +350,8 @@ def _start(d: dict) -> tuple[dict, dict]:
     stage 1 is proved infeasible inside the loop."""
     J, W, v, z0, lambda2, lam2_s, y0 = d["J"], d["W"], d["v"], d["z0"], d["lambda2"], d["lam2_s"], d["y0"]
     y_warm, warm = d["y_warm"], d["warm"]
-    W_inv, JW = 1.0 / W, J / ca.repmat(W.T, 6, 1)  # as step_expressions forms them (the same roundings)
+    W_inv = 1.0 / W
+    JW = weighted_jacobian(J, W_inv)  # as step_expressions forms it (the same roundings)
     A = ca.SX(6, 6)
     for k, (r, c) in enumerate(_LOWER6):
         A[r, c] = d["A"][k]  # eq. (19)'s A = J W⁻¹ Jᵀ, its lower half: all that cholesky reads
