@@ -153,7 +153,11 @@ def test_c_equals_casadi(robot, c_model, sx_model, states):
 
 # Today's C vs the C generated before the general joint model (ed90983, DH matrices), on the seeded
 # inputs stored by tests/fixtures/dh_golden.py: only the grouping of the same arithmetic changed.
-TOL_DH_UNCHANGED = 1e-13  # measured <= 2.1e-14 (cobot7 forward_dynamics), 1.6e-14 (panda forward_dynamics)
+TOL_DH_UNCHANGED = 1e-13  # measured <= 1.5e-14 (cobot7 forward_dynamics), 1.0e-14 (cobot7 computed_torque)
+# The forward dynamics since the regrouped inertial parameters (other arithmetic, not just another
+# grouping), rounding amplified by cond(M): measured 1.0e-13 (panda), 1.5e-14 (cobot7). Against
+# Pinocchio's aba at the same inputs today's C is the closer one: 2.7e-14 (panda; the old C 7.5e-14).
+TOL_DH_UNCHANGED_FD = 1e-12
 # The IK functions solve with J W^-1 J^T, which amplifies the <= 1 ulp between the old C's own
 # sin/cos and libm's, which today's IK C calls (--trig auto; the symbolic model is unchanged, next
 # test): measured 4.0e-13 (cobot7 ik_step_rate), 4.4e-13 (panda ik_solve), 1.4e-12 (panda ik_step_rate).
@@ -190,7 +194,9 @@ def test_dh_robots_compute_what_they_computed_before_the_general_model(name):
 
     model = model_of(load_robot(name), "c")
     worst = _worst_against_golden(name, lambda s, *args: model.functions[s](*args), "out")
-    bad = {s: w for s, w in worst.items() if w > (TOL_DH_UNCHANGED_IK if s.startswith("ik_") else TOL_DH_UNCHANGED)}
+    tol = {s: TOL_DH_UNCHANGED_IK if s.startswith("ik_") else TOL_DH_UNCHANGED_FD if s == "forward_dynamics" else TOL_DH_UNCHANGED
+           for s in worst}
+    bad = {s: w for s, w in worst.items() if w > tol[s]}
     assert bad == {}, bad
 
 

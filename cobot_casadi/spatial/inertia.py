@@ -138,3 +138,50 @@ def lump(bodies: Iterable[Body]) -> Body:
         if b.mass:
             I = I + parallel_axis(b.mass, np.asarray(b.com, dtype=float) - com)
     return Body(mass, com, 0.5 * (I + I.T))
+
+
+class InertiaAboutOrigin(NamedTuple):
+    """A body's inertial parameters about a frame's origin, in that frame's axes: mass m (kg),
+    first moment h = m c (kg m) and inertia I_O (3x3, kg m^2) about the origin. Linear in the
+    body, so it also holds the non-physical parameter sets of :func:`regrouped` (m = 0, h ≠ 0)."""
+    mass: float
+    first_moment: np.ndarray
+    inertia: np.ndarray
+
+
+def about_origin(body: Body) -> InertiaAboutOrigin:
+    """``body`` as (m, m c, I_C + m(|c|² E − c cᵀ)) about its frame's origin.
+
+    >>> about_origin(Body(2.0, np.array([0.0, 0.0, 1.0]), np.eye(3))).inertia.tolist()
+    [[3.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 0.0, 1.0]]
+    """
+    m, c = float(body.mass), np.asarray(body.com, dtype=float)
+    return InertiaAboutOrigin(m, m * c, np.asarray(body.inertia, dtype=float) + parallel_axis(m, c))
+
+
+def moved_about_origin(b: InertiaAboutOrigin, R: np.ndarray, p: np.ndarray) -> InertiaAboutOrigin:
+    """``b`` given about the origin of frame B, about the origin of frame A where B has the pose
+    (R, p): u = R h, h' = u + m p, I' = R I Rᵀ + m(|p|² E − p pᵀ) + 2(p·u) E − u pᵀ − p uᵀ. Each
+    diagonal entry is summed over the two other axes, so a parameter that cancels is an exact 0.
+
+    >>> b = moved_about_origin(InertiaAboutOrigin(1.0, np.zeros(3), np.zeros((3, 3))), np.eye(3), np.array([0.0, 2.0, 0.0]))
+    >>> b.first_moment.tolist(), inertia_six(b.inertia)
+    ([0.0, 2.0, 0.0], (4.0, 0.0, 4.0, 0.0, 0.0, 0.0))
+    """
+    R, p = np.asarray(R, dtype=float), np.asarray(p, dtype=float)
+    m, u = float(b.mass), R @ np.asarray(b.first_moment, dtype=float)
+    I = R @ np.asarray(b.inertia, dtype=float) @ R.T
+    out = np.zeros((3, 3))
+    for r in range(3):
+        for c in range(3):
+            if r == c:
+                j, k = (r + 1) % 3, (r + 2) % 3
+                out[r, r] = I[r, r] + m * (p[j] * p[j] + p[k] * p[k]) + 2.0 * (p[j] * u[j] + p[k] * u[k])
+            else:
+                out[r, c] = 0.5 * (I[r, c] + I[c, r]) - m * p[r] * p[c] - (u[r] * p[c] + p[r] * u[c])
+    return InertiaAboutOrigin(m, u + m * p, out)
+
+
+def added(a: InertiaAboutOrigin, b: InertiaAboutOrigin) -> InertiaAboutOrigin:
+    """Two parameter sets about the same origin, summed (one rigid body)."""
+    return InertiaAboutOrigin(a.mass + b.mass, a.first_moment + b.first_moment, a.inertia + b.inertia)

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..robot import Robot
 from .kinematics import Chain, Step, chain, constant, dense_function, joint_motion, point_jacobian
+from .base_parameters import regrouped
 from .linalg import cholesky_solve, symmetric_from_upper
 
 Z = ca.SX([0.0, 0.0, 1.0])  # every joint's axis in its own body frame
@@ -154,11 +155,11 @@ def _sym_const(R0: np.ndarray, I: dict) -> dict:
     return {(r, c): rows[r][c] for r, c in _UPPER}
 
 
-def _body_numeric(body) -> tuple:
-    """A link in its body frame as floats: (m, m c, I_C + m(|c|²E − c cᵀ)), inertia about the origin."""
-    m, c = body.mass, np.asarray(body.com, dtype=float)
-    I = np.asarray(body.inertia, dtype=float) + m * (c @ c * np.eye(3) - np.outer(c, c))
-    return m, [float(x) for x in m * c], {(r, k): float(I[r, k]) for r, k in _UPPER}
+def _numeric(b) -> tuple:
+    """A parameter set about a body frame's origin (:class:`~cobot_casadi.spatial.inertia.InertiaAboutOrigin`)
+    as floats: (m, h as a list, I_O as an upper-triangle dict)."""
+    I = np.asarray(b.inertia, dtype=float)
+    return float(b.mass), [float(x) for x in b.first_moment], {(r, k): float(I[r, k]) for r, k in _UPPER}
 
 
 def _composite_in_parent(step, sandwich, composite: tuple, body: tuple) -> tuple:
@@ -189,7 +190,8 @@ def mass_matrix(robot: Robot, q: ca.SX) -> ca.SX:
 
     Joint k turns about (slides along) the z axis of its body frame B_k (:attr:`Robot.bodies`).
     Inward, the composite of links k..n is formed in B_k as (mass, first moment, inertia about the
-    origin): link k's constant body plus the composite of k+1..n moved by one joint step, R0 Rz(q)
+    origin): link k's constant parameters (regrouped, :func:`~cobot_casadi.symbolic.base_parameters.regrouped`:
+    the same M) plus the composite of k+1..n moved by one joint step, R0 Rz(q)
     about p (:func:`~cobot_casadi.symbolic.kinematics.joint_step`), with the parallel-axis theorem
     (:func:`_composite_in_parent`); no world rotation is formed. Rz(q) I Rz(q)ᵀ takes 8 products from
     sin²q, sin q cos q and cos 2q (:func:`_sym_rz`), the constant R0 is a signed permutation for
@@ -210,9 +212,10 @@ def mass_matrix(robot: Robot, q: ca.SX) -> ca.SX:
             s2 = s * s
             sandwich[k] = (s2, c * s, 1 - 2 * s2)
     composite: list = [None] * n  # composite of links k..n in B_k
-    composite[n - 1] = _body_numeric(bodies[n - 1])
+    params = [_numeric(b) for b in regrouped(robot)]
+    composite[n - 1] = params[n - 1]
     for k in reversed(range(n - 1)):
-        composite[k] = _composite_in_parent(steps[k + 1], sandwich[k + 1], composite[k + 1], _body_numeric(bodies[k]))
+        composite[k] = _composite_in_parent(steps[k + 1], sandwich[k + 1], composite[k + 1], params[k])
     M = ca.SX.zeros(n, n)
     for k in range(n):
         m, h, I = composite[k]
@@ -356,12 +359,6 @@ def _skew_outer(v: ca.SX) -> ca.SX:
 RigidBody = tuple  # (m, h, I): mass, first moment m·c and inertia about the frame origin, one frame's axes
 
 
-def _body_about_origin(body) -> RigidBody:
-    """A link in its body frame: (m, m c, I_C + m(|c|²E − c cᵀ)), its inertia moved to the frame origin."""
-    c = constant(body.com)
-    return (body.mass, body.mass * c, constant(body.inertia) + body.mass * _skew_outer(c))
-
-
 def _rot_sym(st: Step, A: ca.SX) -> ca.SX:
     """R A Rᵀ for a symmetric A and a joint step R = R0 Rz(q): the Rz congruence in closed form
     (c², s², cs shared), then the constant R0 (free for the right angles of a DH table)."""
@@ -441,8 +438,9 @@ def coriolis_matrix(robot: Robot, q: ca.SX, qd: ca.SX) -> ca.SX:
     inertia: list = [None] * n  # Yc_k: the composite of links k..n in B_k
     momentum: list = [None] * n  # hc_k = Σ Y_l v_l, l >= k, in B_k
     inertia_rate: list = [None] * n  # the inertia part of Ẏc_k (its first-moment rate is hc_k's f)
+    params = regrouped(robot)
     for k in reversed(range(n)):
-        Y = _body_about_origin(robot.bodies[k])
+        Y = (params[k].mass, constant(params[k].first_moment), constant(params[k].inertia))
         m, h, I = Y
         w, v = velocities[k]
         hk = _inertia_times(Y, (w, v))
@@ -540,19 +538,12 @@ def _gyro(I: np.ndarray, mono: dict) -> list:
     return out
 
 
-def _products(I: np.ndarray) -> int:
-    """Operations of I ω̇ + ω × (I ω) for a float inertia (Euler's form)."""
-    rows = _euler_coefficients(I)
-    gyro = sum(2 * len(t) - 1 for t in rows if t) + sum(1 for t in rows for _, key in t if key[0] == "d")
-    return 2 * int(np.count_nonzero(I)) + gyro
-
-
-def _symmetric_about_axis(body) -> bool:
-    """The link's mass distribution is unchanged by turning it about its joint axis (z): CoM on the
-    axis, I_C = diag(a, a, b). Then its Newton-Euler wrench, formed in the joint frame before the
-    turn Rz(q) with the same constants, is the wrench of the turned frame expressed there."""
-    c, I = np.asarray(body.com, dtype=float), np.asarray(body.inertia, dtype=float)
-    return bool(c[0] == 0.0 and c[1] == 0.0 and I[0, 0] == I[1, 1] and I[0, 1] == 0.0 and I[0, 2] == 0.0
+def _symmetric_about_axis(b) -> bool:
+    """The parameters (m, h, I_O) are unchanged by turning the link about its joint axis (z):
+    first moment on the axis, I_O = diag(a, a, b). Then its Newton-Euler wrench, formed in the joint
+    frame before the turn Rz(q) with the same constants, is the wrench of the turned frame expressed there."""
+    h, I = np.asarray(b.first_moment, dtype=float), np.asarray(b.inertia, dtype=float)
+    return bool(h[0] == 0.0 and h[1] == 0.0 and I[0, 0] == I[1, 1] and I[0, 1] == 0.0 and I[0, 2] == 0.0
                 and I[1, 2] == 0.0)
 
 
@@ -566,10 +557,11 @@ def inverse_dynamics(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:
     −g (the file's gravity is in the root link's frame). Outward: ω_i, ω̇_i and the acceleration a_i
     of the origin o_i; the acceleration of any point x of link i is a_i + K_i x with
     K_i = [ω̇_i]× + ω_i ω_iᵀ − |ω_i|² E (:func:`_k_matrix`, shared by the CoM and the next origin).
-    Link i needs the force F = m a_i + K_i (m c) and, about o_i, the moment
-    N = I_O ω̇ + ω × I_O ω + m c × a_i (I_O the inertia about the origin) or, equal, the CoM form
-    I_C ω̇ + ω × I_C ω + c × F, whichever has fewer products for its constants; ω × I ω is a linear
-    form in the six products ω_i ω_j (Euler's, :func:`_euler_coefficients`). Inward: the force and moment
+    Link i needs the force F = m a_i + K_i h and, about o_i, the moment
+    N = I_O ω̇ + ω × I_O ω + h × a_i, with its regrouped parameters (m, h, I_O) about the origin
+    (:func:`~cobot_casadi.symbolic.base_parameters.regrouped`: the same τ, and for every link after
+    the first m = 0, h_z = 0, I_xx = 0); ω × I ω is a linear form in the six products ω_i ω_j
+    (Euler's, :func:`_euler_coefficients`). Inward: the force and moment
     (about o_i) links i..n need, whose axis component is τ_i (the moment for a revolute joint, the
     force for a prismatic one). A joint's armature adds armature_i q̈_i to τ_i (the rotor's torque).
     A last link symmetric about its axis (:func:`_symmetric_about_axis`) is treated in its joint frame
@@ -579,9 +571,10 @@ def inverse_dynamics(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:
     w, dw, K = [0.0] * 3, [0.0] * 3, None
     a = [float(x) for x in -np.asarray(robot.gravity, dtype=float)]  # acceleration of the root origin
     per_link = []
+    params = regrouped(robot)
     for i, body in enumerate(robot.bodies):
         R0, p, cs = _step_of(body, q[i])  # body i in its parent
-        if i == n - 1 and cs is not None and _symmetric_about_axis(body):
+        if i == n - 1 and cs is not None and _symmetric_about_axis(params[i]):
             cs = None  # the last link turning about its own symmetry axis: its frame before the turn will do
         origin = a if K is None else [_add(x, y) for x, y in zip(a, _k_times(K, p) if cs is not None
                                                                    else _k_symbolic(K, p))]
@@ -596,18 +589,10 @@ def inverse_dynamics(robot: Robot, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:
             dw = [_add(dw_in[0], _mul(w_in[1], qd[i])), _sub(dw_in[1], _mul(w_in[0], qd[i])), _add(dw_in[2], qdd[i])]
         mono = _monomials(w)
         K = _k_matrix(w, dw, mono)
-        m, c = body.mass, np.asarray(body.com, dtype=float)
-        I_C = np.asarray(body.inertia, dtype=float)
-        I_O = I_C + m * (c @ c * np.eye(3) - np.outer(c, c))
-        F = [_add(_mul(m, a[r]), x) for r, x in enumerate(_k_times(K, m * c))]
-        if _products(I_O) <= _products(I_C):
-            extra = _cross([float(x) for x in m * c], a)
-            I = I_O
-        else:
-            extra = _cross([float(x) for x in c], F)
-            I = I_C
+        m, h, I = params[i]
+        F = [_add(_mul(m, a[r]), x) for r, x in enumerate(_k_times(K, h))]
         N = [_add(_add(_lin([float(v) for v in I[r]], dw), g), e) for r, (g, e) in
-             enumerate(zip(_gyro(I, mono), extra))]
+             enumerate(zip(_gyro(I, mono), _cross([float(x) for x in h], a)))]
         per_link.append((R0, p, cs, F, N))
     tau = [None] * n
     f_next = mu_next = None

@@ -28,9 +28,10 @@ projected on S_i (the rotation terms cancel: (S_j × S_i)·F + S_i·(S_j ×* F) 
 
 (∂v_k/∂q̇_j = S_j, ∂a_k/∂q̇_j = 2ν_j + S_j × v_k give the q̇ forms the same way; they are 2C of
 eq. 23, C the Christoffel matrix.) The r_i carried inward also give M (eq. 21): M_ij = r_i·S_j.
-Gravity enters as the root accelerating at −g; armature adds only to ∂τ/∂q̈ = M. A link whose
-CoM inertia I_C is diagonal (a DH file's) gets its force and inertia rate in the CoM forms
-(:func:`link_force`, :func:`inertia_rate_com`), cheaper there; a full I_C, the forms about the origin.
+Gravity enters as the root accelerating at −g; armature adds only to ∂τ/∂q̈ = M. The links enter
+with their regrouped parameters about their origins (:func:`regrouped_inertias`; m = 0 and
+h_z = I_xx = 0 for every link after the first): τ is linear in them and the same for every q, q̇, q̈,
+so are its derivatives.
 """
 from __future__ import annotations
 
@@ -40,6 +41,7 @@ import casadi as ca
 import numpy as np
 
 from ..robot import Robot
+from .base_parameters import regrouped
 from .kinematics import Step, constant, joint_motion
 from .linalg import symmetric_from_upper
 
@@ -167,47 +169,10 @@ def move_inertia(st: Step, body: Inertia) -> Inertia:
     return Inertia(body.m, h, symmetric_from_upper(I))
 
 
-def body_inertia(body) -> Inertia:
-    """A link in its body frame: (m, m c, I_C + m(|c|²E − c cᵀ))."""
-    c = np.asarray(body.com, dtype=float)
-    I = np.asarray(body.inertia, dtype=float) + body.mass * (c @ c * np.eye(3) - np.outer(c, c))
-    return Inertia(body.mass, constant(body.mass * c), constant(I))
-
-
-def _diagonal(body) -> bool:
-    I = np.asarray(body.inertia, dtype=float)
-    return bool(np.all(I == np.diag(np.diag(I))))
-
-
-def link_force(body, v, a, momentum):
-    """A link's force f = I a + v ×* I v about its origin by Newton-Euler about the CoM: F = m a_s +
-    ω̇ × m c + ω × p (a = (ω̇, a_s) spatial, p the linear momentum), n = I_C ω̇ + ω × I_C ω + c × F
-    (cheaper than the origin form when I_C is diagonal, as a DH file gives it)."""
-    w, _ = v
-    dw, a_s = a
-    c, I_C = constant(body.com), constant(body.inertia)
-    F = body.mass * a_s + _cross(dw, body.mass * c) + _cross(w, momentum[1])
-    return I_C @ dw + _cross(w, I_C @ w) + _cross(c, F), F
-
-
-def inertia_rate_com(body, v, momentum) -> Inertia:
-    """D of :func:`inertia_rate` from the CoM-frame constants: first moment p = m u_c (the linear
-    momentum) and E = ω×I_C − I_C ω× + 2(c·p)E − p cᵀ − c pᵀ (the rate of I_C + m(|c|²E − c cᵀ)
-    as the CoM moves at u_c; cheaper when I_C is diagonal)."""
-    w, _ = v
-    p = momentum[1]
-    c, I_C = constant(body.com), constant(body.inertia)
-    A = ca.horzcat(*[_cross(w, I_C[:, k]) for k in range(3)])
-    cp = _dot(c, p)
-    E = ca.SX.zeros(3, 3)
-    for r in range(3):
-        for k in range(r, 3):
-            e = A[r, k] + A[k, r] - p[r] * c[k] - c[r] * p[k]
-            if r == k:
-                e = e + 2 * cp
-            E[r, k] = e
-            E[k, r] = e
-    return Inertia(0.0, p, E)
+def regrouped_inertias(robot: Robot) -> list:
+    """The links' regrouped parameters (:func:`~cobot_casadi.symbolic.base_parameters.regrouped`:
+    the same τ, hence the same derivatives) as :class:`Inertia` constants."""
+    return [Inertia(b.mass, constant(b.first_moment), constant(b.inertia)) for b in regrouped(robot)]
 
 
 def inertia_rate(inertia: Inertia, v, momentum) -> Inertia:
@@ -249,7 +214,7 @@ def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
     n = robot.n
     steps = [joint_motion(b, q[i]) for i, b in enumerate(robot.bodies)]
     pris = [b.prismatic for b in robot.bodies]
-    bodies = [body_inertia(b) for b in robot.bodies]
+    bodies = regrouped_inertias(robot)
     vp, v, nu, h, D = [], [], [], [], []
     prev = (_zero3(), _zero3())
     for i in range(n):
@@ -261,7 +226,7 @@ def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
         nu.append(cross_S(x, pris[i]))
         hi = bodies[i].times(vi)
         h.append(hi)
-        D.append(inertia_rate_com(robot.bodies[i], vi, hi) if _diagonal(robot.bodies[i]) else inertia_rate(bodies[i], vi, hi))
+        D.append(inertia_rate(bodies[i], vi, hi))
         prev = vi
     Ic, Hc, Dc = [None] * n, [None] * n, [None] * n
     for i in reversed(range(n)):
@@ -288,7 +253,7 @@ def gravity_root(robot: Robot, scale=None):
 def accelerations(robot: Robot, kin: Kinematics, qd: ca.SX, qdd: ca.SX, a0):
     """Outward: ap_i (a_(i−1) at link i), α_i; inward: the subtree forces F_i; and τ (eq. 20)."""
     n = robot.n
-    bodies = [body_inertia(b) for b in robot.bodies]
+    bodies = regrouped_inertias(robot)
     prev, ap, alpha, f = a0, [], [], []
     for i in range(n):
         st, pris = kin.steps[i], kin.prismatic[i]
@@ -298,10 +263,7 @@ def accelerations(robot: Robot, kin: Kinematics, qd: ca.SX, qdd: ca.SX, a0):
         S = (_zero3(), Z3) if pris else (Z3, _zero3())
         ai = add6(x, scale6(qdd[i], S), scale6(qd[i], kin.nu[i]))
         prev = ai
-        if _diagonal(robot.bodies[i]):
-            f.append(link_force(robot.bodies[i], kin.v[i], ai, kin.h[i]))
-        else:
-            f.append(add6(bodies[i].times(ai), force_cross(kin.v[i], kin.h[i])))
+        f.append(add6(bodies[i].times(ai), force_cross(kin.v[i], kin.h[i])))
     F = [None] * n
     for i in reversed(range(n)):
         F[i] = f[i] if i == n - 1 else add6(f[i], kin.steps[i + 1].force_to_parent(F[i + 1]))
