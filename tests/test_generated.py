@@ -443,3 +443,21 @@ def test_inline_sincos_gives_the_O2_bits_under_fast_math(tmp_path, real, opt):
     xs = np.concatenate([rng.uniform(-7, 7, 3000), rng.uniform(-1e5, 1e5, 1000), np.arange(-40, 41) * np.pi / 4])
     base, fast = _trig_program(tmp_path, real)(xs), _trig_program(tmp_path, real, opt)(xs)
     assert np.array_equal(base, fast), int(np.sum(base != fast))
+
+
+def test_sin_and_cos_of_one_angle_are_one_call():
+    """codegen/trig.py pair_sin_cos: the first of sin(v)/cos(v) gives both, the second reads it, unless
+    v is written in between or a statement other than CasADi's plain assignments and stores intervenes."""
+    from cobot_casadi.codegen.trig import pair_sin_cos
+
+    body = ("static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {\n"
+            "  a1=p_cos(a0);\n  a2=(a1*a1);\n  if (res[0]!=0) res[0][0]=a2;\n  a0=p_sin(a0);\n"  # paired
+            "  a3=p_sin(a4);\n  a4=(a3+a3);\n  a5=p_cos(a4);\n"  # a4 written in between: not paired
+            "  a6=p_sin(a7);\n  for (i=0; i<2; ++i) a8+=w[i];\n  a7=p_cos(a7);\n"  # a loop in between: not paired
+            "  return 0;\n}\n")
+    out = pair_sin_cos(body, "p")
+    assert "  casadi_real p_t0;\n" in out and "p_t1" not in out
+    assert "  a1=p_cossin(a0, &p_t0);\n" in out and "  a0=p_t0;\n" in out
+    assert "  a3=p_sin(a4);\n" in out and "  a5=p_cos(a4);\n" in out and "  a6=p_sin(a7);\n" in out and "  a7=p_cos(a7);\n" in out
+    generated = (GENERATED / "panda" / "panda_inverse_dynamics.c").read_text()
+    assert "panda_inverse_dynamics_cossin(" in generated and not re.search(r"=panda_inverse_dynamics_(sin|cos)\(", generated)

@@ -138,15 +138,18 @@ _TRIG = r"""
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) {{ *c_out = (casadi_real)NAN; return (casadi_real)NAN; }}
-  switch ((unsigned long)k & 3u) {{ /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  {{ /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) {{ s_k = -s_k; c_k = -c_k; }}
+    *c_out = c_k;
+    return s_k;
   }}
 }}
 {p}_INLINE casadi_real {p}_sin(casadi_real x) {{ casadi_real c; return {p}_sincos(x, &c); }}
 {p}_INLINE casadi_real {p}_cos(casadi_real x) {{ casadi_real c; {p}_sincos(x, &c); return c; }}
+/* {p}_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+{p}_INLINE casadi_real {p}_cossin(casadi_real x, casadi_real *s_out) {{ casadi_real c; *s_out = {p}_sincos(x, &c); return c; }}
 """
 
 _MATH_HEAD = r"""/* the math.h functions the generated code calls, in the precision of casadi_real (cobot_casadi/codegen/trig.py;
@@ -226,8 +229,51 @@ def inline_math(src: str, prefix: str, trig: str = "inline") -> str:
     src = src.replace(anchor, block + "\n" + anchor, 1)
     src = _CALL.sub(lambda m: f"={prefix}_{m.group(1)}(" if own_trig and m.group(1) in ("sin", "cos")
                     else f"={prefix}_math_{m.group(1)}(", src)
+    if own_trig:
+        src = pair_sin_cos(src, prefix)
     if has_fabs:
         if src.count(_FABS_BODY) != 1:  # pragma: no cover - guards against CasADi changes
             raise RuntimeError(f"unexpected casadi_fabs in {prefix}")
         src = src.replace(_FABS_BODY, f"  return {prefix}_math_fabs(x);\n")
     return src
+
+
+_FUNCTION = re.compile(r"^static int casadi_f\d+\(.*\) \{\n(?:.*\n)*?^\}\n", re.M)
+_SIMPLE = re.compile(r"^  (?:(a\d+)=[^;]*;|if \(res\[\d+\]!=0\) res\[\d+\]\[\d+\]=[^;]*;)$")
+
+
+def pair_sin_cos(src: str, prefix: str) -> str:
+    """`src` (own trig) with one ``{prefix}_sincos`` per angle: CasADi writes sin(v) and cos(v) as two
+    calls (``a1={prefix}_cos(a0);`` ... ``a0={prefix}_sin(a0);``), each of which the compiler inlines
+    with its own quadrant selection. The first of the two becomes one call giving both, the second
+    reads its saved result, where nothing between them writes v (only CasADi's plain assignments and
+    output stores in between, else the pair is left as it is). The same values, bit for bit."""
+    call = re.compile(r"^  (a\d+)=" + re.escape(prefix) + r"_(sin|cos)\((a\d+)\);$")
+
+    def one(m: re.Match) -> str:
+        lines = m.group(0).split("\n")
+        temps = []
+        for i, line in enumerate(lines):
+            first = call.match(line)
+            if not first:
+                continue
+            dst, kind, v = first.groups()
+            for j in range(i + 1, len(lines)):
+                second = call.match(lines[j])
+                if second and second.group(3) == v:
+                    if second.group(2) != kind:
+                        t = f"{prefix}_t{len(temps)}"
+                        temps.append(t)
+                        helper = "sincos" if kind == "sin" else "cossin"
+                        lines[i] = f"  {dst}={prefix}_{helper}({v}, &{t});"
+                        lines[j] = f"  {second.group(1)}={t};"
+                    break
+                simple = _SIMPLE.match(lines[j])
+                if not simple or simple.group(1) == v:
+                    break
+        if not temps:
+            return m.group(0)
+        head = lines[0] + "\n" + f"  casadi_real {', '.join(temps)};"
+        return "\n".join([head] + lines[1:])
+
+    return _FUNCTION.sub(one, src)

@@ -132,15 +132,18 @@ cobot7_computed_torque_INLINE casadi_real cobot7_computed_torque_sincos(casadi_r
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_computed_torque_INLINE casadi_real cobot7_computed_torque_sin(casadi_real x) { casadi_real c; return cobot7_computed_torque_sincos(x, &c); }
 cobot7_computed_torque_INLINE casadi_real cobot7_computed_torque_cos(casadi_real x) { casadi_real c; cobot7_computed_torque_sincos(x, &c); return c; }
+/* cobot7_computed_torque_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_computed_torque_INLINE casadi_real cobot7_computed_torque_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_computed_torque_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -181,6 +184,7 @@ static const casadi_int casadi_s0[3] = {7, 1, 1};
 
 /* cobot7_computed_torque:(q[7],qd[7],q_d[7],qd_d[7],qdd_d[7],Kp[7],Kd[7])->(u[7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_computed_torque_t0, cobot7_computed_torque_t1, cobot7_computed_torque_t2, cobot7_computed_torque_t3, cobot7_computed_torque_t4;
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -206,9 +210,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=(a01+a02);
   a00=(a00*a01);
   a02=arg[0]? arg[0][1] : 0;
-  a03=cobot7_computed_torque_sin(a02);
+  a03=cobot7_computed_torque_sincos(a02, &cobot7_computed_torque_t0);
   a05=((casadi_real)6.0349390000000014e+00);
-  a06=cobot7_computed_torque_cos(a02);
+  a06=cobot7_computed_torque_t0;
   a07=(a06*a04);
   a08=arg[1]? arg[1][1] : 0;
   a09=(a07*a08);
@@ -220,10 +224,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=(a10*a12);
   a05=(a05+a12);
   a12=arg[0]? arg[0][2] : 0;
-  a13=cobot7_computed_torque_cos(a12);
+  a13=cobot7_computed_torque_cossin(a12, &cobot7_computed_torque_t1);
   a14=((casadi_real)1.8618390000000002e+00);
   a15=(a13*a08);
-  a16=cobot7_computed_torque_sin(a12);
+  a16=cobot7_computed_torque_t1;
   a04=(a03*a04);
   a17=(a16*a04);
   a15=(a15-a17);
@@ -247,10 +251,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a28=(a23*a25);
   a14=(a14-a28);
   a28=arg[0]? arg[0][3] : 0;
-  a29=cobot7_computed_torque_cos(a28);
+  a29=cobot7_computed_torque_cossin(a28, &cobot7_computed_torque_t2);
   a30=((casadi_real)1.6803889999999999e+00);
   a31=(a29*a18);
-  a32=cobot7_computed_torque_sin(a28);
+  a32=cobot7_computed_torque_t2;
   a33=(a13*a04);
   a34=(a16*a08);
   a33=(a33+a34);
@@ -301,10 +305,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=(a40*a43);
   a30=(a30-a11);
   a11=arg[0]? arg[0][4] : 0;
-  a45=cobot7_computed_torque_cos(a11);
+  a45=cobot7_computed_torque_cossin(a11, &cobot7_computed_torque_t3);
   a46=((casadi_real)6.8820999999999952e-02);
   a47=(a45*a35);
-  a48=cobot7_computed_torque_sin(a11);
+  a48=cobot7_computed_torque_t3;
   a49=(a29*a33);
   a50=(a32*a18);
   a49=(a49+a50);
@@ -366,7 +370,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a21=(a56*a61);
   a46=(a46-a21);
   a21=arg[0]? arg[0][5] : 0;
-  a27=cobot7_computed_torque_cos(a21);
+  a27=cobot7_computed_torque_cossin(a21, &cobot7_computed_torque_t4);
   a62=((casadi_real)4.7159999999999997e-03);
   a63=arg[4]? arg[4][4] : 0;
   a64=arg[6]? arg[6][4] : 0;
@@ -386,7 +390,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a64=(a64-a65);
   a65=(a63-a64);
   a11=(a27*a65);
-  a66=cobot7_computed_torque_sin(a21);
+  a66=cobot7_computed_torque_t4;
   a67=(a45*a58);
   a68=arg[4]? arg[4][3] : 0;
   a69=arg[6]? arg[6][3] : 0;

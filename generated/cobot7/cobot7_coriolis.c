@@ -127,15 +127,18 @@ cobot7_coriolis_INLINE casadi_real cobot7_coriolis_sincos(casadi_real x, casadi_
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_coriolis_INLINE casadi_real cobot7_coriolis_sin(casadi_real x) { casadi_real c; return cobot7_coriolis_sincos(x, &c); }
 cobot7_coriolis_INLINE casadi_real cobot7_coriolis_cos(casadi_real x) { casadi_real c; cobot7_coriolis_sincos(x, &c); return c; }
+/* cobot7_coriolis_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_coriolis_INLINE casadi_real cobot7_coriolis_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_coriolis_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -178,6 +181,7 @@ static const casadi_int casadi_s1[3] = {7, 7, 1};
 
 /* cobot7_coriolis:(q[7],qd[7])->(C[7x7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_coriolis_t0, cobot7_coriolis_t1, cobot7_coriolis_t2, cobot7_coriolis_t3, cobot7_coriolis_t4, cobot7_coriolis_t5;
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -194,15 +198,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a144, a145, a146, a147, a148, a149, a150, a151;
   a000=((casadi_real)5.0000000000000000e-01);
   a001=arg[0]? arg[0][1] : 0;
-  a002=cobot7_coriolis_sin(a001);
+  a002=cobot7_coriolis_sincos(a001, &cobot7_coriolis_t0);
   a003=casadi_sq(a002);
   a004=arg[0]? arg[0][2] : 0;
-  a005=cobot7_coriolis_cos(a004);
+  a005=cobot7_coriolis_cossin(a004, &cobot7_coriolis_t1);
   a006=casadi_sq(a005);
   a007=-((casadi_real)9.2900000000000005e-01);
-  a004=cobot7_coriolis_sin(a004);
+  a004=cobot7_coriolis_t1;
   a008=((casadi_real)1.2000000000000000e-01);
-  a001=cobot7_coriolis_cos(a001);
+  a001=cobot7_coriolis_t0;
   a009=arg[1]? arg[1][0] : 0;
   a010=(a001*a009);
   a011=(a008*a010);
@@ -211,13 +215,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a014=(-a013);
   a014=(((casadi_real)2.)*a014);
   a015=arg[0]? arg[0][3] : 0;
-  a016=cobot7_coriolis_cos(a015);
+  a016=cobot7_coriolis_cossin(a015, &cobot7_coriolis_t2);
   a017=casadi_sq(a016);
   a018=-((casadi_real)4.3343999999999996e+00);
   a009=(a002*a009);
   a019=(a008*a009);
   a020=(a016*a019);
-  a015=cobot7_coriolis_sin(a015);
+  a015=cobot7_coriolis_t2;
   a011=(a005*a011);
   a021=((casadi_real)4.0000000000000002e-01);
   a022=arg[1]? arg[1][1] : 0;
@@ -230,7 +234,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a020=(a020-a025);
   a018=(a018*a020);
   a025=arg[0]? arg[0][4] : 0;
-  a026=cobot7_coriolis_cos(a025);
+  a026=cobot7_coriolis_cossin(a025, &cobot7_coriolis_t3);
   a027=casadi_sq(a026);
   a028=-((casadi_real)6.1919999999999997e-01);
   a029=(a005*a009);
@@ -239,7 +243,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a030=(a021*a029);
   a030=(a012+a030);
   a031=(a026*a030);
-  a025=cobot7_coriolis_sin(a025);
+  a025=cobot7_coriolis_t3;
   a024=(a016*a024);
   a019=(a015*a019);
   a024=(a024+a019);
@@ -255,13 +259,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a031=(a031-a035);
   a028=(a028*a031);
   a035=arg[0]? arg[0][5] : 0;
-  a036=cobot7_coriolis_cos(a035);
+  a036=cobot7_coriolis_cossin(a035, &cobot7_coriolis_t4);
   a037=casadi_sq(a036);
   a038=-((casadi_real)6.4799999999999988e-03);
   a039=arg[1]? arg[1][4] : 0;
   a039=(a039-a033);
   a040=(a036*a039);
-  a035=cobot7_coriolis_sin(a035);
+  a035=cobot7_coriolis_t4;
   a041=(a016*a029);
   a042=(a015*a032);
   a041=(a041+a042);
@@ -332,10 +336,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a053=(a056*a053);
   a068=(a068-a053);
   a069=arg[0]? arg[0][6] : 0;
-  a070=cobot7_coriolis_cos(a069);
+  a070=cobot7_coriolis_cossin(a069, &cobot7_coriolis_t5);
   a071=((casadi_real)5.2800000000000004e-04);
   a072=(a070*a046);
-  a069=cobot7_coriolis_sin(a069);
+  a069=cobot7_coriolis_t5;
   a073=(a069*a062);
   a072=(a072-a073);
   a073=(a071*a072);

@@ -128,15 +128,18 @@ cobot7_energy_INLINE casadi_real cobot7_energy_sincos(casadi_real x, casadi_real
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_energy_INLINE casadi_real cobot7_energy_sin(casadi_real x) { casadi_real c; return cobot7_energy_sincos(x, &c); }
 cobot7_energy_INLINE casadi_real cobot7_energy_cos(casadi_real x) { casadi_real c; cobot7_energy_sincos(x, &c); return c; }
+/* cobot7_energy_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_energy_INLINE casadi_real cobot7_energy_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_energy_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -179,6 +182,7 @@ static const casadi_int casadi_s1[3] = {1, 1, 1};
 
 /* cobot7_energy:(q[7],qd[7])->(kinetic,potential) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_energy_t0, cobot7_energy_t1, cobot7_energy_t2, cobot7_energy_t3, cobot7_energy_t4;
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -190,11 +194,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a02=-((casadi_real)5.1830000000000010e-03);
   a03=((casadi_real)5.1830000000000010e-03);
   a04=arg[0]? arg[0][5] : 0;
-  a05=cobot7_energy_sin(a04);
+  a05=cobot7_energy_sincos(a04, &cobot7_energy_t0);
   a06=casadi_sq(a05);
   a07=(a03*a06);
   a08=((casadi_real)9.4319999999999994e-03);
-  a04=cobot7_energy_cos(a04);
+  a04=cobot7_energy_t0;
   a09=(a04*a05);
   a08=(a08*a09);
   a07=(a07+a08);
@@ -205,7 +209,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a08=(a02+a08);
   a10=((casadi_real)2.0000000000000001e-01);
   a11=arg[0]? arg[0][4] : 0;
-  a12=cobot7_energy_sin(a11);
+  a12=cobot7_energy_sincos(a11, &cobot7_energy_t1);
   a13=((casadi_real)7.1999999999999995e-02);
   a14=(a13*a04);
   a15=-((casadi_real)1.3080000000000000e-01);
@@ -213,7 +217,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a14-a16);
   a17=(a12*a16);
   a18=-((casadi_real)3.0959999999999999e-01);
-  a11=cobot7_energy_cos(a11);
+  a11=cobot7_energy_t1;
   a19=(a18*a11);
   a19=(a17+a19);
   a20=(a10*a19);
@@ -242,7 +246,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=(a07+a20);
   a20=(a07-a08);
   a29=arg[0]? arg[0][3] : 0;
-  a30=cobot7_energy_sin(a29);
+  a30=cobot7_energy_sincos(a29, &cobot7_energy_t2);
   a31=casadi_sq(a30);
   a32=(a20*a31);
   a33=((casadi_real)4.7159999999999997e-03);
@@ -263,7 +267,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=(a06-a25);
   a27=(a12*a06);
   a09=(a09-a27);
-  a29=cobot7_energy_cos(a29);
+  a29=cobot7_energy_t2;
   a27=(a29*a30);
   a35=(((casadi_real)2.)*a27);
   a35=(a09*a35);
@@ -275,7 +279,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a35=(a08+a35);
   a36=((casadi_real)2.3999999999999999e-01);
   a37=arg[0]? arg[0][2] : 0;
-  a38=cobot7_energy_sin(a37);
+  a38=cobot7_energy_sincos(a37, &cobot7_energy_t3);
   a16=(a11*a16);
   a18=(a18*a12);
   a18=(a16-a18);
@@ -285,7 +289,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a41=(a30*a40);
   a39=(a39-a41);
   a41=(a38*a39);
-  a37=cobot7_energy_cos(a37);
+  a37=cobot7_energy_t3;
   a42=-((casadi_real)9.2900000000000005e-01);
   a42=(a42-a19);
   a43=(a37*a42);
@@ -334,7 +338,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=(a07+a36);
   a07=(a07-a35);
   a36=arg[0]? arg[0][1] : 0;
-  a06=cobot7_energy_sin(a36);
+  a06=cobot7_energy_sincos(a36, &cobot7_energy_t4);
   a48=casadi_sq(a06);
   a07=(a07*a48);
   a20=(a20*a27);
@@ -355,7 +359,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a48=(a48+a19);
   a19=(a38*a48);
   a27=(a27-a19);
-  a36=cobot7_energy_cos(a36);
+  a36=cobot7_energy_t4;
   a19=(a36*a06);
   a19=(((casadi_real)2.)*a19);
   a19=(a27*a19);

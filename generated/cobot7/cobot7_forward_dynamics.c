@@ -128,15 +128,18 @@ cobot7_forward_dynamics_INLINE casadi_real cobot7_forward_dynamics_sincos(casadi
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_forward_dynamics_INLINE casadi_real cobot7_forward_dynamics_sin(casadi_real x) { casadi_real c; return cobot7_forward_dynamics_sincos(x, &c); }
 cobot7_forward_dynamics_INLINE casadi_real cobot7_forward_dynamics_cos(casadi_real x) { casadi_real c; cobot7_forward_dynamics_sincos(x, &c); return c; }
+/* cobot7_forward_dynamics_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_forward_dynamics_INLINE casadi_real cobot7_forward_dynamics_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_forward_dynamics_sincos(x, &c); return c; }
 /* the math.h functions the generated code calls, in the precision of casadi_real (cobot_casadi/codegen/trig.py;
  * named cobot7_forward_dynamics_math_*, apart from CasADi's own CASADI_PREFIX(...) helpers such as cobot7_forward_dynamics_fabs):
  * for casadi_real = float the float versions (sqrtf, ...), not the double ones with a conversion
@@ -184,6 +187,7 @@ static const casadi_int casadi_s0[3] = {7, 1, 1};
 
 /* cobot7_forward_dynamics:(q[7],qd[7],u[7])->(qdd[7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_forward_dynamics_t0, cobot7_forward_dynamics_t1, cobot7_forward_dynamics_t2, cobot7_forward_dynamics_t3, cobot7_forward_dynamics_t4;
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -194,9 +198,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83;
   a00=arg[2]? arg[2][0] : 0;
   a01=arg[0]? arg[0][1] : 0;
-  a02=cobot7_forward_dynamics_sin(a01);
+  a02=cobot7_forward_dynamics_sincos(a01, &cobot7_forward_dynamics_t0);
   a03=((casadi_real)6.0349390000000014e+00);
-  a01=cobot7_forward_dynamics_cos(a01);
+  a01=cobot7_forward_dynamics_t0;
   a04=arg[1]? arg[1][0] : 0;
   a05=(a01*a04);
   a06=arg[1]? arg[1][1] : 0;
@@ -209,10 +213,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=(a08*a10);
   a03=(a03+a10);
   a10=arg[0]? arg[0][2] : 0;
-  a11=cobot7_forward_dynamics_cos(a10);
+  a11=cobot7_forward_dynamics_cossin(a10, &cobot7_forward_dynamics_t1);
   a12=((casadi_real)1.8618390000000002e+00);
   a13=(a11*a06);
-  a10=cobot7_forward_dynamics_sin(a10);
+  a10=cobot7_forward_dynamics_t1;
   a04=(a02*a04);
   a14=(a10*a04);
   a13=(a13-a14);
@@ -230,10 +234,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a20=(a20*a01);
   a12=(a12-a20);
   a20=arg[0]? arg[0][3] : 0;
-  a21=cobot7_forward_dynamics_cos(a20);
+  a21=cobot7_forward_dynamics_cossin(a20, &cobot7_forward_dynamics_t2);
   a22=((casadi_real)1.6803889999999999e+00);
   a23=(a21*a15);
-  a20=cobot7_forward_dynamics_sin(a20);
+  a20=cobot7_forward_dynamics_t2;
   a24=(a11*a04);
   a25=(a10*a06);
   a24=(a24+a25);
@@ -269,10 +273,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a09=(a31*a34);
   a22=(a22-a09);
   a09=arg[0]? arg[0][4] : 0;
-  a39=cobot7_forward_dynamics_cos(a09);
+  a39=cobot7_forward_dynamics_cossin(a09, &cobot7_forward_dynamics_t3);
   a40=((casadi_real)6.8820999999999952e-02);
   a41=(a39*a26);
-  a09=cobot7_forward_dynamics_sin(a09);
+  a09=cobot7_forward_dynamics_t3;
   a42=(a21*a24);
   a43=(a20*a15);
   a42=(a42+a43);
@@ -320,10 +324,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a18=(a49*a52);
   a40=(a40-a18);
   a18=arg[0]? arg[0][5] : 0;
-  a36=cobot7_forward_dynamics_cos(a18);
+  a36=cobot7_forward_dynamics_cossin(a18, &cobot7_forward_dynamics_t4);
   a54=((casadi_real)1.9060000000000001e-02);
   a55=(a36*a44);
-  a18=cobot7_forward_dynamics_sin(a18);
+  a18=cobot7_forward_dynamics_t4;
   a56=(a39*a42);
   a57=(a09*a26);
   a56=(a56+a57);

@@ -126,15 +126,18 @@ cobot7_gravity_INLINE casadi_real cobot7_gravity_sincos(casadi_real x, casadi_re
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_gravity_INLINE casadi_real cobot7_gravity_sin(casadi_real x) { casadi_real c; return cobot7_gravity_sincos(x, &c); }
 cobot7_gravity_INLINE casadi_real cobot7_gravity_cos(casadi_real x) { casadi_real c; cobot7_gravity_sincos(x, &c); return c; }
+/* cobot7_gravity_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_gravity_INLINE casadi_real cobot7_gravity_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_gravity_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -172,6 +175,7 @@ static const casadi_int casadi_s0[3] = {7, 1, 1};
 
 /* cobot7_gravity:(q[7])->(g[7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_gravity_t0, cobot7_gravity_t1, cobot7_gravity_t2, cobot7_gravity_t3, cobot7_gravity_t4;
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -179,26 +183,26 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a00=((casadi_real)0.);
   if (res[0]!=0) res[0][0]=a00;
   a01=arg[0]? arg[0][2] : 0;
-  a02=cobot7_gravity_cos(a01);
+  a02=cobot7_gravity_cossin(a01, &cobot7_gravity_t0);
   a03=arg[0]? arg[0][3] : 0;
-  a04=cobot7_gravity_cos(a03);
+  a04=cobot7_gravity_cossin(a03, &cobot7_gravity_t1);
   a05=arg[0]? arg[0][4] : 0;
-  a06=cobot7_gravity_cos(a05);
+  a06=cobot7_gravity_cossin(a05, &cobot7_gravity_t2);
   a07=((casadi_real)7.1999999999999995e-02);
   a08=arg[0]? arg[0][5] : 0;
-  a09=cobot7_gravity_cos(a08);
+  a09=cobot7_gravity_cossin(a08, &cobot7_gravity_t3);
   a10=(a07*a09);
   a11=-((casadi_real)1.3080000000000000e-01);
-  a08=cobot7_gravity_sin(a08);
+  a08=cobot7_gravity_t3;
   a12=(a11*a08);
   a10=(a10-a12);
   a12=(a06*a10);
   a13=-((casadi_real)3.0959999999999999e-01);
-  a05=cobot7_gravity_sin(a05);
+  a05=cobot7_gravity_t2;
   a14=(a13*a05);
   a12=(a12-a14);
   a14=(a04*a12);
-  a03=cobot7_gravity_sin(a03);
+  a03=cobot7_gravity_t1;
   a15=-((casadi_real)4.3559999999999999e-01);
   a16=((casadi_real)1.7315999999999998e+00);
   a17=(a07*a08);
@@ -209,7 +213,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a03*a15);
   a14=(a14-a16);
   a16=(a02*a14);
-  a01=cobot7_gravity_sin(a01);
+  a01=cobot7_gravity_t0;
   a17=-((casadi_real)2.0600000000000002e-01);
   a18=((casadi_real)7.2300000000000009e-01);
   a19=(a05*a10);
@@ -221,7 +225,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a16-a18);
   a18=-((casadi_real)9.8100000000000005e+00);
   a19=arg[0]? arg[0][1] : 0;
-  a20=cobot7_gravity_cos(a19);
+  a20=cobot7_gravity_cossin(a19, &cobot7_gravity_t4);
   a20=(a18*a20);
   a16=(a16*a20);
   a21=-((casadi_real)8.2799999999999996e-01);
@@ -231,7 +235,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a23+a24);
   a22=(a22+a23);
   a21=(a21-a22);
-  a19=cobot7_gravity_sin(a19);
+  a19=cobot7_gravity_t4;
   a18=(a18*a19);
   a21=(a21*a18);
   a16=(a16-a21);

@@ -134,15 +134,18 @@ cobot7_ik_solve_INLINE casadi_real cobot7_ik_solve_sincos(casadi_real x, casadi_
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_ik_solve_INLINE casadi_real cobot7_ik_solve_sin(casadi_real x) { casadi_real c; return cobot7_ik_solve_sincos(x, &c); }
 cobot7_ik_solve_INLINE casadi_real cobot7_ik_solve_cos(casadi_real x) { casadi_real c; cobot7_ik_solve_sincos(x, &c); return c; }
+/* cobot7_ik_solve_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_ik_solve_INLINE casadi_real cobot7_ik_solve_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_ik_solve_sincos(x, &c); return c; }
 /* the math.h functions the generated code calls, in the precision of casadi_real (cobot_casadi/codegen/trig.py;
  * named cobot7_ik_solve_math_*, apart from CasADi's own CASADI_PREFIX(...) helpers such as cobot7_ik_solve_fabs):
  * for casadi_real = float the float versions (sqrtf, ...), not the double ones with a conversion

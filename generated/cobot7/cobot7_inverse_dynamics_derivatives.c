@@ -129,15 +129,18 @@ cobot7_inverse_dynamics_derivatives_INLINE casadi_real cobot7_inverse_dynamics_d
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_inverse_dynamics_derivatives_INLINE casadi_real cobot7_inverse_dynamics_derivatives_sin(casadi_real x) { casadi_real c; return cobot7_inverse_dynamics_derivatives_sincos(x, &c); }
 cobot7_inverse_dynamics_derivatives_INLINE casadi_real cobot7_inverse_dynamics_derivatives_cos(casadi_real x) { casadi_real c; cobot7_inverse_dynamics_derivatives_sincos(x, &c); return c; }
+/* cobot7_inverse_dynamics_derivatives_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_inverse_dynamics_derivatives_INLINE casadi_real cobot7_inverse_dynamics_derivatives_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_inverse_dynamics_derivatives_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -180,6 +183,7 @@ static const casadi_int casadi_s1[3] = {7, 7, 1};
 
 /* cobot7_inverse_dynamics_derivatives:(q[7],qd[7],qdd[7])->(dtau_dq[7x7],dtau_dqd[7x7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_inverse_dynamics_derivatives_t0, cobot7_inverse_dynamics_derivatives_t1, cobot7_inverse_dynamics_derivatives_t2, cobot7_inverse_dynamics_derivatives_t3, cobot7_inverse_dynamics_derivatives_t4, cobot7_inverse_dynamics_derivatives_t5;
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -213,14 +217,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][5]=a000;
   if (res[0]!=0) res[0][6]=a000;
   a001=arg[0]? arg[0][1] : 0;
-  a002=cobot7_inverse_dynamics_derivatives_sin(a001);
+  a002=cobot7_inverse_dynamics_derivatives_sincos(a001, &cobot7_inverse_dynamics_derivatives_t0);
   a003=((casadi_real)5.0000000000000000e-01);
   a004=-((casadi_real)2.5915000000000005e-03);
   a005=((casadi_real)2.5915000000000005e-03);
   a006=arg[0]? arg[0][5] : 0;
-  a007=cobot7_inverse_dynamics_derivatives_cos(a006);
+  a007=cobot7_inverse_dynamics_derivatives_cossin(a006, &cobot7_inverse_dynamics_derivatives_t1);
   a008=casadi_sq(a007);
-  a006=cobot7_inverse_dynamics_derivatives_sin(a006);
+  a006=cobot7_inverse_dynamics_derivatives_t1;
   a009=casadi_sq(a006);
   a008=(a008-a009);
   a009=(a005*a008);
@@ -247,9 +251,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a023=(a012-a021);
   a023=(a003*a023);
   a024=arg[0]? arg[0][4] : 0;
-  a025=cobot7_inverse_dynamics_derivatives_cos(a024);
+  a025=cobot7_inverse_dynamics_derivatives_cossin(a024, &cobot7_inverse_dynamics_derivatives_t2);
   a026=casadi_sq(a025);
-  a024=cobot7_inverse_dynamics_derivatives_sin(a024);
+  a024=cobot7_inverse_dynamics_derivatives_t2;
   a027=casadi_sq(a024);
   a026=(a026-a027);
   a027=(a023*a026);
@@ -289,9 +293,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a043=(a032-a009);
   a043=(a003*a043);
   a044=arg[0]? arg[0][3] : 0;
-  a045=cobot7_inverse_dynamics_derivatives_cos(a044);
+  a045=cobot7_inverse_dynamics_derivatives_cossin(a044, &cobot7_inverse_dynamics_derivatives_t3);
   a046=casadi_sq(a045);
-  a044=cobot7_inverse_dynamics_derivatives_sin(a044);
+  a044=cobot7_inverse_dynamics_derivatives_t3;
   a047=casadi_sq(a044);
   a046=(a046-a047);
   a047=(a043*a046);
@@ -340,9 +344,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a065=(a053-a027);
   a065=(a003*a065);
   a066=arg[0]? arg[0][2] : 0;
-  a067=cobot7_inverse_dynamics_derivatives_cos(a066);
+  a067=cobot7_inverse_dynamics_derivatives_cossin(a066, &cobot7_inverse_dynamics_derivatives_t4);
   a068=casadi_sq(a067);
-  a066=cobot7_inverse_dynamics_derivatives_sin(a066);
+  a066=cobot7_inverse_dynamics_derivatives_t4;
   a069=casadi_sq(a066);
   a068=(a068-a069);
   a069=(a065*a068);
@@ -377,7 +381,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a082=(a078+a081);
   a083=(a076*a082);
   a075=(a075+a083);
-  a001=cobot7_inverse_dynamics_derivatives_cos(a001);
+  a001=cobot7_inverse_dynamics_derivatives_t0;
   a084=arg[2]? arg[2][0] : 0;
   a085=(a001*a084);
   a086=(a075*a085);
@@ -527,10 +531,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a145=(a016*a132);
   a142=(a142-a145);
   a146=arg[0]? arg[0][6] : 0;
-  a147=cobot7_inverse_dynamics_derivatives_cos(a146);
+  a147=cobot7_inverse_dynamics_derivatives_cossin(a146, &cobot7_inverse_dynamics_derivatives_t5);
   a148=((casadi_real)5.2800000000000004e-04);
   a149=(a147*a129);
-  a146=cobot7_inverse_dynamics_derivatives_sin(a146);
+  a146=cobot7_inverse_dynamics_derivatives_t5;
   a150=(a146*a136);
   a149=(a149-a150);
   a150=(a148*a149);

@@ -126,15 +126,18 @@ cobot7_mass_INLINE casadi_real cobot7_mass_sincos(casadi_real x, casadi_real *c_
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_mass_INLINE casadi_real cobot7_mass_sin(casadi_real x) { casadi_real c; return cobot7_mass_sincos(x, &c); }
 cobot7_mass_INLINE casadi_real cobot7_mass_cos(casadi_real x) { casadi_real c; cobot7_mass_sincos(x, &c); return c; }
+/* cobot7_mass_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_mass_INLINE casadi_real cobot7_mass_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_mass_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -177,6 +180,7 @@ static const casadi_int casadi_s1[3] = {7, 7, 1};
 
 /* cobot7_mass:(q[7])->(M[7x7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_mass_t0, cobot7_mass_t1, cobot7_mass_t2, cobot7_mass_t3, cobot7_mass_t4;
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -185,11 +189,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a00=-((casadi_real)5.1830000000000010e-03);
   a01=((casadi_real)5.1830000000000010e-03);
   a02=arg[0]? arg[0][5] : 0;
-  a03=cobot7_mass_sin(a02);
+  a03=cobot7_mass_sincos(a02, &cobot7_mass_t0);
   a04=casadi_sq(a03);
   a05=(a01*a04);
   a06=((casadi_real)9.4319999999999994e-03);
-  a02=cobot7_mass_cos(a02);
+  a02=cobot7_mass_t0;
   a07=(a02*a03);
   a06=(a06*a07);
   a05=(a05+a06);
@@ -200,7 +204,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=(a00+a06);
   a08=((casadi_real)2.0000000000000001e-01);
   a09=arg[0]? arg[0][4] : 0;
-  a10=cobot7_mass_sin(a09);
+  a10=cobot7_mass_sincos(a09, &cobot7_mass_t1);
   a11=((casadi_real)7.1999999999999995e-02);
   a12=(a11*a02);
   a13=-((casadi_real)1.3080000000000000e-01);
@@ -208,7 +212,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a14=(a12-a14);
   a15=(a10*a14);
   a16=-((casadi_real)3.0959999999999999e-01);
-  a09=cobot7_mass_cos(a09);
+  a09=cobot7_mass_t1;
   a17=(a16*a09);
   a17=(a15+a17);
   a18=(a08*a17);
@@ -237,7 +241,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=(a05+a18);
   a18=(a05-a06);
   a27=arg[0]? arg[0][3] : 0;
-  a28=cobot7_mass_sin(a27);
+  a28=cobot7_mass_sincos(a27, &cobot7_mass_t2);
   a29=casadi_sq(a28);
   a30=(a18*a29);
   a31=((casadi_real)4.7159999999999997e-03);
@@ -258,7 +262,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a04=(a04-a23);
   a25=(a10*a04);
   a07=(a07-a25);
-  a27=cobot7_mass_cos(a27);
+  a27=cobot7_mass_t2;
   a25=(a27*a28);
   a33=(((casadi_real)2.)*a25);
   a33=(a07*a33);
@@ -270,7 +274,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a33=(a06+a33);
   a34=((casadi_real)2.3999999999999999e-01);
   a35=arg[0]? arg[0][2] : 0;
-  a36=cobot7_mass_sin(a35);
+  a36=cobot7_mass_sincos(a35, &cobot7_mass_t3);
   a14=(a09*a14);
   a16=(a16*a10);
   a16=(a14-a16);
@@ -280,7 +284,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a39=(a28*a38);
   a37=(a37-a39);
   a39=(a36*a37);
-  a35=cobot7_mass_cos(a35);
+  a35=cobot7_mass_t3;
   a40=-((casadi_real)9.2900000000000005e-01);
   a40=(a40-a17);
   a41=(a35*a40);
@@ -329,7 +333,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=(a05+a34);
   a05=(a05-a33);
   a34=arg[0]? arg[0][1] : 0;
-  a04=cobot7_mass_sin(a34);
+  a04=cobot7_mass_sincos(a34, &cobot7_mass_t4);
   a46=casadi_sq(a04);
   a05=(a05*a46);
   a18=(a18*a25);
@@ -350,7 +354,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a46=(a46+a17);
   a17=(a36*a46);
   a25=(a25-a17);
-  a34=cobot7_mass_cos(a34);
+  a34=cobot7_mass_t4;
   a17=(a34*a04);
   a17=(((casadi_real)2.)*a17);
   a17=(a25*a17);

@@ -131,15 +131,18 @@ cobot7_plant_rk4_INLINE casadi_real cobot7_plant_rk4_sincos(casadi_real x, casad
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_plant_rk4_INLINE casadi_real cobot7_plant_rk4_sin(casadi_real x) { casadi_real c; return cobot7_plant_rk4_sincos(x, &c); }
 cobot7_plant_rk4_INLINE casadi_real cobot7_plant_rk4_cos(casadi_real x) { casadi_real c; cobot7_plant_rk4_sincos(x, &c); return c; }
+/* cobot7_plant_rk4_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_plant_rk4_INLINE casadi_real cobot7_plant_rk4_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_plant_rk4_sincos(x, &c); return c; }
 /* the math.h functions the generated code calls, in the precision of casadi_real (cobot_casadi/codegen/trig.py;
  * named cobot7_plant_rk4_math_*, apart from CasADi's own CASADI_PREFIX(...) helpers such as cobot7_plant_rk4_fabs):
  * for casadi_real = float the float versions (sqrtf, ...), not the double ones with a conversion
@@ -189,6 +192,7 @@ static const casadi_int casadi_s1[3] = {1, 1, 1};
 
 /* cobot7_plant_rk4:(q[7],qd[7],u[7],dt,gcomp)->(q_next[7],qd_next[7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_plant_rk4_t0, cobot7_plant_rk4_t1, cobot7_plant_rk4_t2, cobot7_plant_rk4_t3, cobot7_plant_rk4_t4, cobot7_plant_rk4_t5, cobot7_plant_rk4_t6, cobot7_plant_rk4_t7, cobot7_plant_rk4_t8, cobot7_plant_rk4_t9, cobot7_plant_rk4_t10, cobot7_plant_rk4_t11, cobot7_plant_rk4_t12, cobot7_plant_rk4_t13, cobot7_plant_rk4_t14, cobot7_plant_rk4_t15, cobot7_plant_rk4_t16, cobot7_plant_rk4_t17, cobot7_plant_rk4_t18, cobot7_plant_rk4_t19;
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -215,9 +219,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=(a004*a001);
   a005=arg[2]? arg[2][0] : 0;
   a006=arg[0]? arg[0][1] : 0;
-  a007=cobot7_plant_rk4_sin(a006);
+  a007=cobot7_plant_rk4_sincos(a006, &cobot7_plant_rk4_t0);
   a008=((casadi_real)6.0349390000000014e+00);
-  a009=cobot7_plant_rk4_cos(a006);
+  a009=cobot7_plant_rk4_t0;
   a010=(a009*a003);
   a011=arg[1]? arg[1][1] : 0;
   a012=(a010*a011);
@@ -229,10 +233,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a016=(a014*a016);
   a013=(a013+a016);
   a016=arg[0]? arg[0][2] : 0;
-  a017=cobot7_plant_rk4_cos(a016);
+  a017=cobot7_plant_rk4_cossin(a016, &cobot7_plant_rk4_t1);
   a018=((casadi_real)1.8618390000000002e+00);
   a019=(a017*a011);
-  a020=cobot7_plant_rk4_sin(a016);
+  a020=cobot7_plant_rk4_t1;
   a021=(a007*a003);
   a022=(a020*a021);
   a019=(a019-a022);
@@ -250,10 +254,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a030=(a029*a009);
   a025=(a025-a030);
   a030=arg[0]? arg[0][3] : 0;
-  a031=cobot7_plant_rk4_cos(a030);
+  a031=cobot7_plant_rk4_cossin(a030, &cobot7_plant_rk4_t2);
   a032=((casadi_real)1.6803889999999999e+00);
   a033=(a031*a023);
-  a034=cobot7_plant_rk4_sin(a030);
+  a034=cobot7_plant_rk4_t2;
   a035=(a017*a021);
   a036=(a020*a011);
   a035=(a035+a036);
@@ -289,10 +293,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a015=(a043*a046);
   a039=(a039-a015);
   a015=arg[0]? arg[0][4] : 0;
-  a051=cobot7_plant_rk4_cos(a015);
+  a051=cobot7_plant_rk4_cossin(a015, &cobot7_plant_rk4_t3);
   a052=((casadi_real)6.8820999999999952e-02);
   a053=(a051*a037);
-  a054=cobot7_plant_rk4_sin(a015);
+  a054=cobot7_plant_rk4_t3;
   a055=(a031*a035);
   a056=(a034*a023);
   a055=(a055+a056);
@@ -340,10 +344,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a027=(a063*a067);
   a059=(a059-a027);
   a027=arg[0]? arg[0][5] : 0;
-  a070=cobot7_plant_rk4_cos(a027);
+  a070=cobot7_plant_rk4_cossin(a027, &cobot7_plant_rk4_t4);
   a071=((casadi_real)1.9060000000000001e-02);
   a072=(a070*a057);
-  a073=cobot7_plant_rk4_sin(a027);
+  a073=cobot7_plant_rk4_t4;
   a074=(a051*a055);
   a075=(a054*a037);
   a074=(a074+a075);
@@ -1310,8 +1314,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a003+a007);
   a062=(a004*a011);
   a062=(a006+a062);
-  a115=cobot7_plant_rk4_sin(a062);
-  a062=cobot7_plant_rk4_cos(a062);
+  a115=cobot7_plant_rk4_sincos(a062, &cobot7_plant_rk4_t5);
+  a062=cobot7_plant_rk4_t5;
   a058=(a062*a113);
   a046=(a004*a097);
   a046=(a011+a046);
@@ -1324,9 +1328,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a033=(a033+a050);
   a050=(a004*a022);
   a050=(a016+a050);
-  a088=cobot7_plant_rk4_cos(a050);
+  a088=cobot7_plant_rk4_cossin(a050, &cobot7_plant_rk4_t6);
   a068=(a088*a046);
-  a050=cobot7_plant_rk4_sin(a050);
+  a050=cobot7_plant_rk4_t6;
   a113=(a115*a113);
   a059=(a050*a113);
   a068=(a068-a059);
@@ -1344,9 +1348,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a120=(a120-a037);
   a037=(a004*a036);
   a037=(a030+a037);
-  a034=cobot7_plant_rk4_cos(a037);
+  a034=cobot7_plant_rk4_cossin(a037, &cobot7_plant_rk4_t7);
   a057=(a034*a039);
-  a037=cobot7_plant_rk4_sin(a037);
+  a037=cobot7_plant_rk4_t7;
   a028=(a088*a113);
   a066=(a050*a046);
   a028=(a028+a066);
@@ -1379,9 +1383,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a134=(a134-a020);
   a020=(a004*a056);
   a020=(a015+a020);
-  a130=cobot7_plant_rk4_cos(a020);
+  a130=cobot7_plant_rk4_cossin(a020, &cobot7_plant_rk4_t8);
   a119=(a130*a070);
-  a020=cobot7_plant_rk4_sin(a020);
+  a020=cobot7_plant_rk4_t8;
   a048=(a034*a028);
   a137=(a037*a039);
   a048=(a048+a137);
@@ -1428,9 +1432,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a140=(a140-a080);
   a080=(a004*a075);
   a080=(a027+a080);
-  a148=cobot7_plant_rk4_cos(a080);
+  a148=cobot7_plant_rk4_cossin(a080, &cobot7_plant_rk4_t9);
   a149=(a148*a138);
-  a080=cobot7_plant_rk4_sin(a080);
+  a080=cobot7_plant_rk4_t9;
   a150=(a130*a048);
   a151=(a020*a070);
   a150=(a150+a151);
@@ -2337,8 +2341,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a007+a115);
   a115=(a004*a046);
   a115=(a006+a115);
-  a168=cobot7_plant_rk4_sin(a115);
-  a115=cobot7_plant_rk4_cos(a115);
+  a168=cobot7_plant_rk4_sincos(a115, &cobot7_plant_rk4_t10);
+  a115=cobot7_plant_rk4_t10;
   a157=(a115*a068);
   a058=(a004*a143);
   a058=(a011+a058);
@@ -2351,9 +2355,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a156=(a156+a050);
   a050=(a004*a059);
   a050=(a016+a050);
-  a155=cobot7_plant_rk4_cos(a050);
+  a155=cobot7_plant_rk4_cossin(a050, &cobot7_plant_rk4_t11);
   a160=(a155*a058);
-  a050=cobot7_plant_rk4_sin(a050);
+  a050=cobot7_plant_rk4_t11;
   a068=(a168*a068);
   a073=(a050*a068);
   a160=(a160-a073);
@@ -2371,9 +2375,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a162=(a162-a031);
   a031=(a004*a066);
   a031=(a030+a031);
-  a048=cobot7_plant_rk4_cos(a031);
+  a048=cobot7_plant_rk4_cossin(a031, &cobot7_plant_rk4_t12);
   a037=(a048*a023);
-  a031=cobot7_plant_rk4_sin(a031);
+  a031=cobot7_plant_rk4_t12;
   a139=(a155*a068);
   a118=(a050*a058);
   a139=(a139+a118);
@@ -2406,9 +2410,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a025=(a025-a119);
   a119=(a004*a137);
   a119=(a015+a119);
-  a130=cobot7_plant_rk4_cos(a119);
+  a130=cobot7_plant_rk4_cossin(a119, &cobot7_plant_rk4_t13);
   a170=(a130*a077);
-  a119=cobot7_plant_rk4_sin(a119);
+  a119=cobot7_plant_rk4_t13;
   a039=(a048*a139);
   a134=(a031*a023);
   a039=(a039+a134);
@@ -2455,9 +2459,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a149=(a149-a164);
   a164=(a004*a151);
   a164=(a027+a164);
-  a165=cobot7_plant_rk4_cos(a164);
+  a165=cobot7_plant_rk4_cossin(a164, &cobot7_plant_rk4_t14);
   a028=(a165*a138);
-  a164=cobot7_plant_rk4_sin(a164);
+  a164=cobot7_plant_rk4_t14;
   a070=(a130*a039);
   a057=(a119*a077);
   a070=(a070+a057);
@@ -3431,8 +3435,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a013=(a013+a156);
   a058=(a001*a058);
   a006=(a006+a058);
-  a058=cobot7_plant_rk4_sin(a006);
-  a006=cobot7_plant_rk4_cos(a006);
+  a058=cobot7_plant_rk4_sincos(a006, &cobot7_plant_rk4_t15);
+  a006=cobot7_plant_rk4_t15;
   a156=(a006*a160);
   a033=(a156*a000);
   a008=(a008*a033);
@@ -3443,9 +3447,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a008=(a008+a017);
   a073=(a001*a073);
   a016=(a016+a073);
-  a073=cobot7_plant_rk4_cos(a016);
+  a073=cobot7_plant_rk4_cossin(a016, &cobot7_plant_rk4_t16);
   a017=(a073*a000);
-  a016=cobot7_plant_rk4_sin(a016);
+  a016=cobot7_plant_rk4_t16;
   a160=(a058*a160);
   a007=(a016*a160);
   a017=(a017-a007);
@@ -3461,9 +3465,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a018=(a018-a029);
   a118=(a001*a118);
   a030=(a030+a118);
-  a118=cobot7_plant_rk4_cos(a030);
+  a118=cobot7_plant_rk4_cossin(a030, &cobot7_plant_rk4_t17);
   a029=(a118*a007);
-  a030=cobot7_plant_rk4_sin(a030);
+  a030=cobot7_plant_rk4_t17;
   a157=(a073*a160);
   a149=(a016*a000);
   a157=(a157+a149);
@@ -3494,9 +3498,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a032=(a032-a151);
   a134=(a001*a134);
   a015=(a015+a134);
-  a134=cobot7_plant_rk4_cos(a015);
+  a134=cobot7_plant_rk4_cossin(a015, &cobot7_plant_rk4_t18);
   a151=(a134*a149);
-  a015=cobot7_plant_rk4_sin(a015);
+  a015=cobot7_plant_rk4_t18;
   a169=(a118*a157);
   a175=(a030*a007);
   a169=(a169+a175);
@@ -3541,9 +3545,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a052=(a052-a180);
   a001=(a001*a057);
   a027=(a027+a001);
-  a001=cobot7_plant_rk4_cos(a027);
+  a001=cobot7_plant_rk4_cossin(a027, &cobot7_plant_rk4_t19);
   a057=(a001*a175);
-  a027=cobot7_plant_rk4_sin(a027);
+  a027=cobot7_plant_rk4_t19;
   a180=(a134*a169);
   a020=(a015*a149);
   a180=(a180+a020);

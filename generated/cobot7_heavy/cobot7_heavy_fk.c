@@ -126,15 +126,18 @@ cobot7_heavy_fk_INLINE casadi_real cobot7_heavy_fk_sincos(casadi_real x, casadi_
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_heavy_fk_INLINE casadi_real cobot7_heavy_fk_sin(casadi_real x) { casadi_real c; return cobot7_heavy_fk_sincos(x, &c); }
 cobot7_heavy_fk_INLINE casadi_real cobot7_heavy_fk_cos(casadi_real x) { casadi_real c; cobot7_heavy_fk_sincos(x, &c); return c; }
+/* cobot7_heavy_fk_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_heavy_fk_INLINE casadi_real cobot7_heavy_fk_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_heavy_fk_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -174,55 +177,56 @@ static const casadi_int casadi_s1[3] = {4, 4, 1};
 
 /* cobot7_heavy_fk:(q[7])->(T[4x4]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_heavy_fk_t0, cobot7_heavy_fk_t1, cobot7_heavy_fk_t2, cobot7_heavy_fk_t3, cobot7_heavy_fk_t4, cobot7_heavy_fk_t5, cobot7_heavy_fk_t6;
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27;
   a00=arg[0]? arg[0][0] : 0;
-  a01=cobot7_heavy_fk_cos(a00);
+  a01=cobot7_heavy_fk_cossin(a00, &cobot7_heavy_fk_t0);
   a02=arg[0]? arg[0][1] : 0;
-  a03=cobot7_heavy_fk_cos(a02);
+  a03=cobot7_heavy_fk_cossin(a02, &cobot7_heavy_fk_t1);
   a04=(a01*a03);
   a05=arg[0]? arg[0][2] : 0;
-  a06=cobot7_heavy_fk_cos(a05);
+  a06=cobot7_heavy_fk_cossin(a05, &cobot7_heavy_fk_t2);
   a07=(a04*a06);
-  a00=cobot7_heavy_fk_sin(a00);
-  a05=cobot7_heavy_fk_sin(a05);
+  a00=cobot7_heavy_fk_t0;
+  a05=cobot7_heavy_fk_t2;
   a08=(a00*a05);
   a07=(a07+a08);
   a08=arg[0]? arg[0][3] : 0;
-  a09=cobot7_heavy_fk_cos(a08);
+  a09=cobot7_heavy_fk_cossin(a08, &cobot7_heavy_fk_t3);
   a10=(a07*a09);
-  a02=cobot7_heavy_fk_sin(a02);
+  a02=cobot7_heavy_fk_t1;
   a11=(a01*a02);
-  a08=cobot7_heavy_fk_sin(a08);
+  a08=cobot7_heavy_fk_t3;
   a12=(a11*a08);
   a10=(a10+a12);
   a12=arg[0]? arg[0][4] : 0;
-  a13=cobot7_heavy_fk_cos(a12);
+  a13=cobot7_heavy_fk_cossin(a12, &cobot7_heavy_fk_t4);
   a14=(a10*a13);
   a15=(a00*a06);
   a04=(a04*a05);
   a15=(a15-a04);
-  a12=cobot7_heavy_fk_sin(a12);
+  a12=cobot7_heavy_fk_t4;
   a04=(a15*a12);
   a14=(a14-a04);
   a04=arg[0]? arg[0][5] : 0;
-  a16=cobot7_heavy_fk_cos(a04);
+  a16=cobot7_heavy_fk_cossin(a04, &cobot7_heavy_fk_t5);
   a17=(a14*a16);
   a18=(a11*a09);
   a07=(a07*a08);
   a18=(a18-a07);
-  a04=cobot7_heavy_fk_sin(a04);
+  a04=cobot7_heavy_fk_t5;
   a07=(a18*a04);
   a17=(a17-a07);
   a07=arg[0]? arg[0][6] : 0;
-  a19=cobot7_heavy_fk_cos(a07);
+  a19=cobot7_heavy_fk_cossin(a07, &cobot7_heavy_fk_t6);
   a20=(a17*a19);
   a10=(a10*a12);
   a21=(a15*a13);
   a10=(a10+a21);
-  a07=cobot7_heavy_fk_sin(a07);
+  a07=cobot7_heavy_fk_t6;
   a21=(a10*a07);
   a20=(a20+a21);
   if (res[0]!=0) res[0][0]=a20;

@@ -126,15 +126,18 @@ cobot7_heavy_fk_frames_INLINE casadi_real cobot7_heavy_fk_frames_sincos(casadi_r
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_heavy_fk_frames_INLINE casadi_real cobot7_heavy_fk_frames_sin(casadi_real x) { casadi_real c; return cobot7_heavy_fk_frames_sincos(x, &c); }
 cobot7_heavy_fk_frames_INLINE casadi_real cobot7_heavy_fk_frames_cos(casadi_real x) { casadi_real c; cobot7_heavy_fk_frames_sincos(x, &c); return c; }
+/* cobot7_heavy_fk_frames_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_heavy_fk_frames_INLINE casadi_real cobot7_heavy_fk_frames_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_heavy_fk_frames_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -174,6 +177,7 @@ static const casadi_int casadi_s1[3] = {4, 36, 1};
 
 /* cobot7_heavy_fk_frames:(q[7])->(T_frames[4x36]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_heavy_fk_frames_t0, cobot7_heavy_fk_frames_t1, cobot7_heavy_fk_frames_t2, cobot7_heavy_fk_frames_t3, cobot7_heavy_fk_frames_t4, cobot7_heavy_fk_frames_t5, cobot7_heavy_fk_frames_t6;
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22;
@@ -196,9 +200,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][14]=a01;
   if (res[0]!=0) res[0][15]=a00;
   a02=arg[0]? arg[0][0] : 0;
-  a03=cobot7_heavy_fk_frames_cos(a02);
+  a03=cobot7_heavy_fk_frames_cossin(a02, &cobot7_heavy_fk_frames_t0);
   if (res[0]!=0) res[0][16]=a03;
-  a02=cobot7_heavy_fk_frames_sin(a02);
+  a02=cobot7_heavy_fk_frames_t0;
   if (res[0]!=0) res[0][17]=a02;
   if (res[0]!=0) res[0][18]=a01;
   if (res[0]!=0) res[0][19]=a01;
@@ -217,12 +221,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][30]=a05;
   if (res[0]!=0) res[0][31]=a00;
   a06=arg[0]? arg[0][1] : 0;
-  a07=cobot7_heavy_fk_frames_cos(a06);
+  a07=cobot7_heavy_fk_frames_cossin(a06, &cobot7_heavy_fk_frames_t1);
   a08=(a03*a07);
   if (res[0]!=0) res[0][32]=a08;
   a09=(a02*a07);
   if (res[0]!=0) res[0][33]=a09;
-  a06=cobot7_heavy_fk_frames_sin(a06);
+  a06=cobot7_heavy_fk_frames_t1;
   if (res[0]!=0) res[0][34]=a06;
   if (res[0]!=0) res[0][35]=a01;
   if (res[0]!=0) res[0][36]=a02;
@@ -245,9 +249,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][46]=a05;
   if (res[0]!=0) res[0][47]=a00;
   a15=arg[0]? arg[0][2] : 0;
-  a16=cobot7_heavy_fk_frames_cos(a15);
+  a16=cobot7_heavy_fk_frames_cossin(a15, &cobot7_heavy_fk_frames_t2);
   a17=(a08*a16);
-  a15=cobot7_heavy_fk_frames_sin(a15);
+  a15=cobot7_heavy_fk_frames_t2;
   a18=(a02*a15);
   a17=(a17+a18);
   if (res[0]!=0) res[0][48]=a17;
@@ -286,9 +290,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][62]=a05;
   if (res[0]!=0) res[0][63]=a00;
   a15=arg[0]? arg[0][3] : 0;
-  a14=cobot7_heavy_fk_frames_cos(a15);
+  a14=cobot7_heavy_fk_frames_cossin(a15, &cobot7_heavy_fk_frames_t3);
   a16=(a17*a14);
-  a15=cobot7_heavy_fk_frames_sin(a15);
+  a15=cobot7_heavy_fk_frames_t3;
   a11=(a04*a15);
   a16=(a16+a11);
   if (res[0]!=0) res[0][64]=a16;
@@ -332,9 +336,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][78]=a07;
   if (res[0]!=0) res[0][79]=a00;
   a05=arg[0]? arg[0][4] : 0;
-  a13=cobot7_heavy_fk_frames_cos(a05);
+  a13=cobot7_heavy_fk_frames_cossin(a05, &cobot7_heavy_fk_frames_t4);
   a15=(a16*a13);
-  a05=cobot7_heavy_fk_frames_sin(a05);
+  a05=cobot7_heavy_fk_frames_t4;
   a08=(a02*a05);
   a15=(a15-a08);
   if (res[0]!=0) res[0][80]=a15;
@@ -378,9 +382,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][94]=a05;
   if (res[0]!=0) res[0][95]=a00;
   a07=arg[0]? arg[0][5] : 0;
-  a13=cobot7_heavy_fk_frames_cos(a07);
+  a13=cobot7_heavy_fk_frames_cossin(a07, &cobot7_heavy_fk_frames_t5);
   a02=(a15*a13);
-  a07=cobot7_heavy_fk_frames_sin(a07);
+  a07=cobot7_heavy_fk_frames_t5;
   a18=(a04*a07);
   a02=(a02-a18);
   if (res[0]!=0) res[0][96]=a02;
@@ -430,9 +434,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][110]=a07;
   if (res[0]!=0) res[0][111]=a00;
   a05=arg[0]? arg[0][6] : 0;
-  a10=cobot7_heavy_fk_frames_cos(a05);
+  a10=cobot7_heavy_fk_frames_cossin(a05, &cobot7_heavy_fk_frames_t6);
   a14=(a02*a10);
-  a05=cobot7_heavy_fk_frames_sin(a05);
+  a05=cobot7_heavy_fk_frames_t6;
   a04=(a16*a05);
   a14=(a14+a04);
   if (res[0]!=0) res[0][112]=a14;

@@ -128,15 +128,18 @@ cobot7_heavy_inverse_dynamics_INLINE casadi_real cobot7_heavy_inverse_dynamics_s
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_heavy_inverse_dynamics_INLINE casadi_real cobot7_heavy_inverse_dynamics_sin(casadi_real x) { casadi_real c; return cobot7_heavy_inverse_dynamics_sincos(x, &c); }
 cobot7_heavy_inverse_dynamics_INLINE casadi_real cobot7_heavy_inverse_dynamics_cos(casadi_real x) { casadi_real c; cobot7_heavy_inverse_dynamics_sincos(x, &c); return c; }
+/* cobot7_heavy_inverse_dynamics_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_heavy_inverse_dynamics_INLINE casadi_real cobot7_heavy_inverse_dynamics_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_heavy_inverse_dynamics_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -177,6 +180,7 @@ static const casadi_int casadi_s0[3] = {7, 1, 1};
 
 /* cobot7_heavy_inverse_dynamics:(q[7],qd[7],qdd[7])->(tau[7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_heavy_inverse_dynamics_t0, cobot7_heavy_inverse_dynamics_t1, cobot7_heavy_inverse_dynamics_t2, cobot7_heavy_inverse_dynamics_t3, cobot7_heavy_inverse_dynamics_t4;
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -190,9 +194,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=arg[2]? arg[2][0] : 0;
   a00=(a00*a01);
   a02=arg[0]? arg[0][1] : 0;
-  a03=cobot7_heavy_inverse_dynamics_sin(a02);
+  a03=cobot7_heavy_inverse_dynamics_sincos(a02, &cobot7_heavy_inverse_dynamics_t0);
   a04=((casadi_real)6.6384329000000015e+00);
-  a02=cobot7_heavy_inverse_dynamics_cos(a02);
+  a02=cobot7_heavy_inverse_dynamics_t0;
   a05=arg[1]? arg[1][0] : 0;
   a06=(a02*a05);
   a07=arg[1]? arg[1][1] : 0;
@@ -205,10 +209,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=(a09*a11);
   a04=(a04+a11);
   a11=arg[0]? arg[0][2] : 0;
-  a12=cobot7_heavy_inverse_dynamics_cos(a11);
+  a12=cobot7_heavy_inverse_dynamics_cossin(a11, &cobot7_heavy_inverse_dynamics_t1);
   a13=((casadi_real)2.0480229000000003e+00);
   a14=(a12*a07);
-  a11=cobot7_heavy_inverse_dynamics_sin(a11);
+  a11=cobot7_heavy_inverse_dynamics_t1;
   a05=(a03*a05);
   a15=(a11*a05);
   a14=(a14-a15);
@@ -232,10 +236,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a26=(a21*a23);
   a13=(a13-a26);
   a26=arg[0]? arg[0][3] : 0;
-  a27=cobot7_heavy_inverse_dynamics_cos(a26);
+  a27=cobot7_heavy_inverse_dynamics_cossin(a26, &cobot7_heavy_inverse_dynamics_t2);
   a28=((casadi_real)1.8484278999999999e+00);
   a29=(a27*a16);
-  a26=cobot7_heavy_inverse_dynamics_sin(a26);
+  a26=cobot7_heavy_inverse_dynamics_t2;
   a30=(a12*a05);
   a31=(a11*a07);
   a30=(a30+a31);
@@ -276,10 +280,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=(a37*a40);
   a28=(a28-a10);
   a10=arg[0]? arg[0][4] : 0;
-  a43=cobot7_heavy_inverse_dynamics_cos(a10);
+  a43=cobot7_heavy_inverse_dynamics_cossin(a10, &cobot7_heavy_inverse_dynamics_t3);
   a44=((casadi_real)7.5703099999999912e-02);
   a45=(a43*a32);
-  a10=cobot7_heavy_inverse_dynamics_sin(a10);
+  a10=cobot7_heavy_inverse_dynamics_t3;
   a46=(a27*a30);
   a47=(a26*a16);
   a46=(a46+a47);
@@ -331,7 +335,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a19=(a53*a58);
   a44=(a44-a19);
   a19=arg[0]? arg[0][5] : 0;
-  a25=cobot7_heavy_inverse_dynamics_cos(a19);
+  a25=cobot7_heavy_inverse_dynamics_cossin(a19, &cobot7_heavy_inverse_dynamics_t4);
   a60=((casadi_real)5.1875999999999997e-03);
   a61=arg[2]? arg[2][4] : 0;
   a62=(a27*a57);
@@ -341,7 +345,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a62=(a62-a31);
   a31=(a61-a62);
   a63=(a25*a31);
-  a19=cobot7_heavy_inverse_dynamics_sin(a19);
+  a19=cobot7_heavy_inverse_dynamics_t4;
   a64=(a43*a55);
   a65=arg[2]? arg[2][3] : 0;
   a66=(a65-a41);

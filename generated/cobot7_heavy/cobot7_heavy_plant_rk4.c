@@ -131,15 +131,18 @@ cobot7_heavy_plant_rk4_INLINE casadi_real cobot7_heavy_plant_rk4_sincos(casadi_r
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_heavy_plant_rk4_INLINE casadi_real cobot7_heavy_plant_rk4_sin(casadi_real x) { casadi_real c; return cobot7_heavy_plant_rk4_sincos(x, &c); }
 cobot7_heavy_plant_rk4_INLINE casadi_real cobot7_heavy_plant_rk4_cos(casadi_real x) { casadi_real c; cobot7_heavy_plant_rk4_sincos(x, &c); return c; }
+/* cobot7_heavy_plant_rk4_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_heavy_plant_rk4_INLINE casadi_real cobot7_heavy_plant_rk4_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_heavy_plant_rk4_sincos(x, &c); return c; }
 /* the math.h functions the generated code calls, in the precision of casadi_real (cobot_casadi/codegen/trig.py;
  * named cobot7_heavy_plant_rk4_math_*, apart from CasADi's own CASADI_PREFIX(...) helpers such as cobot7_heavy_plant_rk4_fabs):
  * for casadi_real = float the float versions (sqrtf, ...), not the double ones with a conversion
@@ -189,6 +192,7 @@ static const casadi_int casadi_s1[3] = {1, 1, 1};
 
 /* cobot7_heavy_plant_rk4:(q[7],qd[7],u[7],dt,gcomp)->(q_next[7],qd_next[7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_heavy_plant_rk4_t0, cobot7_heavy_plant_rk4_t1, cobot7_heavy_plant_rk4_t2, cobot7_heavy_plant_rk4_t3, cobot7_heavy_plant_rk4_t4, cobot7_heavy_plant_rk4_t5, cobot7_heavy_plant_rk4_t6, cobot7_heavy_plant_rk4_t7, cobot7_heavy_plant_rk4_t8, cobot7_heavy_plant_rk4_t9, cobot7_heavy_plant_rk4_t10, cobot7_heavy_plant_rk4_t11, cobot7_heavy_plant_rk4_t12, cobot7_heavy_plant_rk4_t13, cobot7_heavy_plant_rk4_t14, cobot7_heavy_plant_rk4_t15, cobot7_heavy_plant_rk4_t16, cobot7_heavy_plant_rk4_t17, cobot7_heavy_plant_rk4_t18, cobot7_heavy_plant_rk4_t19;
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -215,9 +219,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=(a004*a001);
   a005=arg[2]? arg[2][0] : 0;
   a006=arg[0]? arg[0][1] : 0;
-  a007=cobot7_heavy_plant_rk4_sin(a006);
+  a007=cobot7_heavy_plant_rk4_sincos(a006, &cobot7_heavy_plant_rk4_t0);
   a008=((casadi_real)6.6384329000000015e+00);
-  a009=cobot7_heavy_plant_rk4_cos(a006);
+  a009=cobot7_heavy_plant_rk4_t0;
   a010=(a009*a003);
   a011=arg[1]? arg[1][1] : 0;
   a012=(a010*a011);
@@ -229,10 +233,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a016=(a014*a016);
   a013=(a013+a016);
   a016=arg[0]? arg[0][2] : 0;
-  a017=cobot7_heavy_plant_rk4_cos(a016);
+  a017=cobot7_heavy_plant_rk4_cossin(a016, &cobot7_heavy_plant_rk4_t1);
   a018=((casadi_real)2.0480229000000003e+00);
   a019=(a017*a011);
-  a020=cobot7_heavy_plant_rk4_sin(a016);
+  a020=cobot7_heavy_plant_rk4_t1;
   a021=(a007*a003);
   a022=(a020*a021);
   a019=(a019-a022);
@@ -250,10 +254,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a030=(a029*a009);
   a025=(a025-a030);
   a030=arg[0]? arg[0][3] : 0;
-  a031=cobot7_heavy_plant_rk4_cos(a030);
+  a031=cobot7_heavy_plant_rk4_cossin(a030, &cobot7_heavy_plant_rk4_t2);
   a032=((casadi_real)1.8484278999999999e+00);
   a033=(a031*a023);
-  a034=cobot7_heavy_plant_rk4_sin(a030);
+  a034=cobot7_heavy_plant_rk4_t2;
   a035=(a017*a021);
   a036=(a020*a011);
   a035=(a035+a036);
@@ -289,10 +293,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a015=(a043*a046);
   a039=(a039-a015);
   a015=arg[0]? arg[0][4] : 0;
-  a051=cobot7_heavy_plant_rk4_cos(a015);
+  a051=cobot7_heavy_plant_rk4_cossin(a015, &cobot7_heavy_plant_rk4_t3);
   a052=((casadi_real)7.5703099999999912e-02);
   a053=(a051*a037);
-  a054=cobot7_heavy_plant_rk4_sin(a015);
+  a054=cobot7_heavy_plant_rk4_t3;
   a055=(a031*a035);
   a056=(a034*a023);
   a055=(a055+a056);
@@ -340,10 +344,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a027=(a063*a067);
   a059=(a059-a027);
   a027=arg[0]? arg[0][5] : 0;
-  a070=cobot7_heavy_plant_rk4_cos(a027);
+  a070=cobot7_heavy_plant_rk4_cossin(a027, &cobot7_heavy_plant_rk4_t4);
   a071=((casadi_real)2.0965999999999995e-02);
   a072=(a070*a057);
-  a073=cobot7_heavy_plant_rk4_sin(a027);
+  a073=cobot7_heavy_plant_rk4_t4;
   a074=(a051*a055);
   a075=(a054*a037);
   a074=(a074+a075);
@@ -1309,8 +1313,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a003+a007);
   a062=(a004*a011);
   a062=(a006+a062);
-  a114=cobot7_heavy_plant_rk4_sin(a062);
-  a062=cobot7_heavy_plant_rk4_cos(a062);
+  a114=cobot7_heavy_plant_rk4_sincos(a062, &cobot7_heavy_plant_rk4_t5);
+  a062=cobot7_heavy_plant_rk4_t5;
   a058=(a062*a112);
   a046=(a004*a097);
   a046=(a011+a046);
@@ -1323,9 +1327,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a033=(a033+a050);
   a050=(a004*a022);
   a050=(a016+a050);
-  a088=cobot7_heavy_plant_rk4_cos(a050);
+  a088=cobot7_heavy_plant_rk4_cossin(a050, &cobot7_heavy_plant_rk4_t6);
   a068=(a088*a046);
-  a050=cobot7_heavy_plant_rk4_sin(a050);
+  a050=cobot7_heavy_plant_rk4_t6;
   a112=(a114*a112);
   a059=(a050*a112);
   a068=(a068-a059);
@@ -1343,9 +1347,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a119=(a119-a037);
   a037=(a004*a036);
   a037=(a030+a037);
-  a034=cobot7_heavy_plant_rk4_cos(a037);
+  a034=cobot7_heavy_plant_rk4_cossin(a037, &cobot7_heavy_plant_rk4_t7);
   a057=(a034*a039);
-  a037=cobot7_heavy_plant_rk4_sin(a037);
+  a037=cobot7_heavy_plant_rk4_t7;
   a028=(a088*a112);
   a066=(a050*a046);
   a028=(a028+a066);
@@ -1378,9 +1382,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a133=(a133-a020);
   a020=(a004*a056);
   a020=(a015+a020);
-  a129=cobot7_heavy_plant_rk4_cos(a020);
+  a129=cobot7_heavy_plant_rk4_cossin(a020, &cobot7_heavy_plant_rk4_t8);
   a118=(a129*a070);
-  a020=cobot7_heavy_plant_rk4_sin(a020);
+  a020=cobot7_heavy_plant_rk4_t8;
   a048=(a034*a028);
   a136=(a037*a039);
   a048=(a048+a136);
@@ -1427,9 +1431,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a139=(a139-a080);
   a080=(a004*a075);
   a080=(a027+a080);
-  a147=cobot7_heavy_plant_rk4_cos(a080);
+  a147=cobot7_heavy_plant_rk4_cossin(a080, &cobot7_heavy_plant_rk4_t9);
   a148=(a147*a137);
-  a080=cobot7_heavy_plant_rk4_sin(a080);
+  a080=cobot7_heavy_plant_rk4_t9;
   a149=(a129*a048);
   a150=(a020*a070);
   a149=(a149+a150);
@@ -2336,8 +2340,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a007+a114);
   a114=(a004*a046);
   a114=(a006+a114);
-  a167=cobot7_heavy_plant_rk4_sin(a114);
-  a114=cobot7_heavy_plant_rk4_cos(a114);
+  a167=cobot7_heavy_plant_rk4_sincos(a114, &cobot7_heavy_plant_rk4_t10);
+  a114=cobot7_heavy_plant_rk4_t10;
   a156=(a114*a068);
   a058=(a004*a142);
   a058=(a011+a058);
@@ -2350,9 +2354,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a155=(a155+a050);
   a050=(a004*a059);
   a050=(a016+a050);
-  a154=cobot7_heavy_plant_rk4_cos(a050);
+  a154=cobot7_heavy_plant_rk4_cossin(a050, &cobot7_heavy_plant_rk4_t11);
   a159=(a154*a058);
-  a050=cobot7_heavy_plant_rk4_sin(a050);
+  a050=cobot7_heavy_plant_rk4_t11;
   a068=(a167*a068);
   a073=(a050*a068);
   a159=(a159-a073);
@@ -2370,9 +2374,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a161=(a161-a031);
   a031=(a004*a066);
   a031=(a030+a031);
-  a048=cobot7_heavy_plant_rk4_cos(a031);
+  a048=cobot7_heavy_plant_rk4_cossin(a031, &cobot7_heavy_plant_rk4_t12);
   a037=(a048*a023);
-  a031=cobot7_heavy_plant_rk4_sin(a031);
+  a031=cobot7_heavy_plant_rk4_t12;
   a138=(a154*a068);
   a117=(a050*a058);
   a138=(a138+a117);
@@ -2405,9 +2409,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a025=(a025-a118);
   a118=(a004*a136);
   a118=(a015+a118);
-  a129=cobot7_heavy_plant_rk4_cos(a118);
+  a129=cobot7_heavy_plant_rk4_cossin(a118, &cobot7_heavy_plant_rk4_t13);
   a169=(a129*a077);
-  a118=cobot7_heavy_plant_rk4_sin(a118);
+  a118=cobot7_heavy_plant_rk4_t13;
   a039=(a048*a138);
   a133=(a031*a023);
   a039=(a039+a133);
@@ -2454,9 +2458,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a148=(a148-a163);
   a163=(a004*a150);
   a163=(a027+a163);
-  a164=cobot7_heavy_plant_rk4_cos(a163);
+  a164=cobot7_heavy_plant_rk4_cossin(a163, &cobot7_heavy_plant_rk4_t14);
   a028=(a164*a137);
-  a163=cobot7_heavy_plant_rk4_sin(a163);
+  a163=cobot7_heavy_plant_rk4_t14;
   a070=(a129*a039);
   a057=(a118*a077);
   a070=(a070+a057);
@@ -3430,8 +3434,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a013=(a013+a155);
   a058=(a001*a058);
   a006=(a006+a058);
-  a058=cobot7_heavy_plant_rk4_sin(a006);
-  a006=cobot7_heavy_plant_rk4_cos(a006);
+  a058=cobot7_heavy_plant_rk4_sincos(a006, &cobot7_heavy_plant_rk4_t15);
+  a006=cobot7_heavy_plant_rk4_t15;
   a155=(a006*a159);
   a033=(a155*a000);
   a008=(a008*a033);
@@ -3442,9 +3446,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a008=(a008+a017);
   a073=(a001*a073);
   a016=(a016+a073);
-  a073=cobot7_heavy_plant_rk4_cos(a016);
+  a073=cobot7_heavy_plant_rk4_cossin(a016, &cobot7_heavy_plant_rk4_t16);
   a017=(a073*a000);
-  a016=cobot7_heavy_plant_rk4_sin(a016);
+  a016=cobot7_heavy_plant_rk4_t16;
   a159=(a058*a159);
   a007=(a016*a159);
   a017=(a017-a007);
@@ -3460,9 +3464,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a018=(a018-a029);
   a117=(a001*a117);
   a030=(a030+a117);
-  a117=cobot7_heavy_plant_rk4_cos(a030);
+  a117=cobot7_heavy_plant_rk4_cossin(a030, &cobot7_heavy_plant_rk4_t17);
   a029=(a117*a007);
-  a030=cobot7_heavy_plant_rk4_sin(a030);
+  a030=cobot7_heavy_plant_rk4_t17;
   a156=(a073*a159);
   a148=(a016*a000);
   a156=(a156+a148);
@@ -3493,9 +3497,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a032=(a032-a150);
   a133=(a001*a133);
   a015=(a015+a133);
-  a133=cobot7_heavy_plant_rk4_cos(a015);
+  a133=cobot7_heavy_plant_rk4_cossin(a015, &cobot7_heavy_plant_rk4_t18);
   a150=(a133*a148);
-  a015=cobot7_heavy_plant_rk4_sin(a015);
+  a015=cobot7_heavy_plant_rk4_t18;
   a168=(a117*a156);
   a174=(a030*a007);
   a168=(a168+a174);
@@ -3540,9 +3544,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a052=(a052-a179);
   a001=(a001*a057);
   a027=(a027+a001);
-  a001=cobot7_heavy_plant_rk4_cos(a027);
+  a001=cobot7_heavy_plant_rk4_cossin(a027, &cobot7_heavy_plant_rk4_t19);
   a057=(a001*a174);
-  a027=cobot7_heavy_plant_rk4_sin(a027);
+  a027=cobot7_heavy_plant_rk4_t19;
   a179=(a133*a168);
   a020=(a015*a148);
   a179=(a179+a020);

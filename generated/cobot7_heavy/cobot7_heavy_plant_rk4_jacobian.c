@@ -131,15 +131,18 @@ cobot7_heavy_plant_rk4_jacobian_INLINE casadi_real cobot7_heavy_plant_rk4_jacobi
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_heavy_plant_rk4_jacobian_INLINE casadi_real cobot7_heavy_plant_rk4_jacobian_sin(casadi_real x) { casadi_real c; return cobot7_heavy_plant_rk4_jacobian_sincos(x, &c); }
 cobot7_heavy_plant_rk4_jacobian_INLINE casadi_real cobot7_heavy_plant_rk4_jacobian_cos(casadi_real x) { casadi_real c; cobot7_heavy_plant_rk4_jacobian_sincos(x, &c); return c; }
+/* cobot7_heavy_plant_rk4_jacobian_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_heavy_plant_rk4_jacobian_INLINE casadi_real cobot7_heavy_plant_rk4_jacobian_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_heavy_plant_rk4_jacobian_sincos(x, &c); return c; }
 /* the math.h functions the generated code calls, in the precision of casadi_real (cobot_casadi/codegen/trig.py;
  * named cobot7_heavy_plant_rk4_jacobian_math_*, apart from CasADi's own CASADI_PREFIX(...) helpers such as cobot7_heavy_plant_rk4_jacobian_fabs):
  * for casadi_real = float the float versions (sqrtf, ...), not the double ones with a conversion
@@ -207,6 +210,7 @@ static const casadi_int casadi_s3[3] = {14, 7, 1};
 
 /* cobot7_heavy_plant_rk4_jacobian_stage:(i0[7],i1[7],i2[7],i3)->(o0[7],o1[7x7],o2[7x7],o3[7x7]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_heavy_plant_rk4_jacobian_t0, cobot7_heavy_plant_rk4_jacobian_t1, cobot7_heavy_plant_rk4_jacobian_t2, cobot7_heavy_plant_rk4_jacobian_t3, cobot7_heavy_plant_rk4_jacobian_t4, cobot7_heavy_plant_rk4_jacobian_t5;
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -238,8 +242,8 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a324, a325, a326, a327, a328;
   a000=arg[2]? arg[2][0] : 0;
   a001=arg[0]? arg[0][1] : 0;
-  a002=cobot7_heavy_plant_rk4_jacobian_sin(a001);
-  a001=cobot7_heavy_plant_rk4_jacobian_cos(a001);
+  a002=cobot7_heavy_plant_rk4_jacobian_sincos(a001, &cobot7_heavy_plant_rk4_jacobian_t0);
+  a001=cobot7_heavy_plant_rk4_jacobian_t0;
   a003=arg[1]? arg[1][0] : 0;
   a004=(a001*a003);
   a005=((casadi_real)7.0857600000000009e-01);
@@ -256,9 +260,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a014=(a008*a012);
   a010=(a010-a014);
   a014=arg[0]? arg[0][2] : 0;
-  a015=cobot7_heavy_plant_rk4_jacobian_cos(a014);
+  a015=cobot7_heavy_plant_rk4_jacobian_cossin(a014, &cobot7_heavy_plant_rk4_jacobian_t1);
   a016=(a015*a008);
-  a014=cobot7_heavy_plant_rk4_jacobian_sin(a014);
+  a014=cobot7_heavy_plant_rk4_jacobian_t1;
   a003=(a002*a003);
   a017=(a014*a003);
   a016=(a016-a017);
@@ -301,7 +305,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a038=(a023*a037);
   a038=(a028-a038);
   a039=arg[0]? arg[0][3] : 0;
-  a040=cobot7_heavy_plant_rk4_jacobian_cos(a039);
+  a040=cobot7_heavy_plant_rk4_jacobian_cossin(a039, &cobot7_heavy_plant_rk4_jacobian_t2);
   a041=-((casadi_real)2.3839199999999998e+00);
   a034=(a002*a034);
   a042=(a008*a003);
@@ -318,7 +322,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a044=(a044+a049);
   a049=(a041*a044);
   a050=(a040*a021);
-  a039=cobot7_heavy_plant_rk4_jacobian_sin(a039);
+  a039=cobot7_heavy_plant_rk4_jacobian_t2;
   a051=(a039*a032);
   a050=(a050-a051);
   a051=((casadi_real)2.3839199999999997e-01);
@@ -354,7 +358,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a061=(a061+a067);
   a049=(a049+a061);
   a067=arg[0]? arg[0][4] : 0;
-  a068=cobot7_heavy_plant_rk4_jacobian_cos(a067);
+  a068=cobot7_heavy_plant_rk4_jacobian_cossin(a067, &cobot7_heavy_plant_rk4_jacobian_t3);
   a069=-((casadi_real)3.4055999999999997e-01);
   a070=(a040*a037);
   a043=(a015*a043);
@@ -379,7 +383,7 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a070=(a070+a078);
   a078=(a069*a070);
   a079=(a068*a055);
-  a067=cobot7_heavy_plant_rk4_jacobian_sin(a067);
+  a067=cobot7_heavy_plant_rk4_jacobian_t3;
   a080=(a067*a057);
   a079=(a079-a080);
   a080=((casadi_real)1.2260160000000001e-01);
@@ -416,9 +420,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a090=(a090+a096);
   a078=(a078+a090);
   a096=arg[0]? arg[0][5] : 0;
-  a097=cobot7_heavy_plant_rk4_jacobian_cos(a096);
+  a097=cobot7_heavy_plant_rk4_jacobian_cossin(a096, &cobot7_heavy_plant_rk4_jacobian_t4);
   a098=(a097*a084);
-  a096=cobot7_heavy_plant_rk4_jacobian_sin(a096);
+  a096=cobot7_heavy_plant_rk4_jacobian_t4;
   a099=(a096*a086);
   a098=(a098-a099);
   a099=-((casadi_real)7.1279999999999989e-03);
@@ -514,9 +518,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a134=(a134+a139);
   a134=(a124-a134);
   a139=arg[0]? arg[0][6] : 0;
-  a140=cobot7_heavy_plant_rk4_jacobian_cos(a139);
+  a140=cobot7_heavy_plant_rk4_jacobian_cossin(a139, &cobot7_heavy_plant_rk4_jacobian_t5);
   a141=(a140*a107);
-  a139=cobot7_heavy_plant_rk4_jacobian_sin(a139);
+  a139=cobot7_heavy_plant_rk4_jacobian_t5;
   a142=(a139*a100);
   a141=(a141-a142);
   a142=((casadi_real)5.8080000000000002e-04);

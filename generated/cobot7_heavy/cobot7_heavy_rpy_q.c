@@ -126,15 +126,18 @@ cobot7_heavy_rpy_q_INLINE casadi_real cobot7_heavy_rpy_q_sincos(casadi_real x, c
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_heavy_rpy_q_INLINE casadi_real cobot7_heavy_rpy_q_sin(casadi_real x) { casadi_real c; return cobot7_heavy_rpy_q_sincos(x, &c); }
 cobot7_heavy_rpy_q_INLINE casadi_real cobot7_heavy_rpy_q_cos(casadi_real x) { casadi_real c; cobot7_heavy_rpy_q_sincos(x, &c); return c; }
+/* cobot7_heavy_rpy_q_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_heavy_rpy_q_INLINE casadi_real cobot7_heavy_rpy_q_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_heavy_rpy_q_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -174,6 +177,7 @@ static const casadi_int casadi_s1[3] = {3, 3, 1};
 
 /* cobot7_heavy_rpy_q:(eta2[3])->(Q[3x3]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_heavy_rpy_q_t0, cobot7_heavy_rpy_q_t1;
   (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3;
   a0=((casadi_real)0.);
@@ -182,19 +186,19 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a1=((casadi_real)1.);
   if (res[0]!=0) res[0][2]=a1;
   a1=arg[0]? arg[0][0] : 0;
-  a2=cobot7_heavy_rpy_q_sin(a1);
+  a2=cobot7_heavy_rpy_q_sincos(a1, &cobot7_heavy_rpy_q_t0);
   a3=(-a2);
   if (res[0]!=0) res[0][3]=a3;
-  a1=cobot7_heavy_rpy_q_cos(a1);
+  a1=cobot7_heavy_rpy_q_t0;
   if (res[0]!=0) res[0][4]=a1;
   if (res[0]!=0) res[0][5]=a0;
   a0=arg[0]? arg[0][1] : 0;
-  a3=cobot7_heavy_rpy_q_cos(a0);
+  a3=cobot7_heavy_rpy_q_cossin(a0, &cobot7_heavy_rpy_q_t1);
   a1=(a1*a3);
   if (res[0]!=0) res[0][6]=a1;
   a2=(a2*a3);
   if (res[0]!=0) res[0][7]=a2;
-  a0=cobot7_heavy_rpy_q_sin(a0);
+  a0=cobot7_heavy_rpy_q_t1;
   a0=(-a0);
   if (res[0]!=0) res[0][8]=a0;
   return 0;

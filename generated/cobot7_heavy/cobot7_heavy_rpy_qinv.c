@@ -126,15 +126,18 @@ cobot7_heavy_rpy_qinv_INLINE casadi_real cobot7_heavy_rpy_qinv_sincos(casadi_rea
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 cobot7_heavy_rpy_qinv_INLINE casadi_real cobot7_heavy_rpy_qinv_sin(casadi_real x) { casadi_real c; return cobot7_heavy_rpy_qinv_sincos(x, &c); }
 cobot7_heavy_rpy_qinv_INLINE casadi_real cobot7_heavy_rpy_qinv_cos(casadi_real x) { casadi_real c; cobot7_heavy_rpy_qinv_sincos(x, &c); return c; }
+/* cobot7_heavy_rpy_qinv_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+cobot7_heavy_rpy_qinv_INLINE casadi_real cobot7_heavy_rpy_qinv_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = cobot7_heavy_rpy_qinv_sincos(x, &c); return c; }
 /* the math.h functions the generated code calls, in the precision of casadi_real (cobot_casadi/codegen/trig.py;
  * named cobot7_heavy_rpy_qinv_math_*, apart from CasADi's own CASADI_PREFIX(...) helpers such as cobot7_heavy_rpy_qinv_fabs):
  * for casadi_real = float the float versions (sqrtf, ...), not the double ones with a conversion
@@ -181,15 +184,16 @@ static const casadi_int casadi_s1[3] = {3, 3, 1};
 
 /* cobot7_heavy_rpy_qinv:(eta2[3])->(Q_inv[3x3]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real cobot7_heavy_rpy_qinv_t0;
   (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3, a4;
   a0=arg[0]? arg[0][0] : 0;
-  a1=cobot7_heavy_rpy_qinv_cos(a0);
+  a1=cobot7_heavy_rpy_qinv_cossin(a0, &cobot7_heavy_rpy_qinv_t0);
   a2=arg[0]? arg[0][1] : 0;
   a3=cobot7_heavy_rpy_qinv_math_tan(a2);
   a4=(a1*a3);
   if (res[0]!=0) res[0][0]=a4;
-  a0=cobot7_heavy_rpy_qinv_sin(a0);
+  a0=cobot7_heavy_rpy_qinv_t0;
   a4=(-a0);
   if (res[0]!=0) res[0][1]=a4;
   a2=cobot7_heavy_rpy_qinv_cos(a2);

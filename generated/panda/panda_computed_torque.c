@@ -132,15 +132,18 @@ panda_computed_torque_INLINE casadi_real panda_computed_torque_sincos(casadi_rea
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 panda_computed_torque_INLINE casadi_real panda_computed_torque_sin(casadi_real x) { casadi_real c; return panda_computed_torque_sincos(x, &c); }
 panda_computed_torque_INLINE casadi_real panda_computed_torque_cos(casadi_real x) { casadi_real c; panda_computed_torque_sincos(x, &c); return c; }
+/* panda_computed_torque_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+panda_computed_torque_INLINE casadi_real panda_computed_torque_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = panda_computed_torque_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -181,6 +184,7 @@ static const casadi_int casadi_s0[3] = {7, 1, 1};
 
 /* panda_computed_torque:(q[7],qd[7],q_d[7],qd_d[7],qdd_d[7],Kp[7],Kd[7])->(u[7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real panda_computed_torque_t0, panda_computed_torque_t1, panda_computed_torque_t2, panda_computed_torque_t3, panda_computed_torque_t4, panda_computed_torque_t5;
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -209,12 +213,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a001=(a001+a002);
   a000=(a000*a001);
   a002=arg[0]? arg[0][1] : 0;
-  a003=panda_computed_torque_sin(a002);
+  a003=panda_computed_torque_sincos(a002, &panda_computed_torque_t0);
   a005=-((casadi_real)3.9833588839355196e-03);
   a006=(a003*a004);
   a007=arg[1]? arg[1][1] : 0;
   a008=(a006*a007);
-  a009=panda_computed_torque_cos(a002);
+  a009=panda_computed_torque_t0;
   a010=(a009*a001);
   a010=(a008-a010);
   a011=(a005*a010);
@@ -250,10 +254,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a016=(a016-a019);
   a011=(a011+a016);
   a016=arg[0]? arg[0][2] : 0;
-  a019=panda_computed_torque_cos(a016);
+  a019=panda_computed_torque_cossin(a016, &panda_computed_torque_t1);
   a020=-((casadi_real)1.2191242095074308e-04);
   a021=(a019*a013);
-  a022=panda_computed_torque_sin(a016);
+  a022=panda_computed_torque_t1;
   a001=(a003*a001);
   a001=(a001+a018);
   a023=(a022*a001);
@@ -312,10 +316,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a037=(a028*a035);
   a025=(a025-a037);
   a037=arg[0]? arg[0][3] : 0;
-  a038=panda_computed_torque_cos(a037);
+  a038=panda_computed_torque_cossin(a037, &panda_computed_torque_t2);
   a039=((casadi_real)1.3876407268546087e-01);
   a040=(a038*a027);
-  a041=panda_computed_torque_sin(a037);
+  a041=panda_computed_torque_t2;
   a042=(a022*a013);
   a043=(a019*a001);
   a042=(a042-a043);
@@ -383,7 +387,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a058=(a047*a055);
   a044=(a044-a058);
   a058=arg[0]? arg[0][4] : 0;
-  a059=panda_computed_torque_cos(a058);
+  a059=panda_computed_torque_cossin(a058, &panda_computed_torque_t3);
   a060=-((casadi_real)4.6002455175631054e-03);
   a061=arg[4]? arg[4][4] : 0;
   a062=arg[6]? arg[6][4] : 0;
@@ -401,7 +405,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a062=(a060*a061);
   a063=-((casadi_real)1.5152444733270301e-03);
   a065=(a059*a046);
-  a058=panda_computed_torque_sin(a058);
+  a058=panda_computed_torque_t3;
   a066=(a038*a042);
   a067=(a041*a027);
   a066=(a066+a067);
@@ -462,10 +466,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a082=(a070*a079);
   a062=(a062+a082);
   a082=arg[0]? arg[0][5] : 0;
-  a083=panda_computed_torque_cos(a082);
+  a083=panda_computed_torque_cossin(a082, &panda_computed_torque_t4);
   a084=((casadi_real)5.5110343826753148e-03);
   a085=(a083*a061);
-  a086=panda_computed_torque_sin(a082);
+  a086=panda_computed_torque_t4;
   a087=(a059*a066);
   a088=(a058*a046);
   a087=(a087-a088);
@@ -538,10 +542,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a104=(a092*a101);
   a089=(a089+a104);
   a104=arg[0]? arg[0][6] : 0;
-  a105=panda_computed_torque_cos(a104);
+  a105=panda_computed_torque_cossin(a104, &panda_computed_torque_t5);
   a106=-((casadi_real)3.9510871831575201e-04);
   a107=(a105*a091);
-  a108=panda_computed_torque_sin(a104);
+  a108=panda_computed_torque_t5;
   a109=(a083*a087);
   a110=(a086*a061);
   a109=(a109+a110);

@@ -127,15 +127,18 @@ panda_coriolis_INLINE casadi_real panda_coriolis_sincos(casadi_real x, casadi_re
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 panda_coriolis_INLINE casadi_real panda_coriolis_sin(casadi_real x) { casadi_real c; return panda_coriolis_sincos(x, &c); }
 panda_coriolis_INLINE casadi_real panda_coriolis_cos(casadi_real x) { casadi_real c; panda_coriolis_sincos(x, &c); return c; }
+/* panda_coriolis_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+panda_coriolis_INLINE casadi_real panda_coriolis_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = panda_coriolis_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -178,6 +181,7 @@ static const casadi_int casadi_s1[3] = {7, 7, 1};
 
 /* panda_coriolis:(q[7],qd[7])->(C[7x7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real panda_coriolis_t0, panda_coriolis_t1, panda_coriolis_t2, panda_coriolis_t3, panda_coriolis_t4, panda_coriolis_t5;
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -199,22 +203,22 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a204, a205, a206, a207, a208;
   a000=((casadi_real)5.0000000000000000e-01);
   a001=arg[0]? arg[0][1] : 0;
-  a002=panda_coriolis_sin(a001);
+  a002=panda_coriolis_sincos(a001, &panda_coriolis_t0);
   a003=casadi_sq(a002);
   a004=arg[0]? arg[0][2] : 0;
-  a005=panda_coriolis_cos(a004);
+  a005=panda_coriolis_cossin(a004, &panda_coriolis_t1);
   a006=casadi_sq(a005);
   a007=-((casadi_real)5.4876481065622559e-03);
   a008=arg[1]? arg[1][1] : 0;
   a009=(a005*a008);
-  a004=panda_coriolis_sin(a004);
+  a004=panda_coriolis_t1;
   a010=arg[1]? arg[1][0] : 0;
   a011=(a002*a010);
   a012=(a004*a011);
   a009=(a009+a012);
   a012=(a007*a009);
   a013=-((casadi_real)1.2191242095074308e-04);
-  a001=panda_coriolis_cos(a001);
+  a001=panda_coriolis_t0;
   a010=(a001*a010);
   a014=arg[1]? arg[1][2] : 0;
   a014=(a010+a014);
@@ -240,11 +244,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a016=(a016+a021);
   a016=(a016+a021);
   a021=arg[0]? arg[0][3] : 0;
-  a025=panda_coriolis_cos(a021);
+  a025=panda_coriolis_cossin(a021, &panda_coriolis_t2);
   a026=casadi_sq(a025);
   a027=((casadi_real)3.9053550262761003e-03);
   a028=(a025*a014);
-  a021=panda_coriolis_sin(a021);
+  a021=panda_coriolis_t2;
   a029=(a004*a008);
   a030=(a005*a011);
   a029=(a029-a030);
@@ -275,10 +279,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a034=(a034+a038);
   a034=(a034+a038);
   a038=arg[0]? arg[0][4] : 0;
-  a043=panda_coriolis_cos(a038);
+  a043=panda_coriolis_cossin(a038, &panda_coriolis_t3);
   a044=casadi_sq(a043);
   a045=((casadi_real)6.7870631424999994e-02);
-  a038=panda_coriolis_sin(a038);
+  a038=panda_coriolis_t3;
   a046=((casadi_real)3.8400000000000001e-01);
   a047=(a046*a032);
   a047=(a041+a047);
@@ -318,11 +322,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a062=(a062+a050);
   a062=(a062+a050);
   a050=arg[0]? arg[0][5] : 0;
-  a063=panda_coriolis_cos(a050);
+  a063=panda_coriolis_cossin(a050, &panda_coriolis_t4);
   a064=casadi_sq(a063);
   a065=-((casadi_real)1.0375891721868492e-04);
   a066=(a063*a060);
-  a050=panda_coriolis_sin(a050);
+  a050=panda_coriolis_t4;
   a067=(a043*a049);
   a068=(a038*a032);
   a067=(a067-a068);
@@ -353,11 +357,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a072=(a072-a076);
   a072=(a072-a076);
   a076=arg[0]? arg[0][6] : 0;
-  a081=panda_coriolis_cos(a076);
+  a081=panda_coriolis_cossin(a076, &panda_coriolis_t5);
   a082=casadi_sq(a081);
   a083=-((casadi_real)1.6724826617837780e-03);
   a084=(a081*a070);
-  a076=panda_coriolis_sin(a076);
+  a076=panda_coriolis_t5;
   a085=(a063*a067);
   a086=(a050*a060);
   a085=(a085+a086);

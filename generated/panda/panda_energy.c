@@ -128,15 +128,18 @@ panda_energy_INLINE casadi_real panda_energy_sincos(casadi_real x, casadi_real *
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 panda_energy_INLINE casadi_real panda_energy_sin(casadi_real x) { casadi_real c; return panda_energy_sincos(x, &c); }
 panda_energy_INLINE casadi_real panda_energy_cos(casadi_real x) { casadi_real c; panda_energy_sincos(x, &c); return c; }
+/* panda_energy_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+panda_energy_INLINE casadi_real panda_energy_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = panda_energy_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -179,6 +182,7 @@ static const casadi_int casadi_s1[3] = {1, 1, 1};
 
 /* panda_energy:(q[7],qd[7])->(kinetic,potential) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real panda_energy_t0, panda_energy_t1, panda_energy_t2, panda_energy_t3, panda_energy_t4, panda_energy_t5;
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -192,10 +196,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=((casadi_real)1.7599999999999999e-01);
   a04=((casadi_real)7.7354848739999999e-03);
   a05=arg[0]? arg[0][6] : 0;
-  a06=panda_energy_cos(a05);
+  a06=panda_energy_cossin(a05, &panda_energy_t0);
   a07=(a04*a06);
   a08=-((casadi_real)3.1274395439999996e-03);
-  a05=panda_energy_sin(a05);
+  a05=panda_energy_t0;
   a09=(a08*a05);
   a09=(a07-a09);
   a03=(a03*a09);
@@ -208,8 +212,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=(a12-a14);
   a10=(a10-a12);
   a14=arg[0]? arg[0][5] : 0;
-  a15=panda_energy_cos(a14);
-  a14=panda_energy_sin(a14);
+  a15=panda_energy_cossin(a14, &panda_energy_t1);
+  a14=panda_energy_t1;
   a16=(a15*a14);
   a17=(((casadi_real)2.)*a16);
   a17=(a10*a17);
@@ -231,7 +235,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a24=(a02+a24);
   a25=-((casadi_real)1.6500000000000001e-01);
   a26=arg[0]? arg[0][4] : 0;
-  a27=panda_energy_cos(a26);
+  a27=panda_energy_cossin(a26, &panda_energy_t2);
   a28=((casadi_real)1.6496755269500002e-01);
   a09=(a09+a28);
   a28=(a15*a09);
@@ -241,7 +245,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a31=-((casadi_real)1.4653732538000000e-02);
   a30=(a30+a31);
   a31=(a27*a30);
-  a26=panda_energy_sin(a26);
+  a26=panda_energy_t2;
   a32=((casadi_real)6.7870631424999994e-02);
   a04=(a04*a05);
   a08=(a08*a06);
@@ -297,7 +301,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a25=(a25-a17);
   a17=(a25-a24);
   a38=arg[0]? arg[0][3] : 0;
-  a39=panda_energy_sin(a38);
+  a39=panda_energy_sincos(a38, &panda_energy_t3);
   a40=casadi_sq(a39);
   a41=(a17*a40);
   a23=(((casadi_real)2.)*a23);
@@ -323,7 +327,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a44=(a43*a29);
   a44=(a42+a44);
   a22=(a22-a44);
-  a38=panda_energy_cos(a38);
+  a38=panda_energy_t3;
   a44=(a38*a39);
   a45=(((casadi_real)2.)*a44);
   a45=(a22*a45);
@@ -357,7 +361,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a29=(a29+a45);
   a45=(a25-a29);
   a41=arg[0]? arg[0][2] : 0;
-  a50=panda_energy_sin(a41);
+  a50=panda_energy_sincos(a41, &panda_energy_t4);
   a51=casadi_sq(a50);
   a52=(a45*a51);
   a53=-((casadi_real)1.2191242095074308e-04);
@@ -387,7 +391,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=((casadi_real)8.2500000000000004e-02);
   a37=(a16*a33);
   a53=(a53-a37);
-  a41=panda_energy_cos(a41);
+  a41=panda_energy_t4;
   a37=(a41*a50);
   a55=(((casadi_real)2.)*a37);
   a55=(a53*a55);
@@ -403,7 +407,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a25=(a25+a57);
   a25=(a25-a49);
   a58=arg[0]? arg[0][1] : 0;
-  a59=panda_energy_sin(a58);
+  a59=panda_energy_sincos(a58, &panda_energy_t5);
   a60=casadi_sq(a59);
   a25=(a25*a60);
   a60=-((casadi_real)3.9833588839355196e-03);
@@ -434,7 +438,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a44=(a44-a40);
   a44=(a55*a44);
   a60=(a60-a44);
-  a58=panda_energy_cos(a58);
+  a58=panda_energy_t5;
   a40=(a58*a59);
   a40=(((casadi_real)2.)*a40);
   a60=(a60*a40);

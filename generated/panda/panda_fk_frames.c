@@ -126,15 +126,18 @@ panda_fk_frames_INLINE casadi_real panda_fk_frames_sincos(casadi_real x, casadi_
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 panda_fk_frames_INLINE casadi_real panda_fk_frames_sin(casadi_real x) { casadi_real c; return panda_fk_frames_sincos(x, &c); }
 panda_fk_frames_INLINE casadi_real panda_fk_frames_cos(casadi_real x) { casadi_real c; panda_fk_frames_sincos(x, &c); return c; }
+/* panda_fk_frames_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+panda_fk_frames_INLINE casadi_real panda_fk_frames_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = panda_fk_frames_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -174,6 +177,7 @@ static const casadi_int casadi_s1[3] = {4, 36, 1};
 
 /* panda_fk_frames:(q[7])->(T_frames[4x36]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real panda_fk_frames_t0, panda_fk_frames_t1, panda_fk_frames_t2, panda_fk_frames_t3, panda_fk_frames_t4, panda_fk_frames_t5, panda_fk_frames_t6;
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
@@ -196,9 +200,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][14]=a01;
   if (res[0]!=0) res[0][15]=a00;
   a02=arg[0]? arg[0][0] : 0;
-  a03=panda_fk_frames_cos(a02);
+  a03=panda_fk_frames_cossin(a02, &panda_fk_frames_t0);
   if (res[0]!=0) res[0][16]=a03;
-  a02=panda_fk_frames_sin(a02);
+  a02=panda_fk_frames_t0;
   if (res[0]!=0) res[0][17]=a02;
   if (res[0]!=0) res[0][18]=a01;
   if (res[0]!=0) res[0][19]=a01;
@@ -217,12 +221,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][30]=a05;
   if (res[0]!=0) res[0][31]=a00;
   a06=arg[0]? arg[0][1] : 0;
-  a07=panda_fk_frames_cos(a06);
+  a07=panda_fk_frames_cossin(a06, &panda_fk_frames_t1);
   a08=(a03*a07);
   if (res[0]!=0) res[0][32]=a08;
   a09=(a02*a07);
   if (res[0]!=0) res[0][33]=a09;
-  a06=panda_fk_frames_sin(a06);
+  a06=panda_fk_frames_t1;
   a10=(-a06);
   if (res[0]!=0) res[0][34]=a10;
   if (res[0]!=0) res[0][35]=a01;
@@ -244,9 +248,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][46]=a05;
   if (res[0]!=0) res[0][47]=a00;
   a04=arg[0]? arg[0][2] : 0;
-  a12=panda_fk_frames_cos(a04);
+  a12=panda_fk_frames_cossin(a04, &panda_fk_frames_t2);
   a13=(a08*a12);
-  a04=panda_fk_frames_sin(a04);
+  a04=panda_fk_frames_t2;
   a14=(a02*a04);
   a13=(a13-a14);
   if (res[0]!=0) res[0][48]=a13;
@@ -286,9 +290,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][62]=a05;
   if (res[0]!=0) res[0][63]=a00;
   a04=arg[0]? arg[0][3] : 0;
-  a02=panda_fk_frames_cos(a04);
+  a02=panda_fk_frames_cossin(a04, &panda_fk_frames_t3);
   a16=(a13*a02);
-  a04=panda_fk_frames_sin(a04);
+  a04=panda_fk_frames_t3;
   a17=(a10*a04);
   a16=(a16+a17);
   if (res[0]!=0) res[0][64]=a16;
@@ -332,9 +336,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][78]=a05;
   if (res[0]!=0) res[0][79]=a00;
   a07=arg[0]? arg[0][4] : 0;
-  a15=panda_fk_frames_cos(a07);
+  a15=panda_fk_frames_cossin(a07, &panda_fk_frames_t4);
   a12=(a16*a15);
-  a07=panda_fk_frames_sin(a07);
+  a07=panda_fk_frames_t4;
   a09=(a08*a07);
   a12=(a12-a09);
   if (res[0]!=0) res[0][80]=a12;
@@ -384,9 +388,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][94]=a07;
   if (res[0]!=0) res[0][95]=a00;
   a05=arg[0]? arg[0][5] : 0;
-  a15=panda_fk_frames_cos(a05);
+  a15=panda_fk_frames_cossin(a05, &panda_fk_frames_t5);
   a18=(a12*a15);
-  a05=panda_fk_frames_sin(a05);
+  a05=panda_fk_frames_t5;
   a14=(a10*a05);
   a18=(a18+a14);
   if (res[0]!=0) res[0][96]=a18;
@@ -423,9 +427,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][110]=a07;
   if (res[0]!=0) res[0][111]=a00;
   a02=arg[0]? arg[0][6] : 0;
-  a05=panda_fk_frames_cos(a02);
+  a05=panda_fk_frames_cossin(a02, &panda_fk_frames_t6);
   a15=(a18*a05);
-  a02=panda_fk_frames_sin(a02);
+  a02=panda_fk_frames_t6;
   a09=(a19*a02);
   a15=(a15+a09);
   if (res[0]!=0) res[0][112]=a15;

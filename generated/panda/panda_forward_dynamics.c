@@ -128,15 +128,18 @@ panda_forward_dynamics_INLINE casadi_real panda_forward_dynamics_sincos(casadi_r
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 panda_forward_dynamics_INLINE casadi_real panda_forward_dynamics_sin(casadi_real x) { casadi_real c; return panda_forward_dynamics_sincos(x, &c); }
 panda_forward_dynamics_INLINE casadi_real panda_forward_dynamics_cos(casadi_real x) { casadi_real c; panda_forward_dynamics_sincos(x, &c); return c; }
+/* panda_forward_dynamics_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+panda_forward_dynamics_INLINE casadi_real panda_forward_dynamics_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = panda_forward_dynamics_sincos(x, &c); return c; }
 /* the math.h functions the generated code calls, in the precision of casadi_real (cobot_casadi/codegen/trig.py;
  * named panda_forward_dynamics_math_*, apart from CasADi's own CASADI_PREFIX(...) helpers such as panda_forward_dynamics_fabs):
  * for casadi_real = float the float versions (sqrtf, ...), not the double ones with a conversion
@@ -184,6 +187,7 @@ static const casadi_int casadi_s0[3] = {7, 1, 1};
 
 /* panda_forward_dynamics:(q[7],qd[7],u[7])->(qdd[7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real panda_forward_dynamics_t0, panda_forward_dynamics_t1, panda_forward_dynamics_t2, panda_forward_dynamics_t3, panda_forward_dynamics_t4, panda_forward_dynamics_t5;
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -198,7 +202,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128;
   a000=arg[2]? arg[2][0] : 0;
   a001=arg[0]? arg[0][1] : 0;
-  a002=panda_forward_dynamics_sin(a001);
+  a002=panda_forward_dynamics_sincos(a001, &panda_forward_dynamics_t0);
   a003=-((casadi_real)3.9833588839355196e-03);
   a004=arg[1]? arg[1][0] : 0;
   a005=(a002*a004);
@@ -206,7 +210,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a005*a006);
   a008=(a003*a007);
   a009=((casadi_real)7.6893610294640001e-04);
-  a001=panda_forward_dynamics_cos(a001);
+  a001=panda_forward_dynamics_t0;
   a004=(a001*a004);
   a010=casadi_sq(a004);
   a011=casadi_sq(a006);
@@ -225,9 +229,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a012=(a012-a016);
   a008=(a008+a012);
   a012=arg[0]? arg[0][2] : 0;
-  a016=panda_forward_dynamics_cos(a012);
+  a016=panda_forward_dynamics_cossin(a012, &panda_forward_dynamics_t1);
   a017=-((casadi_real)1.2191242095074308e-04);
-  a012=panda_forward_dynamics_sin(a012);
+  a012=panda_forward_dynamics_t1;
   a018=(a012*a014);
   a019=(a012*a006);
   a020=(a016*a005);
@@ -271,10 +275,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a033=(a023*a031);
   a021=(a021-a033);
   a033=arg[0]? arg[0][3] : 0;
-  a034=panda_forward_dynamics_cos(a033);
+  a034=panda_forward_dynamics_cossin(a033, &panda_forward_dynamics_t2);
   a035=((casadi_real)1.2248886769557883e+00);
   a036=(a034*a004);
-  a033=panda_forward_dynamics_sin(a033);
+  a033=panda_forward_dynamics_t2;
   a037=(a033*a019);
   a036=(a036-a037);
   a037=arg[1]? arg[1][3] : 0;
@@ -327,10 +331,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a053=(a020*a050);
   a035=(a035-a053);
   a053=arg[0]? arg[0][4] : 0;
-  a054=panda_forward_dynamics_cos(a053);
+  a054=panda_forward_dynamics_cossin(a053, &panda_forward_dynamics_t3);
   a055=-((casadi_real)1.5152444733270301e-03);
   a056=(a054*a018);
-  a053=panda_forward_dynamics_sin(a053);
+  a053=panda_forward_dynamics_t3;
   a057=(a034*a006);
   a058=(a033*a007);
   a057=(a057-a058);
@@ -394,10 +398,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a076=(a064*a073);
   a059=(a059+a076);
   a076=arg[0]? arg[0][5] : 0;
-  a077=panda_forward_dynamics_cos(a076);
+  a077=panda_forward_dynamics_cossin(a076, &panda_forward_dynamics_t4);
   a078=((casadi_real)3.4347271237201958e-02);
   a079=(a077*a036);
-  a076=panda_forward_dynamics_sin(a076);
+  a076=panda_forward_dynamics_t4;
   a080=(a076*a037);
   a079=(a079-a080);
   a080=arg[1]? arg[1][5] : 0;
@@ -458,12 +462,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a097=(a038*a094);
   a078=(a078+a097);
   a097=arg[0]? arg[0][6] : 0;
-  a098=panda_forward_dynamics_cos(a097);
+  a098=panda_forward_dynamics_cossin(a097, &panda_forward_dynamics_t5);
   a099=-((casadi_real)1.6724826617837780e-03);
   a100=(a099*a090);
   a101=-((casadi_real)3.9510871831575201e-04);
   a102=(a098*a056);
-  a097=panda_forward_dynamics_sin(a097);
+  a097=panda_forward_dynamics_t5;
   a103=(a077*a091);
   a104=(a076*a047);
   a103=(a103-a104);

@@ -126,15 +126,18 @@ panda_gravity_INLINE casadi_real panda_gravity_sincos(casadi_real x, casadi_real
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 panda_gravity_INLINE casadi_real panda_gravity_sin(casadi_real x) { casadi_real c; return panda_gravity_sincos(x, &c); }
 panda_gravity_INLINE casadi_real panda_gravity_cos(casadi_real x) { casadi_real c; panda_gravity_sincos(x, &c); return c; }
+/* panda_gravity_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+panda_gravity_INLINE casadi_real panda_gravity_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = panda_gravity_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -172,6 +175,7 @@ static const casadi_int casadi_s0[3] = {7, 1, 1};
 
 /* panda_gravity:(q[7])->(g[7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real panda_gravity_t0, panda_gravity_t1, panda_gravity_t2, panda_gravity_t3, panda_gravity_t4, panda_gravity_t5;
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -180,34 +184,34 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][0]=a00;
   a00=-((casadi_real)2.0319945660000000e-03);
   a01=arg[0]? arg[0][2] : 0;
-  a02=panda_gravity_cos(a01);
+  a02=panda_gravity_cossin(a01, &panda_gravity_t0);
   a03=((casadi_real)6.8415795987200001e-01);
   a04=arg[0]? arg[0][3] : 0;
-  a05=panda_gravity_cos(a04);
+  a05=panda_gravity_cossin(a04, &panda_gravity_t1);
   a06=-((casadi_real)4.9008027465000004e-01);
   a07=arg[0]? arg[0][4] : 0;
-  a08=panda_gravity_cos(a07);
+  a08=panda_gravity_cossin(a07, &panda_gravity_t2);
   a09=-((casadi_real)1.4653732538000000e-02);
   a10=arg[0]? arg[0][5] : 0;
-  a11=panda_gravity_cos(a10);
+  a11=panda_gravity_cossin(a10, &panda_gravity_t3);
   a12=((casadi_real)1.6496755269500002e-01);
   a13=((casadi_real)7.7354848739999999e-03);
   a14=arg[0]? arg[0][6] : 0;
-  a15=panda_gravity_cos(a14);
+  a15=panda_gravity_cossin(a14, &panda_gravity_t4);
   a16=(a13*a15);
   a17=-((casadi_real)3.1274395439999996e-03);
-  a14=panda_gravity_sin(a14);
+  a14=panda_gravity_t4;
   a18=(a17*a14);
   a16=(a16-a18);
   a12=(a12+a16);
   a16=(a11*a12);
   a18=-((casadi_real)6.8832705568999994e-02);
-  a10=panda_gravity_sin(a10);
+  a10=panda_gravity_t3;
   a19=(a18*a10);
   a16=(a16-a19);
   a09=(a09+a16);
   a16=(a08*a09);
-  a07=panda_gravity_sin(a07);
+  a07=panda_gravity_t2;
   a19=((casadi_real)5.0343472489999999e-02);
   a20=-((casadi_real)1.7527158935000002e-02);
   a21=(a13*a14);
@@ -219,7 +223,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a16-a20);
   a06=(a06+a16);
   a16=(a05*a06);
-  a04=panda_gravity_sin(a04);
+  a04=panda_gravity_t1;
   a20=((casadi_real)1.7678052400050002e+00);
   a21=-((casadi_real)4.7121686401999999e-02);
   a22=(a10*a12);
@@ -231,7 +235,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a16-a21);
   a03=(a03+a16);
   a16=(a02*a03);
-  a01=panda_gravity_sin(a01);
+  a01=panda_gravity_t0;
   a21=((casadi_real)1.2672916420800001e-01);
   a22=((casadi_real)9.8502069329999997e-02);
   a23=(a07*a09);
@@ -244,7 +248,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a00=(a00+a16);
   a16=((casadi_real)9.8100000000000005e+00);
   a22=arg[0]? arg[0][1] : 0;
-  a23=panda_gravity_cos(a22);
+  a23=panda_gravity_cossin(a22, &panda_gravity_t5);
   a23=(a16*a23);
   a00=(a00*a23);
   a24=-((casadi_real)3.3190486667199997e+00);
@@ -254,7 +258,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a26=(a26+a27);
   a25=(a25+a26);
   a24=(a24-a25);
-  a22=panda_gravity_sin(a22);
+  a22=panda_gravity_t5;
   a16=(a16*a22);
   a24=(a24*a16);
   a00=(a00-a24);

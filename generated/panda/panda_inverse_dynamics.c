@@ -128,15 +128,18 @@ panda_inverse_dynamics_INLINE casadi_real panda_inverse_dynamics_sincos(casadi_r
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 panda_inverse_dynamics_INLINE casadi_real panda_inverse_dynamics_sin(casadi_real x) { casadi_real c; return panda_inverse_dynamics_sincos(x, &c); }
 panda_inverse_dynamics_INLINE casadi_real panda_inverse_dynamics_cos(casadi_real x) { casadi_real c; panda_inverse_dynamics_sincos(x, &c); return c; }
+/* panda_inverse_dynamics_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+panda_inverse_dynamics_INLINE casadi_real panda_inverse_dynamics_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = panda_inverse_dynamics_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -177,6 +180,7 @@ static const casadi_int casadi_s0[3] = {7, 1, 1};
 
 /* panda_inverse_dynamics:(q[7],qd[7],qdd[7])->(tau[7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real panda_inverse_dynamics_t0, panda_inverse_dynamics_t1, panda_inverse_dynamics_t2, panda_inverse_dynamics_t3, panda_inverse_dynamics_t4, panda_inverse_dynamics_t5;
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -193,13 +197,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a001=arg[2]? arg[2][0] : 0;
   a000=(a000*a001);
   a002=arg[0]? arg[0][1] : 0;
-  a003=panda_inverse_dynamics_sin(a002);
+  a003=panda_inverse_dynamics_sincos(a002, &panda_inverse_dynamics_t0);
   a004=-((casadi_real)3.9833588839355196e-03);
   a005=arg[1]? arg[1][0] : 0;
   a006=(a003*a005);
   a007=arg[1]? arg[1][1] : 0;
   a008=(a006*a007);
-  a002=panda_inverse_dynamics_cos(a002);
+  a002=panda_inverse_dynamics_t0;
   a009=(a002*a001);
   a009=(a008-a009);
   a010=(a004*a009);
@@ -225,10 +229,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a016=(a016-a019);
   a010=(a010+a016);
   a016=arg[0]? arg[0][2] : 0;
-  a019=panda_inverse_dynamics_cos(a016);
+  a019=panda_inverse_dynamics_cossin(a016, &panda_inverse_dynamics_t1);
   a020=-((casadi_real)1.2191242095074308e-04);
   a021=(a019*a012);
-  a016=panda_inverse_dynamics_sin(a016);
+  a016=panda_inverse_dynamics_t1;
   a001=(a003*a001);
   a001=(a001+a018);
   a022=(a016*a001);
@@ -277,10 +281,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a037=(a027*a035);
   a024=(a024-a037);
   a037=arg[0]? arg[0][3] : 0;
-  a038=panda_inverse_dynamics_cos(a037);
+  a038=panda_inverse_dynamics_cossin(a037, &panda_inverse_dynamics_t2);
   a039=((casadi_real)1.3876407268546087e-01);
   a040=(a038*a026);
-  a037=panda_inverse_dynamics_sin(a037);
+  a037=panda_inverse_dynamics_t2;
   a041=(a016*a012);
   a042=(a019*a001);
   a041=(a041-a042);
@@ -338,14 +342,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a058=(a046*a055);
   a043=(a043-a058);
   a058=arg[0]? arg[0][4] : 0;
-  a059=panda_inverse_dynamics_cos(a058);
+  a059=panda_inverse_dynamics_cossin(a058, &panda_inverse_dynamics_t3);
   a060=-((casadi_real)4.6002455175631054e-03);
   a061=arg[2]? arg[2][4] : 0;
   a061=(a040+a061);
   a062=(a060*a061);
   a063=-((casadi_real)1.5152444733270301e-03);
   a064=(a059*a045);
-  a058=panda_inverse_dynamics_sin(a058);
+  a058=panda_inverse_dynamics_t3;
   a065=(a038*a041);
   a066=(a037*a026);
   a065=(a065+a066);
@@ -407,10 +411,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a082=(a070*a079);
   a062=(a062+a082);
   a082=arg[0]? arg[0][5] : 0;
-  a083=panda_inverse_dynamics_cos(a082);
+  a083=panda_inverse_dynamics_cossin(a082, &panda_inverse_dynamics_t4);
   a084=((casadi_real)5.5110343826753148e-03);
   a085=(a083*a061);
-  a082=panda_inverse_dynamics_sin(a082);
+  a082=panda_inverse_dynamics_t4;
   a086=(a059*a065);
   a087=(a058*a045);
   a086=(a086-a087);
@@ -473,10 +477,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a104=(a091*a101);
   a088=(a088+a104);
   a104=arg[0]? arg[0][6] : 0;
-  a105=panda_inverse_dynamics_cos(a104);
+  a105=panda_inverse_dynamics_cossin(a104, &panda_inverse_dynamics_t5);
   a106=-((casadi_real)3.9510871831575201e-04);
   a107=(a105*a090);
-  a104=panda_inverse_dynamics_sin(a104);
+  a104=panda_inverse_dynamics_t5;
   a108=(a083*a086);
   a109=(a082*a061);
   a108=(a108+a109);

@@ -129,15 +129,18 @@ panda_inverse_dynamics_derivatives_INLINE casadi_real panda_inverse_dynamics_der
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 panda_inverse_dynamics_derivatives_INLINE casadi_real panda_inverse_dynamics_derivatives_sin(casadi_real x) { casadi_real c; return panda_inverse_dynamics_derivatives_sincos(x, &c); }
 panda_inverse_dynamics_derivatives_INLINE casadi_real panda_inverse_dynamics_derivatives_cos(casadi_real x) { casadi_real c; panda_inverse_dynamics_derivatives_sincos(x, &c); return c; }
+/* panda_inverse_dynamics_derivatives_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+panda_inverse_dynamics_derivatives_INLINE casadi_real panda_inverse_dynamics_derivatives_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = panda_inverse_dynamics_derivatives_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -180,6 +183,7 @@ static const casadi_int casadi_s1[3] = {7, 7, 1};
 
 /* panda_inverse_dynamics_derivatives:(q[7],qd[7],qdd[7])->(dtau_dq[7x7],dtau_dqd[7x7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real panda_inverse_dynamics_derivatives_t0, panda_inverse_dynamics_derivatives_t1, panda_inverse_dynamics_derivatives_t2, panda_inverse_dynamics_derivatives_t3, panda_inverse_dynamics_derivatives_t4, panda_inverse_dynamics_derivatives_t5;
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -218,18 +222,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][5]=a000;
   if (res[0]!=0) res[0][6]=a000;
   a000=arg[0]? arg[0][1] : 0;
-  a001=panda_inverse_dynamics_derivatives_sin(a000);
+  a001=panda_inverse_dynamics_derivatives_sincos(a000, &panda_inverse_dynamics_derivatives_t0);
   a002=-((casadi_real)3.9833588839355196e-03);
   a003=arg[0]? arg[0][2] : 0;
-  a004=panda_inverse_dynamics_derivatives_cos(a003);
+  a004=panda_inverse_dynamics_derivatives_cossin(a003, &panda_inverse_dynamics_derivatives_t1);
   a005=-((casadi_real)5.4876481065622559e-03);
   a006=((casadi_real)5.0000000000000000e-01);
   a007=-((casadi_real)1.2104718892606142e-03);
   a008=((casadi_real)1.2104718892606142e-03);
   a009=arg[0]? arg[0][6] : 0;
-  a010=panda_inverse_dynamics_derivatives_cos(a009);
+  a010=panda_inverse_dynamics_derivatives_cossin(a009, &panda_inverse_dynamics_derivatives_t2);
   a011=casadi_sq(a010);
-  a009=panda_inverse_dynamics_derivatives_sin(a009);
+  a009=panda_inverse_dynamics_derivatives_t2;
   a012=casadi_sq(a009);
   a011=(a011-a012);
   a012=(a008*a011);
@@ -260,9 +264,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a026=(a015-a024);
   a026=(a006*a026);
   a027=arg[0]? arg[0][5] : 0;
-  a028=panda_inverse_dynamics_derivatives_cos(a027);
+  a028=panda_inverse_dynamics_derivatives_cossin(a027, &panda_inverse_dynamics_derivatives_t3);
   a029=casadi_sq(a028);
-  a027=panda_inverse_dynamics_derivatives_sin(a027);
+  a027=panda_inverse_dynamics_derivatives_t3;
   a030=casadi_sq(a027);
   a029=(a029-a030);
   a030=(a026*a029);
@@ -289,9 +293,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a040=(a037-a016);
   a040=(a006*a040);
   a041=arg[0]? arg[0][4] : 0;
-  a042=panda_inverse_dynamics_derivatives_cos(a041);
+  a042=panda_inverse_dynamics_derivatives_cossin(a041, &panda_inverse_dynamics_derivatives_t4);
   a043=casadi_sq(a042);
-  a041=panda_inverse_dynamics_derivatives_sin(a041);
+  a041=panda_inverse_dynamics_derivatives_t4;
   a044=casadi_sq(a041);
   a043=(a043-a044);
   a044=(a040*a043);
@@ -356,9 +360,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a069=(a055-a030);
   a069=(a006*a069);
   a073=arg[0]? arg[0][3] : 0;
-  a074=panda_inverse_dynamics_derivatives_cos(a073);
+  a074=panda_inverse_dynamics_derivatives_cossin(a073, &panda_inverse_dynamics_derivatives_t5);
   a075=(((casadi_real)2.)*a074);
-  a073=panda_inverse_dynamics_derivatives_sin(a073);
+  a073=panda_inverse_dynamics_derivatives_t5;
   a075=(a075*a073);
   a076=(a069*a075);
   a077=((casadi_real)1.3876407268546087e-01);
@@ -397,7 +401,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a076=(a076-a093);
   a076=(a005+a076);
   a093=(a004*a076);
-  a003=panda_inverse_dynamics_derivatives_sin(a003);
+  a003=panda_inverse_dynamics_derivatives_t1;
   a094=-((casadi_real)4.3772571218395843e-03);
   a095=((casadi_real)3.9053550262761003e-03);
   a096=(a041*a061);
@@ -482,7 +486,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a130=(-a129);
   a130=(((casadi_real)2.)*a130);
   a128=(a128+a130);
-  a000=panda_inverse_dynamics_derivatives_cos(a000);
+  a000=panda_inverse_dynamics_derivatives_t0;
   a112=(a000*a112);
   a131=(a128*a112);
   a114=(a114-a131);

@@ -127,15 +127,18 @@ panda_jac_rpy_INLINE casadi_real panda_jac_rpy_sincos(casadi_real x, casadi_real
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 panda_jac_rpy_INLINE casadi_real panda_jac_rpy_sin(casadi_real x) { casadi_real c; return panda_jac_rpy_sincos(x, &c); }
 panda_jac_rpy_INLINE casadi_real panda_jac_rpy_cos(casadi_real x) { casadi_real c; panda_jac_rpy_sincos(x, &c); return c; }
+/* panda_jac_rpy_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+panda_jac_rpy_INLINE casadi_real panda_jac_rpy_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = panda_jac_rpy_sincos(x, &c); return c; }
 /* the math.h functions the generated code calls, in the precision of casadi_real (cobot_casadi/codegen/trig.py;
  * named panda_jac_rpy_math_*, apart from CasADi's own CASADI_PREFIX(...) helpers such as panda_jac_rpy_fabs):
  * for casadi_real = float the float versions (sqrtf, ...), not the double ones with a conversion
@@ -193,6 +196,7 @@ static const casadi_int casadi_s2[3] = {6, 7, 1};
 
 /* panda_jac_rpy:(q[7])->(eta[6],J_rpy[6x7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real panda_jac_rpy_t0, panda_jac_rpy_t1, panda_jac_rpy_t2, panda_jac_rpy_t3, panda_jac_rpy_t4, panda_jac_rpy_t5, panda_jac_rpy_t6, panda_jac_rpy_t7;
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -200,41 +204,41 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a36, a37, a38, a39;
   a00=((casadi_real)8.7999999999999995e-02);
   a01=arg[0]? arg[0][0] : 0;
-  a02=panda_jac_rpy_cos(a01);
+  a02=panda_jac_rpy_cossin(a01, &panda_jac_rpy_t0);
   a03=arg[0]? arg[0][1] : 0;
-  a04=panda_jac_rpy_cos(a03);
+  a04=panda_jac_rpy_cossin(a03, &panda_jac_rpy_t1);
   a05=(a02*a04);
   a06=arg[0]? arg[0][2] : 0;
-  a07=panda_jac_rpy_cos(a06);
+  a07=panda_jac_rpy_cossin(a06, &panda_jac_rpy_t2);
   a08=(a05*a07);
-  a01=panda_jac_rpy_sin(a01);
-  a06=panda_jac_rpy_sin(a06);
+  a01=panda_jac_rpy_t0;
+  a06=panda_jac_rpy_t2;
   a09=(a01*a06);
   a08=(a08-a09);
   a09=arg[0]? arg[0][3] : 0;
-  a10=panda_jac_rpy_cos(a09);
+  a10=panda_jac_rpy_cossin(a09, &panda_jac_rpy_t3);
   a11=(a08*a10);
-  a03=panda_jac_rpy_sin(a03);
+  a03=panda_jac_rpy_t1;
   a12=(a02*a03);
-  a09=panda_jac_rpy_sin(a09);
+  a09=panda_jac_rpy_t3;
   a13=(a12*a09);
   a11=(a11+a13);
   a13=arg[0]? arg[0][4] : 0;
-  a14=panda_jac_rpy_cos(a13);
+  a14=panda_jac_rpy_cossin(a13, &panda_jac_rpy_t4);
   a15=(a11*a14);
   a05=(a05*a06);
   a16=(a01*a07);
   a05=(a05+a16);
-  a13=panda_jac_rpy_sin(a13);
+  a13=panda_jac_rpy_t4;
   a16=(a05*a13);
   a15=(a15-a16);
   a16=arg[0]? arg[0][5] : 0;
-  a17=panda_jac_rpy_cos(a16);
+  a17=panda_jac_rpy_cossin(a16, &panda_jac_rpy_t5);
   a18=(a15*a17);
   a19=(a12*a10);
   a20=(a08*a09);
   a19=(a19-a20);
-  a16=panda_jac_rpy_sin(a16);
+  a16=panda_jac_rpy_t5;
   a20=(a19*a16);
   a18=(a18+a20);
   a20=(a00*a18);
@@ -324,12 +328,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a00=(a00-a27);
   if (res[0]!=0) res[0][2]=a00;
   a27=arg[0]? arg[0][6] : 0;
-  a39=panda_jac_rpy_cos(a27);
+  a39=panda_jac_rpy_cossin(a27, &panda_jac_rpy_t6);
   a15=(a15*a39);
   a16=(a33*a14);
   a30=(a30*a13);
   a16=(a16-a30);
-  a27=panda_jac_rpy_sin(a27);
+  a27=panda_jac_rpy_t6;
   a30=(a16*a27);
   a15=(a15-a30);
   a18=(a18*a39);
@@ -379,11 +383,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a23+a39);
   a23=(-a23);
   if (res[1]!=0) res[1][8]=a23;
-  a23=panda_jac_rpy_sin(a15);
+  a23=panda_jac_rpy_sincos(a15, &panda_jac_rpy_t7);
   a39=panda_jac_rpy_math_tan(a18);
   a27=(a23*a39);
   a32=(a27*a02);
-  a15=panda_jac_rpy_cos(a15);
+  a15=panda_jac_rpy_t7;
   a39=(a15*a39);
   a13=(a39*a01);
   a32=(a32-a13);

@@ -126,15 +126,18 @@ panda_mass_INLINE casadi_real panda_mass_sincos(casadi_real x, casadi_real *c_ou
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 panda_mass_INLINE casadi_real panda_mass_sin(casadi_real x) { casadi_real c; return panda_mass_sincos(x, &c); }
 panda_mass_INLINE casadi_real panda_mass_cos(casadi_real x) { casadi_real c; panda_mass_sincos(x, &c); return c; }
+/* panda_mass_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+panda_mass_INLINE casadi_real panda_mass_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = panda_mass_sincos(x, &c); return c; }
 
 #ifndef casadi_int
 #define casadi_int int
@@ -177,6 +180,7 @@ static const casadi_int casadi_s1[3] = {7, 7, 1};
 
 /* panda_mass:(q[7])->(M[7x7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real panda_mass_t0, panda_mass_t1, panda_mass_t2, panda_mass_t3, panda_mass_t4, panda_mass_t5;
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -187,10 +191,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=((casadi_real)1.7599999999999999e-01);
   a02=((casadi_real)7.7354848739999999e-03);
   a03=arg[0]? arg[0][6] : 0;
-  a04=panda_mass_cos(a03);
+  a04=panda_mass_cossin(a03, &panda_mass_t0);
   a05=(a02*a04);
   a06=-((casadi_real)3.1274395439999996e-03);
-  a03=panda_mass_sin(a03);
+  a03=panda_mass_t0;
   a07=(a06*a03);
   a07=(a05-a07);
   a01=(a01*a07);
@@ -203,8 +207,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=(a10-a12);
   a08=(a08-a10);
   a12=arg[0]? arg[0][5] : 0;
-  a13=panda_mass_cos(a12);
-  a12=panda_mass_sin(a12);
+  a13=panda_mass_cossin(a12, &panda_mass_t1);
+  a12=panda_mass_t1;
   a14=(a13*a12);
   a15=(((casadi_real)2.)*a14);
   a15=(a08*a15);
@@ -226,7 +230,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=(a00+a22);
   a23=-((casadi_real)1.6500000000000001e-01);
   a24=arg[0]? arg[0][4] : 0;
-  a25=panda_mass_cos(a24);
+  a25=panda_mass_cossin(a24, &panda_mass_t2);
   a26=((casadi_real)1.6496755269500002e-01);
   a07=(a07+a26);
   a26=(a13*a07);
@@ -236,7 +240,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a29=-((casadi_real)1.4653732538000000e-02);
   a28=(a28+a29);
   a29=(a25*a28);
-  a24=panda_mass_sin(a24);
+  a24=panda_mass_t2;
   a30=((casadi_real)6.7870631424999994e-02);
   a02=(a02*a03);
   a06=(a06*a04);
@@ -292,7 +296,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a23-a15);
   a15=(a23-a22);
   a36=arg[0]? arg[0][3] : 0;
-  a37=panda_mass_sin(a36);
+  a37=panda_mass_sincos(a36, &panda_mass_t3);
   a38=casadi_sq(a37);
   a39=(a15*a38);
   a21=(((casadi_real)2.)*a21);
@@ -318,7 +322,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a42=(a41*a27);
   a42=(a40+a42);
   a20=(a20-a42);
-  a36=panda_mass_cos(a36);
+  a36=panda_mass_t3;
   a42=(a36*a37);
   a43=(((casadi_real)2.)*a42);
   a43=(a20*a43);
@@ -352,7 +356,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a27=(a27+a43);
   a43=(a23-a27);
   a39=arg[0]? arg[0][2] : 0;
-  a48=panda_mass_sin(a39);
+  a48=panda_mass_sincos(a39, &panda_mass_t4);
   a49=casadi_sq(a48);
   a50=(a43*a49);
   a51=-((casadi_real)1.2191242095074308e-04);
@@ -382,7 +386,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a14=((casadi_real)8.2500000000000004e-02);
   a35=(a14*a31);
   a51=(a51-a35);
-  a39=panda_mass_cos(a39);
+  a39=panda_mass_t4;
   a35=(a39*a48);
   a53=(((casadi_real)2.)*a35);
   a53=(a51*a53);
@@ -398,7 +402,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a23+a55);
   a23=(a23-a47);
   a56=arg[0]? arg[0][1] : 0;
-  a57=panda_mass_sin(a56);
+  a57=panda_mass_sincos(a56, &panda_mass_t5);
   a58=casadi_sq(a57);
   a23=(a23*a58);
   a58=-((casadi_real)3.9833588839355196e-03);
@@ -429,7 +433,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a42=(a42-a38);
   a42=(a53*a42);
   a58=(a58-a42);
-  a56=panda_mass_cos(a56);
+  a56=panda_mass_t5;
   a38=(a56*a57);
   a38=(((casadi_real)2.)*a38);
   a58=(a58*a38);

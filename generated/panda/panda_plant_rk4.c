@@ -131,15 +131,18 @@ panda_plant_rk4_INLINE casadi_real panda_plant_rk4_sincos(casadi_real x, casadi_
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 panda_plant_rk4_INLINE casadi_real panda_plant_rk4_sin(casadi_real x) { casadi_real c; return panda_plant_rk4_sincos(x, &c); }
 panda_plant_rk4_INLINE casadi_real panda_plant_rk4_cos(casadi_real x) { casadi_real c; panda_plant_rk4_sincos(x, &c); return c; }
+/* panda_plant_rk4_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+panda_plant_rk4_INLINE casadi_real panda_plant_rk4_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = panda_plant_rk4_sincos(x, &c); return c; }
 /* the math.h functions the generated code calls, in the precision of casadi_real (cobot_casadi/codegen/trig.py;
  * named panda_plant_rk4_math_*, apart from CasADi's own CASADI_PREFIX(...) helpers such as panda_plant_rk4_fabs):
  * for casadi_real = float the float versions (sqrtf, ...), not the double ones with a conversion
@@ -189,6 +192,7 @@ static const casadi_int casadi_s1[3] = {1, 1, 1};
 
 /* panda_plant_rk4:(q[7],qd[7],u[7],dt,gcomp)->(q_next[7],qd_next[7]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real panda_plant_rk4_t0, panda_plant_rk4_t1, panda_plant_rk4_t2, panda_plant_rk4_t3, panda_plant_rk4_t4, panda_plant_rk4_t5, panda_plant_rk4_t6, panda_plant_rk4_t7, panda_plant_rk4_t8, panda_plant_rk4_t9, panda_plant_rk4_t10, panda_plant_rk4_t11, panda_plant_rk4_t12, panda_plant_rk4_t13, panda_plant_rk4_t14, panda_plant_rk4_t15, panda_plant_rk4_t16, panda_plant_rk4_t17, panda_plant_rk4_t18, panda_plant_rk4_t19, panda_plant_rk4_t20, panda_plant_rk4_t21, panda_plant_rk4_t22, panda_plant_rk4_t23;
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -220,14 +224,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a004=(a004*a001);
   a005=arg[2]? arg[2][0] : 0;
   a006=arg[0]? arg[0][1] : 0;
-  a007=panda_plant_rk4_sin(a006);
+  a007=panda_plant_rk4_sincos(a006, &panda_plant_rk4_t0);
   a008=-((casadi_real)3.9833588839355196e-03);
   a009=(a007*a003);
   a010=arg[1]? arg[1][1] : 0;
   a011=(a009*a010);
   a012=(a008*a011);
   a013=((casadi_real)7.6893610294640001e-04);
-  a014=panda_plant_rk4_cos(a006);
+  a014=panda_plant_rk4_t0;
   a015=(a014*a003);
   a016=casadi_sq(a015);
   a017=casadi_sq(a010);
@@ -246,9 +250,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a018=(a018-a024);
   a012=(a012+a018);
   a018=arg[0]? arg[0][2] : 0;
-  a024=panda_plant_rk4_cos(a018);
+  a024=panda_plant_rk4_cossin(a018, &panda_plant_rk4_t1);
   a025=-((casadi_real)1.2191242095074308e-04);
-  a026=panda_plant_rk4_sin(a018);
+  a026=panda_plant_rk4_t1;
   a027=(a026*a020);
   a028=(a026*a010);
   a029=(a024*a009);
@@ -292,10 +296,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a045=(a035*a043);
   a030=(a030-a045);
   a045=arg[0]? arg[0][3] : 0;
-  a046=panda_plant_rk4_cos(a045);
+  a046=panda_plant_rk4_cossin(a045, &panda_plant_rk4_t2);
   a047=((casadi_real)1.2248886769557883e+00);
   a048=(a046*a015);
-  a049=panda_plant_rk4_sin(a045);
+  a049=panda_plant_rk4_t2;
   a050=(a049*a028);
   a048=(a048-a050);
   a050=arg[1]? arg[1][3] : 0;
@@ -348,10 +352,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a071=(a063*a066);
   a053=(a053-a071);
   a071=arg[0]? arg[0][4] : 0;
-  a072=panda_plant_rk4_cos(a071);
+  a072=panda_plant_rk4_cossin(a071, &panda_plant_rk4_t3);
   a073=-((casadi_real)1.5152444733270301e-03);
   a074=(a072*a027);
-  a075=panda_plant_rk4_sin(a071);
+  a075=panda_plant_rk4_t3;
   a076=(a046*a033);
   a077=(a049*a011);
   a076=(a076-a077);
@@ -415,10 +419,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a098=(a084*a095);
   a079=(a079+a098);
   a098=arg[0]? arg[0][5] : 0;
-  a099=panda_plant_rk4_cos(a098);
+  a099=panda_plant_rk4_cossin(a098, &panda_plant_rk4_t4);
   a100=((casadi_real)3.4347271237201958e-02);
   a101=(a099*a048);
-  a102=panda_plant_rk4_sin(a098);
+  a102=panda_plant_rk4_t4;
   a103=(a102*a077);
   a101=(a101-a103);
   a103=arg[1]? arg[1][5] : 0;
@@ -479,12 +483,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a123=(a051*a120);
   a106=(a106+a123);
   a123=arg[0]? arg[0][6] : 0;
-  a124=panda_plant_rk4_cos(a123);
+  a124=panda_plant_rk4_cossin(a123, &panda_plant_rk4_t5);
   a125=-((casadi_real)1.6724826617837780e-03);
   a126=(a125*a115);
   a127=-((casadi_real)3.9510871831575201e-04);
   a128=(a124*a074);
-  a129=panda_plant_rk4_sin(a123);
+  a129=panda_plant_rk4_t5;
   a130=(a099*a116);
   a131=(a102*a062);
   a130=(a130-a131);
@@ -1721,13 +1725,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a003+a007);
   a176=(a004*a010);
   a176=(a006+a176);
-  a034=panda_plant_rk4_sin(a176);
+  a034=panda_plant_rk4_sincos(a176, &panda_plant_rk4_t6);
   a033=(a034*a167);
   a170=(a004*a052);
   a170=(a010+a170);
   a128=(a033*a170);
   a058=(a008*a128);
-  a176=panda_plant_rk4_cos(a176);
+  a176=panda_plant_rk4_t6;
   a167=(a176*a167);
   a164=casadi_sq(a167);
   a076=casadi_sq(a170);
@@ -1744,8 +1748,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a058=(a058+a122);
   a122=(a004*a029);
   a122=(a018+a122);
-  a048=panda_plant_rk4_cos(a122);
-  a122=panda_plant_rk4_sin(a122);
+  a048=panda_plant_rk4_cossin(a122, &panda_plant_rk4_t7);
+  a122=panda_plant_rk4_t7;
   a049=(a122*a161);
   a066=(a122*a170);
   a097=(a048*a033);
@@ -1784,9 +1788,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a139=(a139-a068);
   a068=(a004*a050);
   a068=(a045+a068);
-  a082=panda_plant_rk4_cos(a068);
+  a082=panda_plant_rk4_cossin(a068, &panda_plant_rk4_t8);
   a154=(a082*a167);
-  a068=panda_plant_rk4_sin(a068);
+  a068=panda_plant_rk4_t8;
   a124=(a068*a066);
   a154=(a154-a124);
   a124=(a004*a086);
@@ -1834,9 +1838,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a185=(a185-a095);
   a095=(a004*a078);
   a095=(a071+a095);
-  a142=panda_plant_rk4_cos(a095);
+  a142=panda_plant_rk4_cossin(a095, &panda_plant_rk4_t9);
   a179=(a142*a049);
-  a095=panda_plant_rk4_sin(a095);
+  a095=panda_plant_rk4_t9;
   a141=(a082*a069);
   a171=(a068*a128);
   a141=(a141-a171);
@@ -1895,9 +1899,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a156=(a156+a192);
   a192=(a004*a103);
   a192=(a098+a192);
-  a193=panda_plant_rk4_cos(a192);
+  a193=panda_plant_rk4_cossin(a192, &panda_plant_rk4_t10);
   a194=(a193*a154);
-  a192=panda_plant_rk4_sin(a192);
+  a192=panda_plant_rk4_t10;
   a195=(a192*a171);
   a194=(a194-a195);
   a195=(a004*a137);
@@ -1955,10 +1959,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a198=(a198+a210);
   a210=(a004*a132);
   a210=(a123+a210);
-  a211=panda_plant_rk4_cos(a210);
+  a211=panda_plant_rk4_cossin(a210, &panda_plant_rk4_t11);
   a212=(a125*a203);
   a213=(a211*a179);
-  a210=panda_plant_rk4_sin(a210);
+  a210=panda_plant_rk4_t11;
   a214=(a193*a204);
   a215=(a192*a046);
   a214=(a214-a215);
@@ -3126,13 +3130,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a007=(a007+a034);
   a034=(a004*a170);
   a034=(a006+a034);
-  a141=panda_plant_rk4_sin(a034);
+  a141=panda_plant_rk4_sincos(a034, &panda_plant_rk4_t12);
   a072=(a141*a222);
   a069=(a004*a154);
   a069=(a010+a069);
   a171=(a072*a069);
   a188=(a008*a171);
-  a034=panda_plant_rk4_cos(a034);
+  a034=panda_plant_rk4_t12;
   a222=(a034*a222);
   a194=casadi_sq(a222);
   a223=casadi_sq(a069);
@@ -3149,8 +3153,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a188=(a188+a167);
   a167=(a004*a097);
   a167=(a018+a167);
-  a039=panda_plant_rk4_cos(a167);
-  a167=panda_plant_rk4_sin(a167);
+  a039=panda_plant_rk4_cossin(a167, &panda_plant_rk4_t13);
+  a167=panda_plant_rk4_t13;
   a228=(a167*a076);
   a068=(a167*a069);
   a089=(a039*a072);
@@ -3189,9 +3193,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a049=(a049-a094);
   a094=(a004*a124);
   a094=(a045+a094);
-  a066=panda_plant_rk4_cos(a094);
+  a066=panda_plant_rk4_cossin(a094, &panda_plant_rk4_t14);
   a204=(a066*a222);
-  a094=panda_plant_rk4_sin(a094);
+  a094=panda_plant_rk4_t14;
   a225=(a094*a068);
   a204=(a204-a225);
   a225=(a004*a189);
@@ -3239,9 +3243,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a209=(a209-a192);
   a192=(a004*a184);
   a192=(a071+a192);
-  a142=panda_plant_rk4_cos(a192);
+  a142=panda_plant_rk4_cossin(a192, &panda_plant_rk4_t15);
   a190=(a142*a228);
-  a192=panda_plant_rk4_sin(a192);
+  a192=panda_plant_rk4_t15;
   a046=(a066*a179);
   a220=(a094*a171);
   a046=(a046-a220);
@@ -3300,9 +3304,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a205=(a205+a198);
   a198=(a004*a195);
   a198=(a098+a198);
-  a028=panda_plant_rk4_cos(a198);
+  a028=panda_plant_rk4_cossin(a198, &panda_plant_rk4_t16);
   a161=(a028*a204);
-  a198=panda_plant_rk4_sin(a198);
+  a198=panda_plant_rk4_t16;
   a128=(a198*a220);
   a161=(a161-a128);
   a128=(a004*a129);
@@ -3360,10 +3364,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a197=(a197+a196);
   a196=(a004*a216);
   a196=(a123+a196);
-  a218=panda_plant_rk4_cos(a196);
+  a218=panda_plant_rk4_cossin(a196, &panda_plant_rk4_t17);
   a229=(a125*a201);
   a203=(a218*a190);
-  a196=panda_plant_rk4_sin(a196);
+  a196=panda_plant_rk4_t17;
   a202=(a028*a221);
   a199=(a198*a095);
   a202=(a202-a199);
@@ -4597,11 +4601,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a012=(a012+a188);
   a069=(a001*a069);
   a006=(a006+a069);
-  a069=panda_plant_rk4_sin(a006);
+  a069=panda_plant_rk4_sincos(a006, &panda_plant_rk4_t18);
   a188=(a069*a234);
   a058=(a188*a000);
   a216=(a008*a058);
-  a006=panda_plant_rk4_cos(a006);
+  a006=panda_plant_rk4_t18;
   a234=(a006*a234);
   a007=casadi_sq(a234);
   a141=casadi_sq(a000);
@@ -4618,8 +4622,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a216=(a216+a046);
   a089=(a001*a089);
   a018=(a018+a089);
-  a089=panda_plant_rk4_cos(a018);
-  a018=panda_plant_rk4_sin(a018);
+  a089=panda_plant_rk4_cossin(a018, &panda_plant_rk4_t19);
+  a018=panda_plant_rk4_t19;
   a046=(a018*a106);
   a023=(a018*a000);
   a179=(a089*a188);
@@ -4656,9 +4660,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a179=(a179-a040);
   a225=(a001*a225);
   a045=(a045+a225);
-  a225=panda_plant_rk4_cos(a045);
+  a225=panda_plant_rk4_cossin(a045, &panda_plant_rk4_t20);
   a040=(a225*a234);
-  a045=panda_plant_rk4_sin(a045);
+  a045=panda_plant_rk4_t20;
   a223=(a045*a023);
   a040=(a040-a223);
   a223=(a097-a000);
@@ -4704,9 +4708,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a047=(a047-a209);
   a208=(a001*a208);
   a071=(a071+a208);
-  a208=panda_plant_rk4_cos(a071);
+  a208=panda_plant_rk4_cossin(a071, &panda_plant_rk4_t21);
   a209=(a208*a046);
-  a071=panda_plant_rk4_sin(a071);
+  a071=panda_plant_rk4_t21;
   a217=(a225*a000);
   a053=(a045*a058);
   a217=(a217-a053);
@@ -4763,9 +4767,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a053=(a053+a212);
   a128=(a001*a128);
   a098=(a098+a128);
-  a128=panda_plant_rk4_cos(a098);
+  a128=panda_plant_rk4_cossin(a098, &panda_plant_rk4_t22);
   a212=(a128*a040);
-  a098=panda_plant_rk4_sin(a098);
+  a098=panda_plant_rk4_t22;
   a181=(a098*a097);
   a212=(a212-a181);
   a181=(a223+a184);
@@ -4821,10 +4825,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a100=(a100+a142);
   a001=(a001*a004);
   a123=(a123+a001);
-  a001=panda_plant_rk4_cos(a123);
+  a001=panda_plant_rk4_cossin(a123, &panda_plant_rk4_t23);
   a004=(a125*a112);
   a142=(a001*a209);
-  a123=panda_plant_rk4_sin(a123);
+  a123=panda_plant_rk4_t23;
   a099=(a128*a066);
   a095=(a098*a059);
   a099=(a099-a095);

@@ -131,15 +131,18 @@ panda_plant_rk4_jacobian_INLINE casadi_real panda_plant_rk4_jacobian_sincos(casa
   s = r + sp; /* sin(r) */
   c = w + e; /* cos(r) */
   if (!ok) { *c_out = (casadi_real)NAN; return (casadi_real)NAN; }
-  switch ((unsigned long)k & 3u) { /* the quadrant, k mod 4 (also for k < 0) */
-    case 0: *c_out = c; return s;
-    case 1: *c_out = -s; return c;
-    case 2: *c_out = -c; return -s;
-    default: *c_out = s; return -c;
+  { /* the quadrant, k mod 4 (also for k < 0): bit 0 a quarter turn, (s, c) -> (c, -s), bit 1 a half turn */
+    const unsigned long quadrant = (unsigned long)k;
+    casadi_real s_k = (quadrant & 1u) ? c : s, c_k = (quadrant & 1u) ? -s : c;
+    if (quadrant & 2u) { s_k = -s_k; c_k = -c_k; }
+    *c_out = c_k;
+    return s_k;
   }
 }
 panda_plant_rk4_jacobian_INLINE casadi_real panda_plant_rk4_jacobian_sin(casadi_real x) { casadi_real c; return panda_plant_rk4_jacobian_sincos(x, &c); }
 panda_plant_rk4_jacobian_INLINE casadi_real panda_plant_rk4_jacobian_cos(casadi_real x) { casadi_real c; panda_plant_rk4_jacobian_sincos(x, &c); return c; }
+/* panda_plant_rk4_jacobian_cossin(x, &s): cos x, and sin x into s (the generated code's first use of an angle is its cos) */
+panda_plant_rk4_jacobian_INLINE casadi_real panda_plant_rk4_jacobian_cossin(casadi_real x, casadi_real *s_out) { casadi_real c; *s_out = panda_plant_rk4_jacobian_sincos(x, &c); return c; }
 /* the math.h functions the generated code calls, in the precision of casadi_real (cobot_casadi/codegen/trig.py;
  * named panda_plant_rk4_jacobian_math_*, apart from CasADi's own CASADI_PREFIX(...) helpers such as panda_plant_rk4_jacobian_fabs):
  * for casadi_real = float the float versions (sqrtf, ...), not the double ones with a conversion
@@ -207,6 +210,7 @@ static const casadi_int casadi_s3[3] = {14, 7, 1};
 
 /* panda_plant_rk4_jacobian_stage:(i0[7],i1[7],i2[7],i3)->(o0[7],o1[7x7],o2[7x7],o3[7x7]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real panda_plant_rk4_jacobian_t0, panda_plant_rk4_jacobian_t1, panda_plant_rk4_jacobian_t2, panda_plant_rk4_jacobian_t3, panda_plant_rk4_jacobian_t4, panda_plant_rk4_jacobian_t5;
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -246,14 +250,14 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a420, a421, a422, a423, a424;
   a000=arg[2]? arg[2][0] : 0;
   a001=arg[0]? arg[0][1] : 0;
-  a002=panda_plant_rk4_jacobian_sin(a001);
+  a002=panda_plant_rk4_jacobian_sincos(a001, &panda_plant_rk4_jacobian_t0);
   a003=-((casadi_real)3.9833588839355196e-03);
   a004=arg[1]? arg[1][1] : 0;
   a005=arg[1]? arg[1][0] : 0;
   a006=(a002*a005);
   a007=(a004*a006);
   a008=(a003*a007);
-  a001=panda_plant_rk4_jacobian_cos(a001);
+  a001=panda_plant_rk4_jacobian_t0;
   a005=(a001*a005);
   a009=((casadi_real)1.6139718711695850e+00);
   a010=(a009*a004);
@@ -274,9 +278,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a015=(a015+a020);
   a008=(a008-a015);
   a020=arg[0]? arg[0][2] : 0;
-  a021=panda_plant_rk4_jacobian_cos(a020);
+  a021=panda_plant_rk4_jacobian_cossin(a020, &panda_plant_rk4_jacobian_t1);
   a022=-((casadi_real)1.2191242095074308e-04);
-  a020=panda_plant_rk4_jacobian_sin(a020);
+  a020=panda_plant_rk4_jacobian_t1;
   a023=(a004*a005);
   a024=(a020*a023);
   a025=arg[1]? arg[1][2] : 0;
@@ -339,9 +343,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a047=(a047-a053);
   a028=(a028+a047);
   a053=arg[0]? arg[0][3] : 0;
-  a054=panda_plant_rk4_jacobian_cos(a053);
+  a054=panda_plant_rk4_jacobian_cossin(a053, &panda_plant_rk4_jacobian_t2);
   a055=(a054*a040);
-  a053=panda_plant_rk4_jacobian_sin(a053);
+  a053=panda_plant_rk4_jacobian_t2;
   a056=(a053*a026);
   a055=(a055-a056);
   a056=((casadi_real)3.9053550262761003e-03);
@@ -417,10 +421,10 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a086=(a086+a091);
   a086=(a072-a086);
   a091=arg[0]? arg[0][4] : 0;
-  a092=panda_plant_rk4_jacobian_cos(a091);
+  a092=panda_plant_rk4_jacobian_cossin(a091, &panda_plant_rk4_jacobian_t3);
   a093=-((casadi_real)1.5152444733270301e-03);
   a094=(a092*a024);
-  a091=panda_plant_rk4_jacobian_sin(a091);
+  a091=panda_plant_rk4_jacobian_t3;
   a095=(a054*a084);
   a096=(a053*a007);
   a095=(a095-a096);
@@ -508,9 +512,9 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a115=(a115-a125);
   a100=(a100+a115);
   a125=arg[0]? arg[0][5] : 0;
-  a131=panda_plant_rk4_jacobian_cos(a125);
+  a131=panda_plant_rk4_jacobian_cossin(a125, &panda_plant_rk4_jacobian_t4);
   a132=(a131*a117);
-  a125=panda_plant_rk4_jacobian_sin(a125);
+  a125=panda_plant_rk4_jacobian_t4;
   a133=(a125*a098);
   a132=(a132-a133);
   a133=-((casadi_real)1.0375891721868492e-04);
@@ -591,12 +595,12 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a161=(a161+a166);
   a161=(a148-a161);
   a166=arg[0]? arg[0][6] : 0;
-  a167=panda_plant_rk4_jacobian_cos(a166);
+  a167=panda_plant_rk4_jacobian_cossin(a166, &panda_plant_rk4_jacobian_t5);
   a168=-((casadi_real)1.6724826617837780e-03);
   a169=(a168*a156);
   a170=-((casadi_real)3.9510871831575201e-04);
   a171=(a167*a094);
-  a166=panda_plant_rk4_jacobian_sin(a166);
+  a166=panda_plant_rk4_jacobian_t5;
   a172=(a131*a158);
   a173=(a125*a081);
   a172=(a172-a173);
