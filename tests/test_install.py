@@ -32,7 +32,11 @@ def installed(tmp_path_factory):
     venv = root / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     py = venv / "bin" / "python"
-    res = subprocess.run([str(py), "-m", "pip", "install", "-q", str(REPO)], capture_output=True, text=True, timeout=1500)
+    # from a copy of the checkout: pip's in-tree build writes build/ and *.egg-info into the source
+    source = root / "source"
+    shutil.copytree(REPO, source, ignore=shutil.ignore_patterns(".git", ".venv", "build", "build-*", "out", "*.egg-info",
+                                                                 "__pycache__", ".pytest_cache", ".cache"))
+    res = subprocess.run([str(py), "-m", "pip", "install", "-q", str(source)], capture_output=True, text=True, timeout=1500)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-3000:]
     work = root / "empty"
     work.mkdir()
