@@ -9,15 +9,16 @@ adds the same kinetic and potential energy, for every q and q̇, whether it is f
 to link j-1 (placed where link j's frame is at q_j = 0): moving it to the parent leaves the
 Lagrangian, hence M(q), C(q, q̇), g(q) and τ, unchanged (eqs. 20-23), for any A.
 
-Done from the tip to the root, with A = I_xx of link j (about its origin), every link after the
-first ends with m = 0, h_z = 0 and I_xx = 0: 7 parameters instead of 10, the base parameters of
+Done from the tip to the root, with A = I_xx of link j (about its origin), every revolute link after
+the first ends with m = 0, h_z = 0 and I_xx = 0: 7 parameters instead of 10, the base parameters of
 Khalil & Kleinfinger (1986), "Minimum operations and minimum parameters of the dynamic models of tree
 structure robots" (their rule zeroes I_yy; zeroing I_xx measured fewer instructions on both shipped
 robots). What is moved off link 1 lands on the fixed base and drops out. A prismatic joint's link
 keeps its parameters (its slide changes where the mass is), but still receives its child's.
 The regrouped sets are not physical bodies (zero mass, I_xx = 0): they are used only by the
-recursions that are linear in the parameters (Newton-Euler τ, the composite-body M), never where a
-body must be physical (an articulated-body inertia would be singular).
+recursions that are linear in the parameters (Newton-Euler τ, the composite-body M, C and the
+derivatives of τ), never where a body is assumed to be physical (a mass to divide by, a positive
+definite tensor).
 """
 from __future__ import annotations
 
