@@ -28,6 +28,7 @@ from __future__ import annotations
 import casadi as ca
 
 from ..robot import Robot
+from . import rigid_bodies as rb
 from . import rnea_derivatives as rd
 from .dynamics import inverse_dynamics, mass_matrix
 from .kinematics import dense_function
@@ -48,7 +49,7 @@ def forward_dynamics_parts(robot: Robot, q: ca.SX, qd: ca.SX, u: ca.SX, gravity_
     recursion; `gravity_scale` multiplies the gravity (1 − gcomp for the plant that applies
     u + gcomp g(q))."""
     n = robot.n
-    kin = rd.kinematics(robot, q, qd)
+    kin = rb.kinematics(robot, q, qd)
     rows = rd.carried_rows(kin)
     L = cholesky(rd.mass_from_rows(robot, kin, rows))
     a0 = rd.gravity_root(robot, gravity_scale)

@@ -1,0 +1,219 @@
+"""Spatial vectors and rigid-body inertias in CasADi SX, each in one link frame, and the
+velocity-level composite recursion shared by the Christoffel matrix C (eq. 23,
+:func:`~cobot_casadi.symbolic.dynamics.coriolis_matrix`) and the inverse dynamics' derivatives
+(:mod:`~cobot_casadi.symbolic.rnea_derivatives`).
+
+Spatial vectors are pairs of 3-vectors (angular part first), motions (ω, u) with u the velocity of
+the body point at the frame origin, forces (n, f) with the moment about the origin. Joint j turns
+about (slides along) the z axis of its body frame B_j, so its motion subspace is S_j = (z, 0)
+(resp. (0, z)) there and every product with it is a choice of components. A rigid-body inertia
+(:class:`Inertia`) is (m, h = m c, I about the origin) in one frame's axes, moved between frames by
+one joint step (:func:`move_inertia`, the parallel-axis theorem).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from ..robot import Robot
+from .base_parameters import regrouped
+from .kinematics import Step, constant, joint_motion
+from .linalg import symmetric_from_upper
+
+Z3 = ca.SX([0.0, 0.0, 1.0])
+
+
+def zero3() -> ca.SX:
+    return ca.SX.zeros(3)
+
+
+def _cross(a: ca.SX, b: ca.SX) -> ca.SX:
+    return ca.cross(a, b)
+
+
+def _z_cross(v: ca.SX) -> ca.SX:
+    """z × v: (−v_y, v_x, 0), no arithmetic."""
+    return ca.vertcat(-v[1], v[0], 0)
+
+
+def _cross_z(v: ca.SX) -> ca.SX:
+    """v × z: (v_y, −v_x, 0)."""
+    return ca.vertcat(v[1], -v[0], 0)
+
+
+def _dot(a: ca.SX, b: ca.SX):
+    return ca.dot(a, b)
+
+
+# ---- spatial algebra in one frame ----------------------------------------------------------------
+
+def motion_cross(a, b):
+    """a × b for motions a = (a0, a1), b = (b0, b1): (a0 × b0, a0 × b1 + a1 × b0)."""
+    return _cross(a[0], b[0]), _cross(a[0], b[1]) + _cross(a[1], b[0])
+
+
+def force_cross(a, f):
+    """a ×* f for a motion a and a force f = (n, f): (a0 × n + a1 × f, a0 × f)."""
+    return _cross(a[0], f[0]) + _cross(a[1], f[1]), _cross(a[0], f[1])
+
+
+def cross_S(a, prismatic: bool):
+    """a × S for the joint's motion S = (z, 0) (revolute) or (0, z) (prismatic)."""
+    if prismatic:
+        return zero3(), _cross_z(a[0])
+    return _cross_z(a[0]), _cross_z(a[1])
+
+
+def S_force_cross(f, prismatic: bool):
+    """S ×* f."""
+    if prismatic:
+        return _z_cross(f[1]), zero3()
+    return _z_cross(f[0]), _z_cross(f[1])
+
+
+def S_dot(f, prismatic: bool):
+    """S · f: the axis component of the force (prismatic) or of the moment (revolute)."""
+    return f[1][2] if prismatic else f[0][2]
+
+
+def dot6(a, b):
+    return _dot(a[0], b[0]) + _dot(a[1], b[1])
+
+
+def add6(*vs):
+    return tuple(sum((v[k] for v in vs[1:]), vs[0][k]) for k in range(2))
+
+
+def scale6(s, v):
+    return s * v[0], s * v[1]
+
+
+@dataclass(frozen=True)
+class Inertia:
+    """A rigid-body inertia about a frame's origin: mass m, first moment h = m c, inertia I about
+    the origin (symmetric 3 x 3); m = 0 also holds an inertia rate D (h its linear momentum)."""
+
+    m: object
+    h: ca.SX
+    I: ca.SX
+
+    def times(self, v):
+        """The inertia applied to a motion v = (ω, u): (I ω + h × u, m u − h × ω)."""
+        w, u = v
+        lin = -_cross(self.h, w) if _is_zero(self.m) else self.m * u - _cross(self.h, w)
+        return self.I @ w + _cross(self.h, u), lin
+
+    def times_S(self, prismatic: bool):
+        """The inertia applied to S: (I z, −h × z) (revolute) or (h × z, m z) (prismatic)."""
+        if prismatic:
+            return _cross_z(self.h), self.m * Z3
+        return self.I[:, 2], -_cross_z(self.h)
+
+    def plus(self, other: "Inertia") -> "Inertia":
+        return Inertia(self.m + other.m, self.h + other.h, self.I + other.I)
+
+
+def _is_zero(x) -> bool:
+    return isinstance(x, (int, float)) and x == 0
+
+
+def rz_sym(st: Step, A: ca.SX) -> ca.SX:
+    """Rz A Rzᵀ for symmetric A (the joint's rotation; 6 distinct entries)."""
+    if st.c is None:
+        return A
+    c2, s2 = st.c * st.c - st.s * st.s, 2.0 * st.c * st.s
+    half_sum, half_dif = 0.5 * (A[0, 0] + A[1, 1]), 0.5 * (A[0, 0] - A[1, 1])
+    t = half_dif * c2 - A[0, 1] * s2
+    xy = half_dif * s2 + A[0, 1] * c2
+    xz, yz = st.c * A[0, 2] - st.s * A[1, 2], st.s * A[0, 2] + st.c * A[1, 2]
+    return ca.vertcat(ca.horzcat(half_sum + t, xy, xz), ca.horzcat(xy, half_sum - t, yz), ca.horzcat(xz, yz, A[2, 2]))
+
+
+def move_inertia(st: Step, body: Inertia) -> Inertia:
+    """A rigid-body inertia given in the child frame, in the parent's (about its origin):
+    h' = R h + m p, I' = R I Rᵀ + m(|p|²E − p pᵀ) + 2(p·Rh)E − (Rh)pᵀ − p(Rh)ᵀ."""
+    R0, p = st.R0, st.p
+    Rh = st.rot(body.h)
+    I = symmetric_from_upper(R0 @ rz_sym(st, body.I) @ R0.T)
+    E = ca.SX.eye(3)
+    I = I + 2 * _dot(p, Rh) * E - Rh @ p.T - p @ Rh.T
+    h = Rh
+    if not _is_zero(body.m):
+        I = I + body.m * (_dot(p, p) * E - p @ p.T)
+        h = h + body.m * p
+    return Inertia(body.m, h, symmetric_from_upper(I))
+
+
+def regrouped_inertias(robot: Robot) -> list:
+    """The links' regrouped parameters (:func:`~cobot_casadi.symbolic.base_parameters.regrouped`:
+    the same τ, hence the same derivatives) as :class:`Inertia` constants."""
+    return [Inertia(b.mass, constant(b.first_moment), constant(b.inertia)) for b in regrouped(robot)]
+
+
+def inertia_rate(inertia: Inertia, v, momentum) -> Inertia:
+    """D = v ×* I − I v× of a rigid body moving with v = (ω, u): zero mass, first moment its linear
+    momentum m u + ω × h, and E = ω×I − Iω× − h uᵀ − u hᵀ + 2(u·h)E (h the first moment)."""
+    w, u = v
+    h = inertia.h
+    A = ca.vertcat(*[_cross(w, inertia.I[:, k]).T for k in range(3)]).T  # A = [ω]× I, column by column
+    uh = _dot(u, h)
+    E = ca.SX.zeros(3, 3)
+    for r in range(3):
+        for c in range(r, 3):
+            e = A[r, c] + A[c, r] - h[r] * u[c] - u[r] * h[c]
+            if r == c:
+                e = e + 2 * uh
+            E[r, c] = e
+            E[c, r] = e
+    return Inertia(0.0, momentum[1], E)
+
+
+@dataclass
+class Kinematics:
+    """The velocity-level quantities of the chain at (q, q̇), each link in its own frame."""
+
+    steps: list
+    prismatic: list
+    vp: list  # v_(i−1) seen at link i's origin in its axes
+    v: list
+    h: list  # the links' momenta I_i v_i
+    nu: list  # ν_i = v_(i−1) × S_i
+    Ic: list  # composite inertia of links i..n
+    Hc: list  # composite momentum
+    Dc: list  # composite inertia rate
+    r: list  # Ic_i S_i
+    b: list  # Dc_i S_i − S_i ×* Hc_i
+
+
+def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
+    n = robot.n
+    steps = [joint_motion(b, q[i]) for i, b in enumerate(robot.bodies)]
+    pris = [b.prismatic for b in robot.bodies]
+    bodies = regrouped_inertias(robot)
+    vp, v, nu, h, D = [], [], [], [], []
+    prev = (zero3(), zero3())
+    for i in range(n):
+        x = steps[i].motion_to_child(prev) if i > 0 else (zero3(), zero3())
+        vp.append(x)
+        S = (zero3(), Z3) if pris[i] else (Z3, zero3())
+        vi = add6(x, scale6(qd[i], S))
+        v.append(vi)
+        nu.append(cross_S(x, pris[i]))
+        hi = bodies[i].times(vi)
+        h.append(hi)
+        D.append(inertia_rate(bodies[i], vi, hi))
+        prev = vi
+    Ic, Hc, Dc = [None] * n, [None] * n, [None] * n
+    for i in reversed(range(n)):
+        if i == n - 1:
+            Ic[i], Hc[i], Dc[i] = bodies[i], h[i], D[i]
+        else:
+            st = steps[i + 1]
+            Ic[i] = bodies[i].plus(move_inertia(st, Ic[i + 1]))
+            Hc[i] = add6(h[i], st.force_to_parent(Hc[i + 1]))
+            moved = move_inertia(st, Inertia(0.0, Dc[i + 1].h, Dc[i + 1].I))
+            Dc[i] = Inertia(0.0, Hc[i][1], D[i].I + moved.I)  # its first moment is the subtree's linear momentum
+    r = [Ic[i].times_S(pris[i]) for i in range(n)]
+    b = [add6(Dc[i].times_S(pris[i]), scale6(-1.0, S_force_cross(Hc[i], pris[i]))) for i in range(n)]
+    return Kinematics(steps, pris, vp, v, h, nu, Ic, Hc, Dc, r, b)
