@@ -20,9 +20,10 @@ import casadi as ca
 import numpy as np
 
 from ..robot import Robot
-from .kinematics import Chain, Step, chain, constant, dense_function, joint_motion, point_jacobian
+from .kinematics import Chain, chain, constant, dense_function, joint_motion, point_jacobian
 from .base_parameters import regrouped
 from .linalg import cholesky_solve, symmetric_from_upper
+from .rigid_bodies import UPPER as _UPPER, S_dot, dot6, kinematics, parallel_axis_terms, rz_congruence, zero3
 
 Z = ca.SX([0.0, 0.0, 1.0])  # every joint's axis in its own body frame
 
@@ -129,22 +130,12 @@ def _step_of(body, qi):
     return R0, [float(x) for x in p0], (ca.cos(qi), ca.sin(qi))
 
 
-_UPPER = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
-
-
 def _sym_rz(cs, sandwich, I: dict) -> dict:
-    """Rz(q) I Rz(q)ᵀ of a symmetric I (upper-triangle dict) in 8 products: with d = I_xx − I_yy,
-    w = d sin²q + 2 I_xy sin q cos q: I_xx − w, I_yy + w, I_xy cos 2q + d sin q cos q, and the
-    (xz, yz) pair turned as a vector; `sandwich` = (sin²q, sin q cos q, cos 2q = 1 − 2 sin²q)."""
+    """Rz(q) I Rz(q)ᵀ of a symmetric I (upper-triangle dict) by :func:`~cobot_casadi.symbolic.rigid_bodies.rz_congruence`."""
     if cs is None:
         return I
-    c, s = cs
-    s2, sc, c2 = sandwich
-    d = _sub(I[(0, 0)], I[(1, 1)])
-    w = _add(_mul(d, s2), _mul(I[(0, 1)], 2 * sc))
-    xz, yz = _rz(cs, [I[(0, 2)], I[(1, 2)], 0.0])[:2]
-    return {(0, 0): _sub(I[(0, 0)], w), (1, 1): _add(I[(1, 1)], w), (0, 1): _add(_mul(I[(0, 1)], c2), _mul(d, sc)),
-            (0, 2): xz, (1, 2): yz, (2, 2): I[(2, 2)]}
+    xx, yy, zz, xy, xz, yz = rz_congruence(sandwich, cs, *(I[k] for k in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))))
+    return {(0, 0): xx, (1, 1): yy, (2, 2): zz, (0, 1): xy, (0, 2): xz, (1, 2): yz}
 
 
 def _sym_const(R0: np.ndarray, I: dict) -> dict:
@@ -172,16 +163,8 @@ def _composite_in_parent(step, sandwich, composite: tuple, body: tuple) -> tuple
     u = _matvec(R0, _rz(cs, h))
     I_rot = _sym_const(R0, _sym_rz(cs, sandwich, I))
     mb, hb, Ib = body
-    out = {}
-    for r, c in _UPPER:
-        if r == c:
-            j, k = (r + 1) % 3, (r + 2) % 3
-            fixed = _mul(m, _add(_mul(p[j], p[j]), _mul(p[k], p[k])))
-            cross = _mul(2.0, _add(_mul(p[j], u[j]), _mul(p[k], u[k])))
-        else:
-            fixed = _mul(-m, _mul(p[r], p[c]))
-            cross = _mul(-1.0, _add(_mul(u[r], p[c]), _mul(p[r], u[c])))
-        out[(r, c)] = _add(_add(I_rot[(r, c)], _add(Ib[(r, c)], fixed)), cross)
+    fixed, cross = parallel_axis_terms(m, p, u)
+    out = {rc: _add(_add(I_rot[rc], _add(Ib[rc], fixed[rc])), cross[rc]) for rc in _UPPER}
     return m + mb, [_add(u[r], _add(hb[r], _mul(m, p[r]))) for r in range(3)], out
 
 
@@ -351,51 +334,6 @@ def coriolis_matrix_world(robot: Robot, ch: Chain, lk: Links, qd: ca.SX) -> ca.S
 
 # ---- the Coriolis recursion's (C, eq. 23) matrix-form blocks ----
 
-def _skew_outer(v: ca.SX) -> ca.SX:
-    """|v|² E − v vᵀ (the point-mass inertia of unit mass at v about the origin)."""
-    return ca.dot(v, v) * ca.SX.eye(3) - v @ v.T
-
-
-RigidBody = tuple  # (m, h, I): mass, first moment m·c and inertia about the frame origin, one frame's axes
-
-
-def _rot_sym(st: Step, A: ca.SX) -> ca.SX:
-    """R A Rᵀ for a symmetric A and a joint step R = R0 Rz(q): the Rz congruence in closed form
-    (c², s², cs shared), then the constant R0 (free for the right angles of a DH table)."""
-    if st.c is not None:
-        c, s = st.c, st.s
-        cc, ss, cs = c * c, s * s, c * s
-        t = 2 * cs * A[0, 1]
-        B = ca.SX.zeros(3, 3)
-        B[0, 0] = cc * A[0, 0] + ss * A[1, 1] - t
-        B[1, 1] = ss * A[0, 0] + cc * A[1, 1] + t
-        B[0, 1] = cs * (A[0, 0] - A[1, 1]) + (cc - ss) * A[0, 1]
-        B[0, 2] = c * A[0, 2] - s * A[1, 2]
-        B[1, 2] = s * A[0, 2] + c * A[1, 2]
-        B[2, 2] = A[2, 2]
-        A = symmetric_from_upper(B)
-    return symmetric_from_upper(st.R0 @ A @ st.R0.T)
-
-
-def _move_inertia(st: Step, m, h: ca.SX, I: ca.SX) -> RigidBody:
-    """(m, h, I) given in a child frame B into its parent A by the joint step st (R = R_AB, p = o_B
-    in A), the parallel-axis move: h' = R h + m p, I' = R I Rᵀ + m(|p|²E − p pᵀ) + 2(p·Rh)E − (Rh)pᵀ −
-    p(Rh)ᵀ. Linear in (m, h, I), so it also moves the rate of an inertia (m = 0)."""
-    Rh, p = st.rot(h), st.p
-    I_A = _rot_sym(st, I) + 2 * ca.dot(p, Rh) * ca.SX.eye(3) - Rh @ p.T - p @ Rh.T
-    if m == 0:
-        return 0, Rh, symmetric_from_upper(I_A)
-    return m, Rh + m * p, symmetric_from_upper(I_A + m * _skew_outer(p))
-
-
-def _inertia_times(Y: RigidBody, motion: tuple) -> tuple:
-    """Y (a, b), the force of the spatial inertia (m, h, I) about the origin at the motion (ω, v) =
-    (a, b): (I a + h × b, m b − h × a)."""
-    m, h, I = Y
-    a, b = motion
-    return I @ a + ca.cross(h, b), m * b - ca.cross(h, a)
-
-
 def coriolis_matrix(robot: Robot, q: ca.SX, qd: ca.SX) -> ca.SX:
     """C(q, q̇) of eq. (23), the Christoffel-symbol matrix, by an O(n²) recursion in the joint-aligned
     link frames B_k (no world rotation; the same sums as :func:`coriolis_matrix_world`).
@@ -420,62 +358,28 @@ def coriolis_matrix(robot: Robot, q: ca.SX, qd: ca.SX) -> ca.SX:
     compare it with that form, with the literal n³ construction of eq. (23) and with Pinocchio.
     """
     n = robot.n
-    steps = [joint_motion(b, q[i]) for i, b in enumerate(robot.bodies)]  # B_k in B_(k−1)
-    prismatic = [b.prismatic for b in robot.bodies]
-    zero = ca.SX.zeros(3)
-    S = [(zero, Z) if p else (Z, zero) for p in prismatic]
-    w, v = zero, zero  # the root link is fixed
-    velocities, S_dot = [], []
-    for k, st in enumerate(steps):
-        w, v = st.motion_to_child((w, v))
-        if prismatic[k]:
-            v = v + Z * qd[k]
-        else:
-            w = w + Z * qd[k]
-        velocities.append((w, v))
-        w_z = ca.vertcat(w[1], -w[0], 0.0)  # ω × z
-        S_dot.append((zero, w_z) if prismatic[k] else (w_z, ca.vertcat(v[1], -v[0], 0.0)))
-    inertia: list = [None] * n  # Yc_k: the composite of links k..n in B_k
-    momentum: list = [None] * n  # hc_k = Σ Y_l v_l, l >= k, in B_k
-    inertia_rate: list = [None] * n  # the inertia part of Ẏc_k (its first-moment rate is hc_k's f)
-    params = regrouped(robot)
-    for k in reversed(range(n)):
-        Y = (params[k].mass, constant(params[k].first_moment), constant(params[k].inertia))
-        m, h, I = Y
-        w, v = velocities[k]
-        hk = _inertia_times(Y, (w, v))
-        A = ca.horzcat(*[ca.cross(w, I[:, j]) for j in range(3)])  # [ω] I
-        Id = A + A.T + 2 * ca.dot(v, h) * ca.SX.eye(3) - h @ v.T - v @ h.T
-        if k < n - 1:
-            st = steps[k + 1]
-            mc, hcm, Ic = _move_inertia(st, *inertia[k + 1])
-            Y = (m + mc, h + hcm, I + Ic)
-            hk = tuple(a + b for a, b in zip(hk, st.force_to_parent(momentum[k + 1])))
-            Id = Id + _move_inertia(st, 0, momentum[k + 1][1], inertia_rate[k + 1])[2]
-        inertia[k], momentum[k], inertia_rate[k] = Y, hk, symmetric_from_upper(Id)
-
-    def along_s(i: int, force: tuple):  # S_i · F
-        return force[1][2] if prismatic[i] else force[0][2]
-
+    kin = kinematics(robot, q, qd)  # v_k, Ṡ_k (= ν_k), Yc_k, hc_k, Ẏc_k, all in B_k
+    prismatic = kin.prismatic
+    zero = zero3()
     C = ca.SX.zeros(n, n)
     for k in range(n):
-        n_h, f_h = momentum[k]  # f_h: the first-moment rate of Ẏc_k
-        P = _inertia_times(inertia[k], S[k])
-        G = _inertia_times(inertia[k], S_dot[k])
+        n_h, f_h = kin.Hc[k]  # f_h: the first-moment rate of Ẏc_k
+        P = kin.r[k]  # Yc_k S_k
+        G = kin.Ic[k].times(kin.nu[k])  # Yc_k Ṡ_k
         # Ẏc S = (İ a + ḣ × b, −ḣ × a) and S ×* hc = (a × n + b × f, a × f) for S = (a, b), ḣ = f_h
         if prismatic[k]:  # Ẏc S = (ḣ × z, 0) = −S ×* hc
             U, W = G, (ca.cross(f_h, Z), zero)
         else:  # Ẏc S = (İ z, z × ḣ), S ×* hc = (z × n, z × ḣ)
-            Iz, z_n = inertia_rate[k][:, 2], ca.cross(Z, n_h)
+            Iz, z_n = kin.Dc[k].I[:, 2], ca.cross(Z, n_h)
             U = (G[0] + 0.5 * (Iz + z_n), G[1] + ca.cross(Z, f_h))
             W = (0.5 * (Iz - z_n), zero)
-        C[k, k] = along_s(k, U)
+        C[k, k] = S_dot(U, prismatic[k])
         for i in reversed(range(k)):
-            st = steps[i + 1]
+            st = kin.steps[i + 1]
             U, P = st.force_to_parent(U), st.force_to_parent(P)
             W = (st.rot(W[0]), zero)  # a couple: no moment arm
-            C[i, k] = along_s(i, U)
-            C[k, i] = ca.dot(S_dot[i][0], P[0]) + ca.dot(S_dot[i][1], P[1]) + along_s(i, W)
+            C[i, k] = S_dot(U, prismatic[i])
+            C[k, i] = dot6(kin.nu[i], P) + S_dot(W, prismatic[i])
     return C
 
 

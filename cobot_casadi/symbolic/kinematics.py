@@ -13,6 +13,7 @@ The function names are the robot name plus what they return (``cobot7_fk_jac``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 
@@ -66,6 +67,13 @@ class Step:
     p: ca.SX
     c: object  # cos q (revolute), None for a prismatic joint
     s: object
+
+    @cached_property
+    def sandwich(self) -> tuple:
+        """(sin²q, sin q cos q, cos 2q = 1 − 2 sin²q) of a revolute joint, formed once: the products
+        Rz(q) A Rz(q)ᵀ of a symmetric A is made of (:func:`~cobot_casadi.symbolic.rigid_bodies.rz_congruence`)."""
+        s2 = self.s * self.s
+        return s2, self.c * self.s, 1 - 2 * s2
 
     def rz(self, v: ca.SX) -> ca.SX:
         if self.c is None:

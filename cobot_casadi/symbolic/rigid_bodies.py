@@ -19,7 +19,6 @@ import casadi as ca
 from ..robot import Robot
 from .base_parameters import regrouped
 from .kinematics import Step, constant, joint_motion
-from .linalg import symmetric_from_upper
 
 Z3 = ca.SX([0.0, 0.0, 1.0])
 
@@ -118,31 +117,60 @@ def _is_zero(x) -> bool:
     return isinstance(x, (int, float)) and x == 0
 
 
+def rz_congruence(sandwich, cs, xx, yy, zz, xy, xz, yz) -> tuple:
+    """Rz(q) A Rz(q)ᵀ of a symmetric A = (xx, yy, zz, xy, xz, yz), in the same order, in 8 products:
+    with d = xx − yy and w = d sin²q + 2 xy sin q cos q, (xx − w, yy + w, zz, xy cos 2q + d sin q cos q)
+    and the (xz, yz) pair turned as a vector. `sandwich` = (sin²q, sin q cos q, cos 2q) of the joint
+    (:attr:`~cobot_casadi.symbolic.kinematics.Step.sandwich`), cs = (cos q, sin q). Entries may be
+    floats or SX."""
+    s2, sc, c2 = sandwich
+    c, s = cs
+    d = xx - yy
+    w = d * s2 + xy * (2 * sc)
+    return xx - w, yy + w, zz, xy * c2 + d * sc, c * xz - s * yz, s * xz + c * yz
+
+
 def rz_sym(st: Step, A: ca.SX) -> ca.SX:
-    """Rz A Rzᵀ for symmetric A (the joint's rotation; 6 distinct entries)."""
+    """Rz A Rzᵀ for symmetric A (the joint's rotation; 6 distinct entries), :func:`rz_congruence`."""
     if st.c is None:
         return A
-    c2, s2 = st.c * st.c - st.s * st.s, 2.0 * st.c * st.s
-    half_sum, half_dif = 0.5 * (A[0, 0] + A[1, 1]), 0.5 * (A[0, 0] - A[1, 1])
-    t = half_dif * c2 - A[0, 1] * s2
-    xy = half_dif * s2 + A[0, 1] * c2
-    xz, yz = st.c * A[0, 2] - st.s * A[1, 2], st.s * A[0, 2] + st.c * A[1, 2]
-    return ca.vertcat(ca.horzcat(half_sum + t, xy, xz), ca.horzcat(xy, half_sum - t, yz), ca.horzcat(xz, yz, A[2, 2]))
+    xx, yy, zz, xy, xz, yz = rz_congruence(st.sandwich, (st.c, st.s), A[0, 0], A[1, 1], A[2, 2], A[0, 1], A[0, 2], A[1, 2])
+    return ca.vertcat(ca.horzcat(xx, xy, xz), ca.horzcat(xy, yy, yz), ca.horzcat(xz, yz, zz))
+
+
+UPPER = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))  # a symmetric 3 x 3's distinct entries
+
+
+def parallel_axis_terms(m, p, u) -> tuple[dict, dict]:
+    """The two parts of moving an inertia about a child frame's origin to its parent's, with the
+    child's origin p and its first moment u = R h, both in parent axes (upper triangles): the point
+    mass m(|p|²E − p pᵀ) and the cross term 2(p·u)E − u pᵀ − p uᵀ, each diagonal entry written as
+    the sum over the two other axes (so that nothing cancels symbolically). Floats or SX."""
+    fixed, cross = {}, {}
+    for r, c in UPPER:
+        if r == c:
+            j, k = (r + 1) % 3, (r + 2) % 3
+            fixed[(r, c)] = m * (p[j] * p[j] + p[k] * p[k])
+            cross[(r, c)] = 2.0 * (p[j] * u[j] + p[k] * u[k])
+        else:
+            fixed[(r, c)] = -m * (p[r] * p[c])
+            cross[(r, c)] = -1.0 * (u[r] * p[c] + p[r] * u[c])
+    return fixed, cross
 
 
 def move_inertia(st: Step, body: Inertia) -> Inertia:
     """A rigid-body inertia given in the child frame, in the parent's (about its origin):
-    h' = R h + m p, I' = R I Rᵀ + m(|p|²E − p pᵀ) + 2(p·Rh)E − (Rh)pᵀ − p(Rh)ᵀ."""
-    R0, p = st.R0, st.p
+    h' = R h + m p, I' = R I Rᵀ + m(|p|²E − p pᵀ) + 2(p·Rh)E − (Rh)pᵀ − p(Rh)ᵀ
+    (:func:`parallel_axis_terms`). Linear in (m, h, I), so it also moves an inertia rate (m = 0)."""
     Rh = st.rot(body.h)
-    I = symmetric_from_upper(R0 @ rz_sym(st, body.I) @ R0.T)
-    E = ca.SX.eye(3)
-    I = I + 2 * _dot(p, Rh) * E - Rh @ p.T - p @ Rh.T
-    h = Rh
-    if not _is_zero(body.m):
-        I = I + body.m * (_dot(p, p) * E - p @ p.T)
-        h = h + body.m * p
-    return Inertia(body.m, h, symmetric_from_upper(I))
+    I_rot = st.R0 @ rz_sym(st, body.I) @ st.R0.T
+    fixed, cross = parallel_axis_terms(body.m, st.p, Rh)
+    I = ca.SX.zeros(3, 3)
+    for r, c in UPPER:
+        I[r, c] = I_rot[r, c] + fixed[(r, c)] + cross[(r, c)]
+        I[c, r] = I[r, c]
+    h = Rh if _is_zero(body.m) else Rh + body.m * st.p
+    return Inertia(body.m, h, I)
 
 
 def regrouped_inertias(robot: Robot) -> list:
