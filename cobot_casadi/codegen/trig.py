@@ -158,47 +158,24 @@ _MATH_HEAD = r"""/* the math.h functions the generated code calls, in the precis
  * each way (software double on a single-precision FPU); sizeof is a compile-time constant */
 """
 
-_MATH = {
-    "sqrt": r"""{p}_INLINE casadi_real {p}_math_sqrt(casadi_real x) {{
-  return sizeof(casadi_real) < sizeof(double) ? (casadi_real)sqrtf((float)x) : (casadi_real)sqrt((double)x);
-}}
-""",
-    "atan2": r"""{p}_INLINE casadi_real {p}_math_atan2(casadi_real y, casadi_real x) {{
-  return sizeof(casadi_real) < sizeof(double) ? (casadi_real)atan2f((float)y, (float)x) : (casadi_real)atan2((double)y, (double)x);
-}}
-""",
-    "tan": r"""{p}_INLINE casadi_real {p}_math_tan(casadi_real x) {{
-  return sizeof(casadi_real) < sizeof(double) ? (casadi_real)tanf((float)x) : (casadi_real)tan((double)x);
-}}
-""",
-    "fabs": r"""{p}_INLINE casadi_real {p}_math_fabs(casadi_real x) {{
-  return sizeof(casadi_real) < sizeof(double) ? (casadi_real)fabsf((float)x) : (casadi_real)fabs((double)x);
-}}
-""",
-    "sin": r"""{p}_INLINE casadi_real {p}_math_sin(casadi_real x) {{
-  return sizeof(casadi_real) < sizeof(double) ? (casadi_real)sinf((float)x) : (casadi_real)sin((double)x);
-}}
-""",
-    "cos": r"""{p}_INLINE casadi_real {p}_math_cos(casadi_real x) {{
-  return sizeof(casadi_real) < sizeof(double) ? (casadi_real)cosf((float)x) : (casadi_real)cos((double)x);
-}}
-""",
-}
+def _math_helper(name: str, float_branch: str | None = None) -> str:
+    """The template of ``{p}_math_<name>``: libm's `name` in the precision of casadi_real (its float
+    version for casadi_real = float, unless `float_branch` says otherwise); atan2 takes (y, x)."""
+    args = ("y", "x") if name == "atan2" else ("x",)
+    decl = ", ".join(f"casadi_real {a}" for a in args)
+    in_float = float_branch or f"(casadi_real){name}f({', '.join(f'(float){a}' for a in args)})"
+    in_double = f"(casadi_real){name}({', '.join(f'(double){a}' for a in args)})"
+    return ("{p}_INLINE casadi_real {p}_math_" + name + "(" + decl + ") {{\n"
+            "  return sizeof(casadi_real) < sizeof(double) ? " + in_float + " : " + in_double + ";\n}}\n")
+
+
+_MATH = {name: _math_helper(name) for name in ("sqrt", "atan2", "tan", "fabs", "sin", "cos")}
 
 # "libm-double": libm's sin/cos when casadi_real is double (where CasADi's own evaluation calls the
 # same libm, the C reproduces it bit for bit), the file's own in a float build (no bit-identity to
 # keep there: the float trig stays flag-proof and needs no libm sinf/cosf, ~5k instructions per QP
 # tick on the Cortex-M4F with newlib's)
-_BY_PRECISION = {
-    "sin": r"""{p}_INLINE casadi_real {p}_math_sin(casadi_real x) {{
-  return sizeof(casadi_real) < sizeof(double) ? {p}_sin(x) : (casadi_real)sin((double)x);
-}}
-""",
-    "cos": r"""{p}_INLINE casadi_real {p}_math_cos(casadi_real x) {{
-  return sizeof(casadi_real) < sizeof(double) ? {p}_cos(x) : (casadi_real)cos((double)x);
-}}
-""",
-}
+_BY_PRECISION = {name: _math_helper(name, float_branch="{p}_" + name + "(x)") for name in ("sin", "cos")}
 
 _CALL = re.compile(r"=(sin|cos|tan|sqrt|atan2)\(")
 _FABS_BODY = "  return fabs(x);\n"  # inside CasADi's casadi_fabs helper (its C99 branch)
