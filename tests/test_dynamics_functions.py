@@ -179,13 +179,17 @@ def test_coriolis_link_frames_on_random_chains(tmp_path, seed):
     _assert_coriolis_forms(f"chain {seed} (n {robot.n})", _check_coriolis_forms(robot, build_coriolis(robot), states))
 # The link-frame recursions' building blocks against their definitions at random tensors, vectors
 # and angles (rounding only; relative to max(1, |reference|)).
-TOL_BLOCKS = 1e-13  # measured 3.3e-16 (Rz I Rzᵀ), 2.2e-15 (ω × Iω in Euler's form), 4.2e-16 (K x)
+TOL_BLOCKS = 1e-13  # measured 3.3e-16 (Rz I Rzᵀ), 8.8e-16 (a joint step's parallel-axis move), 2.2e-15 (ω × Iω in Euler's form), 4.2e-16 (K x)
 
 
 def test_recursion_blocks_equal_their_definitions():
     import casadi as ca
 
+    from cobot_casadi.spatial.inertia import InertiaAboutOrigin, moved_about_origin
+    from cobot_casadi.spatial.rotations import rotation_about_axis
     from cobot_casadi.symbolic import dynamics as D
+    from cobot_casadi.symbolic import rigid_bodies as RB
+    from cobot_casadi.symbolic.kinematics import Step
 
     def num(v):
         return float(ca.DM(ca.SX(v)))
@@ -196,11 +200,21 @@ def test_recursion_blocks_equal_their_definitions():
         I = A @ A.T
         q = rng.uniform(-np.pi, np.pi)
         c, s = np.cos(q), np.sin(q)
-        turned = D._sym_rz((ca.SX(c), ca.SX(s)), (ca.SX(s * s), ca.SX(c * s), ca.SX(1 - 2 * s * s)),
-                           {key: ca.SX(I[key]) for key in D._UPPER})
+        keys = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))  # rz_congruence's order
+        turned = RB.rz_congruence((ca.SX(s * s), ca.SX(c * s), ca.SX(1 - 2 * s * s)), (ca.SX(c), ca.SX(s)),
+                                  *(ca.SX(I[key]) for key in keys))
         Rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         ref = Rz @ I @ Rz.T
-        assert max(abs(num(turned[key]) - ref[key]) for key in D._UPPER) <= TOL_BLOCKS * max(1.0, np.abs(ref).max())
+        assert max(abs(num(v) - ref[key]) for v, key in zip(turned, keys)) <= TOL_BLOCKS * max(1.0, np.abs(ref).max())
+        # one joint step's parallel-axis move against NumPy's (the regrouping's); m = 0 moves an inertia rate
+        m = 0.0 if _ % 2 else float(rng.uniform(0.5, 3.0))
+        h, p_child, R0 = rng.normal(size=3), rng.normal(size=3), rotation_about_axis(rng.normal(size=3), rng.uniform(-3.0, 3.0))
+        moved = RB.move_inertia(Step(ca.SX(R0), ca.SX(p_child), ca.SX(c), ca.SX(s)), RB.Inertia(m, ca.SX(h), ca.SX(I)))
+        ref = moved_about_origin(InertiaAboutOrigin(m, h, I), R0 @ Rz, p_child)
+        scale = max(1.0, np.abs(ref.inertia).max())
+        assert float(ca.DM(ca.SX(moved.m))) == m
+        assert np.abs(np.array(ca.DM(moved.h)).ravel() - ref.first_moment).max() <= TOL_BLOCKS * scale
+        assert np.abs(np.array(ca.DM(moved.I)) - ref.inertia).max() <= TOL_BLOCKS * scale
         w, dw, x = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
         mono = D._monomials([ca.SX(v) for v in w])
         gyro = np.array([num(v) for v in D._gyro(I, mono)])

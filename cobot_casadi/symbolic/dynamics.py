@@ -23,7 +23,8 @@ from ..robot import Robot
 from .kinematics import Chain, chain, constant, dense_function, joint_motion, point_jacobian
 from .base_parameters import regrouped
 from .linalg import cholesky_solve, symmetric_from_upper
-from .rigid_bodies import UPPER as _UPPER, S_dot, dot6, kinematics, parallel_axis_terms, rz_congruence, zero3
+from .rigid_bodies import (UPPER as _UPPER, S_dot, composite_inertias, dot6, joint_steps, kinematics,
+                           mass_matrix_from_composites, zero3)
 
 Z = ca.SX([0.0, 0.0, 1.0])  # every joint's axis in its own body frame
 
@@ -130,90 +131,28 @@ def _step_of(body, qi):
     return R0, [float(x) for x in p0], (ca.cos(qi), ca.sin(qi))
 
 
-def _sym_rz(cs, sandwich, I: dict) -> dict:
-    """Rz(q) I Rz(q)ᵀ of a symmetric I (upper-triangle dict) by :func:`~cobot_casadi.symbolic.rigid_bodies.rz_congruence`."""
-    if cs is None:
-        return I
-    xx, yy, zz, xy, xz, yz = rz_congruence(sandwich, cs, *(I[k] for k in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))))
-    return {(0, 0): xx, (1, 1): yy, (2, 2): zz, (0, 1): xy, (0, 2): xz, (1, 2): yz}
-
-
-def _sym_const(R0: np.ndarray, I: dict) -> dict:
-    """R0 I R0ᵀ for a float R0 (free for a signed permutation)."""
-    full = [[I[(min(r, c), max(r, c))] for c in range(3)] for r in range(3)]
-    RI = [_matvec(R0, [full[r][c] for r in range(3)]) for c in range(3)]  # column c of R0 I
-    rows = [_matvec(R0, [RI[c][r] for c in range(3)]) for r in range(3)]  # row r of (R0 I) R0ᵀ
-    return {(r, c): rows[r][c] for r, c in _UPPER}
-
-
-def _numeric(b) -> tuple:
-    """A parameter set about a body frame's origin (:class:`~cobot_casadi.spatial.inertia.InertiaAboutOrigin`)
-    as floats: (m, h as a list, I_O as an upper-triangle dict)."""
-    I = np.asarray(b.inertia, dtype=float)
-    return float(b.mass), [float(x) for x in b.first_moment], {(r, k): float(I[r, k]) for r, k in _UPPER}
-
-
-def _composite_in_parent(step, sandwich, composite: tuple, body: tuple) -> tuple:
-    """The composite (m, h, I) of a child frame moved by one joint step into its parent and added to
-    the parent's own link: u = R h, h' = h_link + u + m p and, by parallel axes about the parent's
-    origin, I' = I_link + R I Rᵀ + m(|p|²E − p pᵀ) + 2(p·u)E − u pᵀ − p uᵀ, each diagonal entry
-    written as the sum over the two other axes (so that nothing cancels symbolically)."""
-    R0, p, cs = step
-    m, h, I = composite
-    u = _matvec(R0, _rz(cs, h))
-    I_rot = _sym_const(R0, _sym_rz(cs, sandwich, I))
-    mb, hb, Ib = body
-    fixed, cross = parallel_axis_terms(m, p, u)
-    out = {rc: _add(_add(I_rot[rc], _add(Ib[rc], fixed[rc])), cross[rc]) for rc in _UPPER}
-    return m + mb, [_add(u[r], _add(hb[r], _mul(m, p[r]))) for r in range(3)], out
-
-
 def mass_matrix(robot: Robot, q: ca.SX) -> ca.SX:
     """M(q) of eq. (21) by the composite-rigid-body recursion in frames fixed to the links.
 
     Joint k turns about (slides along) the z axis of its body frame B_k (:attr:`Robot.bodies`).
-    Inward, the composite of links k..n is formed in B_k as (mass, first moment, inertia about the
-    origin): link k's constant parameters (regrouped, :func:`~cobot_casadi.symbolic.base_parameters.regrouped`:
-    the same M) plus the composite of k+1..n moved by one joint step, R0 Rz(q)
-    about p (:func:`~cobot_casadi.symbolic.kinematics.joint_step`), with the parallel-axis theorem
-    (:func:`_composite_in_parent`); no world rotation is formed. Rz(q) I Rz(q)ᵀ takes 8 products from
-    sin²q, sin q cos q and cos 2q (:func:`_sym_rz`), the constant R0 is a signed permutation for
-    right angles, and the link constants fold into floats. The composite's momentum rate at unit
-    q̈_k is the force f = z × ĥ and the moment n = Î z about the origin for a revolute joint, f = m̂ z
-    and n = ĥ × z for a prismatic one; M_kk is its component along the axis (n_z, resp. f_z), and
-    M_ik (i < k) the axis component of that wrench carried down to B_i (f ← R f, n ← R n + p × f per
-    step). Each term of eq. (21) is a term of these sums (the tests compare with the literal form and
-    with Pinocchio); the joints' armature (not in the paper) adds to the diagonal.
+    Inward, the composite of links k..n is formed in B_k as a rigid-body inertia (mass, first
+    moment, inertia about the origin; :func:`~cobot_casadi.symbolic.rigid_bodies.composite_inertias`):
+    link k's constant parameters (regrouped, :func:`~cobot_casadi.symbolic.base_parameters.regrouped`:
+    the same M) plus the composite of k+1..n moved by one joint step, R0 Rz(q) about p
+    (:class:`~cobot_casadi.symbolic.kinematics.Step`), with the parallel-axis theorem
+    (:func:`~cobot_casadi.symbolic.rigid_bodies.move_inertia`); no world rotation is formed.
+    Rz(q) I Rz(q)ᵀ takes 8 products from sin²q, sin q cos q and cos 2q
+    (:func:`~cobot_casadi.symbolic.rigid_bodies.rz_congruence`), the constant R0 is a signed
+    permutation for right angles, and the link constants fold into numbers. The composite's momentum
+    rate at unit q̈_k is the wrench Ic_k S_k: the force z × ĥ and the moment Î z about the origin
+    for a revolute joint, m̂ z and ĥ × z for a prismatic one; M_kk is its component along the axis,
+    and M_ik (i < k) the axis component of that wrench carried down to B_i (f ← R f, n ← R n + p × f
+    per step; :func:`~cobot_casadi.symbolic.rigid_bodies.mass_matrix_from_composites`). Each term of
+    eq. (21) is a term of these sums (the tests compare with the literal form and with Pinocchio);
+    the joints' armature (not in the paper) adds to the diagonal.
     """
-    n = robot.n
-    bodies = robot.bodies
-    steps = [None] + [_step_of(bodies[k], q[k]) for k in range(1, n)]  # B_k in B_(k−1); q_1 unused
-    sandwich = [None] * n
-    for k in range(1, n):
-        if steps[k][2] is not None:
-            c, s = steps[k][2]
-            s2 = s * s
-            sandwich[k] = (s2, c * s, 1 - 2 * s2)
-    composite: list = [None] * n  # composite of links k..n in B_k
-    params = [_numeric(b) for b in regrouped(robot)]
-    composite[n - 1] = params[n - 1]
-    for k in reversed(range(n - 1)):
-        composite[k] = _composite_in_parent(steps[k + 1], sandwich[k + 1], composite[k + 1], params[k])
-    M = ca.SX.zeros(n, n)
-    for k in range(n):
-        m, h, I = composite[k]
-        if bodies[k].prismatic:
-            f, moment = [0.0, 0.0, m], [h[1], _mul(-1.0, h[0]), 0.0]
-        else:
-            f, moment = [_mul(-1.0, h[1]), h[0], 0.0], [I[(0, 2)], I[(1, 2)], I[(2, 2)]]
-        M[k, k] = f[2] if bodies[k].prismatic else moment[2]
-        for i in reversed(range(k)):
-            R0, p, cs = steps[i + 1]
-            f = _matvec(R0, _rz(cs, f))
-            moment = [_add(a, b) for a, b in zip(_matvec(R0, _rz(cs, moment)), _cross(p, f))]
-            M[i, k] = f[2] if bodies[i].prismatic else moment[2]
-            M[k, i] = M[i, k]
-    return _with_armature(robot, M)
+    steps = joint_steps(robot, q)
+    return mass_matrix_from_composites(robot, steps, composite_inertias(robot, steps))
 
 
 def _with_armature(robot: Robot, M: ca.SX) -> ca.SX:

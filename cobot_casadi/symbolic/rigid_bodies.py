@@ -214,11 +214,47 @@ class Kinematics:
     b: list  # Dc_i S_i − S_i ×* Hc_i
 
 
+def joint_steps(robot: Robot, q: ca.SX) -> list:
+    """Each body frame B_k in its parent's at q, as a :class:`~cobot_casadi.symbolic.kinematics.Step`."""
+    return [joint_motion(b, q[i]) for i, b in enumerate(robot.bodies)]
+
+
+def composite_inertias(robot: Robot, steps: list) -> list:
+    """Ic_k, the composite of links k..n in B_k (inward, one joint step each: Ic_k = I_k + X Ic_(k+1)),
+    with the links' regrouped parameters (:func:`regrouped_inertias`)."""
+    bodies = regrouped_inertias(robot)
+    Ic = list(bodies)
+    for i in reversed(range(robot.n - 1)):
+        Ic[i] = bodies[i].plus(move_inertia(steps[i + 1], Ic[i + 1]))
+    return Ic
+
+
+def mass_matrix_from_composites(robot: Robot, steps: list, Ic: list) -> ca.SX:
+    """M of eq. (21) by the composite-rigid-body algorithm: M_kk = S_k · Ic_k S_k and M_ik (i < k)
+    the axis component of the wrench Ic_k S_k carried down to B_i, plus the joints' armature on the
+    diagonal (not in the paper: each rotor spins with its joint at N q̇_i, reflected inertia N² J)."""
+    n = robot.n
+    pris = [b.prismatic for b in robot.bodies]
+    M = ca.SX.zeros(n, n)
+    for k in range(n):
+        F = Ic[k].times_S(pris[k])
+        M[k, k] = S_dot(F, pris[k])
+        for i in reversed(range(k)):
+            F = steps[i + 1].force_to_parent(F)
+            M[i, k] = S_dot(F, pris[i])
+            M[k, i] = M[i, k]
+    for i, jt in enumerate(robot.joints):
+        if jt.armature != 0.0:
+            M[i, i] = M[i, i] + jt.armature
+    return M
+
+
 def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
     n = robot.n
-    steps = [joint_motion(b, q[i]) for i, b in enumerate(robot.bodies)]
+    steps = joint_steps(robot, q)
     pris = [b.prismatic for b in robot.bodies]
     bodies = regrouped_inertias(robot)
+    Ic = composite_inertias(robot, steps)
     vp, v, nu, h, D = [], [], [], [], []
     prev = (zero3(), zero3())
     for i in range(n):
@@ -232,13 +268,12 @@ def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
         h.append(hi)
         D.append(inertia_rate(bodies[i], vi, hi))
         prev = vi
-    Ic, Hc, Dc = [None] * n, [None] * n, [None] * n
+    Hc, Dc = [None] * n, [None] * n
     for i in reversed(range(n)):
         if i == n - 1:
-            Ic[i], Hc[i], Dc[i] = bodies[i], h[i], D[i]
+            Hc[i], Dc[i] = h[i], D[i]
         else:
             st = steps[i + 1]
-            Ic[i] = bodies[i].plus(move_inertia(st, Ic[i + 1]))
             Hc[i] = add6(h[i], st.force_to_parent(Hc[i + 1]))
             moved = move_inertia(st, Inertia(0.0, Dc[i + 1].h, Dc[i + 1].I))
             Dc[i] = Inertia(0.0, Hc[i][1], D[i].I + moved.I)  # its first moment is the subtree's linear momentum
