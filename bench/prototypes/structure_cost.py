@@ -15,10 +15,10 @@ Measured on this commit (python bench/prototypes/structure_cost.py; targets vs P
 -O3 6,819 / 6,648 / 16,189 instructions: τ ≤ 1,364, M ≤ 997, fd ≤ 2,428):
 
     model                       tau       M      fd
-    panda                      1,717   1,198   2,878
-    no products of inertia     1,717   1,198   2,878
-    CoMs on the joint axes     1,626   1,125   2,661
-    both                       1,282   1,032   2,257
+    panda                      1,717   1,175   2,857
+    no products of inertia     1,717   1,189   2,855
+    CoMs on the joint axes     1,626   1,108   2,667
+    both                       1,282   1,035   2,253
 """
 from __future__ import annotations
 
