@@ -250,6 +250,12 @@ def mass_matrix_from_composites(robot: Robot, steps: list, Ic: list) -> ca.SX:
 
 
 def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
+    """The velocity-level recursion at (q, q̇), each quantity in its link's frame B_i. Outward: the
+    inboard velocity v_(i−1) seen at link i (vp), v_i = vp_i + S_i q̇_i, ν_i = vp_i × S_i (= Ṡ_i),
+    the link momenta h_i = I_i v_i and inertia rates D_i. Inward: the composites Ic_i
+    (:func:`composite_inertias`), Hc_i (momentum) and Dc_i (inertia rate, first moment the
+    subtree's linear momentum), and the rows r_i = Ic_i S_i, b_i = Dc_i S_i − S_i ×* Hc_i. Shared by
+    the Christoffel matrix C (eq. 23) and the inverse dynamics' derivatives."""
     n = robot.n
     steps = joint_steps(robot, q)
     pris = [b.prismatic for b in robot.bodies]
