@@ -24,7 +24,7 @@ from .kinematics import Chain, chain, constant, dense_function, joint_motion, po
 from .base_parameters import regrouped
 from .linalg import cholesky_solve, symmetric_from_upper
 from .rigid_bodies import (UPPER as _UPPER, S_dot, composite_inertias, dot6, joint_steps, kinematics,
-                           mass_matrix_from_composites, zero3)
+                           mass_matrix_from_composites, regrouped_inertias, with_armature, zero3)
 
 Z = ca.SX([0.0, 0.0, 1.0])  # every joint's axis in its own body frame
 
@@ -152,15 +152,7 @@ def mass_matrix(robot: Robot, q: ca.SX) -> ca.SX:
     the joints' armature (not in the paper) adds to the diagonal.
     """
     steps = joint_steps(robot, q)
-    return mass_matrix_from_composites(robot, steps, composite_inertias(robot, steps))
-
-
-def _with_armature(robot: Robot, M: ca.SX) -> ca.SX:
-    """M + diag(armature): each rotor spins with its joint at N q̇_i (reflected inertia N² J)."""
-    for i, j in enumerate(robot.joints):
-        if j.armature != 0.0:
-            M[i, i] = M[i, i] + j.armature
-    return M
+    return mass_matrix_from_composites(robot, steps, composite_inertias(regrouped_inertias(robot), steps))
 
 
 def mass_matrix_literal(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
@@ -169,7 +161,7 @@ def mass_matrix_literal(robot: Robot, ch: Chain, lk: Links) -> ca.SX:
     for i in range(robot.n):
         JT, JR = point_jacobian(ch, lk.com[i], i + 1)
         M += lk.mass[i] * JT.T @ JT + JR.T @ lk.inertia_world[i] @ JR
-    return _with_armature(robot, M)
+    return with_armature(robot, M)
 
 
 def gravity_vector(robot: Robot, q: ca.SX) -> ca.SX:

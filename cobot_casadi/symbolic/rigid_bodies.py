@@ -219,12 +219,11 @@ def joint_steps(robot: Robot, q: ca.SX) -> list:
     return [joint_motion(b, q[i]) for i, b in enumerate(robot.bodies)]
 
 
-def composite_inertias(robot: Robot, steps: list) -> list:
+def composite_inertias(bodies: list, steps: list) -> list:
     """Ic_k, the composite of links k..n in B_k (inward, one joint step each: Ic_k = I_k + X Ic_(k+1)),
-    with the links' regrouped parameters (:func:`regrouped_inertias`)."""
-    bodies = regrouped_inertias(robot)
+    from the links' parameters `bodies` (:func:`regrouped_inertias`)."""
     Ic = list(bodies)
-    for i in reversed(range(robot.n - 1)):
+    for i in reversed(range(len(bodies) - 1)):
         Ic[i] = bodies[i].plus(move_inertia(steps[i + 1], Ic[i + 1]))
     return Ic
 
@@ -243,6 +242,11 @@ def mass_matrix_from_composites(robot: Robot, steps: list, Ic: list) -> ca.SX:
             F = steps[i + 1].force_to_parent(F)
             M[i, k] = S_dot(F, pris[i])
             M[k, i] = M[i, k]
+    return with_armature(robot, M)
+
+
+def with_armature(robot: Robot, M: ca.SX) -> ca.SX:
+    """M + diag(armature): each rotor spins with its joint at N q̇_i (reflected inertia N² J)."""
     for i, jt in enumerate(robot.joints):
         if jt.armature != 0.0:
             M[i, i] = M[i, i] + jt.armature
@@ -260,7 +264,7 @@ def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
     steps = joint_steps(robot, q)
     pris = [b.prismatic for b in robot.bodies]
     bodies = regrouped_inertias(robot)
-    Ic = composite_inertias(robot, steps)
+    Ic = composite_inertias(bodies, steps)
     vp, v, nu, h, D = [], [], [], [], []
     prev = (zero3(), zero3())
     for i in range(n):

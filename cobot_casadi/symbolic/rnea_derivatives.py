@@ -41,7 +41,7 @@ import numpy as np
 from ..robot import Robot
 from .kinematics import constant
 from .rigid_bodies import (Kinematics, S_dot, S_force_cross, Z3, add6, cross_S, dot6, force_cross, kinematics,
-                           motion_cross, regrouped_inertias, scale6, zero3)
+                           motion_cross, regrouped_inertias, scale6, with_armature, zero3)
 
 
 def gravity_root(robot: Robot, scale=None):
@@ -102,10 +102,7 @@ def mass_from_rows(robot: Robot, kin: Kinematics, rows: list) -> ca.SX:
         for j in range(i + 1):
             M[i, j] = S_dot(rows[i][j][0], kin.prismatic[j])
             M[j, i] = M[i, j]
-    for i, jt in enumerate(robot.joints):
-        if jt.armature != 0.0:
-            M[i, i] = M[i, i] + jt.armature
-    return M
+    return with_armature(robot, M)
 
 
 def derivative_matrices(kin: Kinematics, rows: list, alpha: list, F: list) -> tuple[ca.SX, ca.SX]:
