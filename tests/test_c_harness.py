@@ -289,10 +289,10 @@ def nm_symbols(nm, objs):
 @pytest.mark.parametrize("variant", ["host", "float"] + (["arm", "arm-float"] if HAVE_ARM else []))
 def test_library_has_no_writable_globals_and_needs_only_libm(build, variant):
     """No writable globals; undefined symbols: libm and runtime helpers only, checked per group: the
-    generated objects call sin/cos/sincos only in the IK functions' double build (registry.LIBM_TRIG,
-    libm's under --trig auto; the others, and every float build, have their own inline trig), the
-    hand-written path may call sin/cos; the float Cortex-M4F library has no software-double helper
-    (__aeabi_d*)."""
+    generated objects call sin/cos/sincos only in the double build of registry.LIBM_TRIG's functions
+    (the IK functions here; libm's under --trig auto; the others, and every float build, have their
+    own inline trig), the hand-written path may call sin/cos; the float Cortex-M4F library has no
+    software-double helper (__aeabi_d*)."""
     nm = "arm-none-eabi-nm" if variant.startswith("arm") else "nm"
     hand, gen = library_objects(build.dir, variant)
     build(*map(str, hand + gen))
@@ -308,7 +308,7 @@ def test_library_has_no_writable_globals_and_needs_only_libm(build, variant):
             ik_trig |= {s for s in undefined if trig.match(s)}
         else:
             assert not {s for s in undefined if trig.match(s)}, (obj.name, sorted(undefined))
-    assert bool(ik_trig) == ("float" not in variant), ik_trig  # double: the IK functions call libm's
+    assert bool(ik_trig) == ("float" not in variant), ik_trig  # double: registry.LIBM_TRIG's functions call libm's
     hand_undefined = nm_symbols(nm, hand)[0] - defined
     assert all(GENERATED_UNDEFINED.match(s) or trig.match(s) for s in gen_undefined), sorted(gen_undefined)
     assert all(HAND_WRITTEN_UNDEFINED.match(s) for s in hand_undefined), sorted(hand_undefined)

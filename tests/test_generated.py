@@ -26,10 +26,10 @@ TOL_C_VS_CASADI_SHIPPED = 1e-13  # every function not listed below: measured <= 
 TOL_C_VS_CASADI_SHIPPED_BY_FUNCTION = {
     "forward_dynamics": 1e-12,  # measured 1.2e-14 (panda)
     "inverse_dynamics_derivatives": 1e-12,  # measured 1.6e-14 (cobot7)
-    "forward_dynamics_derivatives": 5e-12,  # measured 9.6e-14 (panda)
 }
-# The IK functions (registry.LIBM_TRIG) call libm's sin/cos, as CasADi's evaluation does (the
-# generator's --trig auto): measured 0.0, bit-identical, so they keep the shared 1e-13.
+# The IK functions and the forward dynamics' derivatives (registry.LIBM_TRIG) call libm's sin/cos,
+# as CasADi's evaluation does (the generator's --trig auto): measured 0.0, bit-identical, so they
+# keep the shared 1e-13 (the derivatives with the files' own trig: 1.5e-13, panda, 300 states).
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
 
 
@@ -93,8 +93,8 @@ def test_strict_c99_compile_and_no_writable_globals(tmp_path, robot, real):
     nm = {obj: subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout for obj in objs}
     writable = [line for out in nm.values() for line in out.splitlines() if re.match(r"^[0-9a-f]+ [BbDdCcGgSs] ", line)]
     assert writable == [], writable
-    # the generated code computes sin and cos itself (static inline), but in the IK functions' double
-    # build (registry.LIBM_TRIG, --trig auto: libm's, and the sincos gcc makes of a sin and a cos of one
+    # the generated code computes sin and cos itself (static inline), but in the double build of the
+    # IK functions and the forward dynamics' derivatives (registry.LIBM_TRIG, --trig auto: libm's, and the sincos gcc makes of a sin and a cos of one
     # angle where the C library has it); only these libm calls remain, and the memset/memcpy gcc may
     # make of a clearing or copying loop (CasADi's casadi_clear in the work-array functions; GCC
     # requires every environment, freestanding included, to provide them)

@@ -6,7 +6,7 @@ trig the C's own sin/cos differ from libm's (which CasADi calls) by at most one 
 that solves with M (the forward dynamics and its derivatives) amplifies that by M's condition.
 ``python -m bench.prototypes.ulp_sensitivity [ROBOT ...] [--function SUFFIX] [--states N]`` prints,
 over N seeded states (q, q̇ from :func:`cobot_casadi.analysis.validation.random_states`, u uniform
-in ±5 N·m), per output: the worst C vs CasADi, max |a − b| / max(1, |b|), and the worst change of
+in ±5 N·m, dt = 1 ms, gcomp = 0 for the RK4 step), per output: the worst C vs CasADi, max |a − b| / max(1, |b|), and the worst change of
 CasADi's output when each q_i is scaled by 1 ± 2⁻⁵³ (a half-ulp move, random signs, seeded).
 """
 from __future__ import annotations
@@ -20,6 +20,9 @@ from cobot_casadi.robot import load_robot
 from cobot_casadi.runtime import Model
 
 
+DT = 1e-3  # s: the plant step's dt (the RK4 functions), a 1 kHz loop's
+
+
 def measure(robot_name: str, suffix: str, n_states: int, seed: int = 7) -> dict:
     """{output: (worst C vs CasADi, worst CasADi(q(1 ± 2⁻⁵³)) vs CasADi(q))} over n_states."""
     robot = load_robot(robot_name)
@@ -29,7 +32,8 @@ def measure(robot_name: str, suffix: str, n_states: int, seed: int = 7) -> dict:
     names = f.function.name_in()
     worst: dict = {}
     for st in V.random_states(robot, n_states, 0):
-        args = {"q": st.q, "qd": st.qd, "u": rng.uniform(-5.0, 5.0, robot.n), "qdd": st.qdd}
+        args = {"q": st.q, "qd": st.qd, "u": rng.uniform(-5.0, 5.0, robot.n), "qdd": st.qdd,
+                "dt": DT, "gcomp": 0.0}
         inputs = [args[nm] for nm in names]
         base = f(*inputs)
         moved = f(*[x * (1.0 + rng.choice([-1.0, 1.0], robot.n) * 2.0**-53) if nm == "q" else x

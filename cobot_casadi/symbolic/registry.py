@@ -52,13 +52,16 @@ FUNCTIONS += [
 SUFFIXES = tuple(s for s, _ in FUNCTIONS)
 
 # The functions whose generated C calls libm's sin and cos under the generator's default
-# (``--trig auto``): the IK steps and the solve (eqs. 11-19). Their damped solves, and the QP's
-# iterations at its cap, amplify a 1-ulp difference in sin(q), cos(q) by up to ~1e7 (measured with
-# the files' own sin/cos: 8.9e-10 relative at the QP's iteration cap, 1.3e-11 in eq. (19)'s q-dot);
-# with libm's they equal CasADi's own evaluation, which calls libm, bit for bit. Every other
-# function keeps the files' own sin/cos (within 1e-13 of CasADi there, the same bits under every
+# (``--trig auto``): the IK steps and the solve (eqs. 11-19), and the forward dynamics' derivatives.
+# The IK's damped solves, and the QP's iterations at its cap, amplify a 1-ulp difference in sin(q),
+# cos(q) by up to ~1e7 (measured with the files' own sin/cos: 8.9e-10 relative at the QP's iteration
+# cap, 1.3e-11 in eq. (19)'s q-dot); ∂q̈/∂q = −M⁻¹ ∂τ/∂q amplifies it by M's condition (panda: 1.5e-13
+# over 300 seeded states, above the 1e-13 the C is held to; ``bench/prototypes/ulp_sensitivity.py``).
+# With libm's they equal CasADi's own evaluation, which calls libm, bit for bit. Every other
+# function keeps the files' own sin/cos (within 2.2e-14 of CasADi there, the same bits under every
 # flag set, no libm call in the kinematics and dynamics).
-LIBM_TRIG = frozenset({"ik_step", "ik_step_obstacle", "ik_solve", "ik_step_rate", "ik_step_qp"})
+LIBM_TRIG = frozenset({"ik_step", "ik_step_obstacle", "ik_solve", "ik_step_rate", "ik_step_qp",
+                       "forward_dynamics_derivatives"})
 
 # How the Python API returns each output (by its name), whatever its size: a matrix stays 2-D and
 # a vector 1-D also for a 1-joint robot (M is 1x1, J is 6x1 there); the outputs named here as

@@ -302,7 +302,7 @@ int panda_inverse_dynamics_derivatives_work(casadi_int* sz_arg, casadi_int* sz_r
  *   out 1: dqdd_dq       7x7  dense, column-major
  *   out 2: dqdd_dqd      7x7  dense, column-major
  *   out 3: dqdd_du       7x7  dense, column-major */
-#define PANDA_FORWARD_DYNAMICS_DERIVATIVES_TRIG_LIBM 0  /* sin and cos: 0 the file's own (fast-math safe), 1 libm's, 2 libm's in double and the file's own in float */
+#define PANDA_FORWARD_DYNAMICS_DERIVATIVES_TRIG_LIBM 2  /* sin and cos: 0 the file's own (fast-math safe), 1 libm's, 2 libm's in double and the file's own in float */
 #define PANDA_FORWARD_DYNAMICS_DERIVATIVES_SZ_ARG 3
 #define PANDA_FORWARD_DYNAMICS_DERIVATIVES_SZ_RES 4
 #define PANDA_FORWARD_DYNAMICS_DERIVATIVES_SZ_IW 0
