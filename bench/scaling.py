@@ -43,7 +43,7 @@ from .harness import parse_header
 from .machine import machine_info
 from .report import portable_path, write_json
 from .measure import (DEFAULT_BUILD_DIR, DEFAULT_CFLAGS, REPO, BenchError, Config, RobotContext, Settings, _default_cpu,
-                      _log, _run, link_harness, measure, ours_harness, prepare_pinocchio)
+                      _log, link_harness, measure, ours_harness, prepare_pinocchio)
 from .synthetic import DEFAULT_SEED, N_RANGE, chain_robot
 
 FUNCTIONS = ("fk_jac", "mass", "gravity", "coriolis", "inverse_dynamics", "forward_dynamics",

@@ -19,7 +19,6 @@ MinSizeRel (-Os), the Makefile's ARM level.
 """
 from __future__ import annotations
 
-import os
 import re
 import shutil
 import subprocess

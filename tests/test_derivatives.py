@@ -8,7 +8,7 @@ import pytest
 
 from cobot_casadi.analysis import reference_pinocchio as pref
 from cobot_casadi.analysis.validation import derivatives, random_states
-from conftest import model_of, needs_pinocchio
+from conftest import needs_pinocchio
 
 # Central differences (h = 1e-6) of the generated functions: measured ≤ 8.6e-9 relative on the
 # shipped robots (truncation and cancellation); the bound is 1e-6.

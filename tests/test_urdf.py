@@ -7,12 +7,11 @@ import shutil
 import tomllib
 import xml.etree.ElementTree as ET
 
-import numpy as np
 import pytest
 
 from cobot_casadi.cli.main import main as cli_main
 from cobot_casadi.runtime import Model
-from cobot_casadi.robot import ROBOTS_DIR, load_robot, parse_robot, shipped_robots
+from cobot_casadi.robot import ROBOTS_DIR, Robot, load_robot, parse_robot, shipped_robots
 from cobot_casadi.integrations.urdf_export import (TOL_URDF, check_urdf, compare_with_pinocchio, frame_links, link_names,
                                                    tool_link, urdf_root, urdf_text)
 from conftest import model_of, needs_pinocchio
@@ -20,7 +19,7 @@ from conftest import model_of, needs_pinocchio
 CHECK_URDF = shutil.which("check_urdf")
 
 
-def _variant(base_file: str, edit) -> "Robot":  # noqa: F821
+def _variant(base_file: str, edit) -> Robot:
     data = tomllib.loads((ROBOTS_DIR / base_file).read_text())
     edit(data)
     return parse_robot(data, source=f"<variant of {base_file}>")

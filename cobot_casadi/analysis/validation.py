@@ -313,10 +313,12 @@ def derivatives(robot: Robot, m: Model, states: list[State], pinocchio_model=Non
 
 
 def run_all(robot: Robot, n_states: int = 100, seed: int = 0, pinocchio: bool | None = None) -> list[Check]:
-    """All checks for one robot; Pinocchio ones when it is installed (or when asked)."""
+    """All checks for one robot; Pinocchio ones when it is installed (or when asked). The C against
+    CasADi and the references on all `n_states` states; the properties and the derivatives (finite
+    differences, a Function call per perturbed input) on the first 20."""
     states = random_states(robot, n_states, seed)
     c, sx = Model(robot, "c"), Model(robot, "casadi")
-    checks = c_vs_casadi(robot, c, sx, states[: min(len(states), 20)], seed)
+    checks = c_vs_casadi(robot, c, sx, states, seed)
     checks += vs_numpy_reference(robot, c, states)
     checks += properties(robot, c, states[: min(len(states), 20)], seed)
     if pinocchio is None:

@@ -89,9 +89,10 @@ def ascii_text(text: str) -> str:
 def file_trig(trig: str, suffix: str) -> str:
     """The sin/cos of the generated file of function `suffix` (:data:`.trig.FILE_TRIG`) for the
     generator's ``--trig`` `trig`: "auto" (the default) is "libm-double" (libm's in double, where the
-    IK solves' amplification of sin/cos's last bit makes CasADi's libm the one to reproduce; the
-    file's own in float) for the functions of ``registry.LIBM_TRIG`` and the files' own for the rest;
-    "inline" and "libm" are that in every file."""
+    solves of the IK and of the forward dynamics' derivatives amplify sin/cos's last bit, which makes
+    CasADi's libm the one to reproduce; the file's own in float) for the functions of
+    ``registry.LIBM_TRIG`` and the files' own for the rest; "inline" and "libm" are that in every
+    file."""
     if trig not in TRIG_MODES:
         raise ValueError(f"trig must be one of {TRIG_MODES}, got {trig!r}")
     if trig == "auto":

@@ -14,9 +14,9 @@ calls to static inline helpers that it inserts once per file:
   |x| ≥ 1e6 rad give NaN (with ``-ffinite-math-only`` the compiler may assume no NaN: finite inputs
   stay exact). ``trig="libm"`` calls the platform's sin/cos instead, ``"libm-double"`` only when
   casadi_real is double: the generator's default (``--trig auto``, ``emit.file_trig``) gives the
-  IK functions the latter, as their solves amplify sin/cos's last bit and libm's reproduce CasADi's
-  evaluation bit for bit; ``--trig libm`` gives every file libm's (for a vendor-optimised libm),
-  ``--trig inline`` none.
+  IK functions and the forward dynamics' derivatives the latter (``registry.LIBM_TRIG``), as their
+  solves amplify sin/cos's last bit and libm's reproduce CasADi's evaluation bit for bit;
+  ``--trig libm`` gives every file libm's (for a vendor-optimised libm), ``--trig inline`` none.
 * ``<f>_math_sqrt``, ``_atan2``, ``_tan``, ``_fabs`` (and ``_sin``, ``_cos`` with ``trig="libm"``): the
   float or the double function, chosen by ``sizeof(casadi_real)`` at compile time.
 """

@@ -27,7 +27,6 @@ from pathlib import Path
 import numpy as np
 
 from .dh import dh_joints
-from .errors import RobotFileError
 from .fields import Context, check_keys, near, number, read_toml, vector
 from .model import DH_CONVENTIONS, JOINT_TYPES, DHRow, Frame, Inertial, Joint, LinkFrame, Robot
 from .shipped import resolve_robot_path
