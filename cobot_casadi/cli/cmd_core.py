@@ -13,7 +13,7 @@ import numpy as np
 from ..analysis import reference_pinocchio as pref
 from ..analysis.validation import format_table, run_all
 from ..codegen.emit import write_robot
-from ..codegen.trig import TRIG_MODES
+from ..codegen.trig import TRIG_HELP, TRIG_MODES
 from ..robot import load_robot
 from ..robot.shipped import checkout_root, shipped_robots, shipped_task_path
 from ..runtime import Model
@@ -138,8 +138,7 @@ def register(sub) -> None:
     add_robot_argument(p)
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--trig", choices=TRIG_MODES, default="auto",
-                   help="sin/cos: auto (default) = libm's in the IK functions (bit for bit CasADi's evaluation) and the files' own, "
-                        "right under -ffast-math, elsewhere; inline = the files' own everywhere; libm = the platform's everywhere")
+                   help=TRIG_HELP)
     p.set_defaults(run=run_generate)
 
     p = sub.add_parser("eval", help="evaluate the generated C at a state; prints JSON (one matrix row per line)")

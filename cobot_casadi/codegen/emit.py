@@ -199,7 +199,7 @@ def index_header(robot: Robot, functions: list[tuple[ca.Function, object, tuple[
         f'#define {up}_ROBOT_SHA256 "{robot.source_sha256}"  /* the robot file\'s bytes */',
         f'#define {up}_MODEL_SHA256 "{robot.model_sha256}"  /* the model it describes */',
         f"#define {up}_TRIG_LIBM {int(all(k == 1 for k in libm))}  /* 1: every file's sin and cos from libm; 0: not every file's (<F>_TRIG_LIBM) */",
-        f'#define {up}_TRIG "{trig}"  /* the generator\'s --trig: auto = libm in the IK functions in double, the files\' own elsewhere */',
+        f'#define {up}_TRIG "{trig}"  /* the generator\'s --trig: auto = libm in double in the IK functions and the forward dynamics\' derivatives, the files\' own elsewhere */',
         f"#define {up}_N_FRAMES {len(robot.frames) + 1}  /* frames of {robot.name}_fk_frames, the tool last: */",
         *(f"#define {up}_FRAME_{macro} {k}" for k, macro in enumerate(_frame_macros(robot))),
         "",

@@ -16,7 +16,7 @@ from pathlib import Path
 from ..robot import RobotFileError, load_robot
 from ..robot.shipped import GENERATED_DIR, ROBOTS_DIR, shipped_robots
 from .emit import robot_files, write_robot
-from .trig import TRIG_MODES
+from .trig import TRIG_HELP, TRIG_MODES
 
 MAX_DIFF_LINES = 200
 
@@ -64,8 +64,7 @@ def main(argv=None, robots_dir: Path = ROBOTS_DIR, out_dir: Path = GENERATED_DIR
     ap = argparse.ArgumentParser(prog="python -m gen", description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="compare with generated/ instead of writing; exit 1 when stale")
     ap.add_argument("--trig", choices=TRIG_MODES, default="auto",
-                    help="sin/cos: auto (default) = libm's in the IK functions (bit for bit CasADi's evaluation) and the files' own, "
-                         "right under -ffast-math, elsewhere; inline = the files' own everywhere; libm = the platform's everywhere")
+                    help=TRIG_HELP)
     ap.add_argument("robots", nargs="*", type=Path, help=f"robot files (default: every {robots_dir.name}/*.toml)")
     args = ap.parse_args(argv)
     try:

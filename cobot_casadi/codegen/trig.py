@@ -25,6 +25,9 @@ from __future__ import annotations
 import re
 
 TRIG_MODES = ("auto", "inline", "libm")  # of the generator; each file gets one of FILE_TRIG (``emit.file_trig``)
+TRIG_HELP = ("sin/cos: auto (default) = libm's in the IK functions and the forward dynamics' derivatives (bit for bit "
+             "CasADi's evaluation; the files' own in a float build) and the files' own, right under -ffast-math, "
+             "elsewhere; inline = the files' own everywhere; libm = the platform's everywhere")  # --trig of gen and generate
 FILE_TRIG = ("inline", "libm", "libm-double")  # libm-double: libm's in double, the file's own in float
 
 

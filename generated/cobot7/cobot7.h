@@ -23,7 +23,7 @@ extern "C" {
 #define COBOT7_ROBOT_SHA256 "d3f28a2eee582528d0ec5af282ba31c2e41581d7ac8c089d5c324bc1a9ad72ba"  /* the robot file's bytes */
 #define COBOT7_MODEL_SHA256 "b0287096a47214bf6570b971cbfa4e99740c87628c7f34af723adea790f321d6"  /* the model it describes */
 #define COBOT7_TRIG_LIBM 0  /* 1: every file's sin and cos from libm; 0: not every file's (<F>_TRIG_LIBM) */
-#define COBOT7_TRIG "auto"  /* the generator's --trig: auto = libm in the IK functions in double, the files' own elsewhere */
+#define COBOT7_TRIG "auto"  /* the generator's --trig: auto = libm in double in the IK functions and the forward dynamics' derivatives, the files' own elsewhere */
 #define COBOT7_N_FRAMES 9  /* frames of cobot7_fk_frames, the tool last: */
 #define COBOT7_FRAME_DH0 0
 #define COBOT7_FRAME_DH1 1

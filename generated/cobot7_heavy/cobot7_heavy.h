@@ -23,7 +23,7 @@ extern "C" {
 #define COBOT7_HEAVY_ROBOT_SHA256 "486c4b91239b0e2a58922b8a0717dca1ceae5dda493149157f92df180cd8d0fd"  /* the robot file's bytes */
 #define COBOT7_HEAVY_MODEL_SHA256 "540476ce3bb38fede0a947dfdd533cf6355afdf0c0df0d7593e1683be1f01b71"  /* the model it describes */
 #define COBOT7_HEAVY_TRIG_LIBM 0  /* 1: every file's sin and cos from libm; 0: not every file's (<F>_TRIG_LIBM) */
-#define COBOT7_HEAVY_TRIG "auto"  /* the generator's --trig: auto = libm in the IK functions in double, the files' own elsewhere */
+#define COBOT7_HEAVY_TRIG "auto"  /* the generator's --trig: auto = libm in double in the IK functions and the forward dynamics' derivatives, the files' own elsewhere */
 #define COBOT7_HEAVY_N_FRAMES 9  /* frames of cobot7_heavy_fk_frames, the tool last: */
 #define COBOT7_HEAVY_FRAME_DH0 0
 #define COBOT7_HEAVY_FRAME_DH1 1

@@ -23,7 +23,7 @@ extern "C" {
 #define PANDA_ROBOT_SHA256 "6d888a4529c950203baeca5db69a59534f5c80ff7807cb3008726316de8be628"  /* the robot file's bytes */
 #define PANDA_MODEL_SHA256 "0dd7ec5e6261aab506aab9dbba9b14612be028653e7c84de509f9547c34fa672"  /* the model it describes */
 #define PANDA_TRIG_LIBM 0  /* 1: every file's sin and cos from libm; 0: not every file's (<F>_TRIG_LIBM) */
-#define PANDA_TRIG "auto"  /* the generator's --trig: auto = libm in the IK functions in double, the files' own elsewhere */
+#define PANDA_TRIG "auto"  /* the generator's --trig: auto = libm in double in the IK functions and the forward dynamics' derivatives, the files' own elsewhere */
 #define PANDA_N_FRAMES 9  /* frames of panda_fk_frames, the tool last: */
 #define PANDA_FRAME_DH0 0
 #define PANDA_FRAME_DH1 1
