@@ -33,18 +33,23 @@ bench's 911 / 870). Measured on round 24's code:
 No strategy wins everywhere: each helps one function (panda's τ −68 top-down, fd −48 bottom-up)
 and costs others up to +88, and even the best of the four per function closes none of the missed
 targets (panda τ 1,649 against 1,364, fd 2,809 against 2,718, FK+J worse). CasADi's depth-first
-order is already about as good as these heuristics for gcc's allocator.
+order is already about as good as these heuristics for gcc's allocator. Nor does a model of the
+allocator predict gcc's result well enough to search orders with it: :func:`spill_cost` (Belady's
+eviction on 16 registers, the sin/cos helper's temporaries counted) ranks top-down first on all
+eight rows (panda τ 396 → 259 spill moves, which gcc confirms: 1,717 → 1,649), but for FK+J and
+panda's M, where it also predicts fewer spills (74 → 68, 224 → 150), gcc's counts rise (866 → 898,
+1,175 → 1,178).
 """
 from __future__ import annotations
 
 import re
 import sys
 
-_ASSIGN = re.compile(r"^  (a\d+)=(.*);$")
-_STORE = re.compile(r"^  if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=(a\d+);$")
-_VAR = re.compile(r"\b(a\d+|\w+_t\d+)\b")
+_ASSIGN = re.compile(r"^  (a\d+|v\d+_\d+)=(.*);$")
+_STORE = re.compile(r"^  if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=(a\d+|v\d+_\d+);$")
+_VAR = re.compile(r"\b(a\d+|v\d+_\d+|\w+_t\d+)\b")
 _DECL = re.compile(r"^  casadi_real [^;]*;$")
-_CALL_DEF = re.compile(r"&(\w+_t\d+)")
+_CALL_DEF = re.compile(r"&(\w+_t\d+|v\d+_\d+)")
 _SAFE_RHS = re.compile(r"^[\w\s()*+\-/.,&?:<>=!\[\]]*$")
 
 
@@ -259,3 +264,61 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+def spill_cost(lines: list[str], registers: int = 16, trig_temps: int = 7) -> int:
+    """A proxy for the spill code of one listed body: Belady's allocation (evict the value used
+    furthest ahead) on `registers` registers; a spilled value costs a store once (not for a load of
+    arg or a constant, which are reloaded from where they are) and a load per later use; the sin/cos
+    helper needs `trig_temps` more registers while it runs."""
+    stmts = _parse(lines)
+    version: dict[str, int] = {}
+    uses_at: dict[int, list[int]] = {}
+    operands = []
+    for i, (kind, defs, names, _) in enumerate(stmts):
+        ops = [version[v] for v in names if v not in defs[1:]]
+        operands.append(ops)
+        for o in ops:
+            uses_at.setdefault(o, []).append(i)
+        for v in defs:
+            version[v] = i
+    remat = {i for i, s in enumerate(stmts) if s[0] == "load" or not _VAR.search(s[3].split("=", 1)[1].replace("{0}", ""))
+             and "{" not in s[3].split("=", 1)[1]}
+    pos = {o: 0 for o in uses_at}
+    resident: set[int] = set()
+    stored: set[int] = set()
+    cost = 0
+
+    def next_use(v, now):
+        lst = uses_at.get(v, [])
+        while pos[v] < len(lst) and lst[pos[v]] < now:
+            pos[v] += 1
+        return lst[pos[v]] if pos[v] < len(lst) else 10**9
+
+    def make_room(k, now, keep):
+        nonlocal cost
+        while len(resident) > registers - k:
+            victim = max((v for v in resident if v not in keep), key=lambda v: next_use(v, now), default=None)
+            if victim is None:
+                return
+            resident.discard(victim)
+            if next_use(victim, now) < 10**9 and victim not in stored and victim not in remat:
+                stored.add(victim)
+                cost += 1
+
+    for i, (kind, defs, names, tmpl) in enumerate(stmts):
+        ops = set(operands[i])
+        for o in ops:
+            if o not in resident:
+                make_room(1, i, ops)
+                resident.add(o)
+                cost += 1
+        for v in list(resident):
+            if next_use(v, i + 1) >= 10**9:
+                resident.discard(v)
+        if "sincos" in tmpl or "cossin" in tmpl:
+            make_room(trig_temps, i, set())
+        if kind != "store" and uses_at.get(i):
+            make_room(1, i, set())
+            resident.add(i)
+    return cost
