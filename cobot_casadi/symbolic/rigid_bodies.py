@@ -232,15 +232,25 @@ def mass_matrix_from_composites(robot: Robot, steps: list, Ic: list) -> ca.SX:
     """M of eq. (21) by the composite-rigid-body algorithm: M_kk = S_k · Ic_k S_k and M_ik (i < k)
     the axis component of the wrench Ic_k S_k carried down to B_i, plus the joints' armature on the
     diagonal (not in the paper: each rotor spins with its joint at N q̇_i, reflected inertia N² J)."""
-    n = robot.n
     pris = [b.prismatic for b in robot.bodies]
+    carried = []
+    for k in range(robot.n):
+        F = [None] * (k + 1)
+        F[k] = Ic[k].times_S(pris[k])
+        for i in reversed(range(k)):
+            F[i] = steps[i + 1].force_to_parent(F[i + 1])
+        carried.append(F)
+    return mass_from_carried(robot, pris, carried)
+
+
+def mass_from_carried(robot: Robot, prismatic: list, carried: list) -> ca.SX:
+    """M of eq. (21) from carried[k][i] = Ic_k S_k in B_i (i <= k): M_ik = M_ki = S_i · carried[k][i],
+    plus the armature on the diagonal (shared by the composite M and the derivatives' M)."""
+    n = robot.n
     M = ca.SX.zeros(n, n)
     for k in range(n):
-        F = Ic[k].times_S(pris[k])
-        M[k, k] = S_dot(F, pris[k])
-        for i in reversed(range(k)):
-            F = steps[i + 1].force_to_parent(F)
-            M[i, k] = S_dot(F, pris[i])
+        for i in range(k + 1):
+            M[i, k] = S_dot(carried[k][i], prismatic[i])
             M[k, i] = M[i, k]
     return with_armature(robot, M)
 

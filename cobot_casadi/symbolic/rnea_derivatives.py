@@ -41,7 +41,7 @@ import numpy as np
 from ..robot import Robot
 from .kinematics import constant
 from .rigid_bodies import (Kinematics, S_dot, S_force_cross, Z3, add6, cross_S, dot6, force_cross, kinematics,
-                           motion_cross, regrouped_inertias, scale6, with_armature, zero3)
+                           mass_from_carried, motion_cross, regrouped_inertias, scale6, zero3)
 
 
 def gravity_root(robot: Robot, scale=None):
@@ -95,14 +95,8 @@ def carried_rows(kin: Kinematics) -> list:
 
 
 def mass_from_rows(robot: Robot, kin: Kinematics, rows: list) -> ca.SX:
-    """M of eq. (21): M_ij = r_i · S_j in B_j (i >= j), plus the armature on the diagonal."""
-    n = robot.n
-    M = ca.SX.zeros(n, n)
-    for i in range(n):
-        for j in range(i + 1):
-            M[i, j] = S_dot(rows[i][j][0], kin.prismatic[j])
-            M[j, i] = M[i, j]
-    return with_armature(robot, M)
+    """M of eq. (21) from the carried rows: r_i = Ic_i S_i in B_j is M_ij (i >= j)."""
+    return mass_from_carried(robot, kin.prismatic, [[r for r, _ in row] for row in rows])
 
 
 def derivative_matrices(kin: Kinematics, rows: list, alpha: list, F: list) -> tuple[ca.SX, ca.SX]:
