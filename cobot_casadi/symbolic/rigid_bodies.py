@@ -203,6 +203,7 @@ class Kinematics:
 
     steps: list
     prismatic: list
+    bodies: list  # the links' regrouped inertial parameters (:func:`regrouped_inertias`)
     vp: list  # v_(i−1) seen at link i's origin in its axes
     v: list
     h: list  # the links' momenta I_i v_i
@@ -299,4 +300,4 @@ def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
             Dc[i] = Inertia(0.0, Hc[i][1], D[i].I + moved.I)  # its first moment is the subtree's linear momentum
     r = [Ic[i].times_S(pris[i]) for i in range(n)]
     b = [add6(Dc[i].times_S(pris[i]), scale6(-1.0, S_force_cross(Hc[i], pris[i]))) for i in range(n)]
-    return Kinematics(steps, pris, vp, v, h, nu, Ic, Hc, Dc, r, b)
+    return Kinematics(steps, pris, bodies, vp, v, h, nu, Ic, Hc, Dc, r, b)

@@ -41,7 +41,7 @@ import numpy as np
 from ..robot import Robot
 from .kinematics import constant
 from .rigid_bodies import (Kinematics, S_dot, S_force_cross, Z3, add6, cross_S, dot6, force_cross, kinematics,
-                           mass_from_carried, motion_cross, regrouped_inertias, scale6, zero3)
+                           mass_from_carried, motion_cross, scale6, zero3)
 
 
 def gravity_root(robot: Robot, scale=None):
@@ -53,8 +53,7 @@ def gravity_root(robot: Robot, scale=None):
 
 def accelerations(robot: Robot, kin: Kinematics, qd: ca.SX, qdd: ca.SX, a0):
     """Outward: ap_i (a_(i−1) at link i), α_i; inward: the subtree forces F_i; and τ (eq. 20)."""
-    n = robot.n
-    bodies = regrouped_inertias(robot)
+    n, bodies = robot.n, kin.bodies
     prev, ap, alpha, f = a0, [], [], []
     for i in range(n):
         st, pris = kin.steps[i], kin.prismatic[i]
