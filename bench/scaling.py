@@ -269,10 +269,16 @@ def _results(rows, seed, functions, skip, compile_budget_s, cfg, settings, quick
     return results
 
 
+GENERATION_KEYS = ("generation_s", "generation_functions", "c_bytes_all")  # a row's figures of the whole generation
+
+
 def merge_results(base: dict, extra: dict) -> dict:
     """`base` with the figures of a second scaling run `extra` (same seed and flags; e.g. the heavy
     functions run on their own at larger n): for every n and function, `extra`'s entry where
-    `base` has no instruction count; rows only in `extra` are added; the fits are recomputed."""
+    `base` has no instruction count; rows only in `extra` are added; the fits are recomputed. A row's
+    generation figures ("generation (all)": time, function count, C size) are those of the run that
+    generated more functions at that n (a one-function re-run merged first keeps the full run's);
+    the functions in the order of :data:`FUNCTIONS`."""
     if (base.get("seed"), base.get("flags")) != (extra.get("seed"), extra.get("flags")):
         raise BenchError("scaling runs of other seeds or flags cannot be merged")
     rows = {int(n): r for n, r in base["rows"].items()}
@@ -281,11 +287,14 @@ def merge_results(base: dict, extra: dict) -> dict:
         if n not in rows:
             rows[n] = row
             continue
+        if row.get("generation_functions", 0) > rows[n].get("generation_functions", 0):
+            rows[n].update({k: row[k] for k in GENERATION_KEYS if k in row})
         mine = rows[n]["functions"]
         for suffix, entry in row["functions"].items():
             if mine.get(suffix, {}).get("instructions") is None and entry.get("instructions") is not None:
                 mine[suffix] = entry
-    functions = list(dict.fromkeys([*base["functions"], *extra["functions"]]))
+    functions = sorted(dict.fromkeys([*base["functions"], *extra["functions"]]),
+                       key=lambda s: FUNCTIONS.index(s) if s in FUNCTIONS else len(FUNCTIONS))
     rows = dict(sorted(rows.items()))
     skipped = {}
     for suffix in (*functions, LITERAL):

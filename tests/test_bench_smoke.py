@@ -77,5 +77,11 @@ def test_scaling_merge_fills_missing_and_refits():
     assert m["ns"] == [2, 4, 8] and m["rows"]["4"]["functions"]["coriolis"]["instructions"] == 32.0
     assert abs(m["fits"]["coriolis"]["instructions"]["all"] - 2.0) < 1e-9  # 8, 32, 128 at n = 2, 4, 8
     assert m["skipped_from"] == {"mass": 8}
+    # a one-function re-run merged first: the row's generation figures are the full run's, and the
+    # functions in the scaling study's order
+    solo = {**extra, "rows": {"4": {**row({"coriolis": e(32.0)}), "generation_functions": 1, "generation_s": 0.1}}}
+    m = scaling.merge_results(solo, base)
+    assert m["rows"]["4"]["generation_functions"] == 2 and m["rows"]["4"]["generation_s"] == 1.0
+    assert m["functions"] == ["mass", "coriolis"] and m["rows"]["4"]["functions"]["mass"]["instructions"] == 16.0
     with pytest.raises(Exception):
         scaling.merge_results(base, {**extra, "flags": "-O2"})
