@@ -151,6 +151,27 @@ def test_c_equals_casadi(robot, c_model, sx_model, states):
         assert chk.worst <= TOL_C_VS_CASADI_SHIPPED_BY_FUNCTION.get(suffix, TOL_C_VS_CASADI_SHIPPED), chk
 
 
+# The non-IK functions of registry.LIBM_TRIG (the forward dynamics' derivatives) on the states where
+# the files' own trig put panda's dqdd_dq 1.5e-13 from CasADi (bench/prototypes/ulp_sensitivity.py:
+# 300 states, u uniform in +-5 N m): with libm's sin/cos the C is CasADi's evaluation bit for bit.
+TOL_LIBM_TRIG_VS_CASADI = 1e-14  # measured 0.0 on every output (both robots); --trig inline: 1.5e-13
+
+
+def test_libm_trig_dynamics_equal_casadi_on_the_conditioning_states(robot, c_model, sx_model):
+    from cobot_casadi.analysis.validation import _worst_relative, random_states
+
+    suffixes = sorted(LIBM_TRIG - {s for s in LIBM_TRIG if s.startswith("ik_")})
+    assert suffixes == ["forward_dynamics_derivatives"]
+    rng = np.random.default_rng(7)
+    for suffix in suffixes:
+        fc, fs = c_model.functions[suffix], sx_model.functions[suffix]
+        worst = 0.0
+        for st in random_states(robot, 300, 0):
+            args = (st.q, st.qd, rng.uniform(-5.0, 5.0, robot.n))
+            worst = max(worst, _worst_relative(zip(fc(*args), fs(*args))))
+        assert worst <= TOL_LIBM_TRIG_VS_CASADI, (suffix, worst)
+
+
 # Today's C vs the C generated before the general joint model (ed90983, DH matrices), on the seeded
 # inputs stored by tests/fixtures/dh_golden.py: only the grouping of the same arithmetic changed.
 TOL_DH_UNCHANGED = 1e-13  # measured <= 1.5e-14 (cobot7 forward_dynamics), 1.0e-14 (cobot7 computed_torque)
