@@ -94,8 +94,9 @@ def test_strict_c99_compile_and_no_writable_globals(tmp_path, robot, real):
     writable = [line for out in nm.values() for line in out.splitlines() if re.match(r"^[0-9a-f]+ [BbDdCcGgSs] ", line)]
     assert writable == [], writable
     # the generated code computes sin and cos itself (static inline), but in the double build of the
-    # IK functions and the forward dynamics' derivatives (registry.LIBM_TRIG, --trig auto: libm's, and the sincos gcc makes of a sin and a cos of one
-    # angle where the C library has it); only these libm calls remain, and the memset/memcpy gcc may
+    # IK functions and the forward dynamics' derivatives (registry.LIBM_TRIG, --trig auto: libm's,
+    # and the sincos gcc makes of a sin and a cos of one angle where the C library has it); only
+    # these libm calls remain, and the memset/memcpy gcc may
     # make of a clearing or copying loop (CasADi's casadi_clear in the work-array functions; GCC
     # requires every environment, freestanding included, to provide them)
     compiler_calls = {"memset", "memcpy", "memmove"}
@@ -151,25 +152,24 @@ def test_c_equals_casadi(robot, c_model, sx_model, states):
         assert chk.worst <= TOL_C_VS_CASADI_SHIPPED_BY_FUNCTION.get(suffix, TOL_C_VS_CASADI_SHIPPED), chk
 
 
-# The non-IK functions of registry.LIBM_TRIG (the forward dynamics' derivatives) on the states where
-# the files' own trig put panda's dqdd_dq 1.5e-13 from CasADi (bench/prototypes/ulp_sensitivity.py:
-# 300 states, u uniform in +-5 N m): with libm's sin/cos the C is CasADi's evaluation bit for bit.
+# The forward dynamics' derivatives (in registry.LIBM_TRIG) on the states where the files' own trig
+# put panda's dqdd_dq 1.5e-13 from CasADi (bench/prototypes/ulp_sensitivity.py: 300 states, u
+# uniform in +-5 N m): with libm's sin/cos the C is CasADi's evaluation bit for bit.
 TOL_LIBM_TRIG_VS_CASADI = 1e-14  # measured 0.0 on every output (both robots); --trig inline: 1.5e-13
 
 
 def test_libm_trig_dynamics_equal_casadi_on_the_conditioning_states(robot, c_model, sx_model):
     from cobot_casadi.analysis.validation import _worst_relative, random_states
 
-    suffixes = sorted(LIBM_TRIG - {s for s in LIBM_TRIG if s.startswith("ik_")})
-    assert suffixes == ["forward_dynamics_derivatives"]
+    suffix = "forward_dynamics_derivatives"
+    assert suffix in LIBM_TRIG
     rng = np.random.default_rng(7)
-    for suffix in suffixes:
-        fc, fs = c_model.functions[suffix], sx_model.functions[suffix]
-        worst = 0.0
-        for st in random_states(robot, 300, 0):
-            args = (st.q, st.qd, rng.uniform(-5.0, 5.0, robot.n))
-            worst = max(worst, _worst_relative(zip(fc(*args), fs(*args))))
-        assert worst <= TOL_LIBM_TRIG_VS_CASADI, (suffix, worst)
+    fc, fs = c_model.functions[suffix], sx_model.functions[suffix]
+    worst = 0.0
+    for st in random_states(robot, 300, 0):
+        args = (st.q, st.qd, rng.uniform(-5.0, 5.0, robot.n))
+        worst = max(worst, _worst_relative(zip(fc(*args), fs(*args))))
+    assert worst <= TOL_LIBM_TRIG_VS_CASADI, worst
 
 
 # Today's C vs the C generated before the general joint model (ed90983, DH matrices), on the seeded

@@ -318,12 +318,13 @@ def run_all(robot: Robot, n_states: int = 100, seed: int = 0, pinocchio: bool | 
     differences, a Function call per perturbed input) on the first 20."""
     states = random_states(robot, n_states, seed)
     c, sx = Model(robot, "c"), Model(robot, "casadi")
+    first = states[:20]
     checks = c_vs_casadi(robot, c, sx, states, seed)
     checks += vs_numpy_reference(robot, c, states)
-    checks += properties(robot, c, states[: min(len(states), 20)], seed)
+    checks += properties(robot, c, first, seed)
     if pinocchio is None:
         pinocchio = pref.available()
-    checks += derivatives(robot, c, states[: min(len(states), 20)],
+    checks += derivatives(robot, c, first,
                           pref.model_from_robot(robot)[0] if pinocchio else None)
     if pinocchio:
         checks += vs_pinocchio(robot, c, states)

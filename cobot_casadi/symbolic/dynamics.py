@@ -23,10 +23,9 @@ from ..robot import Robot
 from .kinematics import Chain, chain, constant, dense_function, joint_motion, point_jacobian
 from .base_parameters import regrouped
 from .linalg import cholesky_solve, symmetric_from_upper
-from .rigid_bodies import (UPPER as _UPPER, S_dot, composite_inertias, dot6, joint_steps, kinematics,
+from .rigid_bodies import (UPPER as _UPPER, Z3, S_dot, composite_inertias, dot6, joint_steps, kinematics,
                            mass_matrix_from_composites, regrouped_inertias, with_armature, zero3)
 
-Z = ca.SX([0.0, 0.0, 1.0])  # every joint's axis in its own body frame
 
 
 @dataclass(frozen=True)
@@ -299,10 +298,10 @@ def coriolis_matrix(robot: Robot, q: ca.SX, qd: ca.SX) -> ca.SX:
         G = kin.Ic[k].times(kin.nu[k])  # Yc_k Ṡ_k
         # Ẏc S = (İ a + ḣ × b, −ḣ × a) and S ×* hc = (a × n + b × f, a × f) for S = (a, b), ḣ = f_h
         if prismatic[k]:  # Ẏc S = (ḣ × z, 0) = −S ×* hc
-            U, W = G, (ca.cross(f_h, Z), zero)
+            U, W = G, (ca.cross(f_h, Z3), zero)
         else:  # Ẏc S = (İ z, z × ḣ), S ×* hc = (z × n, z × ḣ)
-            Iz, z_n = kin.Dc[k].I[:, 2], ca.cross(Z, n_h)
-            U = (G[0] + 0.5 * (Iz + z_n), G[1] + ca.cross(Z, f_h))
+            Iz, z_n = kin.Dc[k].I[:, 2], ca.cross(Z3, n_h)
+            U = (G[0] + 0.5 * (Iz + z_n), G[1] + ca.cross(Z3, f_h))
             W = (0.5 * (Iz - z_n), zero)
         C[k, k] = S_dot(U, prismatic[k])
         for i in reversed(range(k)):

@@ -58,7 +58,7 @@ SUFFIXES = tuple(s for s, _ in FUNCTIONS)
 # cap, 1.3e-11 in eq. (19)'s q-dot); ∂q̈/∂q = −M⁻¹ ∂τ/∂q amplifies it by M's condition (panda: 1.5e-13
 # over 300 seeded states, above the 1e-13 the C is held to; ``bench/prototypes/ulp_sensitivity.py``).
 # With libm's they equal CasADi's own evaluation, which calls libm, bit for bit. Every other
-# function keeps the files' own sin/cos (within 2.2e-14 of CasADi there, the same bits under every
+# function keeps the files' own sin/cos (within 3.1e-14 of CasADi there, the same bits under every
 # flag set, no libm call in the kinematics and dynamics).
 LIBM_TRIG = frozenset({"ik_step", "ik_step_obstacle", "ik_solve", "ik_step_rate", "ik_step_qp",
                        "forward_dynamics_derivatives"})

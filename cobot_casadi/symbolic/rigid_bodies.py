@@ -20,11 +20,16 @@ from ..robot import Robot
 from .base_parameters import regrouped
 from .kinematics import Step, constant, joint_motion
 
-Z3 = ca.SX([0.0, 0.0, 1.0])
+Z3 = ca.SX([0.0, 0.0, 1.0])  # every joint's axis in its own body frame
 
 
 def zero3() -> ca.SX:
     return ca.SX.zeros(3)
+
+
+def joint_S(prismatic: bool) -> tuple:
+    """S, the joint's unit motion in its body frame: (z, 0) for a revolute joint, (0, z) prismatic."""
+    return (zero3(), Z3) if prismatic else (Z3, zero3())
 
 
 def _cross(a: ca.SX, b: ca.SX) -> ca.SX:
@@ -281,8 +286,7 @@ def kinematics(robot: Robot, q: ca.SX, qd: ca.SX) -> Kinematics:
     for i in range(n):
         x = steps[i].motion_to_child(prev) if i > 0 else (zero3(), zero3())
         vp.append(x)
-        S = (zero3(), Z3) if pris[i] else (Z3, zero3())
-        vi = add6(x, scale6(qd[i], S))
+        vi = add6(x, scale6(qd[i], joint_S(pris[i])))
         v.append(vi)
         nu.append(cross_S(x, pris[i]))
         hi = bodies[i].times(vi)

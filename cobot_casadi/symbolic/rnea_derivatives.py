@@ -40,7 +40,7 @@ import numpy as np
 
 from ..robot import Robot
 from .kinematics import constant
-from .rigid_bodies import (Kinematics, S_dot, S_force_cross, Z3, add6, cross_S, dot6, force_cross, kinematics,
+from .rigid_bodies import (Kinematics, S_dot, S_force_cross, add6, cross_S, dot6, force_cross, joint_S, kinematics,
                            mass_from_carried, motion_cross, scale6, zero3)
 
 
@@ -60,8 +60,7 @@ def accelerations(robot: Robot, kin: Kinematics, qd: ca.SX, qdd: ca.SX, a0):
         x = st.motion_to_child(prev)
         ap.append(x)
         alpha.append(add6(cross_S(x, pris), motion_cross(kin.vp[i], kin.nu[i])))
-        S = (zero3(), Z3) if pris else (Z3, zero3())
-        ai = add6(x, scale6(qdd[i], S), scale6(qd[i], kin.nu[i]))
+        ai = add6(x, scale6(qdd[i], joint_S(pris)), scale6(qd[i], kin.nu[i]))
         prev = ai
         f.append(add6(bodies[i].times(ai), force_cross(kin.v[i], kin.h[i])))
     F = [None] * n
@@ -72,10 +71,6 @@ def accelerations(robot: Robot, kin: Kinematics, qd: ca.SX, qdd: ca.SX, a0):
         if j.armature != 0.0:
             tau[i] = tau[i] + j.armature * qdd[i]
     return alpha, F, ca.vertcat(*tau)
-
-
-def _S(prismatic: bool):
-    return (zero3(), Z3) if prismatic else (Z3, zero3())
 
 
 def carried_rows(kin: Kinematics) -> list:
