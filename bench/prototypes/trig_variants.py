@@ -1,18 +1,18 @@
-"""The files' own sin/cos in two other shapes, measured in the whole generated functions whose
+"""The files' own sin/cos in three other shapes, measured in the whole generated functions whose
 targets are missed (FK+J: about half of it is its 7 sin/cos pairs; M, g, τ, C, fd: 7 pairs each).
 Tried for FK+J's natural target (≤ 869 / 815 instructions, cobot7 / panda); not adopted.
 
 * ``simd``: the sine's and the cosine's polynomials of one angle side by side in one SSE2 register
   (a GNU C vector of two doubles, ``__SSE2__`` only, the scalar code elsewhere): the same operations
   in the same order on each lane, so the same bits (checked below: 0 angles differ), 10 packed
-  multiply-adds for 20 scalar ones. In a loop of 7 angles alone (measured by hand with callgrind) it took
-  431 instructions against 490;
-  inside the functions the packing and unpacking around the polynomials and the compiler's choices
-  of registers take nearly all of it back.
-* ``short``: each polynomial one term shorter (sine r + r z P(z) with 5 coefficients, degree 11;
-  cosine 1 − z/2 + z² Q(z) with 5, degree 12; refitted on |r| ≤ π/4 by Lawson's reweighted least
-  squares, :func:`fit`; this fit's error, 5.2e-15 relative for the sine, 1.0e-16 for the cosine):
-  two multiply-adds fewer per angle; it shows what a shorter kernel buys and what accuracy it costs.
+  multiply-adds for 20 scalar ones. In a loop of 7 angles alone (measured by hand with callgrind)
+  it took 431 instructions against 490; inside the functions the packing and unpacking around the
+  polynomials and the compiler's choice of registers take nearly all of it back.
+* ``short`` / ``shorter``: each polynomial one / two terms shorter (sine r + r z P(z), cosine
+  1 − z/2 + z² Q(z), z = r², with 5 / 4 coefficients each instead of fdlibm's 6), refitted on
+  |r| ≤ π/4 by Lawson's reweighted least squares (:func:`fit`; this fit's largest relative error:
+  sine 5.2e-15 / 5.2e-12, cosine 1.0e-16 / 1.2e-13): two multiply-adds fewer per angle and term.
+  They show what a shorter kernel buys and what accuracy it costs.
 
 ``python -m bench.prototypes.trig_variants [--robot R ...] [--variant V ...]`` generates every
 function of each robot with each variant's helper (the generator itself, ``codegen.trig._TRIG``
@@ -22,30 +22,31 @@ against libm over 400,000 seeded angles (|x| < 7 rad and < 1e5 rad) and the C of
 against its CasADi Function on ``validate``'s 100 seeded states (relative to max(1, |value|), as
 ``validate``). Measured on this commit (gcc 12.2, -O3; 1.5 min for both robots):
 
-    instructions per call (-O3)    shipped     simd    short
-    cobot7 fk_jac                      911      903      886
-    cobot7 mass                        916      888      900
-    cobot7 gravity                     444      451      424
-    cobot7 inverse_dynamics          1,210    1,174    1,201
-    cobot7 forward_dynamics          2,140    2,119    2,121
-    cobot7 coriolis                  2,664    2,662    2,653
-    panda fk_jac                       870      864      845
-    panda mass                       1,182    1,151    1,178
-    panda gravity                      557      578      534
-    panda inverse_dynamics           1,719    1,693    1,693
-    panda forward_dynamics           2,853    2,844    2,829
-    panda coriolis                   3,634    3,597    3,607
-    helper vs libm (ulp)              1.00     1.00    39.00
-    angles unlike shipped (of 4e5)       0        0  391,764
-    C vs CasADi, worst own-trig    1.5e-14  1.5e-14  2.3e-13   (cobot7)
-                                   3.1e-14  3.1e-14  2.9e-13   (panda)
+    instructions per call (-O3)    shipped     simd    short  shorter
+    cobot7 fk_jac                      911      903      886      858
+    cobot7 mass                        916      888      900      878
+    cobot7 gravity                     444      451      424      406
+    cobot7 inverse_dynamics          1,210    1,174    1,201    1,167
+    cobot7 forward_dynamics          2,140    2,119    2,121    2,090
+    cobot7 coriolis                  2,664    2,662    2,653    2,627
+    panda fk_jac                       870      864      845      817
+    panda mass                       1,182    1,151    1,178    1,157
+    panda gravity                      557      578      534      511
+    panda inverse_dynamics           1,719    1,693    1,693    1,682
+    panda forward_dynamics           2,853    2,844    2,829    2,806
+    panda coriolis                   3,634    3,597    3,607    3,576
+    helper vs libm (ulp)              1.00     1.00    39.00   42,209
+    angles unlike shipped (of 4e5)       0        0  391,764  399,756
+    C vs CasADi, worst own-trig    1.5e-14  1.5e-14  2.3e-13  1.6e-10   (cobot7)
+                                   3.1e-14  3.1e-14  2.9e-13  4.0e-10   (panda)
 
 ``simd`` moves each function by -37 to +21 instructions (the same bits) and closes none of the
 missed targets (FK+J 903 / 864 against 869 / 815; panda's τ 1,693, M 1,151, fd 2,844 against
 1,364, 997, 2,718); a GNU C path beside the scalar one is not worth that. ``short`` leaves FK+J 17 /
-30 instructions from the targets at 39 times the error, and breaks the accuracy target (C vs CasADi
-≤ 1e-13: 2.3e-13 / 2.9e-13); a sine one coefficient shorter still (4: 5e-12 relative) would save
-~2 more instructions per angle and lose two more digits.
+30 instructions from the targets at 39 times the error and breaks the accuracy target (C vs CasADi
+≤ 1e-13: 2.3e-13 / 2.9e-13). ``shorter`` (4 coefficients each: the sine within 5e-12, the cosine
+within 1.2e-13) is what the natural FK+J target asks of the trig: cobot7's 858 meets its 869,
+panda's 817 still misses its 815, at 4e-10 from CasADi.
 """
 from __future__ import annotations
 
@@ -127,14 +128,16 @@ def fit(n_coeffs: int, kind: str, nodes: int = 400, iterations: int = 40) -> tup
     return tuple(float(v / zmax ** j) for j, v in enumerate(c)), float(np.max(np.abs(a @ c - b)))
 
 
-def _short_polys() -> str:
-    sin_c, _ = fit(5, "sin")
-    cos_c, _ = fit(5, "cos")
-    return (f"    sp = r * z * {_horner('z', sin_c)};\n"
-            f"    cp = z * z * {_horner('z', cos_c)};\n")
+def _shorter_polys(n_coeffs: int):
+    def make() -> str:
+        sin_c, _ = fit(n_coeffs, "sin")
+        cos_c, _ = fit(n_coeffs, "cos")
+        return (f"    sp = r * z * {_horner('z', sin_c)};\n"
+                f"    cp = z * z * {_horner('z', cos_c)};\n")
+    return make
 
 
-VARIANTS = {"shipped": None, "simd": _simd_polys, "short": _short_polys}
+VARIANTS = {"shipped": None, "simd": _simd_polys, "short": _shorter_polys(5), "shorter": _shorter_polys(4)}
 
 
 def template(variant: str) -> str:
