@@ -64,6 +64,68 @@ def test_output_is_deterministic(robot):
     assert json.loads(out) == here
 
 
+def _openblas_kernels_this_cpu_runs() -> list[str]:
+    """OpenBLAS kernels (OPENBLAS_CORETYPE) that this CPU can run: the oldest x86-64 one always, the
+    AVX2 and AVX-512 ones where /proc/cpuinfo lists their instructions."""
+    try:
+        flags = set(Path("/proc/cpuinfo").read_text().split())
+    except OSError:
+        flags = set()
+    kernels = ["Prescott"]
+    if {"avx2", "fma"} <= flags:
+        kernels.append("Haswell")
+    if "avx512f" in flags:
+        kernels.append("SkylakeX")
+    return kernels
+
+
+_HASH_FILES = ("import hashlib, json, sys; from cobot_casadi.robot import load_robot; "
+               "from cobot_casadi.robot.urdf_import import load_urdf; "
+               "from cobot_casadi.codegen.emit import robot_files; "
+               "a = json.loads(sys.argv[1]); "
+               "r = load_robot(a['source']) if 'source' in a else load_urdf(a['urdf'], tip=a['tip'], base=a['base'], locks=a['locks']); "
+               "print(json.dumps({k: hashlib.sha256(v.encode()).hexdigest() for k, v in robot_files(r).items()}))")
+
+
+@pytest.mark.parametrize("kernel", _openblas_kernels_this_cpu_runs())
+def test_output_does_not_depend_on_the_blas_kernel(tmp_path, kernel):
+    """numpy's matrix products go to OpenBLAS, whose kernel is picked per CPU (an AVX-512 machine
+    once rounded cobot7's inertias differently in the last bit, so `gen --check` failed there): the
+    model's constants are built with spatial.products' fixed-order sums, so every kernel writes the
+    same bytes, for a shipped robot and for a random URDF chain."""
+    from urdf_random import random_chain_urdf
+    from cobot_casadi.robot import load_robot
+    from cobot_casadi.robot.urdf_import import load_urdf
+
+    text, base, tip, info = random_chain_urdf(3)
+    (tmp_path / "r.urdf").write_text(text)
+    cases = [({"source": str(REPO / "robots" / "cobot7.toml")}, load_robot(REPO / "robots" / "cobot7.toml")),
+             ({"urdf": str(tmp_path / "r.urdf"), "tip": tip, "base": base, "locks": info["locks"]},
+              load_urdf(tmp_path / "r.urdf", tip=tip, base=base, locks=info["locks"]))]
+    for args, model in cases:
+        out = subprocess.run([PYTHON, "-c", _HASH_FILES, json.dumps(args)], cwd=REPO, capture_output=True,
+                             text=True, check=True, env={**os.environ, "OPENBLAS_CORETYPE": kernel}).stdout
+        here = {k: hashlib.sha256(v.encode()).hexdigest() for k, v in robot_files(model).items()}
+        assert json.loads(out) == here, (kernel, args)
+
+
+# matmul vs NumPy on O(1) 3x3/3x4 operands: two summation orders of three terms differ by a few ulp
+TOL_FIXED_ORDER_PRODUCT = 2e-15  # (measured <= 4.4e-16)
+
+
+def test_fixed_order_products_match_numpy_and_check_shapes():
+    from cobot_casadi.spatial.products import matmul, norm
+
+    rng = np.random.default_rng(16)
+    A, B, v = rng.uniform(-1, 1, (3, 3)), rng.uniform(-1, 1, (3, 4)), rng.uniform(-1, 1, 3)
+    for got, want in [(matmul(A, B), A @ B), (matmul(A, v), A @ v), (matmul(v, B), v @ B),
+                      (matmul(v, v), v @ v), (norm(v), np.linalg.norm(v))]:
+        assert np.shape(got) == np.shape(want)
+        assert np.max(np.abs(np.asarray(got) - want)) <= TOL_FIXED_ORDER_PRODUCT
+    with pytest.raises(ValueError, match="inner dimensions"):
+        matmul(A, rng.uniform(size=(4, 2)))
+
+
 def test_one_file_per_function_index_header_and_cmake(robot):
     files = sorted(p.name for p in (GENERATED / robot.name).iterdir())
     expected = sorted([f"{robot.name}_{s}.c" for s, _ in FUNCTIONS] + [f"{robot.name}.h"]

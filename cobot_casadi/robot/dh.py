@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..spatial.products import matmul
 from ..spatial.rotations import cos_sin_exact, homogeneous, snap_unit_entries, xyz_rpy_from_transform
 from .model import DHRow, Frame, Inertial, Joint, LinkFrame
 
@@ -52,9 +53,9 @@ def _standard_F(row: DHRow) -> np.ndarray:
 
 def _moved(T: np.ndarray, row: DHRow) -> tuple[tuple, tuple]:
     """CoM and inertia tensor of a link given in DH frame coordinates, expressed through T."""
-    c = T[:3, :3] @ np.asarray(row.com, dtype=float) + T[:3, 3]
+    c = matmul(T[:3, :3], row.com) + T[:3, 3]
     xx, yy, zz, xy, xz, yz = row.inertia
-    I = T[:3, :3] @ np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]) @ T[:3, :3].T
+    I = matmul(matmul(T[:3, :3], [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]), T[:3, :3].T)
     return tuple(float(x) for x in c), (float(I[0, 0]), float(I[1, 1]), float(I[2, 2]), float(I[0, 1]), float(I[0, 2]),
                                        float(I[1, 2]))
 
@@ -67,14 +68,14 @@ def dh_joints(convention: str, rows, extras, tool: Frame) -> tuple[tuple[Joint, 
     prev_F = np.eye(4)
     for i, (row, ex) in enumerate(zip(rows, extras), start=1):
         if convention == "standard":
-            origin = prev_F @ homogeneous(_rz(row.offset), [0.0, 0.0, 0.0])
+            origin = matmul(prev_F, homogeneous(_rz(row.offset), [0.0, 0.0, 0.0]))
             F = _standard_F(row)
             com, inertia = _moved(F, row)
             frames.append(LinkFrame(f"dh{i}", i, _frame(F)))
             prev_F = F
         else:
             ca, sa = cos_sin_exact(row.alpha)
-            origin = homogeneous(snap_unit_entries(_rx(row.alpha) @ _rz(row.offset)), [row.a, -sa * row.d, ca * row.d])
+            origin = homogeneous(snap_unit_entries(matmul(_rx(row.alpha), _rz(row.offset))), [row.a, -sa * row.d, ca * row.d])
             com, inertia = tuple(row.com), tuple(row.inertia)
             frames.append(LinkFrame(f"dh{i}", i))
         joints.append(Joint(name=ex.get("name") or f"joint{i}", type="revolute", origin=_frame(origin), axis=(0.0, 0.0, 1.0),
@@ -82,5 +83,5 @@ def dh_joints(convention: str, rows, extras, tool: Frame) -> tuple[tuple[Joint, 
                             q_min=ex.get("q_min"), q_max=ex.get("q_max"), qd_max=ex.get("qd_max"),
                             tau_max=ex.get("tau_max"), armature=ex.get("armature", 0.0)))
     if convention == "standard":
-        tool = _frame(prev_F @ tool.matrix)
+        tool = _frame(matmul(prev_F, tool.matrix))
     return tuple(joints), tuple(frames), tool

@@ -38,6 +38,7 @@ from functools import cached_property
 
 import numpy as np
 
+from ..spatial.products import matmul, norm
 from ..spatial.rotations import axis_alignment, homogeneous, snap_unit_entries, transform_from_xyz_rpy
 
 JOINT_TYPES = ("revolute", "continuous", "prismatic")
@@ -237,7 +238,7 @@ class Robot:
     def reach_bound(self) -> float:
         """An upper bound of |p_tool − o_root| (m): the triangle inequality over the constant offsets
         and the prismatic joints' largest extensions."""
-        total = sum(float(np.linalg.norm(j.origin.xyz)) for j in self.joints) + float(np.linalg.norm(self.tool.xyz))
+        total = sum(norm(j.origin.xyz) for j in self.joints) + norm(self.tool.xyz)
         total += sum(max(abs(j.q_min), abs(j.q_max)) for j in self.joints if j.prismatic)
         return total
 
@@ -266,10 +267,10 @@ class Robot:
         for j in self.joints:
             align = axis_alignment(j.axis)
             X = j.origin.matrix
-            R = snap_unit_entries(prev_align.T @ X[:3, :3] @ align)
-            p = prev_align.T @ X[:3, 3]
-            com = align.T @ np.asarray(j.inertial.com, dtype=float)
-            inertia = align.T @ j.inertial.inertia_matrix @ align
+            R = snap_unit_entries(matmul(matmul(prev_align.T, X[:3, :3]), align))
+            p = matmul(prev_align.T, X[:3, 3])
+            com = matmul(align.T, j.inertial.com)
+            inertia = matmul(matmul(align.T, j.inertial.inertia_matrix), align)
             out.append(Body(prismatic=j.prismatic, R=R, p=p, mass=j.mass, com=com, inertia=0.5 * (inertia + inertia.T)))
             prev_align = align
         return tuple(out)
@@ -278,7 +279,7 @@ class Robot:
         """The 4x4 pose of a frame given in link `link`'s frame, in that link's body frame
         (:attr:`bodies`; the root link's frame for link 0)."""
         align = np.eye(3) if link == 0 else axis_alignment(self.joints[link - 1].axis)
-        return homogeneous(snap_unit_entries(align.T @ pose.matrix[:3, :3]), align.T @ pose.matrix[:3, 3])
+        return homogeneous(snap_unit_entries(matmul(align.T, pose.matrix[:3, :3])), matmul(align.T, pose.matrix[:3, 3]))
 
     @cached_property
     def tool_in_body(self) -> np.ndarray:

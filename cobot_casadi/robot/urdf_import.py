@@ -77,6 +77,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..spatial.inertia import Body, compose, inertia_matrix, inertia_six, joint_motion, lump, transform_body
+from ..spatial.products import norm
 from ..spatial.rotations import roll_pitch_yaw_from_rotation, rotation_from_roll_pitch_yaw, snap_unit_entries
 from .errors import RobotFileError
 from .model import Robot
@@ -278,10 +279,10 @@ class _Parser:
         a = el.find("axis")
         axis = np.array(self.numbers(f"{where}: <axis>", a, "xyz", 3) if a is not None else (1.0, 0.0, 0.0))
         if kind in MOVING_TYPES or kind == "planar":
-            norm = float(np.linalg.norm(axis))
-            if norm == 0.0:
+            length = norm(axis)
+            if length == 0.0:
                 raise self.ctx.fail(f"{where}: <axis>", f"attribute 'xyz': zero-length axis {a.get('xyz')!r}")
-            axis = axis / norm
+            axis = axis / length
         lim = el.find("limit")
         if lim is None and kind in ("revolute", "prismatic"):
             raise self.ctx.fail(where, f"missing <limit> (URDF requires it on a {kind} joint)")

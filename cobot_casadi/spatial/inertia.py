@@ -28,6 +28,7 @@ from typing import Iterable, NamedTuple
 
 import numpy as np
 
+from .products import matmul
 from .rotations import rotation_about_axis, snap_unit_entries
 
 class Body(NamedTuple):
@@ -69,7 +70,7 @@ def compose(outer: tuple[np.ndarray, np.ndarray], inner: tuple[np.ndarray, np.nd
     """
     R1, p1 = outer
     R2, p2 = inner
-    return snap_unit_entries(R1 @ R2), R1 @ p2 + p1
+    return snap_unit_entries(matmul(R1, R2)), matmul(R1, p2) + p1
 
 
 def joint_motion(kind: str, axis, value: float) -> tuple[np.ndarray, np.ndarray]:
@@ -99,8 +100,8 @@ def transform_body(body: Body, R: np.ndarray, p: np.ndarray) -> Body:
     ([0.0, 0.1, 1.0], (2.0, 1.0, 3.0, 0.0, 0.0, 0.0))
     """
     R = np.asarray(R, dtype=float)
-    I = R @ np.asarray(body.inertia, dtype=float) @ R.T
-    return Body(float(body.mass), R @ np.asarray(body.com, dtype=float) + np.asarray(p, dtype=float), 0.5 * (I + I.T))
+    I = matmul(matmul(R, body.inertia), R.T)
+    return Body(float(body.mass), matmul(R, body.com) + np.asarray(p, dtype=float), 0.5 * (I + I.T))
 
 
 def parallel_axis(mass: float, d: np.ndarray) -> np.ndarray:
@@ -110,7 +111,7 @@ def parallel_axis(mass: float, d: np.ndarray) -> np.ndarray:
     [[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 0.0]]
     """
     d = np.asarray(d, dtype=float)
-    return float(mass) * (float(d @ d) * np.eye(3) - np.outer(d, d))
+    return float(mass) * (matmul(d, d) * np.eye(3) - np.outer(d, d))
 
 
 def lump(bodies: Iterable[Body]) -> Body:
@@ -169,8 +170,8 @@ def moved_about_origin(b: InertiaAboutOrigin, R: np.ndarray, p: np.ndarray) -> I
     ([0.0, 2.0, 0.0], (4.0, 0.0, 4.0, 0.0, 0.0, 0.0))
     """
     R, p = np.asarray(R, dtype=float), np.asarray(p, dtype=float)
-    m, u = float(b.mass), R @ np.asarray(b.first_moment, dtype=float)
-    I = R @ np.asarray(b.inertia, dtype=float) @ R.T
+    m, u = float(b.mass), matmul(R, b.first_moment)
+    I = matmul(matmul(R, b.inertia), R.T)
     out = np.zeros((3, 3))
     for r in range(3):
         for c in range(3):

@@ -26,6 +26,8 @@ import math
 
 import numpy as np
 
+from .products import matmul, norm
+
 
 # An angle within this distance of a multiple of π/2 is treated as exactly that multiple, so that
 # cos/sin are the exact 0/±1 (no 6e-17 residue in constant transforms or in the generated code).
@@ -131,7 +133,7 @@ def quaternion_from_rotation(R: np.ndarray) -> tuple[float, float, float, float]
 def rigid_inverse(T: np.ndarray) -> np.ndarray:
     """The inverse of a rigid 4x4 transform: [Rᵀ, −Rᵀ p]."""
     R, p = T[:3, :3], T[:3, 3]
-    return homogeneous(R.T, -(R.T @ p))
+    return homogeneous(R.T, -matmul(R.T, p))
 
 
 def homogeneous(R, p) -> np.ndarray:
@@ -193,10 +195,10 @@ def rotation_about_axis(axis, angle: float) -> np.ndarray:
     [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]
     """
     a = np.asarray(axis, dtype=float)
-    a = a / np.linalg.norm(a)
+    a = a / norm(a)
     K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
     c, s = cos_sin_exact(float(angle))
-    return snap_unit_entries(np.eye(3) + s * K + (1.0 - c) * (K @ K))
+    return snap_unit_entries(np.eye(3) + s * K + (1.0 - c) * matmul(K, K))
 
 
 def axis_alignment(axis) -> np.ndarray:
@@ -208,7 +210,7 @@ def axis_alignment(axis) -> np.ndarray:
     array([1., 0., 0.])
     """
     a = np.asarray(axis, dtype=float)
-    a = a / np.linalg.norm(a)
+    a = a / norm(a)
     exact = {(0, 0, 1): np.eye(3),
              (0, 0, -1): np.diag([1.0, -1.0, -1.0]),                          # Rx(π)
              (1, 0, 0): np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]]),      # Ry(π/2)
@@ -220,7 +222,7 @@ def axis_alignment(axis) -> np.ndarray:
         return exact[key].copy()
     z = np.array([0.0, 0.0, 1.0])
     v = np.cross(z, a)
-    s, c = np.linalg.norm(v), float(z @ a)
+    s, c = norm(v), matmul(z, a)
     if s < 1e-300:  # a = −z (handled above) or numerically so
         return np.diag([1.0, -1.0, -1.0])
     return rotation_about_axis(v / s, math.atan2(s, c))

@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from ..robot import Robot
+from ..spatial.products import matmul
 from .kinematics import Chain, chain, constant, dense_function, joint_motion, point_jacobian
 from .base_parameters import regrouped
 from .linalg import cholesky_solve, symmetric_from_upper
@@ -48,7 +49,7 @@ def links(robot: Robot, ch: Chain) -> Links:
 
 def world_gravity(robot: Robot) -> np.ndarray:
     """g⁽⁰⁾ in world axes: the file's gravity (root link frame) rotated by the base."""
-    return robot.base.matrix[:3, :3] @ np.asarray(robot.gravity, dtype=float)
+    return matmul(robot.base.matrix[:3, :3], robot.gravity)
 
 
 # ---- scalar building blocks: 3-vectors as lists of SX scalars and floats, exact zeros skipped ----
