@@ -52,16 +52,28 @@ def test_gen_check_detects_drift(tmp_path, robot):
     assert check([robot], copy) == 1
 
 
+def _file_hashes(robot) -> dict:
+    return {k: hashlib.sha256(v.encode()).hexdigest() for k, v in robot_files(robot).items()}
+
+
+# a fresh interpreter's _file_hashes of the robot given as JSON: a robot file ("source") or a URDF chain
+_HASH_FILES = ("import hashlib, json, sys; from cobot_casadi.robot import load_robot; "
+               "from cobot_casadi.robot.urdf_import import load_urdf; "
+               "from cobot_casadi.codegen.emit import robot_files; "
+               "a = json.loads(sys.argv[1]); "
+               "r = load_robot(a['source']) if 'source' in a else load_urdf(a['urdf'], tip=a['tip'], base=a['base'], locks=a['locks']); "
+               "print(json.dumps({k: hashlib.sha256(v.encode()).hexdigest() for k, v in robot_files(r).items()}))")
+
+
+def _file_hashes_in_subprocess(args: dict, env: dict) -> dict:
+    out = subprocess.run([PYTHON, "-c", _HASH_FILES, json.dumps(args)], cwd=REPO, capture_output=True, text=True,
+                         check=True, env={**os.environ, **env}).stdout
+    return json.loads(out)
+
+
 def test_output_is_deterministic(robot):
     # a fresh interpreter with another hash seed writes the same bytes (no set/dict order leaks in)
-    code = ("import hashlib, json, sys; from cobot_casadi.robot import load_robot; "
-            "from cobot_casadi.codegen.emit import robot_files; "
-            f"f = robot_files(load_robot({robot.source!r})); "
-            "print(json.dumps({k: hashlib.sha256(v.encode()).hexdigest() for k, v in f.items()}))")
-    out = subprocess.run([PYTHON, "-c", code], cwd=REPO, capture_output=True, text=True, check=True,
-                         env={**os.environ, "PYTHONHASHSEED": "4242"}).stdout
-    here = {k: hashlib.sha256(v.encode()).hexdigest() for k, v in robot_files(robot).items()}
-    assert json.loads(out) == here
+    assert _file_hashes_in_subprocess({"source": str(robot.source)}, {"PYTHONHASHSEED": "4242"}) == _file_hashes(robot)
 
 
 def _openblas_kernels_this_cpu_runs() -> list[str]:
@@ -77,14 +89,6 @@ def _openblas_kernels_this_cpu_runs() -> list[str]:
     if "avx512f" in flags:
         kernels.append("SkylakeX")
     return kernels
-
-
-_HASH_FILES = ("import hashlib, json, sys; from cobot_casadi.robot import load_robot; "
-               "from cobot_casadi.robot.urdf_import import load_urdf; "
-               "from cobot_casadi.codegen.emit import robot_files; "
-               "a = json.loads(sys.argv[1]); "
-               "r = load_robot(a['source']) if 'source' in a else load_urdf(a['urdf'], tip=a['tip'], base=a['base'], locks=a['locks']); "
-               "print(json.dumps({k: hashlib.sha256(v.encode()).hexdigest() for k, v in robot_files(r).items()}))")
 
 
 @pytest.mark.parametrize("kernel", _openblas_kernels_this_cpu_runs())
@@ -103,10 +107,7 @@ def test_output_does_not_depend_on_the_blas_kernel(tmp_path, kernel):
              ({"urdf": str(tmp_path / "r.urdf"), "tip": tip, "base": base, "locks": info["locks"]},
               load_urdf(tmp_path / "r.urdf", tip=tip, base=base, locks=info["locks"]))]
     for args, model in cases:
-        out = subprocess.run([PYTHON, "-c", _HASH_FILES, json.dumps(args)], cwd=REPO, capture_output=True,
-                             text=True, check=True, env={**os.environ, "OPENBLAS_CORETYPE": kernel}).stdout
-        here = {k: hashlib.sha256(v.encode()).hexdigest() for k, v in robot_files(model).items()}
-        assert json.loads(out) == here, (kernel, args)
+        assert _file_hashes_in_subprocess(args, {"OPENBLAS_CORETYPE": kernel}) == _file_hashes(model), (kernel, args)
 
 
 # matmul vs NumPy on O(1) 3x3/3x4 operands: two summation orders of three terms differ by a few ulp
