@@ -1,6 +1,7 @@
 """Shared fixtures: the shipped robots, their compiled-C and CasADi models, seeded states."""
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -50,6 +51,13 @@ def panda():
 
 
 _models: dict = {}
+
+
+def with_continuous_joint(robot, i: int):
+    """`robot` with joint i (0-based) continuous: no position limits, the same kinematics and dynamics."""
+    joints = list(robot.joints)
+    joints[i] = dataclasses.replace(joints[i], type="continuous", q_min=None, q_max=None)
+    return dataclasses.replace(robot, joints=tuple(joints))
 
 
 def model_of(robot, backend: str) -> Model:

@@ -16,7 +16,7 @@ from cobot_casadi.spatial import rotations
 from cobot_casadi.symbolic import ik
 from cobot_casadi.numeric import reference as ref
 from cobot_casadi.analysis.validation import random_states
-from conftest import model_of, task_path
+from conftest import model_of, task_path, with_continuous_joint
 
 # Generated C vs CasADi's own evaluation of the same IK graph at near-singular random states
 # (manipulability ~2e-3, |q̇| up to ~3e2 rad/s), relative to max(1, |value|). The IK functions'
@@ -353,6 +353,18 @@ def test_ik_command_writes_the_promised_files(tmp_path, capsys):
     for name in ("fig4a_motion", "fig4b_joints", "fig4c_desired_position", "fig4d_position_error", "fig4e_desired_rpy",
                  "fig4f_orientation_error", "fig4"):
         assert (out / f"{name}.png").stat().st_size > 10_000
+
+
+def test_ik_figures_of_a_robot_with_a_continuous_joint(cobot7, tmp_path):
+    """A joint without limits is plotted without limit lines (its ±inf limits made matplotlib fail:
+    "Axis limits cannot be NaN or Inf")."""
+    from cobot_casadi.analysis.plots import ik_figures
+
+    arm = with_continuous_joint(cobot7, 6)
+    m = model_of(arm, "c")
+    run = ik_loop.run_path(arm, task_path(arm, "line", tf=1.0), dt=0.05, model=m)
+    written = ik_figures(run, tmp_path, model=m)
+    assert (tmp_path / "fig4b_joints.png") in written and all(p.stat().st_size > 10_000 for p in written)
 
 
 def test_ik_campaign_command_prints_the_keys(capsys):

@@ -20,7 +20,7 @@ from cobot_casadi.robot import load_robot
 from cobot_casadi.spatial.rotations import yaw_pitch_roll_from_rotation
 from cobot_casadi.symbolic import ik_qp
 from cobot_casadi.symbolic.ik import IKParams
-from conftest import REPO, model_of, task_path
+from conftest import REPO, model_of, task_path, with_continuous_joint
 
 # Where no bound is active the QP's q̇ is eq. (19)'s (the same expression): measured 0.0 on every
 # sample of the unshrunk paths; the issue's bound.
@@ -314,9 +314,7 @@ def test_invalid_parameters_and_continuous_joints(cobot7):
     with pytest.raises(ValueError, match="γ·dt"):
         ik_loop.run_path(cobot7, task_path(cobot7, "line"), loop_qp(cobot7).with_(gamma=2000.0), model=m)
     # a continuous joint has only its speed bound: far outside the old range it moves freely
-    joints = list(cobot7.joints)
-    joints[6] = dataclasses.replace(joints[6], type="continuous", q_min=None, q_max=None)
-    arm = dataclasses.replace(cobot7, joints=tuple(joints))
+    arm = with_continuous_joint(cobot7, 6)
     f = ik_qp.build_ik_step_qp(arm)
     q7 = q.copy()
     q7[6] = 40.0

@@ -17,7 +17,7 @@ from cobot_casadi.robot import ROBOTS_DIR
 from cobot_casadi.symbolic.ik import IKParams
 from cobot_casadi.analysis.trajopt import (IPOPT_OPTIONS, Limits, StartProblem, TrajOpt, build_pose_residual, orientation_residual,
                                   robot_limits)
-from conftest import model_of, task_path
+from conftest import model_of, task_path, with_continuous_joint
 
 # The issue's pose tolerance at every knot (m and rad): a spec bound, kept.
 POSE_TOL = 1e-8
@@ -170,6 +170,40 @@ def test_no_start_inside_tiny_limits_is_a_clear_error(cobot7):
     lim = robot_limits(cobot7, 0.05)
     with pytest.raises(ValueError, match="choose a larger F"):
         choose_start(cobot7, path, lim, IKParams(K=20.0, alpha=10.0), model_of(cobot7, "c"))
+
+
+def test_joints_without_bounds_keep_both_programs_finite(small):
+    """A continuous joint (±inf bounds, 1/span = 0) drops out of the margin terms: its mid-range was
+    NaN (inf − inf), and Ipopt stopped at once with Invalid_Number_Detected."""
+    robot, path, q0, _ = small
+    arm = with_continuous_joint(robot, 6)
+    lim = robot_limits(arm)
+    assert not lim.limited[6] and lim.limited[:6].all() and lim.q_mid[6] == 0.0
+    opt = TrajOpt(arm, KNOTS_SMALL)
+    res = opt.solve(path, q0, lim)
+    assert res.success, res.status
+    e_pos, e_rot = knot_errors(arm, opt, path, res.q)
+    assert max(e_pos.max(), e_rot.max()) <= TOL_KNOT_SOLVED
+    # the start problem, with limits shrunk until q0 lies outside them (as in the test above)
+    F = 1.0 - 2.0 * float(np.min(lim.margins(q0))) - 0.05
+    shrunk = robot_limits(arm, F)
+    assert np.min(shrunk.margins(q0)) < 0.0
+    q, s, status = StartProblem(arm).solve(path(0.0)[0], shrunk, q0)
+    assert status == "Solve_Succeeded" and s > 0.0
+    assert np.min(shrunk.margins(q)) == pytest.approx(s, abs=1e-9)
+
+
+def test_compare_figure_of_a_robot_with_a_continuous_joint(cobot7, tmp_path):
+    """No limit lines for a joint without limits (matplotlib warned of NaN from ±inf spans)."""
+    import warnings
+
+    arm = with_continuous_joint(cobot7, 6)
+    cmp = compare(arm, task_path(arm, "line", tf=1.0), knots=8, model=model_of(arm, "c"))
+    assert cmp.results["ipopt"]["ipopt_status"] == "Solve_Succeeded"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        files = write_outputs(cmp, tmp_path)
+    assert (tmp_path / "compare.png") in files
 
 
 def test_robot_limits_shrink_about_the_middle(panda):

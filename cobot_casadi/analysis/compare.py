@@ -255,16 +255,19 @@ def figure(cmp: Comparison, path_png: Path, dpi: int = 80) -> Path:
             elif m == "qp":  # dashed: it lies on the null-space curve wherever no bound is active
                 style.update(ls="--", lw=1.5)
             ax.plot(cmp.t[m], cmp.q[m][:, i], **style)
-        ax.axhspan(lim.q_max[i], max(hi, lim.q_max[i]), color="red", alpha=0.08, lw=0)
-        ax.axhspan(min(lo, lim.q_min[i]), lim.q_min[i], color="red", alpha=0.08, lw=0)
-        for v in (lim.q_min[i], lim.q_max[i]):
-            ax.axhline(v, color="red", lw=0.9, ls="--")
-        if cmp.scenario.get("shrink", 1.0) < 1.0:
-            for v in (robot.q_min[i], robot.q_max[i]):
-                ax.axhline(v, color="grey", lw=0.8, ls=":")
+        off = []
+        if lim.limited[i]:  # a continuous joint has no limits to draw
+            ax.axhspan(lim.q_max[i], max(hi, lim.q_max[i]), color="red", alpha=0.08, lw=0)
+            ax.axhspan(min(lo, lim.q_min[i]), lim.q_min[i], color="red", alpha=0.08, lw=0)
+            for v in (lim.q_min[i], lim.q_max[i]):
+                ax.axhline(v, color="red", lw=0.9, ls="--")
+            if cmp.scenario.get("shrink", 1.0) < 1.0:
+                for v in (robot.q_min[i], robot.q_max[i]):
+                    ax.axhline(v, color="grey", lw=0.8, ls=":")
+            off = [f"{v:.2f}" for v in (lim.q_min[i], lim.q_max[i]) if not (lo <= v <= hi)]
         ax.set_ylim(lo, hi)
-        off = [f"{v:.2f}" for v in (lim.q_min[i], lim.q_max[i]) if not (lo <= v <= hi)]
-        ax.set_title(f"q{i + 1} [rad]" + (f"  (limit {', '.join(off)} off-scale)" if off else ""), fontsize=8, loc="left")
+        note = f"  (limit {', '.join(off)} off-scale)" if off else ("" if lim.limited[i] else "  (continuous)")
+        ax.set_title(f"q{i + 1} [rad]" + note, fontsize=8, loc="left")
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=7)
     for ax in axes[n:]:

@@ -135,10 +135,13 @@ def ik_figures(run: PathRun, out_dir, model=None, snapshots: int = 6) -> list[Pa
             ax = fig.add_subplot(sub[i])
             lo, hi = robot.q_min[i], robot.q_max[i]
             ax.plot(t, run.q[:, i], color=f"C{i}", lw=1.4)
-            ax.axhline(lo, color="k", ls="--", lw=0.8), ax.axhline(hi, color="k", ls="--", lw=0.8)
-            span = hi - lo
-            ax.set_ylim(lo - 0.08 * span, hi + 0.08 * span)
-            ax.axhspan(lo - 0.08 * span, lo, color="0.85"), ax.axhspan(hi, hi + 0.08 * span, color="0.85")
+            if not robot.continuous[i]:
+                ax.axhline(lo, color="k", ls="--", lw=0.8), ax.axhline(hi, color="k", ls="--", lw=0.8)
+                span = hi - lo
+                ax.set_ylim(lo - 0.08 * span, hi + 0.08 * span)
+                ax.axhspan(lo - 0.08 * span, lo, color="0.85"), ax.axhspan(hi, hi + 0.08 * span, color="0.85")
+            else:  # a continuous joint: no limits to draw, the axis scaled to the motion
+                ax.text(0.99, 0.9, "continuous", transform=ax.transAxes, ha="right", va="top", fontsize=6)
             ax.set_ylabel(f"q{i + 1}", rotation=0, labelpad=12, fontsize=8)
             ax.tick_params(labelsize=6)
             if i < n - 1:

@@ -114,8 +114,21 @@ class Limits:
     qd_max: np.ndarray
 
     @property
+    def limited(self) -> np.ndarray:
+        """Per joint: whether it has position bounds (a continuous joint has none: ±inf)."""
+        return np.isfinite(self.q_min) & np.isfinite(self.q_max)
+
+    @property
+    def finite_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q_min, q_max) with 0 in place of a joint's ±inf, for arithmetic in which an unbounded
+        joint's term is multiplied by its 1/span = 0 (inf · 0 would be NaN)."""
+        return np.where(self.limited, self.q_min, 0.0), np.where(self.limited, self.q_max, 0.0)
+
+    @property
     def q_mid(self) -> np.ndarray:
-        return 0.5 * (self.q_min + self.q_max)
+        """The middle of each range, 0 for a joint without bounds (as ``Robot.q_mid``; its 1/span is 0)."""
+        lo, hi = self.finite_bounds
+        return 0.5 * (lo + hi)
 
     @property
     def span(self) -> np.ndarray:
@@ -123,9 +136,10 @@ class Limits:
 
     def margins(self, q: np.ndarray) -> np.ndarray:
         """min(q − q_min, q_max − q)/(q_max − q_min) per joint (negative outside; +inf without limits)."""
-        finite = np.isfinite(self.span)
+        finite = self.limited
         span = np.where(finite, self.span, 1.0)
-        margin = np.minimum(q - np.where(finite, self.q_min, 0.0), np.where(finite, self.q_max, 0.0) - q) / span
+        lo, hi = self.finite_bounds
+        margin = np.minimum(q - lo, hi - q) / span
         return np.where(finite, margin, np.inf)
 
 
@@ -273,8 +287,10 @@ class StartProblem:
         n = self.robot.n
         q_warm = np.asarray(q_warm, dtype=float)
         s0 = float(np.min(limits.margins(q_warm)))
-        p = np.concatenate([np.asarray(eta_d, dtype=float), limits.q_min, limits.q_max, 1.0 / limits.span])
-        lbg = np.concatenate([np.zeros(6), np.zeros(2 * n)])
+        # a joint without bounds: its two margin rows read 0 - s, left free (no bound on s)
+        free = ~limits.limited
+        p = np.concatenate([np.asarray(eta_d, dtype=float), *limits.finite_bounds, 1.0 / limits.span])
+        lbg = np.concatenate([np.zeros(6), np.where(free, -np.inf, 0.0), np.where(free, -np.inf, 0.0)])
         ubg = np.concatenate([np.zeros(6), np.full(2 * n, np.inf)])
         sol = self.solver(x0=np.concatenate([q_warm, [s0]]), p=p, lbg=lbg, ubg=ubg,
                           lbx=np.full(n + 1, -np.inf), ubx=np.full(n + 1, np.inf))
